@@ -1,0 +1,22 @@
+"""acausal: acausal (Modelica-style) modeling of 1-D mechanical systems with casadi.
+
+Compose components, connect their flanges, simulate natively, export FMUs, fit parameters.
+"""
+
+from .component import Component, Model, connect
+from .connector import Connector, RealInput, RealOutput
+from .errors import (AcausalError, ConnectError, FMUError, InitializationError, ModelError,
+                     ParameterError, ParameterTypeError, SimulationError, StructureError)
+from .flatten import flatten
+from .reduced import ReducedModel, build
+from .result import Result
+from .simulate import simulate
+from .variable import Flow, Parameter, Potential, StateSelect, Variable, der, start, time
+
+__all__ = [
+    "Component", "Model", "connect", "Connector", "RealInput", "RealOutput",
+    "Variable", "Parameter", "Potential", "Flow", "StateSelect", "der", "start", "time",
+    "flatten", "build", "ReducedModel", "simulate", "Result",
+    "AcausalError", "ModelError", "ConnectError", "ParameterError", "ParameterTypeError",
+    "StructureError", "InitializationError", "SimulationError", "FMUError",
+]

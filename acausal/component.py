@@ -1,0 +1,226 @@
+"""Components, models and connections.
+
+A component declares parameters and variables at class level, creates its connectors and
+sub-components in ``__init__`` (by assigning them to attributes) and returns its equations
+from :meth:`Component.equations`. Keyword arguments set parameter values and variable start
+values::
+
+    m.mass = tr.Mass(m=0.1, s=0.1, v=start(0.0))
+
+A number given for a variable is a start value with ``fixed=True`` (an initial condition);
+``start(x)`` is a guess only.
+"""
+
+import casadi as ca
+
+from .connector import Connector
+from .errors import ConnectError, ModelError
+from .variable import Declaration, Quantity, Start
+
+__all__ = ["Component", "Model", "connect"]
+
+
+class Component:
+    """Base class of all components (elementary and composite).
+
+    Subclasses declare :class:`~acausal.Parameter` and :class:`~acausal.Variable` at class
+    level, add connectors and sub-components as attributes in ``__init__`` (after calling
+    ``super().__init__(**kwargs)``), and implement :meth:`equations`.
+    """
+
+    def __init__(self, **kwargs):
+        object.__setattr__(self, "_parent", None)
+        object.__setattr__(self, "_name", None)
+        object.__setattr__(self, "_children", {})
+        object.__setattr__(self, "_connectors", {})
+        object.__setattr__(self, "_quantities", {})
+        object.__setattr__(self, "_connections", [])
+        for name, decl in self.declarations().items():
+            q = Quantity(self, name, decl)
+            self._quantities[name] = q
+            object.__setattr__(self, name, q.sym)
+        self._apply_arguments(kwargs)
+
+    @classmethod
+    def declarations(cls):
+        """Declared parameters and variables by name, base classes first."""
+        found = {}
+        for klass in reversed(cls.__mro__):
+            for name, value in vars(klass).items():
+                if isinstance(value, Declaration):
+                    found[name] = value
+        return found
+
+    def _apply_arguments(self, kwargs):
+        for name, value in kwargs.items():
+            q = self._quantities.get(name)
+            if q is None:
+                known = ", ".join(sorted(self._quantities)) or "none"
+                raise ModelError(
+                    f"{type(self).__name__}() got an unexpected argument {name!r}; "
+                    f"its parameters and variables are: {known}")
+            if q.is_parameter:
+                q.set_value(value)
+            elif isinstance(value, Start):
+                q.set_value(value.value, fixed=value.fixed)
+            else:
+                q.set_value(value, fixed=True)
+
+    # -- tree -----------------------------------------------------------------------------
+    def __setattr__(self, name, value):
+        if isinstance(value, (Component, Connector)):
+            self.add(name, value)
+        elif name in getattr(self, "_quantities", {}):
+            raise ModelError(
+                f"{self.path or type(self).__name__}.{name} is a declared quantity; "
+                "set its value with the constructor's keyword arguments")
+        else:
+            object.__setattr__(self, name, value)
+
+    def add(self, name, child):
+        """Add a sub-component or connector under ``name`` (for models built in loops)."""
+        if not name.isidentifier():
+            raise ModelError(f"{name!r} is not a valid component name")
+        if name in self._children or name in self._connectors or name in self._quantities:
+            raise ModelError(f"{self.path or type(self).__name__} already has a member {name!r}")
+        holder = child._owner if isinstance(child, Connector) else child._parent
+        if holder is not None:
+            raise ModelError(f"{child!r} is already part of {holder!r}")
+        if isinstance(child, Connector):
+            child._owner, child._name = self, name
+            self._connectors[name] = child
+        else:
+            object.__setattr__(child, "_parent", self)
+            object.__setattr__(child, "_name", name)
+            self._children[name] = child
+        object.__setattr__(self, name, child)
+        return child
+
+    @property
+    def parent(self):
+        return self._parent
+
+    @property
+    def name(self):
+        return self._name
+
+    @property
+    def path(self):
+        """Hierarchical name relative to the top-level model ("" for the model itself)."""
+        if self._parent is None:
+            return "" if isinstance(self, Model) else (self._name or "")
+        prefix = self._parent.path
+        return f"{prefix}.{self._name}" if prefix else self._name
+
+    def components(self):
+        """Direct sub-components, in the order they were added."""
+        return list(self._children.values())
+
+    def connectors(self):
+        return list(self._connectors.values())
+
+    def quantities(self):
+        return list(self._quantities.values())
+
+    def root(self):
+        node = self
+        while node._parent is not None:
+            node = node._parent
+        return node
+
+    # -- behaviour ------------------------------------------------------------------------
+    def equations(self):
+        """Equations of this component: an iterable of ``lhs == rhs`` casadi expressions."""
+        return ()
+
+    def initial_equations(self):
+        """Equations that hold at the start time only (``lhs == rhs``)."""
+        return ()
+
+    def time_events(self):
+        """Times at which this component's equations change discontinuously."""
+        return ()
+
+    def __repr__(self):
+        label = self.path or getattr(self, "_name", None) or ""
+        return f"<{type(self).__name__} {label}>".replace(" >", ">")
+
+
+class Model(Component):
+    """A top-level model: a named container of connected components.
+
+    ``Model("oscillator")`` followed by attribute assignments builds a model; subclasses
+    may also assemble their parts in ``__init__`` like any composite component.
+    """
+
+    def __init__(self, name=None, **kwargs):
+        super().__init__(**kwargs)
+        object.__setattr__(self, "model_name", name or type(self).__name__)
+
+    def __repr__(self):
+        return f"<Model {self.model_name}: {len(self._children)} components>"
+
+
+def _ancestors(component):
+    chain = []
+    while component is not None:
+        chain.append(component)
+        component = component._parent
+    return chain
+
+
+def connect(a, b):
+    """Connect two connectors of the same type.
+
+    Potentials of connected connectors are equal; their flows sum to zero (Modelica
+    semantics, with inside/outside signs for connectors of composite components).
+    """
+    for c in (a, b):
+        if not isinstance(c, Connector):
+            raise ConnectError(f"connect() takes connectors, got {c!r}")
+    if a is b:
+        raise ConnectError(f"cannot connect {a.path} to itself")
+    if type(a).signature() != type(b).signature():
+        raise ConnectError(
+            f"cannot connect {a.path} ({type(a).__name__}) to {b.path} ({type(b).__name__}): "
+            "the connectors are of different types")
+    if a.owner is None or b.owner is None:
+        loose = a if a.owner is None else b
+        raise ConnectError(f"connector {loose.path} belongs to no component")
+    if a.causality and b.causality and a.causality == b.causality:
+        common = _common_ancestor(a.owner, b.owner)
+        # Two outputs (or inputs) may only meet when one of them is the composite's own port.
+        if common not in (a.owner, b.owner):
+            raise ConnectError(
+                f"cannot connect {a.path} to {b.path}: both are signal {a.causality}s")
+    common = _common_ancestor(a.owner, b.owner)
+    if common is None:
+        raise ConnectError(
+            f"cannot connect {a.path} to {b.path}: add both components to the same model "
+            "before connecting them")
+    common._connections.append((a, b))
+
+
+def _common_ancestor(x, y):
+    seen = {id(c) for c in _ancestors(x)}
+    for c in _ancestors(y):
+        if id(c) in seen:
+            return c
+    return None
+
+
+def as_equation(expr, where):
+    """Turn ``lhs == rhs`` (a casadi SX comparison) into the residual ``lhs - rhs``."""
+    if isinstance(expr, bool) or isinstance(expr, (int, float)):
+        raise ModelError(f"{where}: equation evaluates to the constant {expr!r}; "
+                         "it contains no variable")
+    if not isinstance(expr, ca.SX):
+        try:
+            expr = ca.SX(expr)
+        except Exception:
+            raise ModelError(f"{where}: {expr!r} is not an equation (write lhs == rhs)") from None
+    if expr.numel() != 1:
+        raise ModelError(f"{where}: equations must be scalar, got shape {expr.shape}")
+    if not expr.is_op(ca.OP_EQ):
+        raise ModelError(f"{where}: {expr} is not an equation (write lhs == rhs)")
+    return expr.dep(0) - expr.dep(1)

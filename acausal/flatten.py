@@ -1,0 +1,146 @@
+"""Instance tree -> FlatModel: collect quantities and equations, resolve connection sets."""
+
+from .component import Component, as_equation
+from .errors import ConnectError, ModelError
+from .flat import FlatModel, Origin
+
+__all__ = ["flatten"]
+
+
+def _walk(component):
+    """Components of the tree, depth first, parents before children."""
+    stack = [component]
+    while stack:
+        c = stack.pop()
+        yield c
+        stack.extend(reversed(c.components()))
+
+
+class _ConnectionSets:
+    """Union-find over (connector, is_outside) elements (Modelica 9.2)."""
+
+    def __init__(self):
+        self.parent = {}
+        self.members = {}
+
+    def _find(self, key):
+        root = key
+        while self.parent[root] != root:
+            root = self.parent[root]
+        while self.parent[key] != root:
+            self.parent[key], key = root, self.parent[key]
+        return root
+
+    def add(self, element):
+        key = (id(element[0]), element[1])
+        if key not in self.parent:
+            self.parent[key] = key
+            self.members[key] = element
+        return key
+
+    def union(self, x, y):
+        rx, ry = self._find(self.add(x)), self._find(self.add(y))
+        if rx != ry:
+            self.parent[ry] = rx
+
+    def groups(self):
+        out = {}
+        for key, element in self.members.items():
+            out.setdefault(self._find(key), []).append(element)
+        return list(out.values())
+
+    def has_inside(self, connector):
+        return (id(connector), False) in self.parent
+
+
+def flatten(model):
+    """Flatten a model (or any top-level component) into a :class:`FlatModel`."""
+    if not isinstance(model, Component):
+        raise ModelError(f"flatten() takes a Model or Component, got {model!r}")
+    if model.parent is not None:
+        raise ModelError(f"{model!r} is part of {model.root()!r}: flatten the top-level model")
+
+    variables, parameters, inputs, outputs = [], [], [], []
+    equations, origins = [], []
+    init_eqs, init_origins = [], []
+    events = set()
+    sets = _ConnectionSets()
+    all_connectors = []
+
+    for comp in _walk(model):
+        where = comp.path or getattr(comp, "model_name", type(comp).__name__)
+        for q in comp.quantities():
+            (parameters if q.is_parameter else variables).append(q)
+        for conn in comp.connectors():
+            all_connectors.append(conn)
+            for q in conn.quantities():
+                if comp is model and conn.causality == "input":
+                    inputs.append(q)
+                    continue
+                variables.append(q)
+                if comp is model and conn.causality == "output":
+                    outputs.append(q)
+        for k, eq in enumerate(comp.equations()):
+            equations.append(as_equation(eq, f"{where}, equation {k + 1}"))
+            origins.append(Origin(where))
+        for k, eq in enumerate(comp.initial_equations()):
+            init_eqs.append(as_equation(eq, f"{where}, initial equation {k + 1}"))
+            init_origins.append(Origin(where))
+        events.update(float(t) for t in comp.time_events())
+        for a, b in comp._connections:
+            sets.union((a, a.owner is comp), (b, b.owner is comp))
+
+    for group in sets.groups():
+        _connection_equations(group, equations, origins)
+
+    for conn in all_connectors:
+        if sets.has_inside(conn):
+            continue
+        if conn.causality == "input" and conn.owner is not model:
+            raise ConnectError(
+                f"signal input {conn.path} is not connected: connect it to a signal source "
+                "(e.g. signals.Constant) or make it an input of the top-level model")
+        for q in conn.quantities():
+            if q.kind == "flow":
+                equations.append(q.sym - 0)
+                origins.append(Origin(f"{conn.path} (unconnected)", f"{q.path} = 0"))
+
+    return FlatModel(
+        name=getattr(model, "model_name", type(model).__name__),
+        variables=variables, parameters=parameters, inputs=inputs, outputs=outputs,
+        equations=equations, origins=origins,
+        initial_equations=init_eqs, initial_origins=init_origins,
+        time_events=sorted(events))
+
+
+def _connection_equations(group, equations, origins):
+    """Potentials equal, flows (inside +, outside -) sum to zero."""
+    first = group[0][0]
+    where = "connect(" + ", ".join(c.path for c, _ in group) + ")"
+    for name, q0 in first._quantities.items():
+        if q0.kind == "flow":
+            total = 0
+            for conn, outside in group:
+                sym = conn._quantities[name].sym
+                total = total - sym if outside else total + sym
+            equations.append(total)
+            origins.append(Origin(where, f"0 = sum of {name}"))
+        else:
+            for conn, _ in group[1:]:
+                q = conn._quantities[name]
+                equations.append(q.sym - q0.sym)
+                origins.append(Origin(where, f"{q.path} = {q0.path}"))
+    _check_signal_set(group, where)
+
+
+def _check_signal_set(group, where):
+    if group[0][0].causality is None:
+        return
+    # An output seen from inside its block, or an input seen from outside its composite,
+    # drives the set.
+    drivers = [c for c, outside in group
+               if (c.causality == "output") != outside]
+    if len(drivers) > 1:
+        raise ConnectError(f"{where}: more than one signal drives this connection set "
+                           f"({', '.join(c.path for c in drivers)})")
+

@@ -1,0 +1,367 @@
+"""ReducedModel: the compiled form of a model, and ``build()`` which produces it.
+
+A ReducedModel is plain data around casadi expressions with fixed signatures:
+
+==============  =====================================  ========================================
+function        inputs                                 outputs
+==============  =====================================  ========================================
+``ode``         t, x, z, u, p                          xdot (nx)
+``alg``         t, x, z, u, p                          residual of the implicit part (nz)
+``vars``        t, x, z, u, p                          every reported variable (len(names))
+``out``         t, x, z, u, p                          top-level outputs y (len(output_names))
+``init``        t, x, z, u, p, s                       initial-condition residual (nx)
+==============  =====================================  ========================================
+
+``x`` are the states, ``z`` the unknowns of nonlinear algebraic blocks (empty for an explicit
+ODE), ``u`` the top-level inputs, ``p`` the parameters and ``s`` the start values of the
+variables whose start is fixed (initial conditions). The initial state solves
+``init = 0`` together with ``alg = 0``.
+"""
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import maximum_bipartite_matching
+
+from .errors import InitializationError, ParameterError
+from .flatten import flatten
+from .structure.aliases import eliminate_aliases
+from .structure.blt import sort_and_solve
+from .structure.index import _names, reduce_index
+from .variable import check_bounds, time
+
+__all__ = ["ReducedModel", "VariableInfo", "build"]
+
+
+@dataclass(frozen=True)
+class VariableInfo:
+    """Metadata of a reported variable or parameter."""
+
+    name: str
+    unit: str
+    description: str
+    kind: str              # "state", "algebraic", "derivative", "input", "output", "parameter"
+    start: float = None
+    fixed: bool = False
+    min: float = None
+    max: float = None
+    nominal: float = None
+
+
+@dataclass
+class ReducedModel:
+    """A model reduced to an index-1 ODE/DAE with casadi expressions.
+
+    Attributes
+    ----------
+    name : str
+    t : casadi.SX
+        Time symbol.
+    x, z, u, p, s : casadi.SX
+        Column vectors of symbols: states, implicit algebraics, inputs, parameters, start
+        values of fixed variables.
+    state_names, algebraic_names, input_names, parameter_names, start_names : list of str
+    parameter_values, start_values : numpy.ndarray
+        Defaults for p and s.
+    x_guess, z_guess : numpy.ndarray
+        Start guesses for the states and implicit algebraics.
+    ode, alg, vars, out, init : casadi.SX
+        Expressions as documented in the module docstring.
+    names : list of str
+        Every reported variable, in the order of ``vars``.
+    output_names : list of str
+    info : dict of str -> VariableInfo
+        Metadata of every reported variable and parameter.
+    redundant_starts : list of int
+        Indices into ``start_names`` of initial conditions implied by the others (checked
+        after initialization rather than solved for).
+    time_events : list of float
+    statistics : dict
+        Counts from the structural passes (for ``acausal info`` and benchmarks).
+    """
+
+    name: str
+    t: ca.SX
+    x: ca.SX
+    z: ca.SX
+    u: ca.SX
+    p: ca.SX
+    s: ca.SX
+    state_names: list
+    algebraic_names: list
+    input_names: list
+    parameter_names: list
+    start_names: list
+    parameter_values: np.ndarray
+    start_values: np.ndarray
+    x_guess: np.ndarray
+    z_guess: np.ndarray
+    ode: ca.SX
+    alg: ca.SX
+    vars: ca.SX
+    out: ca.SX
+    init: ca.SX
+    names: list
+    output_names: list
+    info: dict
+    redundant_starts: list = field(default_factory=list)
+    start_residuals: ca.SX = None
+    time_events: list = field(default_factory=list)
+    statistics: dict = field(default_factory=dict)
+
+    @property
+    def nx(self):
+        return self.x.numel()
+
+    @property
+    def nz(self):
+        return self.z.numel()
+
+    @property
+    def is_ode(self):
+        """True when there are no implicit algebraic unknowns (explicit ODE)."""
+        return self.nz == 0
+
+    def _args(self):
+        return [self.t, self.x, self.z, self.u, self.p]
+
+    def function(self, which):
+        """casadi.Function of one expression: ``ode``, ``alg``, ``vars``, ``out`` or ``init``."""
+        args, names = self._args(), ["t", "x", "z", "u", "p"]
+        if which == "init":
+            args, names = args + [self.s], names + ["s"]
+        return ca.Function(which, args, [getattr(self, which)], names, [which])
+
+    def parameter_vector(self, overrides=None):
+        """Parameter and start-value vectors with ``overrides`` (name -> value) applied."""
+        p = np.array(self.parameter_values, dtype=float)
+        s = np.array(self.start_values, dtype=float)
+        pidx = {n: k for k, n in enumerate(self.parameter_names)}
+        sidx = {n: k for k, n in enumerate(self.start_names)}
+        for name, value in (overrides or {}).items():
+            try:
+                value = float(value)
+            except (TypeError, ValueError):
+                raise ParameterError(f"value for {name!r} must be a real number, got {value!r}") from None
+            if name in pidx:
+                info = self.info[name]
+                check_bounds(name, value, info.min, info.max)
+                p[pidx[name]] = value
+            elif name in sidx:
+                s[sidx[name]] = value
+            else:
+                raise ParameterError(
+                    f"{name!r} is neither a parameter nor a fixed start value of model "
+                    f"{self.name}; parameters: {', '.join(self.parameter_names[:20]) or 'none'}")
+        return p, s
+
+    def initial_state(self, p, s, u=None, t0=0.0, tol=1e-10):
+        """Solve the initial system for (x0, z0)."""
+        u = np.zeros(self.u.numel()) if u is None else np.asarray(u, dtype=float)
+        nx, nz = self.nx, self.nz
+        w = ca.vertcat(self.x, self.z)
+        pars = ca.vertcat(self.t, self.u, self.p, self.s)
+        res = ca.vertcat(self.init, self.alg)
+        guess = np.concatenate([self.x_guess, self.z_guess])
+        if nx + nz == 0:
+            return np.zeros(0), np.zeros(0)
+        f = ca.Function("init_sys", [w, pars], [res])
+        solver = ca.rootfinder("init_solve", "newton", f,
+                               {"abstol": tol, "max_iter": 50, "error_on_fail": False})
+        pv = np.concatenate([[t0], u, p, s])
+        sol = np.array(solver(guess, pv)).ravel()
+        r = np.array(f(sol, pv)).ravel()
+        if not np.all(np.isfinite(sol)) or np.max(np.abs(r), initial=0.0) > 1e-6 * (
+                1 + np.max(np.abs(sol), initial=0.0)):
+            bad = int(np.argmax(np.abs(r)))
+            what = (f"initial condition on {self.start_names[self._selected()[bad]]}"
+                    if bad < nx else f"algebraic equation {bad - nx}")
+            raise InitializationError(
+                f"the initial system of {self.name} could not be solved "
+                f"(largest residual {np.max(np.abs(r)):.3g} in the {what})")
+        x0, z0 = sol[:nx], sol[nx:]
+        self._check_redundant(x0, z0, u, p, s, t0)
+        return x0, z0
+
+    def _selected(self):
+        red = set(self.redundant_starts)
+        return [k for k in range(len(self.start_names)) if k not in red]
+
+    def _check_redundant(self, x0, z0, u, p, s, t0):
+        if not self.redundant_starts:
+            return
+        f = ca.Function("starts", self._args() + [self.s], [self.start_residuals])
+        r = np.array(f(t0, x0, z0, u, p, s)).ravel()
+        for k in self.redundant_starts:
+            if abs(r[k]) > 1e-8 * (1 + abs(s[k])):
+                others = [self.start_names[j] for j in self._selected()]
+                raise InitializationError(
+                    f"conflicting initial conditions: {self.start_names[k]} = {s[k]:g} "
+                    f"contradicts the other conditions (it would be {s[k] + r[k]:g} given "
+                    f"{_short(others)})")
+
+    def __repr__(self):
+        return (f"<ReducedModel {self.name}: {self.nx} states, {self.nz} implicit "
+                f"algebraics, {len(self.names)} variables, {len(self.parameter_names)} "
+                "parameters>")
+
+
+def _short(names, k=8):
+    return ", ".join(names[:k]) + (f" and {len(names) - k} more" if len(names) > k else "")
+
+
+def _column(items):
+    return ca.vertcat(*items) if items else ca.SX(0, 1)
+
+
+def build(model):
+    """Flatten and reduce a model into a :class:`ReducedModel`."""
+    flat = flatten(model)
+    al = eliminate_aliases(flat)
+    known_syms = [q.sym for q in flat.parameters] + [q.sym for q in flat.inputs] + [time]
+    known_vals = [q.value for q in flat.parameters] + [0.0] * len(flat.inputs) + [0.0]
+    idx = reduce_index(al.equations, al.origins, al.variables, (known_syms, known_vals))
+    blt = sort_and_solve(idx.equations, idx.origins, idx.unknowns)
+
+    x = _column([q.sym for q in idx.states])
+    z = _column([q.sym for q in blt.implicit])
+    u = _column([q.sym for q in flat.inputs])
+    p = _column([q.sym for q in flat.parameters])
+
+    # Reported variables: every flat variable, and the derivative of every state.
+    reported = [q for q in flat.variables]
+    alias_expr = {q.sym.element_hash(): e for q, e in al.aliases}
+    report_exprs = [alias_expr.get(q.sym.element_hash(), q.sym) for q in reported]
+    state_set = {q.sym.element_hash() for q in idx.states}
+    # Fixed starts become initial conditions s_k; initial equations are added as written.
+    fixed = [q for q in flat.variables if q.fixed]
+    s_syms = [ca.SX.sym(f"start({q.path})") for q in fixed]
+    start_res = [alias_expr.get(q.sym.element_hash(), q.sym) - s_k
+                 for q, s_k in zip(fixed, s_syms)]
+    init_eqs = list(al.initial_equations)
+
+    v = [a for a, _ in blt.assignments]
+    vdef = [e for _, e in blt.assignments]
+    ex = ([ca.SX(q.sym) for q in idx.state_derivatives] + report_exprs + start_res + init_eqs
+          + list(blt.residuals))
+    if v:
+        _, ex = ca.substitute_inplace(v, vdef, ex, False)
+    nx = len(idx.states)
+    k = 0
+    ode = ex[k:k + nx]; k += nx
+    var_exprs = ex[k:k + len(reported)]; k += len(reported)
+    start_exprs = ex[k:k + len(fixed)]; k += len(fixed)
+    init_exprs = ex[k:k + len(init_eqs)]; k += len(init_eqs)
+    alg = ex[k:]
+
+    names = [q.path for q in reported] + [f"der({q.path})" for q in idx.states]
+    var_exprs = list(var_exprs) + list(ode)
+    conditions = list(start_exprs) + list(init_exprs)
+    condition_names = [q.path for q in fixed] + [
+        f"initial equation of {o.where}" for o in flat.initial_origins]
+    selected, redundant = _select_conditions(conditions, condition_names, x, idx, al, flat)
+
+    info = _variable_info(flat, reported, idx, blt, state_set)
+    s_vec = _column(s_syms)
+    init = _column([conditions[k] for k in selected])
+    stats = {
+        "variables": len(flat.variables), "equations": len(flat.equations),
+        "aliases": len(al.aliases), "after_aliases": len(al.equations),
+        "differentiated": idx.differentiated, "dummies": [q.path for q in idx.dummies],
+        "states": nx, "implicit": len(blt.implicit),
+        "blocks": blt.blocks,
+    }
+    # Redundant initial equations (not start values) cannot be rechecked by name; keep
+    # them in the list only when they are start values.
+    red_starts = [k for k in redundant if k < len(fixed)]
+    return ReducedModel(
+        name=flat.name, t=time, x=x, z=z, u=u, p=p, s=s_vec,
+        state_names=[q.path for q in idx.states],
+        algebraic_names=[q.path for q in blt.implicit],
+        input_names=[q.path for q in flat.inputs],
+        parameter_names=[q.path for q in flat.parameters],
+        start_names=[q.path for q in fixed],
+        parameter_values=np.array([q.value for q in flat.parameters], dtype=float),
+        start_values=np.array([q.value for q in fixed], dtype=float),
+        x_guess=np.array([_guess(q) for q in idx.states], dtype=float),
+        z_guess=np.array([_guess(q) for q in blt.implicit], dtype=float),
+        ode=_column(list(ode)), alg=_column(list(alg)), vars=_column(var_exprs),
+        out=_column([var_exprs[names.index(q.path)] for q in flat.outputs]),
+        init=init, names=names, output_names=[q.path for q in flat.outputs], info=info,
+        redundant_starts=red_starts, start_residuals=_column(list(start_exprs)),
+        time_events=list(flat.time_events), statistics=stats)
+
+
+def _guess(q):
+    return q.value if q.value is not None else 0.0
+
+
+def _select_conditions(conditions, names, x, idx, al, flat):
+    """Match initial conditions to states; the rest must be implied (checked later)."""
+    nx = x.numel()
+    m = len(conditions)
+    if m == 0 and nx == 0:
+        return [], []
+    if m:
+        sp = ca.jacobian_sparsity(ca.vertcat(*conditions), x) if nx else None
+    match = np.full(m, -1)
+    if m and nx:
+        rowind, cols = sp.get_crs()
+        graph = csr_matrix((np.ones(len(cols)), cols, rowind), shape=(m, nx))
+        match = np.asarray(maximum_bipartite_matching(graph, perm_type="column"))
+    selected = [k for k in range(m) if match[k] >= 0]
+    redundant = [k for k in range(m) if match[k] < 0]
+    if len(selected) < nx:
+        covered = set(int(c) for c in match if c >= 0)
+        missing = [q for i, q in enumerate(idx.states) if i not in covered]
+        related = _related_names(missing, al)
+        raise InitializationError(
+            f"{flat.name}: {nx} states but only {len(selected)} independent initial "
+            f"conditions; no condition fixes {_names(missing)}. Give a fixed start value to "
+            f"one variable per state, e.g. one of: {_short(related, 12)}")
+    return selected, redundant
+
+
+def _related_names(states, al):
+    names = []
+    for q in states:
+        names.append(q.path)
+        for member, expr in al.aliases:
+            if ca.depends_on(expr, q.sym) and len(names) < 24:
+                names.append(member.path)
+    return names
+
+
+def _variable_info(flat, reported, idx, blt, state_set):
+    info = {}
+    implicit = {q.sym.element_hash() for q in blt.implicit}
+    outputs = {q.sym.element_hash() for q in flat.outputs}
+    for q in reported:
+        h = q.sym.element_hash()
+        kind = ("state" if h in state_set else "output" if h in outputs else "algebraic")
+        d = q.decl
+        unit = getattr(q.owner, "unit", d.unit) if q.kind == "signal" else d.unit
+        info[q.path] = VariableInfo(q.path, unit, d.description or getattr(
+            q.owner, "description", ""), kind, q.value, q.fixed, d.min, d.max, d.nominal)
+        _ = implicit
+    for q in idx.states:
+        base = info.get(q.path)
+        unit = base.unit if base else "1"
+        info[f"der({q.path})"] = VariableInfo(f"der({q.path})", _per_second(unit),
+                                             f"derivative of {q.path}", "derivative")
+    for q in flat.inputs:
+        info[q.path] = VariableInfo(q.path, getattr(q.owner, "unit", "1"),
+                                    q.owner.description, "input", 0.0)
+    for q in flat.parameters:
+        d = q.decl
+        info[q.path] = VariableInfo(q.path, d.unit, d.description, "parameter", q.value,
+                                    True, d.min, d.max)
+    return info
+
+
+def _per_second(unit):
+    if unit in ("1", ""):
+        return "1/s"
+    return f"{unit}/s"

@@ -1,0 +1,130 @@
+"""Result of a simulation: time and every variable by hierarchical name."""
+
+import os
+import tempfile
+
+import numpy as np
+
+__all__ = ["Result"]
+
+
+class Result:
+    """Trajectories of a simulation.
+
+    ``res.time`` is the time grid; ``res["mass.s"]`` the values of a variable on it (any
+    variable of the model, aliases and parameters included). ``res.names`` lists them.
+
+    Parameters
+    ----------
+    time : numpy.ndarray
+    names : list of str
+    values : numpy.ndarray, shape (len(time), len(names))
+    info : dict of str -> VariableInfo, optional
+        Units and descriptions.
+    parameters : dict of str -> float, optional
+        Parameter values of the run (also available by name, as constants).
+    events : list of float, optional
+        Times of the events handled during the run.
+    """
+
+    def __init__(self, time, names, values, info=None, parameters=None, events=None,
+                 statistics=None):
+        self.time = np.asarray(time, dtype=float)
+        self.names = list(names)
+        self._index = {n: k for k, n in enumerate(self.names)}
+        self.values = np.asarray(values, dtype=float).reshape(len(self.time), len(self.names))
+        self.info = dict(info or {})
+        self.parameters = dict(parameters or {})
+        self.events = list(events or [])
+        self.statistics = dict(statistics or {})
+
+    def __getitem__(self, name):
+        if name == "time":
+            return self.time
+        k = self._index.get(name)
+        if k is not None:
+            return self.values[:, k]
+        if name in self.parameters:
+            return np.full(self.time.shape, self.parameters[name])
+        close = [n for n in self.names if name.split(".")[-1] in n][:8]
+        hint = f"; similar: {', '.join(close)}" if close else ""
+        raise KeyError(f"{name!r} is not a variable of this result{hint}")
+
+    def __contains__(self, name):
+        return name == "time" or name in self._index or name in self.parameters
+
+    def unit(self, name):
+        """SI unit of a variable ("" when unknown)."""
+        info = self.info.get(name)
+        return info.unit if info is not None else ""
+
+    def to_pandas(self, names=None):
+        """A ``pandas.DataFrame`` indexed by time."""
+        import pandas as pd
+        names = self.names if names is None else list(names)
+        df = pd.DataFrame({n: self[n] for n in names}, index=pd.Index(self.time, name="time"))
+        return df
+
+    def to_csv(self, path, names=None):
+        """Write ``time`` and the given variables (default: all) as CSV, atomically."""
+        names = self.names if names is None else list(names)
+        data = np.column_stack([self.time] + [self[n] for n in names])
+        header = ",".join(["time"] + names)
+        directory = os.path.dirname(os.path.abspath(path))
+        fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".csv", dir=directory)
+        try:
+            with os.fdopen(fd, "w") as fh:
+                np.savetxt(fh, data, delimiter=",", header=header, comments="", fmt="%.17g")
+            os.replace(tmp, path)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
+        return path
+
+    def plot(self, names, ax=None, reference=None, filename=None):
+        """Plot variables against time, one subplot per unit; returns the figure.
+
+        Parameters
+        ----------
+        names : list of str
+        reference : dict or Result, optional
+            Data to draw dashed for comparison (``reference["time"]`` and names).
+        filename : str, optional
+            Save the figure there (PNG, SVG, PDF by extension).
+        """
+        import matplotlib
+        if filename is not None and ax is None:
+            matplotlib.use("Agg", force=False)
+        import matplotlib.pyplot as plt
+        names = [names] if isinstance(names, str) else list(names)
+        units = []
+        for n in names:
+            u = self.unit(n)
+            if u not in units:
+                units.append(u)
+        if ax is None:
+            fig, axes = plt.subplots(len(units), 1, sharex=True, squeeze=False,
+                                     figsize=(7, 2.6 * len(units) + 0.6))
+            axes = axes[:, 0]
+        else:
+            fig, axes = ax.figure, [ax] * len(units)
+        for n in names:
+            a = axes[units.index(self.unit(n))]
+            a.plot(self.time, self[n], label=n)
+            if reference is not None and n in reference:
+                a.plot(reference["time"], reference[n], "--", label=f"{n} (reference)")
+        for a, u in zip(axes, units):
+            a.set_ylabel(f"[{u}]" if u else "")
+            a.grid(True, alpha=0.3)
+            a.legend(loc="best", fontsize="small")
+        axes[-1].set_xlabel("time [s]")
+        fig.tight_layout()
+        if filename is not None:
+            fig.savefig(filename)
+        return fig
+
+    def __repr__(self):
+        return (f"<Result {len(self.names)} variables, {len(self.time)} points, "
+                f"t = {self.time[0]:g} .. {self.time[-1]:g}>" if len(self.time) else
+                "<Result empty>")

@@ -1,0 +1,247 @@
+"""Declarations of variables and parameters, and their per-instance symbols.
+
+A component class declares its quantities at class level::
+
+    class Mass(PartialRigid):
+        m = Parameter(1.0, unit="kg", min=0.0, description="Mass of the sliding mass")
+        v = Variable(unit="m/s", description="Absolute velocity")
+
+When the component is instantiated every declaration becomes a :class:`Quantity` that owns a
+casadi ``SX`` symbol; the instance attribute (``self.v``) is that symbol, so equations are
+ordinary casadi expressions. :func:`der` maps a symbol (or an expression of symbols) to the
+symbol of its time derivative.
+"""
+
+import enum
+import math
+import numbers
+import weakref
+
+import casadi as ca
+
+from .errors import ModelError, ParameterError, ParameterTypeError
+
+__all__ = [
+    "StateSelect",
+    "Variable",
+    "Parameter",
+    "Potential",
+    "Flow",
+    "Quantity",
+    "start",
+    "der",
+    "time",
+]
+
+
+class StateSelect(enum.IntEnum):
+    """Priority of a variable when states are chosen (Modelica's ``StateSelect``)."""
+
+    never = 0
+    avoid = 1
+    default = 2
+    prefer = 3
+    always = 4
+
+
+#: The independent variable. Components that depend on time use it in their equations.
+time = ca.SX.sym("time")
+
+# Symbol -> Quantity, so der() and the compiler find the metadata of any symbol. Weak, so
+# the entries go away with the components that own them.
+_QUANTITY_OF = weakref.WeakValueDictionary()
+
+
+def _check_real(value, what):
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ParameterTypeError(f"{what} must be a real number, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ParameterError(f"{what} must be finite, got {value!r}")
+    return value
+
+
+class Start:
+    """A start value given at instantiation; see :func:`start`."""
+
+    __slots__ = ("value", "fixed")
+
+    def __init__(self, value, fixed):
+        self.value = value
+        self.fixed = fixed
+
+
+def start(value):
+    """Give a variable a start value that is only a guess (``fixed=False``).
+
+    ``tr.Mass(s=start(0.5))`` starts the iteration for ``s`` at 0.5 without making it an
+    initial condition; ``tr.Mass(s=0.5)`` makes ``s(0) = 0.5`` an initial condition.
+    """
+    return Start(value, fixed=False)
+
+
+class Declaration:
+    """What a component class declares about one quantity (shared by all its instances)."""
+
+    kind = "variable"
+
+    def __init__(self, start=None, *, unit="1", description="", fixed=False, min=None,
+                 max=None, nominal=None, state_select=StateSelect.default):
+        self.start = start
+        self.unit = unit
+        self.description = description
+        self.fixed = fixed
+        self.min = min
+        self.max = max
+        self.nominal = nominal
+        self.state_select = StateSelect(state_select)
+        self.name = None
+
+    def __set_name__(self, owner, name):
+        self.name = name
+
+    def __repr__(self):
+        return f"{type(self).__name__}({self.name!r}, unit={self.unit!r})"
+
+
+class Variable(Declaration):
+    """A continuous unknown of a component (a function of time)."""
+
+
+class Potential(Variable):
+    """A potential (across) variable of a connector: equal for all connected connectors."""
+
+    kind = "potential"
+
+
+class Flow(Variable):
+    """A flow (through) variable of a connector: sums to zero over a connection set."""
+
+    kind = "flow"
+
+
+class Parameter(Declaration):
+    """A quantity constant in time, changeable between runs without rebuilding the model.
+
+    Parameters
+    ----------
+    default : float
+        Value used when the component is created without one.
+    unit, description : str
+        SI unit (Modelica notation, e.g. ``"N/m"``) and a one-line description.
+    min, max : float, optional
+        Bounds, checked when the value is set and when a run overrides it.
+    """
+
+    kind = "parameter"
+
+    def __init__(self, default=None, *, unit="1", description="", min=None, max=None):
+        super().__init__(default, unit=unit, description=description, min=min, max=max)
+
+
+class Quantity:
+    """One variable or parameter of one component instance.
+
+    Attributes
+    ----------
+    owner : Component or Connector
+        The object that declared it; its hierarchical name is ``owner path + "." + name``.
+    sym : casadi.SX
+        The scalar symbol used in equations.
+    kind : str
+        ``"variable"``, ``"potential"``, ``"flow"``, ``"parameter"``, ``"signal"`` or ``"der"``.
+    value : float or None
+        Parameter value, or the start value of a variable.
+    fixed : bool
+        For variables: the start value is an initial condition.
+    base : Quantity or None
+        For derivatives: the quantity differentiated.
+    """
+
+    __slots__ = ("owner", "name", "decl", "sym", "kind", "value", "fixed", "base",
+                 "_der", "__weakref__")
+
+    def __init__(self, owner, name, decl, kind=None, base=None):
+        self.owner = owner
+        self.name = name
+        self.decl = decl
+        self.kind = kind or decl.kind
+        self.base = base
+        self._der = None
+        self.value = None if decl.start is None else _check_real(
+            decl.start, f"default of {type(owner).__name__}.{name}")
+        self.fixed = bool(decl.fixed)
+        self.sym = ca.SX.sym(name)
+        _QUANTITY_OF[self.sym.element_hash()] = self
+
+    @property
+    def path(self):
+        """Hierarchical name, e.g. ``"mass.flange_a.s"``."""
+        if self.kind == "der":
+            return f"der({self.base.path})"
+        if self.kind == "signal":
+            return self.owner.path
+        return f"{self.owner.path}.{self.name}"
+
+    @property
+    def is_parameter(self):
+        return self.kind == "parameter"
+
+    def derivative(self):
+        """The Quantity of ``der(self)``, created on first use."""
+        if self.is_parameter:
+            raise ModelError(f"der() of parameter {self.path}: parameters are constant")
+        if self._der is None:
+            self._der = Quantity(self.owner, f"der({self.name})", _DER_DECL, kind="der",
+                                 base=self)
+        return self._der
+
+    def set_value(self, value, fixed=None):
+        """Set the parameter value or start value, checking type and bounds."""
+        what = self.path
+        value = _check_real(value, what)
+        if self.is_parameter:
+            check_bounds(what, value, self.decl.min, self.decl.max)
+        self.value = value
+        if fixed is not None:
+            self.fixed = bool(fixed)
+
+    def __repr__(self):
+        return f"<{self.kind} {self.path}>"
+
+
+_DER_DECL = Variable()
+
+
+def check_bounds(what, value, lo, hi):
+    """Raise ParameterError naming ``what`` when value is outside [lo, hi]."""
+    if lo is not None and value < lo:
+        raise ParameterError(f"{what} = {value:g} is below its minimum {lo:g}")
+    if hi is not None and value > hi:
+        raise ParameterError(f"{what} = {value:g} is above its maximum {hi:g}")
+
+
+def quantity_of(sym):
+    """The Quantity that owns a scalar symbol, or None (e.g. for ``time``)."""
+    return _QUANTITY_OF.get(sym.element_hash())
+
+
+def der(expr):
+    """Time derivative of a variable or of an expression of variables.
+
+    ``der(self.s)`` is the symbol of ``ds/dt``; ``der(a - b)`` is ``der(a) - der(b)``.
+    Parameters have derivative zero; ``time`` has derivative one.
+    """
+    expr = ca.SX(expr)
+    if expr.is_symbolic():
+        q = quantity_of(expr)
+        if q is None:
+            if ca.is_equal(expr, time):
+                return ca.SX(1)
+            raise ModelError(f"der({expr}): not a variable of any component")
+        return ca.SX(0) if q.is_parameter else q.derivative().sym
+    syms = ca.symvar(expr)
+    if not syms:
+        return ca.SX.zeros(expr.shape)
+    rates = [der(s) for s in syms]
+    return ca.jtimes(expr, ca.vertcat(*syms), ca.vertcat(*rates))

@@ -1,0 +1,1 @@
+"""The acausal component library: translational, rotational, signals, conversion, examples."""

@@ -1,0 +1,7 @@
+"""Translational mechanics: flanges with position ``s`` [m] and cut force ``f`` [N]."""
+
+from .components import *  # noqa: F401,F403
+from .components import __all__ as _components
+from .interfaces import Flange, Flange_a, Flange_b, Support
+
+__all__ = ["Flange", "Flange_a", "Flange_b", "Support", *_components]

@@ -1,0 +1,127 @@
+"""Translational components (MSL Translational.Components)."""
+
+from acausal import Component, Parameter, Variable, der
+
+from .interfaces import (Flange, PartialCompliant, PartialCompliantWithRelativeStates,
+                         PartialRigid)
+
+__all__ = ["Fixed", "Mass", "Rod", "Spring", "Damper", "SpringDamper"]
+
+
+class Fixed(Component):
+    """Flange fixed in housing at a given position.
+
+    Parameters
+    ----------
+    s0 : float
+        Fixed offset position of housing [m].
+    """
+
+    s0 = Parameter(0.0, unit="m", description="Fixed offset position of housing")
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.flange = Flange("Flange fixed in housing")
+
+    def equations(self):
+        return [self.flange.s == self.s0]
+
+
+class Mass(PartialRigid):
+    """Sliding mass with inertia.
+
+    Parameters
+    ----------
+    m : float
+        Mass of the sliding mass [kg], >= 0.
+    L : float
+        Length of component, from left flange to right flange [m].
+
+    Variables: ``s`` centre position [m], ``v`` velocity [m/s], ``a`` acceleration [m/s2].
+    """
+
+    m = Parameter(1.0, unit="kg", min=0.0, description="Mass of the sliding mass")
+    v = Variable(0.0, unit="m/s", description="Absolute velocity of component")
+    a = Variable(0.0, unit="m/s2", description="Absolute acceleration of component")
+
+    def equations(self):
+        return super().equations() + [
+            self.v == der(self.s),
+            self.a == der(self.v),
+            self.m * self.a == self.flange_a.f + self.flange_b.f,
+        ]
+
+
+class Rod(PartialRigid):
+    """Rod without inertia: rigid connection of two flanges at distance ``L`` [m]."""
+
+    def equations(self):
+        return super().equations() + [0 == self.flange_a.f + self.flange_b.f]
+
+
+class Spring(PartialCompliant):
+    """Linear 1D translational spring.
+
+    Parameters
+    ----------
+    c : float
+        Spring constant [N/m], >= 0.
+    s_rel0 : float
+        Unstretched spring length [m].
+    """
+
+    c = Parameter(1.0, unit="N/m", min=0.0, description="Spring constant")
+    s_rel0 = Parameter(0.0, unit="m", description="Unstretched spring length")
+
+    def equations(self):
+        return super().equations() + [self.f == self.c * (self.s_rel - self.s_rel0)]
+
+
+class Damper(PartialCompliantWithRelativeStates):
+    """Linear 1D translational damper.
+
+    Parameters
+    ----------
+    d : float
+        Damping constant [N.s/m], >= 0.
+
+    ``lossPower`` [W] is the power dissipated, ``f*v_rel``.
+    """
+
+    d = Parameter(0.0, unit="N.s/m", min=0.0, description="Damping constant")
+    lossPower = Variable(unit="W", description="Loss power leaving component via heatPort")
+
+    def equations(self):
+        return super().equations() + [
+            self.f == self.d * self.v_rel,
+            self.lossPower == self.f * self.v_rel,
+        ]
+
+
+class SpringDamper(PartialCompliantWithRelativeStates):
+    """Linear spring and linear damper in parallel.
+
+    Parameters
+    ----------
+    c : float
+        Spring constant [N/m], >= 0.
+    d : float
+        Damping constant [N.s/m], >= 0.
+    s_rel0 : float
+        Unstretched spring length [m].
+    """
+
+    c = Parameter(1.0, unit="N/m", min=0.0, description="Spring constant")
+    d = Parameter(0.0, unit="N.s/m", min=0.0, description="Damping constant")
+    s_rel0 = Parameter(0.0, unit="m", description="Unstretched spring length")
+    f_c = Variable(unit="N", description="Spring force")
+    f_d = Variable(unit="N", description="Linear damping force")
+    lossPower = Variable(unit="W", description="Loss power leaving component via heatPort")
+
+    def equations(self):
+        return super().equations() + [
+            self.f_c == self.c * (self.s_rel - self.s_rel0),
+            self.f_d == self.d * self.v_rel,
+            self.f == self.f_c + self.f_d,
+            self.lossPower == self.f_d * self.v_rel,
+        ]
