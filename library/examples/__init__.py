@@ -1,0 +1,15 @@
+"""Example models, each carrying its experiment (stop time, output interval, tolerance).
+
+- :mod:`library.examples.textbook` -- the nine systems of the textbook chapter.
+- :mod:`library.examples.msl_translational`, :mod:`library.examples.msl_rotational` -- the
+  continuous examples of the Modelica Standard Library's mechanics, rebuilt one-to-one so
+  their results can be compared with the MSL reference results
+  (:mod:`library.examples.msl_compare`).
+
+Every builder returns a :class:`~acausal.Model` whose ``experiment`` attribute is an
+:class:`Experiment`; ``model.experiment.run(model)`` simulates it with those settings.
+"""
+
+from .experiment import Experiment, with_experiment
+
+__all__ = ["Experiment", "with_experiment"]
