@@ -8,6 +8,7 @@ equation concerned.
 __all__ = [
     "AcausalError",
     "ModelError",
+    "UnitError",
     "ConnectError",
     "ParameterError",
     "ParameterTypeError",
@@ -24,6 +25,10 @@ class AcausalError(Exception):
 
 class ModelError(AcausalError, ValueError):
     """A component or model is defined inconsistently (bad equation, unknown argument)."""
+
+
+class UnitError(ModelError):
+    """An equation is dimensionally inconsistent, or a unit string cannot be read."""
 
 
 class ConnectError(AcausalError, TypeError):
