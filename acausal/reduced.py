@@ -242,19 +242,14 @@ def build(model):
                  for q, s_k in zip(fixed, s_syms)]
     init_eqs = list(al.initial_equations)
 
-    v = [a for a, _ in blt.assignments]
-    vdef = [e for _, e in blt.assignments]
-    ex = ([ca.SX(q.sym) for q in idx.state_derivatives] + report_exprs + start_res + init_eqs
-          + list(blt.residuals))
-    if v:
-        _, ex = ca.substitute_inplace(v, vdef, ex, False)
+    pieces = [_column([q.sym for q in idx.state_derivatives]), _column(report_exprs),
+              _column(start_res), _column(init_eqs), _column(blt.residuals)]
+    if blt.assignments:
+        (v, vdef), = blt.assignments
+        _, pieces = ca.substitute_inplace([v], [vdef], pieces, False)
+    ode, var_exprs, start_exprs, init_exprs, alg = (
+        [p[k] for k in range(p.numel())] for p in pieces)
     nx = len(idx.states)
-    k = 0
-    ode = ex[k:k + nx]; k += nx
-    var_exprs = ex[k:k + len(reported)]; k += len(reported)
-    start_exprs = ex[k:k + len(fixed)]; k += len(fixed)
-    init_exprs = ex[k:k + len(init_eqs)]; k += len(init_eqs)
-    alg = ex[k:]
 
     names = [q.path for q in reported] + [f"der({q.path})" for q in idx.states]
     var_exprs = list(var_exprs) + list(ode)

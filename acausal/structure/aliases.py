@@ -43,15 +43,13 @@ def _priority(q):
     return (q._der is not None, int(q.decl.state_select), q.fixed, -len(q.path))
 
 
-def _affine_rows(equations, unknowns, not_constant):
-    """Rows of the form a*x + b*y + c with a, b in {-1, +1}, c a parameter expression.
+def _affine_rows(g, u, not_constant):
+    """Rows of g of the form a*x + b*y + c with a, b in {-1, +1}, c a parameter expression.
 
     Returns a list of (row, [(col, coeff), ...], offset).
     """
-    if not equations:
+    if g.numel() == 0:
         return []
-    g = ca.vertcat(*equations)
-    u = ca.vertcat(*unknowns)
     sp = ca.jacobian_sparsity(g, u)
     rowind, cols = (np.asarray(a) for a in sp.get_crs())
     counts = np.diff(rowind)
@@ -60,33 +58,40 @@ def _affine_rows(equations, unknowns, not_constant):
         return []
     gc = g[rows.tolist()]
     jac = ca.jacobian(gc, u)
-    offsets = ca.substitute(gc, u, ca.DM.zeros(u.shape))
+    offsets = ca.vertsplit(ca.substitute(gc, u, ca.DM.zeros(u.shape)))
     if not_constant.numel():
         varying = np.diff(np.asarray(
-            ca.jacobian_sparsity(offsets, not_constant).get_crs()[0])) > 0
+            ca.jacobian_sparsity(ca.vertcat(*offsets), not_constant).get_crs()[0])) > 0
     else:
         varying = np.zeros(len(rows), dtype=bool)
-    jrow, jcol = jac.sparsity().get_triplet()
+    unit = _unit_coefficients(jac)
+    jrow, jcol = (np.asarray(a) for a in jac.sparsity().get_triplet())
     entries = {}
-    for k, (r, c) in enumerate(zip(jrow, jcol)):
-        entries.setdefault(r, []).append((c, jac.nz[k]))
+    for r, c, value in zip(jrow.tolist(), jcol.tolist(), unit.tolist()):
+        entries.setdefault(r, []).append((c, value))
     out = []
-    for k, row in enumerate(rows):
-        if varying[k]:
+    for k, row in enumerate(rows.tolist()):
+        terms = entries.get(k, ())
+        if varying[k] or len(terms) != counts[row] or any(v == 0.0 for _, v in terms):
             continue
-        terms = []
-        for c, coeff in entries.get(k, ()):
-            if not coeff.is_constant():
-                break
-            value = float(coeff)
-            if value not in (1.0, -1.0):
-                break
-            terms.append((c, value))
-        else:
-            if 1 <= len(terms) == counts[row]:
-                off = offsets[k]
-                out.append((int(row), terms, float(off) if off.is_constant() else off))
+        off = offsets[k]
+        out.append((row, terms, float(off) if off.is_constant() else off))
     return out
+
+
+def _unit_coefficients(jac):
+    """Per nonzero of jac: +1 or -1 when the entry is that constant, else 0.
+
+    Evaluated numerically at two random points (one call each) instead of inspecting every
+    entry symbolically.
+    """
+    free = ca.symvar(jac)
+    f = ca.Function("alias_coefficients", [ca.vertcat(*free)] if free else [ca.SX(0, 1)],
+                    [ca.vec(jac.nz[:]) if jac.nnz() else ca.SX(0, 1)])
+    rng = np.random.default_rng(1)
+    a = np.array(f(rng.uniform(0.5, 2.0, len(free)))).ravel()
+    b = np.array(f(rng.uniform(0.5, 2.0, len(free)))).ravel()
+    return np.where((a == b) & (np.abs(a) == 1.0), a, 0.0)
 
 
 class _SignedUnionFind:
@@ -133,41 +138,55 @@ class _SignedUnionFind:
 _MAX_ROUNDS = 10
 
 
-def _current_map(uf, variables):
-    """Substitution of every non-root variable by sign*root + offset."""
-    old, new = [], []
-    for i, q in enumerate(variables):
+def _alias_substitution(members, targets, signs, offsets, xs):
+    """Vectors (old, new) with new = sign * x[target] + offset (target -1: the constant)."""
+    n = xs.numel()
+    m = len(members)
+    if m == 0:
+        return ca.SX(0, 1), ca.SX(0, 1)
+    rows = [k for k, t in enumerate(targets) if t >= 0]
+    proj = ca.DM(ca.Sparsity.triplet(m, n, rows, [targets[k] for k in rows]),
+                 [signs[k] for k in rows])
+    numeric = [o if isinstance(o, float) else 0.0 for o in offsets]
+    symbolic = [(k, o) for k, o in enumerate(offsets) if not isinstance(o, float)]
+    new = ca.mtimes(proj, xs) + ca.DM(numeric)
+    if symbolic:
+        pick = ca.DM(ca.Sparsity.triplet(m, len(symbolic), [k for k, _ in symbolic],
+                                         list(range(len(symbolic)))), 1.0)
+        new = new + ca.mtimes(pick, ca.vertcat(*[o for _, o in symbolic]))
+    return xs[members], new
+
+
+def _current_map(uf, xs):
+    members, targets, signs, offsets = [], [], [], []
+    for i in range(uf.zero):
         root, s, c = uf.find(i)
-        if root == i:
-            continue
-        old.append(q.sym)
-        new.append(c if root == uf.zero else s * variables[root].sym + c)
-    return old, new
-
-
-def _substitute(exprs, old, new):
-    if not old or not exprs:
-        return list(exprs)
-    g = ca.substitute(ca.vertcat(*exprs), ca.vertcat(*old), ca.vertcat(*[ca.SX(v) for v in new]))
-    return [g[k] for k in range(g.numel())]
+        if root != i:
+            members.append(i)
+            targets.append(-1 if root == uf.zero else root)
+            signs.append(s)
+            offsets.append(c)
+    return _alias_substitution(members, targets, signs, offsets, xs)
 
 
 def eliminate_aliases(flat):
     """Eliminate alias equations of a :class:`~acausal.flat.FlatModel`."""
     variables = flat.variables
     n = len(variables)
-    syms = [q.sym for q in variables]
+    xs = ca.vertcat(*[q.sym for q in variables])
+    g0 = ca.vertcat(*flat.equations) if flat.equations else ca.SX(0, 1)
     not_constant = ca.vertcat(time, *[q.sym for q in flat.inputs],
                               *[d.sym for d in flat.derivatives()])
     uf = _SignedUnionFind(n)
-    consumed = set()
+    consumed = np.zeros(g0.numel(), dtype=bool)
     # Substituting aliases exposes new ones (s_rel = flange_b.s - flange_a.s has three
     # unknowns until flange_a.s is known to be constant): repeat until nothing changes.
     for _ in range(_MAX_ROUNDS):
-        live = [r for r in range(len(flat.equations)) if r not in consumed]
-        current = _substitute([flat.equations[r] for r in live], *_current_map(uf, variables))
+        live = np.nonzero(~consumed)[0].tolist()
+        old, new = _current_map(uf, xs)
+        current = ca.substitute(g0[live], old, new) if old.numel() else g0[live]
         found = False
-        for row, terms, off in _affine_rows(current, syms, not_constant):
+        for row, terms, off in _affine_rows(current, xs, not_constant):
             if len(terms) == 1:
                 (c, a), = terms
                 ok = uf.union(c, uf.zero, 1.0, -a * off)
@@ -175,7 +194,7 @@ def eliminate_aliases(flat):
                 (c1, a1), (c2, a2) = terms
                 ok = uf.union(c1, c2, -a2 * a1, -off * a1)
             if ok:
-                consumed.add(live[row])
+                consumed[live[row]] = True
                 found = True
         if not found:
             break
@@ -186,37 +205,40 @@ def eliminate_aliases(flat):
         root, s, c = uf.find(i)
         if root != i:
             classes.setdefault(root, []).append((i, s, c))
-    keep, aliases = [], []
-    old, new = [], []
-    for i in range(n):
-        if uf.parent[i] == i and i not in classes:
-            keep.append(variables[i])
-    for root, members in classes.items():
+    keep = [variables[i] for i in range(n) if uf.parent[i] == i and i not in classes]
+    aliased, members, targets, signs, offsets = [], [], [], [], []
+    der_members, der_targets, der_signs = [], [], []
+    for root, group in classes.items():
         if root == uf.zero:
             best, sb, cb = None, 1.0, 0.0
         else:
-            members = [(root, 1.0, 0.0)] + members
-            best, sb, cb = max(members, key=lambda m: _priority(variables[m[0]]))
-        best_q = None if best is None else variables[best]
-        if best_q is not None:
-            keep.append(best_q)
-        for i, s, c in members:
+            group = [(root, 1.0, 0.0)] + group
+            best, sb, cb = max(group, key=lambda m: _priority(variables[m[0]]))
+            keep.append(variables[best])
+        for i, s, c in group:
             if i == best:
                 continue
-            q = variables[i]
             # q = s*R + c and best = sb*R + cb  =>  q = s*sb*best + (c - s*sb*cb)
-            k, off = s * sb, c - s * sb * cb
-            value = off if best_q is None else k * best_q.sym + off
-            aliases.append((q, ca.SX(value)))
-            old.append(q.sym)
-            new.append(value)
-            if q._der is not None:
-                old.append(q._der.sym)
-                new.append(0.0 if best_q is None else k * best_q.derivative().sym)
-
-    equations = [e for r, e in enumerate(flat.equations) if r not in consumed]
-    origins = [o for r, o in enumerate(flat.origins) if r not in consumed]
-    equations = _substitute(equations, old, new)
-    initial = _substitute(flat.initial_equations, old, new)
-    return AliasResult(keep, equations, origins, aliases, initial)
-
+            k = s * sb
+            aliased.append(variables[i])
+            members.append(i)
+            targets.append(-1 if best is None else best)
+            signs.append(k)
+            offsets.append(c - k * cb)
+            if variables[i]._der is not None:
+                der_members.append(variables[i]._der.sym)
+                der_targets.append(None if best is None else variables[best].derivative().sym)
+                der_signs.append(k)
+    old, new = _alias_substitution(members, targets, signs, offsets, xs)
+    if der_members:
+        old = ca.vertcat(old, *der_members)
+        new = ca.vertcat(new, *[0.0 if t is None else s * t
+                                for t, s in zip(der_targets, der_signs)])
+    live = np.nonzero(~consumed)[0].tolist()
+    equations = ca.substitute(g0[live], old, new) if old.numel() else g0[live]
+    initial = list(flat.initial_equations)
+    if initial and old.numel():
+        initial = ca.vertsplit(ca.substitute(ca.vertcat(*initial), old, new))
+    alias_values = ca.vertsplit(new[:len(members)]) if members else []
+    return AliasResult(keep, ca.vertsplit(equations), [flat.origins[r] for r in live],
+                       list(zip(aliased, alias_values)), initial)

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components, maximum_bipartite_matching
+from scipy.sparse.csgraph import maximum_bipartite_matching
 
 from ..errors import StructureError
 from ..flat import Origin
@@ -241,8 +241,8 @@ def _base_priority(g, i):
     return int(g.q[i].decl.state_select)
 
 
-def _numeric_jacobian(g, eqs, zsyms, known):
-    """d eqs / d zsyms at the known values and at start values of the variables.
+def _numeric_jacobian(g, rows, cols, known):
+    """Sparse d eqs[rows] / d q[cols] at the known values and the variables' start values.
 
     Variables without a start value get small distinct values, so that a nonlinear
     constraint is not evaluated at a degenerate point such as 0.
@@ -251,14 +251,79 @@ def _numeric_jacobian(g, eqs, zsyms, known):
     syms = [q.sym for q in g.q] + list(ksyms)
     vals = [q.value if q.value is not None else 1e-3 * (1 + k % 7)
             for k, q in enumerate(g.q)] + list(kvals)
-    f = ca.Function("dummy_jacobian", [ca.vertcat(*syms)],
-                    [ca.jacobian(ca.vertcat(*eqs), ca.vertcat(*zsyms))],
-                    {"allow_free": True})
-    return np.array(f(vals))
+    jac = ca.jacobian(ca.vertcat(*[g.eqs[r] for r in rows]),
+                      ca.vertcat(*[g.q[j].sym for j in cols]))
+    f = ca.Function("dummy_jacobian", [ca.vertcat(*syms)], [jac], {"allow_free": True})
+    value = f(vals)
+    sp = value.sparsity()
+    ri, ci = sp.get_triplet()
+    m = csr_matrix((np.array(value.nonzeros()), (ri, ci)), shape=(len(rows), len(cols)))
+    m.eliminate_zeros()
+    return m
+
+
+def _priority_matching(jac, order):
+    """Match every row to a column, trying columns in `order` (greedy on the transversal
+    matroid: the matched column set is the best basis for that order).
+
+    Returns the matched columns, or None when some row cannot be matched.
+    """
+    csc = jac.tocsc()
+    match_row, match_col = {}, {}
+    for c in order:
+        parent, seen, stack, free = {}, set(), [c], None
+        while stack and free is None:
+            col = stack.pop()
+            for r in csc.indices[csc.indptr[col]:csc.indptr[col + 1]]:
+                if r in seen:
+                    continue
+                seen.add(r)
+                parent[r] = col
+                if r not in match_row:
+                    free = r
+                    break
+                stack.append(match_row[r])
+        r = free
+        while r is not None:   # flip the alternating path
+            col = parent[r]
+            previous = match_col.get(col)
+            match_row[r], match_col[col] = col, r
+            r = previous
+        if len(match_row) == jac.shape[0]:
+            return sorted(match_col)
+    return None
+
+
+def _regular(square):
+    from scipy.sparse.linalg import splu
+    try:
+        lu = splu(square.tocsc())
+    except RuntimeError:
+        return False
+    d = np.abs(lu.U.diagonal())
+    return d.size == 0 or d.min() > 1e-10 * max(1.0, d.max())
+
+
+def _dense_selection(jac, order, nrows):
+    """Fallback: greedy rank-increasing column choice (small, numerically delicate cases)."""
+    dense = jac.toarray()
+    picked, rank = [], 0
+    for c in order:
+        trial = picked + [c]
+        if np.linalg.matrix_rank(dense[:, trial], tol=1e-9) > rank:
+            picked, rank = trial, rank + 1
+            if rank == nrows:
+                return sorted(picked)
+    return None
 
 
 def _select_dummies(g, known):
-    """Mattsson-Söderlind dummy derivative selection."""
+    """Mattsson-Söderlind dummy derivative selection.
+
+    At each differentiation level, among the candidate derivatives choose as many dummies as
+    there are differentiated equations so that their Jacobian block is regular, preferring
+    derivatives of variables with the lowest state priority.
+    """
     dummies = set()
     rows = [r for r in range(len(g.eqs)) if g.diff_of[r] >= 0 and g.diffed[r] < 0]
     cands = None
@@ -269,44 +334,19 @@ def _select_dummies(g, known):
                 cset.update(j for j in g.inc[r] if g.base[j] >= 0 and g.der[j] < 0)
         else:
             cset = cands
-        cands_list = sorted(cset)
-        if len(cands_list) < len(rows):
+        cols = sorted(cset)
+        jac = _numeric_jacobian(g, rows, cols, known)
+        order = sorted(range(len(cols)),
+                       key=lambda c: (_base_priority(g, cols[c]), -len(g.q[cols[c]].path)))
+        picked = _priority_matching(jac, order)
+        if picked is not None and not _regular(jac[:, picked]):
+            picked = _dense_selection(jac, order, len(rows)) if len(rows) <= 300 else None
+        if picked is None:
             raise StructureError(
-                "structurally singular: too few derivatives to demote for "
-                f"{_describe(g.eqs, g.origins, rows)}")
-        chosen = []
-        col_of = {j: c for c, j in enumerate(cands_list)}
-        # Independent groups of equations are handled separately to keep matrices small.
-        ri, ci = [], []
-        for a, r in enumerate(rows):
-            for j in g.inc[r]:
-                if j in col_of:
-                    ri.append(a)
-                    ci.append(len(rows) + col_of[j])
-        n = len(rows) + len(cands_list)
-        adj = csr_matrix((np.ones(len(ri)), (ri, ci)), shape=(n, n))
-        ncomp, labels = connected_components(adj, directed=False)
-        for comp in range(ncomp):
-            rsel = [rows[a] for a in range(len(rows)) if labels[a] == comp]
-            if not rsel:
-                continue
-            csel = [j for j in cands_list if labels[len(rows) + col_of[j]] == comp]
-            csel.sort(key=lambda j: (_base_priority(g, j), -len(g.q[j].path)))
-            jac = _numeric_jacobian(g, [g.eqs[r] for r in rsel],
-                                    [g.q[j].sym for j in csel], known)
-            picked, rank = [], 0
-            for c, j in enumerate(csel):
-                trial = picked + [c]
-                if np.linalg.matrix_rank(jac[:, trial], tol=1e-9) > rank:
-                    picked, rank = trial, rank + 1
-                    if rank == len(rsel):
-                        break
-            if rank < len(rsel):
-                raise StructureError(
-                    "structurally singular: the constraints "
-                    f"{_describe(g.eqs, g.origins, rsel)} cannot be solved for any of "
-                    f"{_names([g.q[j] for j in csel])}")
-            chosen.extend(csel[c] for c in picked)
+                "structurally singular: the constraints "
+                f"{_describe(g.eqs, g.origins, rows)} cannot be solved for any choice of "
+                f"{_names([g.q[j] for j in cols])}")
+        chosen = [cols[c] for c in picked]
         dummies.update(chosen)
         rows = [g.diff_of[r] for r in rows if g.diff_of[g.diff_of[r]] >= 0]
         cands = {g.base[j] for j in chosen if g.base[g.base[j]] >= 0}

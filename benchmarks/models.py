@@ -1,0 +1,47 @@
+"""Scalable test models shared by the benchmarks: chains and 2-D lattices of masses."""
+
+from acausal import Model, connect
+from library import translational as tr
+
+__all__ = ["chain", "lattice"]
+
+
+def chain(n, c=1e3, d=1.0, m=1.0):
+    """n masses in a row, each linked to its left neighbour (the first to a wall) by a
+    spring and a damper in parallel; the first mass starts displaced."""
+    model = Model(f"chain{n}")
+    model.fixed = tr.Fixed()
+    left = model.fixed.flange
+    for i in range(n):
+        mass = model.add(f"mass{i}", tr.Mass(m=m, s=0.01 if i == 0 else 0.0, v=0.0))
+        spring = model.add(f"spring{i}", tr.Spring(c=c))
+        damper = model.add(f"damper{i}", tr.Damper(d=d))
+        connect(left, spring.flange_a)
+        connect(left, damper.flange_a)
+        connect(spring.flange_b, mass.flange_a)
+        connect(damper.flange_b, mass.flange_a)
+        left = mass.flange_b
+    return model
+
+
+def lattice(nx, ny, c=1e3, d=1.0, m=1.0):
+    """nx*ny masses on a grid; each linked to its right and upper neighbour by a
+    spring-damper, the left column to a wall (1-D motion, 2-D topology)."""
+    model = Model(f"lattice{nx}x{ny}")
+    model.fixed = tr.Fixed()
+    masses = {}
+    for i in range(nx):
+        for j in range(ny):
+            masses[i, j] = model.add(f"mass_{i}_{j}", tr.Mass(
+                m=m, s=0.01 if (i, j) == (0, 0) else 0.0, v=0.0))
+    k = 0
+    for (i, j), mass in masses.items():
+        neighbours = [masses[i - 1, j].flange_b if i > 0 else model.fixed.flange]
+        if j > 0:
+            neighbours.append(masses[i, j - 1].flange_b)
+        for flange in neighbours:
+            link = model.add(f"link{k}", tr.SpringDamper(c=c, d=d))
+            k += 1
+            connect(flange, link.flange_a)
+            connect(link.flange_b, mass.flange_a)
+    return model
