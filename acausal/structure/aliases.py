@@ -145,8 +145,10 @@ def _alias_substitution(members, targets, signs, offsets, xs):
     if m == 0:
         return ca.SX(0, 1), ca.SX(0, 1)
     rows = [k for k, t in enumerate(targets) if t >= 0]
-    proj = ca.DM(ca.Sparsity.triplet(m, n, rows, [targets[k] for k in rows]),
-                 [signs[k] for k in rows])
+    # DM.triplet places each value at its (row, col); DM(Sparsity, values) would take the
+    # values in column-major order and permute the signs.
+    proj = ca.DM.triplet(rows, [targets[k] for k in rows], ca.DM([signs[k] for k in rows]),
+                         m, n)
     numeric = [o if isinstance(o, float) else 0.0 for o in offsets]
     symbolic = [(k, o) for k, o in enumerate(offsets) if not isinstance(o, float)]
     new = ca.mtimes(proj, xs) + ca.DM(numeric)
