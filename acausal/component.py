@@ -130,12 +130,15 @@ class Component:
 
     # -- behaviour ------------------------------------------------------------------------
     def equations(self):
-        """Equations of this component: an iterable of ``lhs == rhs`` casadi expressions."""
-        return ()
+        """Equations of this component: a list of ``lhs == rhs`` casadi expressions.
+
+        A list (not a tuple), so subclasses write ``super().equations() + [...]``.
+        """
+        return []
 
     def initial_equations(self):
-        """Equations that hold at the start time only (``lhs == rhs``)."""
-        return ()
+        """Equations that hold at the start time only (``lhs == rhs``), as a list."""
+        return []
 
     def time_events(self):
         """Times at which this component's equations change discontinuously."""
@@ -159,6 +162,19 @@ class Model(Component):
 
     def __repr__(self):
         return f"<Model {self.model_name}: {len(self._children)} components>"
+
+    def diagram(self, path):
+        """Draw the component network to ``path`` (.svg/.png/.pdf with Graphviz, or .dot)."""
+        from .diagram import diagram
+        return diagram(self, path)
+
+    def _repr_svg_(self):
+        from .diagram import render_svg
+        return render_svg(self)
+
+    def _repr_html_(self):
+        from .diagram import model_html
+        return model_html(self)
 
 
 def _ancestors(component):
