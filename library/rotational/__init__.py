@@ -1,0 +1,11 @@
+"""Rotational mechanics: flanges with angle ``phi`` [rad] and cut torque ``tau`` [N.m]."""
+
+from .components import *  # noqa: F401,F403
+from .components import __all__ as _components
+from .interfaces import Flange, Flange_a, Flange_b, Support
+from .sensors import *  # noqa: F401,F403
+from .sensors import __all__ as _sensors
+from .sources import *  # noqa: F401,F403
+from .sources import __all__ as _sources
+
+__all__ = ["Flange", "Flange_a", "Flange_b", "Support", *_components, *_sources, *_sensors]

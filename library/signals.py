@@ -1,0 +1,369 @@
+"""Causal signal blocks (MSL Modelica.Blocks.Sources and Blocks.Math).
+
+Every block has a :class:`~acausal.RealOutput` named ``y``; blocks with inputs name them ``u``
+(or ``u1``, ``u2``), as in MSL, so ``connect(sine.y, force.f)`` reads like the Modelica
+original. Sources share ``offset`` (the output before ``start_time``) and ``start_time`` [s].
+
+Blocks whose output jumps or has a corner at a known time report it from
+:meth:`~acausal.Component.time_events`, so that the simulator restarts integration there.
+Those times are taken from the parameter values the block was created with.
+"""
+
+import math
+
+import casadi as ca
+
+from acausal import Component, Parameter, RealInput, RealOutput, time
+from acausal.errors import ParameterError
+
+__all__ = [
+    "SO", "SignalSource", "SISO", "SI2SO",
+    "Constant", "Step", "Ramp", "Sine", "Cosine", "ExpSine", "Pulse", "TimeTable",
+    "Gain", "Add", "Feedback",
+]
+
+#: How many pulse edges an unbounded Pulse reports as time events.
+PULSE_EVENT_PERIODS = 500
+
+
+class SO(Component):
+    """Block with one output signal ``y``."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.y = RealOutput("Connector of Real output signal")
+
+    def _value(self, name):
+        """Current numeric value of one of this block's parameters."""
+        return self._quantities[name].value
+
+
+class SignalSource(SO):
+    """Signal source: ``y = offset`` before ``start_time``.
+
+    Parameters
+    ----------
+    offset : float
+        Offset of output signal y.
+    start_time : float
+        Output y = offset for time < start_time [s].
+    """
+
+    offset = Parameter(0.0, description="Offset of output signal y")
+    start_time = Parameter(0.0, unit="s", description="Output y = offset for time < start_time")
+
+
+class SISO(SO):
+    """Block with one input ``u`` and one output ``y``."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.u = RealInput("Connector of Real input signal")
+
+
+class SI2SO(SO):
+    """Block with two inputs ``u1``, ``u2`` and one output ``y``."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.u1 = RealInput("Connector of Real input signal 1")
+        self.u2 = RealInput("Connector of Real input signal 2")
+
+
+class Constant(SO):
+    """Constant signal ``y = k``.
+
+    Parameters
+    ----------
+    k : float
+        Constant output value.
+    """
+
+    k = Parameter(1.0, description="Constant output value")
+
+    def equations(self):
+        return super().equations() + [self.y == self.k]
+
+
+class Step(SignalSource):
+    """Step ``y = offset + (0 before start_time, else height)``.
+
+    Parameters
+    ----------
+    height : float
+        Height of step.
+    offset, start_time : float
+        See :class:`SignalSource`.
+    """
+
+    height = Parameter(1.0, description="Height of step")
+
+    def equations(self):
+        return super().equations() + [
+            self.y == self.offset + ca.if_else(time < self.start_time, 0, self.height)]
+
+    def time_events(self):
+        return (self._value("start_time"),)
+
+
+class Ramp(SignalSource):
+    """Ramp from ``offset`` to ``offset + height`` between start_time and start_time + duration.
+
+    Parameters
+    ----------
+    height : float
+        Height of ramp.
+    duration : float
+        Duration of ramp [s], >= 0 (0 gives a step).
+    offset, start_time : float
+        See :class:`SignalSource`.
+    """
+
+    height = Parameter(1.0, description="Height of ramp")
+    duration = Parameter(2.0, unit="s", min=0.0, description="Duration of ramp (= 0.0 gives a Step)")
+
+    def equations(self):
+        t0, t1 = self.start_time, self.start_time + self.duration
+        # if_else does not evaluate the unselected branch's value, so duration = 0 is safe.
+        rising = (time - t0) * self.height / self.duration
+        return super().equations() + [
+            self.y == self.offset + ca.if_else(
+                time < t0, 0, ca.if_else(time < t1, rising, self.height))]
+
+    def time_events(self):
+        t0 = self._value("start_time")
+        return (t0, t0 + self._value("duration"))
+
+
+class Sine(SignalSource):
+    """Sine ``y = offset + amplitude*sin(2*pi*f*(time - start_time) + phase)`` after start_time.
+
+    Parameters
+    ----------
+    amplitude : float
+        Amplitude of sine wave.
+    f : float
+        Frequency of sine wave [Hz].
+    phase : float
+        Phase of sine wave [rad].
+    offset, start_time : float
+        See :class:`SignalSource`.
+    continuous : bool, keyword-only
+        If True, the output before start_time is ``offset + amplitude*sin(phase)`` so that it
+        does not jump (MSL's ``continuous``); otherwise it is ``offset``.
+    """
+
+    amplitude = Parameter(1.0, description="Amplitude of sine wave")
+    f = Parameter(1.0, unit="Hz", description="Frequency of sine wave")
+    phase = Parameter(0.0, unit="rad", description="Phase of sine wave")
+    _wave = staticmethod(ca.sin)
+
+    def __init__(self, *, continuous=False, **kwargs):
+        super().__init__(**kwargs)
+        self.continuous = bool(continuous)
+
+    def equations(self):
+        wave = self.amplitude * self._wave(2 * math.pi * self.f * (time - self.start_time)
+                                           + self.phase)
+        before = self.amplitude * self._wave(self.phase) if self.continuous else 0
+        return super().equations() + [
+            self.y == self.offset + ca.if_else(time < self.start_time, before, wave)]
+
+    def time_events(self):
+        # The output jumps at start_time unless it is continuous; the slope always kinks.
+        return (self._value("start_time"),)
+
+
+class Cosine(Sine):
+    """Cosine ``y = offset + amplitude*cos(2*pi*f*(time - start_time) + phase)`` after start_time.
+
+    Parameters are those of :class:`Sine`.
+    """
+
+    _wave = staticmethod(ca.cos)
+
+
+class ExpSine(SignalSource):
+    """Exponentially damped sine after start_time.
+
+    ``y = offset + amplitude*exp(-(time - start_time)*damping)*sin(2*pi*f*(time - start_time)
+    + phase)``.
+
+    Parameters
+    ----------
+    amplitude : float
+        Amplitude of sine wave.
+    f : float
+        Frequency of sine wave [Hz].
+    phase : float
+        Phase of sine wave [rad].
+    damping : float
+        Damping coefficient of sine wave [s-1].
+    offset, start_time : float
+        See :class:`SignalSource`.
+    """
+
+    amplitude = Parameter(1.0, description="Amplitude of sine wave")
+    f = Parameter(2.0, unit="Hz", description="Frequency of sine wave")
+    phase = Parameter(0.0, unit="rad", description="Phase of sine wave")
+    damping = Parameter(1.0, unit="s-1", description="Damping coefficient of sine wave")
+
+    def equations(self):
+        dt = time - self.start_time
+        wave = (self.amplitude * ca.exp(-dt * self.damping)
+                * ca.sin(2 * math.pi * self.f * dt + self.phase))
+        return super().equations() + [
+            self.y == self.offset + ca.if_else(time < self.start_time, 0, wave)]
+
+    def time_events(self):
+        return (self._value("start_time"),)
+
+
+class Pulse(SignalSource):
+    """Rectangular pulses: ``amplitude`` during the first ``width`` % of each period.
+
+    Parameters
+    ----------
+    amplitude : float
+        Amplitude of pulse.
+    width : float
+        Width of pulse in % of period, in (0, 100].
+    period : float
+        Time for one period [s], > 0.
+    n_period : float
+        Number of periods (< 0 means infinite number of periods).
+    offset, start_time : float
+        See :class:`SignalSource`.
+
+    Notes
+    -----
+    MSL counts periods with a discrete variable; here the period count is
+    ``floor((time - start_time)/period)``, which gives the same output. With an unbounded
+    number of periods only the first :data:`PULSE_EVENT_PERIODS` periods' edges are reported
+    as time events; later edges are still in the output but the integrator steps over them
+    without a restart.
+    """
+
+    amplitude = Parameter(1.0, description="Amplitude of pulse")
+    width = Parameter(50.0, min=1e-60, max=100.0, description="Width of pulse in % of period")
+    period = Parameter(1.0, unit="s", min=1e-60, description="Time for one period")
+    n_period = Parameter(-1.0, description="Number of periods (< 0 means infinite number of periods)")
+
+    def equations(self):
+        # A tiny guard keeps (k*period)/period from rounding down to k - 1 at an edge.
+        count = ca.floor((time - self.start_time) / self.period + 1e-12)
+        in_period = time - (self.start_time + count * self.period)
+        active = ca.logic_and(time >= self.start_time,
+                              ca.logic_or(self.n_period < 0, count < self.n_period))
+        high = ca.logic_and(active, in_period < self.period * self.width / 100)
+        return super().equations() + [
+            self.y == self.offset + ca.if_else(high, self.amplitude, 0)]
+
+    def time_events(self):
+        t0, period = self._value("start_time"), self._value("period")
+        width = period * self._value("width") / 100
+        n = self._value("n_period")
+        periods = PULSE_EVENT_PERIODS if n < 0 else int(n)
+        events = []
+        for k in range(periods):
+            events += [t0 + k * period, t0 + k * period + width]
+        events.append(t0 + periods * period)
+        return tuple(events)
+
+
+class TimeTable(SignalSource):
+    """Linear interpolation in a table of ``(time, y)`` rows (MSL Blocks.Sources.TimeTable).
+
+    Parameters
+    ----------
+    table : sequence of (float, float)
+        Rows ``(t, y)`` with non-decreasing ``t`` [s]; two rows with the same time make a jump
+        (the later row holds from that time on). Outside the table the first or last interval
+        is extrapolated linearly, as in MSL.
+    offset : float
+        Added to the table value; also the output before start_time.
+    start_time : float
+        Output y = offset for time < start_time [s].
+    shift_time : float, optional
+        Shift of the table's time column [s]; defaults to ``start_time`` as in MSL.
+
+    The table is data of the model structure: changing it means creating a new block.
+    """
+
+    shift_time = Parameter(None, unit="s", description="Shift time of first table column")
+
+    def __init__(self, table, *, shift_time=None, **kwargs):
+        super().__init__(**kwargs)
+        rows = [(float(t), float(v)) for t, v in table]
+        if not rows:
+            raise ParameterError("TimeTable: the table needs at least one (time, y) row")
+        if any(b[0] < a[0] for a, b in zip(rows, rows[1:])):
+            raise ParameterError("TimeTable: the times in the table's first column must be "
+                                 "non-decreasing")
+        self.table = rows
+        self._quantities["shift_time"].set_value(
+            self._value("start_time") if shift_time is None else shift_time)
+
+    def _interpolation(self, t):
+        rows = self.table
+        segments = [(a, b) for a, b in zip(rows, rows[1:]) if b[0] > a[0]]
+        if not segments:
+            # One row, or all rows at one instant: the last value holds.
+            return ca.SX(rows[-1][1])
+        expr = None
+        for (ta, ya), (tb, yb) in reversed(segments):
+            line = ya + (yb - ya) * (t - ta) / (tb - ta)
+            expr = line if expr is None else ca.if_else(t < tb, line, expr)
+        return expr
+
+    def equations(self):
+        value = self._interpolation(time - self.shift_time)
+        return super().equations() + [
+            self.y == self.offset + ca.if_else(time < self.start_time, 0, value)]
+
+    def time_events(self):
+        shift = self._value("shift_time")
+        return tuple(sorted({self._value("start_time")} | {shift + t for t, _ in self.table}))
+
+
+class Gain(SISO):
+    """Output the product of a gain and the input, ``y = k*u``.
+
+    Parameters
+    ----------
+    k : float
+        Gain value multiplied with input signal.
+    """
+
+    k = Parameter(1.0, description="Gain value multiplied with input signal")
+
+    def equations(self):
+        return super().equations() + [self.y == self.k * self.u]
+
+
+class Add(SI2SO):
+    """Weighted sum of two inputs, ``y = k1*u1 + k2*u2``.
+
+    Parameters
+    ----------
+    k1, k2 : float
+        Gains of input signals 1 and 2.
+    """
+
+    k1 = Parameter(1.0, description="Gain of input signal 1")
+    k2 = Parameter(1.0, description="Gain of input signal 2")
+
+    def equations(self):
+        return super().equations() + [self.y == self.k1 * self.u1 + self.k2 * self.u2]
+
+
+class Feedback(SI2SO):
+    """Difference between commanded input ``u1`` and feedback input ``u2``: ``y = u1 - u2``."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.u1.description = "Commanded input"
+        self.u2.description = "Feedback input"
+
+    def equations(self):
+        return super().equations() + [self.y == self.u1 - self.u2]

@@ -1,0 +1,161 @@
+"""Causal signal blocks: outputs against their MSL definitions, time events, use as inputs.
+
+Blocks without dynamics are evaluated exactly (errors ~1e-15); the driven-mass test runs
+with rtol=1e-9, atol=1e-11 and must match within 1e-6.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from acausal import AcausalError, Model, connect, simulate
+from library import signals
+from library import translational as tr
+
+TOL = 1e-12
+
+
+def outputs(stop_time=3.0, interval=0.01, **blocks):
+    """Simulate a model made of the given blocks; return the result."""
+    model = Model("blocks")
+    for name, block in blocks.items():
+        model.add(name, block)
+    return simulate(model, stop_time=stop_time, interval=interval)
+
+
+def away_from(t, events, gap=1e-9):
+    """Mask of the times not within `gap` of an event (where left/right limits differ)."""
+    t = np.asarray(t)
+    mask = np.ones(t.shape, dtype=bool)
+    for e in events:
+        mask &= np.abs(t - e) > gap
+    return mask
+
+
+def close(actual, expected, mask=None, tol=TOL):
+    actual, expected = np.asarray(actual), np.broadcast_to(expected, np.shape(actual))
+    if mask is not None:
+        actual, expected = actual[mask], expected[mask]
+    np.testing.assert_allclose(actual, expected, rtol=0, atol=tol)
+
+
+def test_constant_step_ramp():
+    res = outputs(const=signals.Constant(k=2.5),
+                  step=signals.Step(height=2.0, offset=1.0, start_time=0.5),
+                  ramp=signals.Ramp(height=-3.0, duration=1.2, offset=0.5, start_time=0.3))
+    t = res.time
+    close(res["const.y"], 2.5)
+    m = away_from(t, [0.5, 0.3, 1.5])
+    close(res["step.y"], np.where(t < 0.5, 1.0, 3.0), m)
+    ramp = 0.5 - 3.0 * np.clip((t - 0.3) / 1.2, 0.0, 1.0)
+    close(res["ramp.y"], ramp, tol=1e-12)
+
+
+def test_time_events_of_step_ramp():
+    assert tuple(signals.Step(start_time=0.5).time_events()) == (0.5,)
+    assert tuple(signals.Ramp(duration=1.2, start_time=0.3).time_events()) == (0.3, 1.5)
+
+
+def test_ramp_with_zero_duration_is_a_step():
+    res = outputs(ramp=signals.Ramp(height=2.0, duration=0.0, start_time=1.0))
+    t = res.time
+    close(res["ramp.y"], np.where(t < 1.0, 0.0, 2.0), away_from(t, [1.0]))
+
+
+@pytest.mark.parametrize("continuous", [False, True])
+def test_sine_cosine_expsine(continuous):
+    a, f, ph, off, t0 = 1.5, 2.0, 0.4, 0.2, 0.25
+    res = outputs(sine=signals.Sine(amplitude=a, f=f, phase=ph, offset=off, start_time=t0,
+                                    continuous=continuous),
+                  cosine=signals.Cosine(amplitude=a, f=f, phase=ph, offset=off, start_time=t0,
+                                        continuous=continuous),
+                  exps=signals.ExpSine(amplitude=a, f=f, phase=ph, damping=1.5, offset=off,
+                                       start_time=t0))
+    t = res.time
+    arg = 2 * math.pi * f * (t - t0) + ph
+    m = away_from(t, [t0])
+    before_s = a * math.sin(ph) if continuous else 0.0
+    before_c = a * math.cos(ph) if continuous else 0.0
+    close(res["sine.y"], off + np.where(t < t0, before_s, a * np.sin(arg)), m)
+    close(res["cosine.y"], off + np.where(t < t0, before_c, a * np.cos(arg)), m)
+    close(res["exps.y"],
+          off + np.where(t < t0, 0.0, a * np.exp(-(t - t0) * 1.5) * np.sin(arg)), m)
+
+
+def test_pulse_finite_periods_and_events():
+    pulse = signals.Pulse(amplitude=3.0, width=30.0, period=0.4, n_period=3, offset=-1.0,
+                          start_time=0.1)
+    events = pulse.time_events()
+    assert np.allclose(events, [0.1, 0.22, 0.5, 0.62, 0.9, 1.02, 1.3])
+    res = outputs(stop_time=2.0, interval=0.005, pulse=pulse)
+    t = res.time
+    k = np.floor((t - 0.1) / 0.4)
+    high = (t >= 0.1) & (k < 3) & (t - 0.1 - k * 0.4 < 0.12)
+    close(res["pulse.y"], np.where(high, 2.0, -1.0), away_from(t, events))
+
+
+def test_pulse_infinite_periods_reports_first_1000_edges():
+    events = signals.Pulse(period=0.5, width=20.0).time_events()
+    assert len(events) == 2 * signals.PULSE_EVENT_PERIODS + 1 == 1001
+    assert events[:4] == (0.0, 0.1, 0.5, 0.6)
+    res = outputs(stop_time=10.0, interval=0.01, pulse=signals.Pulse(period=0.5, width=20.0))
+    t = res.time
+    high = (t - 0.5 * np.floor(t / 0.5)) < 0.1
+    close(res["pulse.y"], np.where(high, 1.0, 0.0), away_from(t, events))
+
+
+def test_time_table_interpolates_jumps_and_extrapolates():
+    table = [(0.0, 0.0), (1.0, 2.0), (1.0, 5.0), (2.0, 4.0)]
+    tt = signals.TimeTable(table, offset=1.0, start_time=0.5)
+    assert tt.time_events() == (0.5, 1.5, 2.5)
+    res = outputs(stop_time=3.0, tt=tt)
+    t = res.time
+    tau = t - 0.5          # shift_time defaults to start_time
+    value = np.where(tau < 1.0, 2.0 * tau, 5.0 - (tau - 1.0))
+    close(res["tt.y"], np.where(t < 0.5, 1.0, 1.0 + value), away_from(t, [0.5, 1.5]))
+    # After the last row MSL extrapolates the last interval: y(3) = 1 + 5 - 1.5.
+    close(res["tt.y"][-1], 4.5)
+
+
+def test_time_table_shift_single_row_and_errors():
+    res = outputs(stop_time=1.0, a=signals.TimeTable([(0.0, 1.0), (1.0, 3.0)], shift_time=-0.5),
+                  b=signals.TimeTable([(0.0, 7.0)]))
+    close(res["a.y"], 1.0 + 2.0 * (res.time + 0.5))
+    close(res["b.y"], 7.0)
+    with pytest.raises(AcausalError, match="non-decreasing"):
+        signals.TimeTable([(1.0, 0.0), (0.0, 1.0)])
+    with pytest.raises(AcausalError, match="at least one"):
+        signals.TimeTable([])
+
+
+def test_gain_add_feedback():
+    model = Model("math")
+    model.sine = signals.Sine(amplitude=2.0, f=1.0)
+    model.const = signals.Constant(k=0.5)
+    model.gain = signals.Gain(k=-3.0)
+    model.adder = signals.Add(k1=2.0, k2=-1.0)
+    model.fb = signals.Feedback()
+    connect(model.sine.y, model.gain.u)
+    connect(model.gain.y, model.adder.u1)
+    connect(model.const.y, model.adder.u2)
+    connect(model.adder.y, model.fb.u1)
+    connect(model.sine.y, model.fb.u2)
+    res = simulate(model, stop_time=1.0, interval=0.01)
+    s = 2.0 * np.sin(2 * math.pi * res.time)
+    close(res["gain.y"], -3.0 * s)
+    close(res["adder.y"], 2.0 * (-3.0 * s) - 0.5)
+    close(res["fb.y"], 2.0 * (-3.0 * s) - 0.5 - s)
+
+
+def test_step_signal_drives_force_with_restart_at_the_event():
+    model = Model("kick")
+    model.step = signals.Step(height=2.0, start_time=0.3)
+    model.force = tr.Force()
+    model.mass = tr.Mass(m=0.5, s=0.0, v=0.0)
+    connect(model.step.y, model.force.f)
+    connect(model.force.flange, model.mass.flange_a)
+    res = simulate(model, stop_time=1.0, interval=0.01, rtol=1e-9, atol=1e-11)
+    assert 0.3 in res.events or np.isclose(res.events, 0.3).any()
+    tau = np.maximum(res.time - 0.3, 0.0)
+    np.testing.assert_allclose(res["mass.s"], 2.0 * tau**2, rtol=0, atol=1e-6)
