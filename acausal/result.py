@@ -124,6 +124,18 @@ class Result:
             fig.savefig(filename)
         return fig
 
+    def _repr_html_(self, limit=40):
+        """Jupyter view: a table of names, units, final values (first ``limit`` variables)."""
+        import html
+        rows = "".join(
+            f"<tr><td style='text-align:left'><code>{html.escape(n)}</code></td>"
+            f"<td>{html.escape(self.unit(n))}</td><td>{self.values[-1, k]:.6g}</td></tr>"
+            for k, n in enumerate(self.names[:limit]) if len(self.time))
+        more = (f"<tr><td colspan='3'>... {len(self.names) - limit} more</td></tr>"
+                if len(self.names) > limit else "")
+        return (f"<div><b>{html.escape(repr(self))}</b><table><tr><th>variable</th>"
+                f"<th>unit</th><th>final value</th></tr>{rows}{more}</table></div>")
+
     def __repr__(self):
         return (f"<Result {len(self.names)} variables, {len(self.time)} points, "
                 f"t = {self.time[0]:g} .. {self.time[-1]:g}>" if len(self.time) else

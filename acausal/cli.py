@@ -1,0 +1,646 @@
+"""The ``acausal`` command: simulate, export, check, inspect and draw models from the shell.
+
+Models are named ``FILE.py:OBJECT`` (or ``package.module:OBJECT``), where OBJECT is a
+:class:`~acausal.Model` instance or a function that takes no arguments and returns one.
+Exit codes: 0 success, 1 a check failed or the model is in error, 2 usage error.
+"""
+
+import argparse
+import importlib
+import importlib.util
+import json
+import os
+import sys
+import textwrap
+
+from .errors import AcausalError
+
+__all__ = ["main", "build_parser", "load_model", "UsageError", "EXIT_OK", "EXIT_FAILED",
+           "EXIT_USAGE"]
+
+EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
+
+
+class UsageError(Exception):
+    """The command line is wrong (unknown file or object, malformed option)."""
+
+
+# -- loading models -------------------------------------------------------------------------
+
+def _import_target(target):
+    if target.endswith(".py") or os.path.sep in target or os.path.isfile(target):
+        path = os.path.abspath(target)
+        if not os.path.isfile(path):
+            raise UsageError(f"no such file: {target}")
+        # The script's folder goes on sys.path so it can import its neighbours.
+        folder = os.path.dirname(path)
+        if folder not in sys.path:
+            sys.path.insert(0, folder)
+        name = "_acausal_user_" + os.path.splitext(os.path.basename(path))[0]
+        spec = importlib.util.spec_from_file_location(name, path)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+        return module
+    try:
+        return importlib.import_module(target)
+    except ModuleNotFoundError as exc:
+        if exc.name and target.startswith(exc.name):
+            raise UsageError(f"no such file or module: {target}") from None
+        raise
+
+
+def load_model(spec):
+    """The model named by ``FILE.py:OBJECT`` or ``package.module:OBJECT``.
+
+    Without ``:OBJECT`` the module must hold exactly one Model instance (or a ``model``).
+    """
+    from .component import Component, Model
+    target, _, obj_name = spec.rpartition(":") if ":" in spec else (spec, "", "")
+    module = _import_target(target)
+    if not obj_name:
+        found = {k: v for k, v in vars(module).items()
+                 if isinstance(v, Model) and not k.startswith("_")}
+        if "model" in found or len(found) == 1:
+            obj_name = "model" if "model" in found else next(iter(found))
+        else:
+            hint = (f"it defines several: {', '.join(sorted(found))}" if found else
+                    "it defines none at module level")
+            raise UsageError(f"{target}: name the model as {target}:OBJECT ({hint})")
+    obj = module
+    for part in obj_name.split("."):
+        if not hasattr(obj, part):
+            names = [k for k, v in vars(module).items() if not k.startswith("_") and (
+                isinstance(v, Model) or getattr(v, "__module__", None) == module.__name__)]
+            raise UsageError(f"{target} has no {obj_name!r}; candidates: "
+                             f"{', '.join(sorted(names)[:20]) or 'none'}")
+        obj = getattr(obj, part)
+    if callable(obj) and not isinstance(obj, Component):
+        try:
+            obj = obj()
+        except TypeError as exc:
+            if "argument" not in str(exc):
+                raise
+            raise UsageError(f"{spec}: {obj_name}() must be callable without arguments "
+                             f"({exc})") from None
+    if not isinstance(obj, Component):
+        raise UsageError(f"{spec} is {type(obj).__name__}, not a Model (or a function "
+                         "returning one)")
+    return obj
+
+
+def _model_name(model):
+    return getattr(model, "model_name", None) or type(model).__name__
+
+
+def _parse_params(items):
+    params = {}
+    for item in items or []:
+        name, eq, value = item.partition("=")
+        try:
+            if not eq or not name.strip():
+                raise ValueError
+            params[name.strip()] = float(value)
+        except ValueError:
+            raise UsageError(f"--param {item!r}: write name=value with a number, e.g. "
+                             "--param spring.c=4") from None
+    return params
+
+
+def _split_names(text):
+    return [n.strip() for n in text.split(",") if n.strip()] if text else None
+
+
+def _experiment_options(model, args):
+    """Simulation options: the command line, else the model's experiment, else defaults."""
+    exp = getattr(model, "experiment", None)
+    stop = args.stop_time if args.stop_time is not None else getattr(exp, "stop_time", 1.0)
+    start = args.start_time if args.start_time is not None else getattr(exp, "start_time", 0.0)
+    interval = args.interval if args.interval is not None else getattr(
+        exp, "interval", (stop - start) / 500)
+    rtol = args.rtol if args.rtol is not None else getattr(exp, "tolerance", 1e-6)
+    atol = args.atol if args.atol is not None else rtol * getattr(exp, "atol_factor", 1e-2)
+    return {"start_time": start, "stop_time": stop, "interval": interval, "rtol": rtol,
+            "atol": atol}
+
+
+def _ensure_folder(path):
+    folder = os.path.dirname(os.path.abspath(path))
+    os.makedirs(folder, exist_ok=True)
+
+
+def _check_names(res, names):
+    missing = [n for n in names if n not in res]
+    if missing:
+        raise UsageError(f"--signals: {', '.join(missing)} not in the model; variables "
+                         f"include {', '.join(res.names[:12])}")
+
+
+# -- simulate -------------------------------------------------------------------------------
+
+def _cmd_simulate(args):
+    from .simulate import reduced_model, simulate
+    model = load_model(args.model)
+    params = _parse_params(args.param)
+    opts = _experiment_options(model, args)
+    rm = reduced_model(model)
+    res = simulate(rm, parameters=params, integrator=args.integrator, **opts)
+    names = _split_names(args.signals)
+    if names:
+        _check_names(res, names)
+    shown = names or list(rm.state_names)
+    print(f"simulated {_model_name(model)} from t = {opts['start_time']:g} to "
+          f"{opts['stop_time']:g} s ({len(res.time)} points, {rm.nx} states, "
+          f"rtol {opts['rtol']:g})")
+    width = max((len(n) for n in shown), default=0)
+    for n in shown:
+        print(f"  {n:<{width}}  final {res[n][-1]: .6g} {res.unit(n)}".rstrip())
+    if args.csv:
+        _ensure_folder(args.csv)
+        res.to_csv(args.csv, names=names)
+        print(f"wrote {args.csv}")
+    if args.plot:
+        _ensure_folder(args.plot)
+        _plot(res, shown, args.plot)
+        print(f"wrote {args.plot}")
+    return EXIT_OK
+
+
+def _plot(res, names, path, reference=None, title=None):
+    try:
+        import matplotlib
+    except ImportError:
+        raise AcausalError("plotting needs matplotlib: pip install 'acausal[plot]'") from None
+    matplotlib.use("Agg")
+    fig = res.plot(names, reference=reference)
+    if title:
+        fig.suptitle(title)
+        fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    import matplotlib.pyplot as plt
+    plt.close(fig)
+
+
+# -- export / check -------------------------------------------------------------------------
+
+def _fmi():
+    """The FMI package, or a clear error when this installation lacks it."""
+    try:
+        return importlib.import_module("acausal.fmi")
+    except ImportError as exc:
+        raise AcausalError(f"FMU export is not available in this installation "
+                           f"(acausal.fmi cannot be imported: {exc})") from None
+
+
+def _cmd_export(args):
+    model = load_model(args.model)
+    fmi = _fmi()
+    if not hasattr(fmi, "export_fmu"):
+        raise AcausalError("FMU export is not available yet: acausal.fmi has no export_fmu")
+    out = args.output or os.path.join("fmu_out", f"{_model_name(model)}.fmu")
+    _ensure_folder(out)
+    path = fmi.export_fmu(model, out, fmi_version=args.fmi)
+    print(f"wrote {path} (FMI {args.fmi}, Model Exchange + Co-Simulation)")
+    if args.check:
+        return _report_check(check_fmu(path, stop_time=args.stop_time))
+    print(f"check it with: acausal check {path}")
+    return EXIT_OK
+
+
+def check_fmu(path, stop_time=None, native=None, names=None, tolerance=1e-4):
+    """Validate an FMU with fmpy and simulate it in ME and CS.
+
+    Parameters
+    ----------
+    path : str
+    stop_time : float, optional
+        Horizon (default: the FMU's DefaultExperiment, else 1 s).
+    native : Result, optional
+        Native result to compare with; ``names`` (default: shared state names) are compared
+        and the largest deviation, relative to the signal's range, must stay below
+        ``tolerance``.
+
+    Returns
+    -------
+    dict
+        ``{"path", "model", "fmi_version", "problems": [...], "runs": {kind: {...}},
+        "ok": bool}``.
+    """
+    import numpy as np
+    from fmpy import read_model_description, simulate_fmu
+    from fmpy.validation import validate_fmu
+    if not os.path.isfile(path):
+        raise UsageError(f"no such FMU: {path}")
+    report = {"path": path, "problems": [], "runs": {}}
+    try:
+        md = read_model_description(path)
+    except Exception as exc:  # fmpy raises bare Exceptions for unreadable archives
+        report.update(ok=False, problems=[f"cannot read modelDescription.xml: {exc}"])
+        return report
+    report["model"] = md.modelName
+    report["fmi_version"] = md.fmiVersion
+    report["problems"] = [str(p) for p in validate_fmu(path)]
+    report["counts"] = {
+        "states": len(md.modelStructure.derivatives) if md.modelStructure else 0,
+        "inputs": sum(v.causality == "input" for v in md.modelVariables),
+        "outputs": sum(v.causality == "output" for v in md.modelVariables),
+        "parameters": sum(v.causality == "parameter" for v in md.modelVariables),
+        "variables": len(md.modelVariables)}
+    exp = md.defaultExperiment
+    if stop_time is None:
+        stop_time = float(exp.stopTime) if exp is not None and exp.stopTime else 1.0
+    if native is not None:
+        stop_time = float(native.time[-1])
+    kinds = [("ModelExchange", md.modelExchange), ("CoSimulation", md.coSimulation)]
+    for kind, present in kinds:
+        if present is None:
+            continue
+        run = report["runs"][kind] = {"ok": False}
+        try:
+            opts = {"fmi_type": kind, "stop_time": stop_time}
+            if native is not None:
+                opts["output_interval"] = float(np.median(np.diff(native.time)))
+            rec = simulate_fmu(path, **opts)
+        except Exception as exc:  # any failure of the binary is a failed check
+            run["error"] = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            continue
+        columns = [c for c in rec.dtype.names if c != "time"]
+        finite = all(np.all(np.isfinite(rec[c])) for c in columns)
+        run.update(points=len(rec), ok=finite, error=None if finite else "non-finite values")
+        if native is not None:
+            compare = names or [n for n in columns if n in native]
+            deviation = 0.0
+            for n in compare:
+                ref = native[n]
+                scale = max(float(np.ptp(ref)), float(np.max(np.abs(ref))), 1e-12)
+                there = np.interp(native.time, rec["time"], rec[n])
+                deviation = max(deviation, float(np.max(np.abs(there - ref))) / scale)
+            run["compared"] = compare
+            run["deviation"] = deviation
+            if not compare or deviation > tolerance:
+                run["ok"] = False
+                run["error"] = ("no common variables to compare" if not compare else
+                                f"deviates from native by {deviation:.2e} (> {tolerance:g})")
+    report["ok"] = not report["problems"] and bool(report["runs"]) and all(
+        r["ok"] for r in report["runs"].values())
+    return report
+
+
+def _report_check(report):
+    print(f"FMU {report['path']}: model {report.get('model', '?')}, FMI "
+          f"{report.get('fmi_version', '?')}")
+    counts = report.get("counts")
+    if counts:
+        print("  " + ", ".join(f"{v} {k}" for k, v in counts.items()))
+    if report["problems"]:
+        print(f"  validation: {len(report['problems'])} problem(s)")
+        for p in report["problems"]:
+            print("    - " + p)
+    else:
+        print("  validation (fmpy): ok")
+    for kind, run in report["runs"].items():
+        status = "ok" if run["ok"] else "FAILED"
+        detail = f"{run.get('points', 0)} points"
+        if "deviation" in run:
+            detail += f", max deviation from native {run['deviation']:.2e} (relative)"
+        if run.get("error"):
+            detail += f": {run['error']}"
+        print(f"  simulate {kind}: {status} ({detail})")
+    if not report["runs"]:
+        print("  simulate: FAILED (the FMU supports neither Model Exchange nor Co-Simulation)")
+    print("check passed" if report["ok"] else "check FAILED")
+    return EXIT_OK if report["ok"] else EXIT_FAILED
+
+
+def _cmd_check(args):
+    native = names = None
+    if args.against:
+        from .simulate import simulate
+        model = load_model(args.against)
+        native = simulate(model, **_experiment_options(model, args))
+        names = _split_names(args.signals)
+    return _report_check(check_fmu(args.fmu, stop_time=args.stop_time, native=native,
+                                   names=names, tolerance=args.tolerance))
+
+
+# -- info / diagram -------------------------------------------------------------------------
+
+def model_info(model):
+    """What ``acausal info`` prints, as a dict (also written by ``--json``)."""
+    from .flatten import flatten
+    from .reduced import build
+    from .units import check_units
+    flat = flatten(model)
+    tree, per_component = [], {}
+    stack = [(model, 0)]
+    while stack:
+        c, depth = stack.pop()
+        if c is not model:
+            tree.append({"path": c.path, "class": type(c).__name__, "depth": depth})
+        stack.extend((k, depth + 1) for k in reversed(c.components()))
+    for o in flat.origins:
+        key = "connections" if o.where.startswith("connect(") else o.where
+        per_component[key] = per_component.get(key, 0) + 1
+    try:
+        check_units(flat)
+        units = "consistent"
+    except AcausalError as exc:
+        units = str(exc)
+    rm = build(model)
+    stats = dict(rm.statistics)
+    blocks = stats.pop("blocks", [])
+    kinds = {}
+    for size, kind in blocks:
+        kinds[kind] = kinds.get(kind, 0) + 1
+    return {
+        "model": _model_name(model), "components": tree,
+        "counts": {"components": len(tree), "variables": len(flat.variables),
+                   "equations": len(flat.equations), "parameters": len(flat.parameters),
+                   "inputs": len(flat.inputs), "outputs": len(flat.outputs)},
+        "equations_per_component": per_component,
+        "units": units,
+        "states": list(rm.state_names), "implicit": list(rm.algebraic_names),
+        "parameters": {n: [float(v), rm.info[n].unit] for n, v in
+                       zip(rm.parameter_names, rm.parameter_values)},
+        "structure": stats,
+        "blt": {"blocks": len(blocks), "by_kind": kinds,
+                "largest": max((s for s, _ in blocks), default=0),
+                "sizes": [s for s, _ in blocks]},
+    }
+
+
+def _cmd_info(args):
+    info = model_info(load_model(args.model))
+    if args.json:
+        print(json.dumps(info, indent=2))
+        return EXIT_OK if info["units"] == "consistent" else EXIT_FAILED
+    c, s, b = info["counts"], info["structure"], info["blt"]
+    print(f"model {info['model']}: {c['components']} components, {c['variables']} variables, "
+          f"{c['equations']} equations, {c['parameters']} parameters, {c['inputs']} inputs, "
+          f"{c['outputs']} outputs")
+    print("components:")
+    for comp in info["components"]:
+        n = info["equations_per_component"].get(comp["path"], 0)
+        print(f"  {'  ' * (comp['depth'] - 1)}{comp['path']:<28} {comp['class']:<22} "
+              f"{n} equations")
+    print(f"  connection equations: {info['equations_per_component'].get('connections', 0)}")
+    print(f"units: {info['units']}")
+    print(f"structure: {s.get('aliases', 0)} aliases eliminated -> {s.get('after_aliases')} "
+          f"equations; {s.get('differentiated', 0)} differentiated by index reduction; dummy "
+          f"derivatives: {', '.join(s.get('dummies', [])) or 'none'}")
+    print(f"states ({len(info['states'])}): {', '.join(info['states']) or 'none'}")
+    print(f"implicit algebraics ({len(info['implicit'])}): "
+          f"{', '.join(info['implicit']) or 'none (explicit ODE)'}")
+    kinds = ", ".join(f"{v} {k}" for k, v in sorted(info["blt"]["by_kind"].items()))
+    print(f"BLT: {b['blocks']} blocks ({kinds or 'none'}), largest {b['largest']} equations")
+    big = [k for k, size in enumerate(b["sizes"]) if size > 1]
+    if big:
+        print("  blocks of more than one equation: " + ", ".join(
+            f"#{k + 1} ({b['sizes'][k]})" for k in big[:20]))
+    print("parameters:")
+    for name, (value, unit) in info["parameters"].items():
+        print(f"  {name} = {value:g} {unit if unit != '1' else ''}".rstrip())
+    return EXIT_OK if info["units"] == "consistent" else EXIT_FAILED
+
+
+def _cmd_diagram(args):
+    from .diagram import diagram
+    model = load_model(args.model)
+    out = args.output or f"{_model_name(model)}.svg"
+    _ensure_folder(out)
+    print(f"wrote {diagram(model, out)}")
+    return EXIT_OK
+
+
+# -- demo -----------------------------------------------------------------------------------
+
+def oscillator():
+    """The textbook's damped oscillator (m = 0.1 kg, c = 4 N/m, d = 0.4 N.s/m, x0 = 0.1 m)."""
+    from library import translational as tr
+
+    from .component import Model, connect
+    m = Model("oscillator")
+    m.fixed = tr.Fixed(s0=0.0)
+    m.spring = tr.Spring(c=4.0)
+    m.damper = tr.Damper(d=0.4)
+    m.mass = tr.Mass(m=0.1, s=0.1, v=0.0)
+    connect(m.fixed.flange, m.spring.flange_a)
+    connect(m.spring.flange_b, m.mass.flange_a)
+    connect(m.fixed.flange, m.damper.flange_a)
+    connect(m.damper.flange_b, m.mass.flange_a)
+    return m
+
+
+def _cmd_demo(args):
+    import numpy as np
+
+    from .progress import progress
+    from .simulate import reduced_model, simulate
+    out = args.out
+    os.makedirs(out, exist_ok=True)
+    ok = True
+    with progress(total=4, desc="demo", enabled=False if args.no_progress else None) as bar:
+        model = oscillator()
+        res = simulate(model, stop_time=3.0, interval=1e-3, rtol=1e-8, atol=1e-10)
+        t = res.time
+        # Closed form of m x'' + d x' + c x = 0, x(0) = 0.1, x'(0) = 0: decay 2/s, 6 rad/s.
+        exact = 0.1 * np.exp(-2 * t) * (np.cos(6 * t) + np.sin(6 * t) / 3)
+        error = float(np.max(np.abs(res["mass.s"] - exact)))
+        sim_ok = error < 1e-6
+        ok &= sim_ok
+        print(f"1. simulated the oscillator for 3 s ({len(t)} points, states "
+              f"{', '.join(reduced_model(model).state_names)})")
+        print(f"   max |x - x0 e^(-2t) (cos 6t + sin(6t)/3)| = {error:.2e} m "
+              f"{'ok' if sim_ok else 'FAILED (> 1e-6)'}")
+        bar.update()
+        plot = os.path.join(out, "oscillator.png")
+        _plot(res, ["mass.s", "mass.v"], plot,
+              reference={"time": t, "mass.s": exact},
+              title="textbook oscillator: simulation and closed form (dashed)")
+        print(f"2. plotted mass.s, mass.v against the closed form: {plot}")
+        bar.update()
+        fmu = os.path.join(out, "oscillator.fmu")
+        try:
+            fmi = _fmi()
+            path = fmi.export_fmu(model, fmu, fmi_version=args.fmi)
+        except (AcausalError, AttributeError) as exc:
+            print(f"3. FMU export FAILED: {exc}")
+            print("summary: simulation and plot done; FMU export unavailable")
+            return EXIT_FAILED
+        print(f"3. exported FMI {args.fmi} FMU (Model Exchange + Co-Simulation): {path}")
+        bar.update()
+        report = check_fmu(path, native=res, names=["mass.s", "mass.v"],
+                           tolerance=args.tolerance)
+        print("4. checked with fmpy:")
+        ok &= _report_check(report) == EXIT_OK
+        bar.update()
+    print(f"summary: {'all checks passed' if ok else 'some checks FAILED'}; "
+          f"outputs in {out}/")
+    return EXIT_OK if ok else EXIT_FAILED
+
+
+# -- parser ---------------------------------------------------------------------------------
+
+def _add_sim_options(p, horizon_only=False):
+    g = p.add_argument_group("simulation (defaults: the model's experiment, if it has one)")
+    g.add_argument("--stop-time", type=float, metavar="T", help="end time [s] (default 1)")
+    g.add_argument("--start-time", type=float, metavar="T", help="start time [s] (default 0)")
+    g.add_argument("--interval", type=float, metavar="DT",
+                   help="output interval [s] (default: 500 intervals)")
+    if horizon_only:
+        p.set_defaults(rtol=None, atol=None)
+        return
+    g.add_argument("--rtol", type=float, help="relative tolerance (default 1e-6)")
+    g.add_argument("--atol", type=float, help="absolute tolerance (default rtol/100)")
+
+
+def _formatter(prog):
+    return argparse.RawDescriptionHelpFormatter(prog, max_help_position=30)
+
+
+def _sub(subparsers, name, help, description, examples):
+    return subparsers.add_parser(
+        name, help=help, formatter_class=_formatter,
+        description=textwrap.dedent(description).strip(),
+        epilog="examples:\n" + textwrap.indent(textwrap.dedent(examples).strip(), "  "))
+
+
+MODEL_HELP = ("FILE.py:OBJECT or package.module:OBJECT; OBJECT is a Model or a function "
+              "without arguments returning one")
+
+
+def build_parser():
+    """The argparse parser of the ``acausal`` command."""
+    parser = argparse.ArgumentParser(
+        prog="acausal", formatter_class=_formatter,
+        description="Acausal (Modelica-style) modeling of 1-D mechanics: simulate models, "
+                    "export and check FMUs, inspect and draw models.",
+        epilog=textwrap.dedent("""\
+            examples:
+              acausal demo                                   simulate, export and check the textbook oscillator
+              acausal simulate model.py:model --stop-time 3 --plot x.png
+              acausal simulate library.examples.textbook:damped_oscillator --csv out.csv
+              acausal info library.examples.msl_rotational:first
+              acausal diagram model.py:make -o model.svg
+              acausal export model.py:model --fmi 2.0 -o fmu_out/model.fmu
+              acausal check fmu_out/model.fmu
+
+            exit codes: 0 ok, 1 a check failed or the model has an error, 2 usage error.
+            Run `acausal COMMAND --help` for the options and examples of each command."""))
+    parser.add_argument("--version", action="version", version=f"acausal {_version()}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    p = _sub(sub, "simulate", "simulate a model; print final values, write CSV and plots", """
+        Simulate a model natively (casadi/SUNDIALS) and print the final values of its states
+        (or of --signals). Parameters and fixed start values can be changed without editing
+        the model file.""", """
+        acausal simulate osc.py:model --stop-time 3 --interval 0.001
+        acausal simulate osc.py:make --param spring.c=8 --param mass.s=0.2 --csv out.csv
+        acausal simulate osc.py:model --plot osc.png --signals mass.s,mass.v""")
+    p.add_argument("model", help=MODEL_HELP)
+    _add_sim_options(p)
+    p.add_argument("--param", action="append", metavar="NAME=VALUE",
+                   help="parameter or fixed start value, e.g. spring.c=4 (repeatable)")
+    p.add_argument("--signals", metavar="A,B", help="variables to print, write and plot")
+    p.add_argument("--csv", metavar="OUT.csv", help="write time and the variables as CSV")
+    p.add_argument("--plot", metavar="OUT.png", help="plot the variables (PNG/SVG/PDF)")
+    p.add_argument("--integrator", help="casadi integrator (default cvodes, idas for DAEs)")
+    p.set_defaults(func=_cmd_simulate)
+
+    p = _sub(sub, "export", "export a model as an FMU (FMI 2.0 or 3.0, ME + CS)", """
+        Compile a model into a self-contained FMU (Model Exchange and Co-Simulation in one
+        archive) with the system C compiler.""", """
+        acausal export osc.py:model
+        acausal export osc.py:model --fmi 3.0 -o fmu_out/osc3.fmu --check""")
+    p.add_argument("model", help=MODEL_HELP)
+    p.add_argument("--fmi", choices=["2.0", "3.0"], default="2.0", help="FMI version")
+    p.add_argument("-o", "--output", metavar="PATH.fmu",
+                   help="where to write (default fmu_out/<model name>.fmu)")
+    p.add_argument("--check", action="store_true", help="run `acausal check` on the result")
+    p.add_argument("--stop-time", type=float, metavar="T", help="horizon of --check")
+    p.set_defaults(func=_cmd_export)
+
+    p = _sub(sub, "check", "validate an FMU with fmpy and simulate it (ME and CS)", """
+        Validate an FMU with fmpy (modelDescription, units, structure), simulate it in Model
+        Exchange and Co-Simulation with fmpy, and report. With --against, compare the
+        curves with a native simulation of the model.""", """
+        acausal check fmu_out/oscillator.fmu
+        acausal check fmu_out/oscillator.fmu --against osc.py:model --signals mass.s""")
+    p.add_argument("fmu", help="the .fmu file")
+    _add_sim_options(p, horizon_only=True)
+    p.add_argument("--against", metavar="FILE.py:OBJECT",
+                   help="native model to compare the FMU's results with")
+    p.add_argument("--signals", metavar="A,B", help="variables to compare (default: common)")
+    p.add_argument("--tolerance", type=float, default=1e-4,
+                   help="largest deviation allowed, relative to each signal's range")
+    p.set_defaults(func=_cmd_check)
+
+    p = _sub(sub, "info", "show components, equations, chosen states and the BLT structure", """
+        Flatten and reduce a model and describe it: component tree with equation counts,
+        the dimensional check, alias elimination, index reduction, chosen states, BLT
+        blocks, parameters.""", """
+        acausal info osc.py:model
+        acausal info library.examples.msl_rotational:first --json""")
+    p.add_argument("model", help=MODEL_HELP)
+    p.add_argument("--json", action="store_true", help="print the same information as JSON")
+    p.set_defaults(func=_cmd_info)
+
+    p = _sub(sub, "diagram", "draw the component network with Graphviz", """
+        Draw components as boxes with their flanges and signal ports and connections as
+        lines: translational blue, rotational red, signals green dashed (output -> input).
+        .svg/.png/.pdf need Graphviz's `dot`; .dot works without it.""", """
+        acausal diagram osc.py:model -o osc.svg
+        acausal diagram library.examples.msl_rotational:first -o first.dot""")
+    p.add_argument("model", help=MODEL_HELP)
+    p.add_argument("-o", "--output", metavar="OUT.svg",
+                   help="output file (default <model name>.svg)")
+    p.set_defaults(func=_cmd_diagram)
+
+    p = _sub(sub, "demo", "simulate, plot, export and check the textbook oscillator", """
+        The main job in one command: build the textbook's damped oscillator (m = 0.1 kg,
+        c = 4 N/m, d = 0.4 N.s/m, x0 = 0.1 m), simulate 3 s and compare with the closed form
+        x0 e^(-2t) (cos 6t + sin(6t)/3), plot it, export OUT/oscillator.fmu and check it with
+        fmpy (validation, Model Exchange and Co-Simulation against the native result).""", """
+        acausal demo
+        acausal demo --out /tmp/demo --fmi 3.0""")
+    p.add_argument("--out", default="fmu_out", help="output folder (default fmu_out)")
+    p.add_argument("--fmi", choices=["2.0", "3.0"], default="2.0", help="FMI version")
+    p.add_argument("--tolerance", type=float, default=1e-4,
+                   help="largest FMU deviation from native, relative to the signal's range")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_demo)
+
+    # Further commands (e.g. `acausal fit`) register here: add a parser with _sub() and
+    # set_defaults(func=...) to a function that takes the parsed args and returns an exit code.
+    return parser
+
+
+def _version():
+    try:
+        from importlib.metadata import version
+        return version("acausal")
+    except Exception:  # not installed as a distribution (running from a checkout)
+        return "unknown"
+
+
+def main(argv=None):
+    """Run the command line; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help(sys.stderr)
+        return EXIT_USAGE
+    try:
+        return args.func(args)
+    except UsageError as exc:
+        print(f"acausal {args.command}: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except AcausalError as exc:
+        print(f"acausal {args.command}: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
