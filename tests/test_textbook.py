@@ -78,6 +78,27 @@ def test_undamped_oscillator_response_frequency_and_period():
     assert abs(1 / period.mean() - wn / (2 * math.pi)) <= TOL * wn / (2 * math.pi)
 
 
+# -- 3: rotor in viscous bearings, Fig. 3-13 --------------------------------------------------
+
+def test_rotor_in_bearings_decays_with_time_constant_J_over_b():
+    J, b, w0 = 2.0, 0.5, 10.0
+    res = run(textbook.rotor_in_bearings(J=J, b=b, w0=w0))
+    t, w = res.time, res["rotor.w"]
+    assert rel_error(w, w0 * np.exp(-t * b / J)) <= TOL
+    tau = J / b
+    k = int(np.argmin(np.abs(t - tau)))
+    assert t[k] == pytest.approx(tau, rel=1e-12)
+    assert w[k] / w0 == pytest.approx(math.exp(-1), rel=TOL)
+    assert round(w[k] / w0, 3) == 0.368
+    k4 = int(np.argmin(np.abs(t - 4 * tau)))
+    assert w[k4] / w0 == pytest.approx(math.exp(-4), rel=TOL)
+    assert round(w[k4] / w0, 3) == 0.018
+    # The bearing dissipates exactly the kinetic energy the rotor loses.
+    energy = textbook.stored_energy(res, inertias=["rotor"])
+    dissipated = cumulative_simpson(res["bearing.lossPower"], x=t, initial=0.0)
+    assert np.max(np.abs(energy[0] - energy - dissipated)) <= TOL * energy[0]
+
+
 # -- 4, 5: springs in parallel and in series, Figs. 3-9, 3-10 ---------------------------------
 
 @pytest.mark.parametrize("ks", [(3.0, 5.0), (1.0, 2.0, 4.5)])
@@ -106,6 +127,46 @@ def test_series_springs_add_compliances(ks):
     # Two springs: the node sits at x k2/(k1+k2), the chapter's elimination of y.
     if len(ks) == 2:
         assert rel_error(res["spring1.flange_b.s"], x * ks[1] / sum(ks)) <= TOL
+
+
+# -- 6: cylinder rolling on a flat surface, Fig. 3-7 -------------------------------------------
+
+def test_rolling_cylinder_accelerates_at_two_thirds_F_over_m():
+    m, R, F = 2.0, 0.25, 3.0
+    res = run(textbook.rolling_cylinder(m=m, R=R, F=F))
+    a = 2 * F / (3 * m)
+    t = res.time
+    assert rel_error(res["mass.a"], np.full_like(t, a)) <= TOL
+    assert rel_error(res["mass.s"], a * t ** 2 / 2) <= TOL
+    assert rel_error(res["mass.v"], a * t) <= TOL
+    # Rolling without slip: w = v/R; the contact force is what the rotation takes, F/3.
+    assert rel_error(res["inertia.w"], a * t / R) <= TOL
+    assert rel_error(np.abs(res["wheel.flangeT.f"]), np.full_like(t, F / 3)) <= TOL
+    # J about the contact line, J_c + m R^2 = 3/2 m R^2, gives the same: F R = J_contact a / R.
+    j_contact = res["inertia.J"][0] + m * R ** 2
+    assert j_contact == pytest.approx(1.5 * m * R ** 2, rel=1e-12)
+    assert F * R / (j_contact / R) == pytest.approx(a, rel=1e-12)
+
+
+# -- 7: torsional spring, Fig. 3-2 -------------------------------------------------------------
+
+def test_torsional_spring_torque_is_k_times_twist():
+    k, J1, J2, th1, th2 = 50.0, 1.0, 3.0, 0.02, 0.1
+    res = run(textbook.torsional_spring(k=k, J1=J1, J2=J2, theta1=th1, theta2=th2))
+    t = res.time
+    twist = res["inertia2.phi"] - res["inertia1.phi"]
+    assert rel_error(res["spring.tau"], k * twist) <= TOL
+    w = math.sqrt(k * (J1 + J2) / (J1 * J2))
+    assert rel_error(twist, (th2 - th1) * np.cos(w * t)) <= TOL
+    # At each end the spring acts against the applied motion: the torques are opposite.
+    assert rel_error(res["spring.flange_a.tau"], -res["spring.flange_b.tau"]) <= TOL
+    assert rel_error(res["inertia2.a"] * J2, -k * twist) <= TOL
+    # No external torque: angular momentum stays 0 and T + U stays constant.
+    momentum = J1 * res["inertia1.w"] + J2 * res["inertia2.w"]
+    assert np.max(np.abs(momentum)) <= TOL * J2 * np.max(np.abs(res["inertia2.w"]))
+    energy = textbook.stored_energy(res, inertias=["inertia1", "inertia2"], springs=["spring"])
+    assert energy[0] == pytest.approx(k * (th2 - th1) ** 2 / 2, rel=1e-12)
+    assert np.max(np.abs(energy - energy[0])) <= TOL * energy[0]
 
 
 # -- 8: energy, Sect. 3.4 ---------------------------------------------------------------------
@@ -166,3 +227,18 @@ def test_examples_carry_their_experiment():
     res = simulate(model, **model.experiment.options())
     assert res.time[-1] == pytest.approx(3.0)
     assert len(res.time) == 3001
+
+
+def test_square_law_force_source_of_the_library_matches_the_closed_form():
+    """The library's QuadraticSpeedDependentForce as square-law drag (f_nominal < 0)."""
+    from acausal import Model, connect
+    from library import translational as tr
+
+    m, d, v0 = 2.0, 0.5, 3.0
+    model = Model("drag")
+    model.mass = tr.Mass(m=m, s=0.0, v=v0)
+    model.drag = tr.QuadraticSpeedDependentForce(f_nominal=-d, v_nominal=1.0,
+                                                 force_direction=False)
+    connect(model.drag.flange, model.mass.flange_b)
+    res = simulate(model, stop_time=10.0, interval=1e-2, rtol=RTOL, atol=ATOL)
+    assert rel_error(res["mass.v"], v0 / (1 + d * v0 * res.time / m)) <= TOL
