@@ -636,7 +636,8 @@ def main(argv=None):
         print(f"acausal {args.command}: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except AcausalError as exc:
-        print(f"acausal {args.command}: {type(exc).__name__}: {exc}", file=sys.stderr)
+        kind = "error" if type(exc) is AcausalError else type(exc).__name__
+        print(f"acausal {args.command}: {kind}: {exc}", file=sys.stderr)
         return EXIT_FAILED
     except KeyboardInterrupt:
         return 130
