@@ -251,6 +251,14 @@ def check_fmu(path, stop_time=None, native=None, names=None, tolerance=1e-4):
         stop_time = float(exp.stopTime) if exp is not None and exp.stopTime else 1.0
     if native is not None:
         stop_time = float(native.time[-1])
+    compare = []
+    if native is not None:
+        # fmpy records only outputs unless told otherwise: ask for the compared variables.
+        in_fmu = {v.name for v in md.modelVariables}
+        wanted = names or [n for n in native.names if not n.startswith("der(")][:50]
+        compare = [n for n in wanted if n in in_fmu and n in native]
+        report["problems"] += [f"{n} is not a variable of the FMU" for n in (names or [])
+                               if n not in in_fmu]
     kinds = [("ModelExchange", md.modelExchange), ("CoSimulation", md.coSimulation)]
     for kind, present in kinds:
         if present is None:
@@ -260,6 +268,7 @@ def check_fmu(path, stop_time=None, native=None, names=None, tolerance=1e-4):
             opts = {"fmi_type": kind, "stop_time": stop_time}
             if native is not None:
                 opts["output_interval"] = float(np.median(np.diff(native.time)))
+                opts["output"] = compare or None
             rec = simulate_fmu(path, **opts)
         except Exception as exc:  # any failure of the binary is a failed check
             run["error"] = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
@@ -268,7 +277,6 @@ def check_fmu(path, stop_time=None, native=None, names=None, tolerance=1e-4):
         finite = all(np.all(np.isfinite(rec[c])) for c in columns)
         run.update(points=len(rec), ok=finite, error=None if finite else "non-finite values")
         if native is not None:
-            compare = names or [n for n in columns if n in native]
             deviation = 0.0
             for n in compare:
                 ref = native[n]
@@ -306,7 +314,7 @@ def _report_check(report):
         if run.get("error"):
             detail += f": {run['error']}"
         print(f"  simulate {kind}: {status} ({detail})")
-    if not report["runs"]:
+    if not report["runs"] and "model" in report:
         print("  simulate: FAILED (the FMU supports neither Model Exchange nor Co-Simulation)")
     print("check passed" if report["ok"] else "check FAILED")
     return EXIT_OK if report["ok"] else EXIT_FAILED

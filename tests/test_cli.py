@@ -171,6 +171,13 @@ def test_check_missing_file(tmp_path):
     assert r.returncode == 2 and "no such FMU" in r.stderr
 
 
+def test_check_unreadable_fmu_fails(tmp_path):
+    (tmp_path / "bad.fmu").write_text("not a zip archive")
+    r = run("check", "bad.fmu", cwd=tmp_path)
+    assert r.returncode == 1
+    assert "cannot read modelDescription.xml" in r.stdout and "check FAILED" in r.stdout
+
+
 @pytest.mark.skipif(_has_export(), reason="FMU export is available")
 def test_export_without_fmi_says_so(osc, tmp_path):
     r = run("export", f"{osc}:model", cwd=tmp_path)
