@@ -1,0 +1,301 @@
+"""``export_fmu``: a ReducedModel as a standalone FMI 2.0 / 3.0 FMU (ME + CS in one).
+
+Pipeline: :func:`~acausal.fmi.model_description.fmu_layout` fixes the interface; casadi
+generates C for the model functions (one file per function, so they compile in parallel and
+each gets its own optimisation level); ``acausal_model_data.c`` carries sizes, start values,
+names and the matrix orderings of the integrator's and the initialization's banded LU; the
+project's own runtime (``templates/``) implements the FMI functions. Everything is built in a
+temporary directory and zipped to a temporary file next to the destination, which is renamed
+into place only when the build succeeded.
+"""
+
+import os
+import shutil
+import tempfile
+import time
+import zipfile
+from importlib import resources
+
+import casadi as ca
+import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import maximum_bipartite_matching, reverse_cuthill_mckee
+
+from ..errors import FMUError
+from .build import GENERATED_O1_LIMIT, compile_shared_library, find_compiler, platform_dirs
+from .model_description import build_description_xml, fmu_layout, model_description_xml
+
+__all__ = ["export_fmu"]
+
+_RUNTIME = ["acausal_fmu.h", "acausal_fmu.c"]
+_WRAPPER = {"2.0": "fmi2_wrapper.c", "3.0": "fmi3_wrapper.c"}
+_CODEGEN_OPTIONS = {"with_header": True, "casadi_real": "double",
+                    "casadi_int": "long long int"}
+
+
+def export_fmu(model, path=None, fmi_version="2.0", timings=None):
+    """Export a model as a standalone FMU with Model Exchange and Co-Simulation.
+
+    Parameters
+    ----------
+    model : Model or ReducedModel
+        An explicit-ODE model (no implicit algebraic loops left after reduction).
+    path : str or os.PathLike, optional
+        Destination ``.fmu`` (default ``fmu_out/<model name>.fmu``). Folders are created.
+    fmi_version : {"2.0", "3.0"}
+    timings : dict, optional
+        When given, filled with seconds spent in ``"reduce"``, ``"codegen"``, ``"compile"``
+        (and per file under ``"compile_files"``), ``"package"`` and ``"total"``.
+
+    Returns
+    -------
+    str
+        The path of the written FMU.
+
+    Raises
+    ------
+    FMUError
+        When the model has implicit algebraic variables, no C compiler is available or
+        compiling fails (the message carries the compiler's output). No file is left behind.
+    """
+    from ..simulate import reduced_model
+
+    fmi_version = str(fmi_version)
+    if fmi_version not in _WRAPPER:
+        raise FMUError(f"fmi_version must be '2.0' or '3.0', got {fmi_version!r}")
+    t_start = time.perf_counter()
+    rm = reduced_model(model)
+    t_reduced = time.perf_counter()
+    if rm.nz:
+        raise FMUError(
+            f"{rm.name} has {rm.nz} implicit algebraic variables "
+            f"({', '.join(rm.algebraic_names[:10])}{' ...' if rm.nz > 10 else ''}); FMU "
+            "export supports explicit ODE models only so far")
+    path = os.fspath(path) if path is not None else os.path.join("fmu_out", f"{rm.name}.fmu")
+    find_compiler()   # fail before any work when there is none
+    destination = os.path.abspath(path)
+    os.makedirs(os.path.dirname(destination), exist_ok=True)
+    fmi2_platform, fmi3_platform, suffix = platform_dirs()
+    layout = fmu_layout(rm)
+
+    with tempfile.TemporaryDirectory(prefix="acausal_fmu_") as work:
+        src = os.path.join(work, "sources")
+        os.makedirs(src)
+        t0 = time.perf_counter()
+        generated = _generate_model_code(rm, src)
+        _write_model_data(rm, layout, os.path.join(src, "acausal_model_data.c"))
+        for name in _RUNTIME + [_WRAPPER[fmi_version]]:
+            with resources.files("acausal.fmi").joinpath("templates", name).open("rb") as f:
+                with open(os.path.join(src, name), "wb") as out:
+                    shutil.copyfileobj(f, out)
+        c_files = sorted(n for n in os.listdir(src) if n.endswith(".c"))
+        t_codegen = time.perf_counter()
+
+        binary_dir = os.path.join(work, "binaries",
+                                  fmi2_platform if fmi_version == "2.0" else fmi3_platform)
+        os.makedirs(binary_dir)
+        library = os.path.join(binary_dir, layout.model_identifier + suffix)
+        objects_dir = os.path.join(work, "objects")
+        os.makedirs(objects_dir)
+        sources = []
+        for name in c_files:
+            # Compile copies so that the objects stay out of the FMU's sources/.
+            shutil.copy(os.path.join(src, name), os.path.join(objects_dir, name))
+            size = os.path.getsize(os.path.join(src, name))
+            opt = ("-O2" if name not in generated else
+                   "-O1" if size <= GENERATED_O1_LIMIT else "-O0")
+            sources.append((os.path.join(objects_dir, name), opt))
+        file_times = compile_shared_library(sources, library, include_dir=src)
+        t_compiled = time.perf_counter()
+
+        with open(os.path.join(work, "modelDescription.xml"), "wb") as f:
+            f.write(model_description_xml(layout, fmi_version, sources=c_files))
+        if fmi_version == "3.0":
+            with open(os.path.join(src, "buildDescription.xml"), "wb") as f:
+                f.write(build_description_xml(layout.model_identifier, c_files))
+        _zip_atomically(work, ["modelDescription.xml", "binaries", "sources"], destination)
+    t_end = time.perf_counter()
+    if timings is not None:
+        timings.update(reduce=t_reduced - t_start, codegen=t_codegen - t0,
+                       compile=t_compiled - t_codegen, compile_files=file_times,
+                       package=t_end - t_compiled, total=t_end - t_start)
+    return path
+
+
+def _model_functions(rm):
+    """The casadi Functions the runtime calls (see templates/acausal_fmu.c)."""
+    t, x, u, p, s = rm.t, rm.x, rm.u, rm.p, rm.s
+    dx, du, dp, ds = (ca.SX.sym(n, e.numel()) for n, e in
+                      (("dx", x), ("du", u), ("dp", p), ("ds", s)))
+    txup = [t, x, u, p]
+    names = ["t", "x", "u", "p"]
+    starts = rm.start_residuals if rm.start_residuals is not None else ca.SX(s.numel(), 1)
+    return [
+        ca.Function("am_ode", txup, [ca.densify(rm.ode)], names, ["xdot"]),
+        ca.Function("am_vars", txup, [ca.densify(rm.vars)], names, ["v"]),
+        ca.Function("am_jac", txup, [ca.jacobian(rm.ode, x),
+                                     ca.densify(ca.jacobian(rm.ode, t))],
+                    names, ["J", "ft"]),
+        ca.Function("am_init", txup + [s], [ca.densify(rm.init)], names + ["s"], ["r"]),
+        ca.Function("am_init_jac", txup + [s], [ca.jacobian(rm.init, x)], names + ["s"],
+                    ["J"]),
+        ca.Function("am_vars_fwd", txup + [dx, du, dp],
+                    [ca.densify(ca.jtimes(rm.vars, ca.vertcat(x, u, p),
+                                          ca.vertcat(dx, du, dp)))],
+                    names + ["dx", "du", "dp"], ["dv"]),
+        ca.Function("am_init_fwd", txup + [s, du, dp, ds],
+                    [ca.densify(ca.jtimes(rm.init, ca.vertcat(u, p, s),
+                                          ca.vertcat(du, dp, ds)))],
+                    names + ["s", "du", "dp", "ds"], ["dr"]),
+        ca.Function("am_starts", txup + [s], [ca.densify(ca.SX(starts))], names + ["s"],
+                    ["r"]),
+    ]
+
+
+def _generate_model_code(rm, directory):
+    """Write one C file (with header) per model function; returns the file names."""
+    names = []
+    for fun in _model_functions(rm):
+        cg = ca.CodeGenerator(f"{fun.name()}.c", _CODEGEN_OPTIONS)
+        cg.add(fun)
+        cg.generate(directory + os.sep)
+        names.append(f"{fun.name()}.c")
+    return set(names)
+
+
+# ------------------------------------------------------------------ matrix orderings
+
+def _pattern(sp):
+    rowind, col = sp.get_crs()
+    return csr_matrix((np.ones(len(col)), col, rowind), shape=sp.shape)
+
+
+def _bandwidths(rows, cols, rowpos, colpos):
+    offset = rowpos[rows] - colpos[cols]
+    return int(max(offset.max(initial=0), 0)), int(max((-offset).max(initial=0), 0))
+
+
+def _ordering(A, match_rows):
+    """Row and column positions giving a small band: optional matching, then RCM."""
+    n = A.shape[0]
+    if n == 0:
+        return np.zeros(0, int), np.zeros(0, int), np.zeros(0, int), 0, 0
+    row_slot = np.arange(n)
+    if match_rows:
+        match = np.asarray(maximum_bipartite_matching(A.tocsr(), perm_type="column"))
+        if np.all(match >= 0):
+            row_slot = match      # row r goes to the slot of the state it determines
+    B = csr_matrix((A.data, A.indices, A.indptr), shape=A.shape)
+    B = csr_matrix(B[np.argsort(row_slot)])   # row k of B is the row placed in slot k
+    sym = B + B.T + csr_matrix((np.ones(n), (np.arange(n), np.arange(n))), shape=(n, n))
+    order = np.asarray(reverse_cuthill_mckee(csr_matrix(sym), symmetric_mode=True))
+    qpos = np.empty(n, dtype=int)
+    qpos[order] = np.arange(n)
+    rowpos = qpos[row_slot]
+    colpos = qpos
+    coo = A.tocoo()
+    kl, ku = _bandwidths(coo.row, coo.col, rowpos, colpos)
+    return rowpos, colpos, order, kl, ku
+
+
+# ------------------------------------------------------------------ model data
+
+def _c_string(text):
+    out = []
+    for byte in text.encode("utf-8"):
+        ch = chr(byte)
+        if ch in '"\\':
+            out.append("\\" + ch)
+        elif 32 <= byte < 127:
+            out.append(ch)
+        else:
+            out.append(f"\\{byte:03o}")
+    return '"' + "".join(out) + '"'
+
+
+def _real(value):
+    return repr(float(value))   # numpy scalars would print as np.float64(...)
+
+
+def _int(value):
+    return str(int(value))
+
+
+def _c_array(ctype, name, values, fmt):
+    values = list(values)
+    body = ", ".join(fmt(v) for v in values) if values else "0"
+    return f"const {ctype} {name}[{max(len(values), 1)}] = {{{body}}};\n"
+
+
+def _write_model_data(rm, layout, filename):
+    nv, nx = len(rm.names), rm.nx
+    var_index = {n: k for k, n in enumerate(rm.names)}
+    state_index = {n: k for k, n in enumerate(rm.state_names)}
+    start_index = {n: k for k, n in enumerate(rm.start_names)}
+    var_state = [state_index.get(n, -1) for n in rm.names]
+    var_start = [start_index.get(n, -1) for n in rm.names]
+
+    jac = _pattern(ca.jacobian_sparsity(rm.ode, rm.x)) if nx else csr_matrix((0, 0))
+    jpos, _, _, jkl, jku = _ordering(jac, match_rows=False)
+    init_sp = ca.jacobian_sparsity(rm.init, rm.x) if nx else None
+    ini = _pattern(init_sp) if nx else csr_matrix((0, 0))
+    irow, icol, icol_old, ikl, iku = _ordering(ini, match_rows=True)
+
+    rows = []
+    if nx:
+        rowind, col = ca.jacobian_sparsity(rm.init, rm.s).get_crs() if rm.s.numel() else (
+            [0] * (nx + 1), [])
+        for i in range(nx):
+            deps = col[rowind[i]:rowind[i + 1]]
+            rows.append(f"initial condition on {rm.start_names[deps[0]]}" if len(deps) == 1
+                        else f"initial equation {i + 1} of the initial system")
+    names = [v.name for v in layout.variables]
+    with open(filename, "w", encoding="ascii") as f:
+        f.write(f"/* Model data of {rm.name}, generated by acausal. */\n")
+        f.write('#include "acausal_fmu.h"\n\n')
+        f.write(f"const char am_token[] = {_c_string(layout.token)};\n")
+        for name, value in (("nx", nx), ("nu", rm.u.numel()), ("np", rm.p.numel()),
+                            ("ns", rm.s.numel()), ("nv", nv),
+                            ("nred", len(rm.redundant_starts)),
+                            ("nev", len(rm.time_events)), ("jkl", jkl), ("jku", jku),
+                            ("ikl", ikl), ("iku", iku)):
+            f.write(f"const int am_{name} = {value};\n")
+        f.write(_c_array("double", "am_p0", rm.parameter_values, _real))
+        f.write(_c_array("double", "am_s0", rm.start_values, _real))
+        f.write(_c_array("double", "am_xguess", rm.x_guess, _real))
+        f.write(_c_array("double", "am_xnominal", layout.nominals, _real))
+        f.write(_c_array("double", "am_tev", sorted(rm.time_events), _real))
+        f.write(_c_array("int", "am_var_state", var_state, _int))
+        f.write(_c_array("int", "am_var_start", var_start, _int))
+        f.write(_c_array("int", "am_red", rm.redundant_starts, _int))
+        f.write(_c_array("int", "am_state_var", [var_index[n] for n in rm.state_names], _int))
+        f.write(_c_array("int", "am_start_var", [var_index[n] for n in rm.start_names], _int))
+        f.write(_c_array("int", "am_jpos", jpos, _int))
+        f.write(_c_array("int", "am_irow", irow, _int))
+        f.write(_c_array("int", "am_icol", icol, _int))
+        f.write(_c_array("int", "am_icol_old", icol_old, _int))
+        f.write(_c_array("char *const", "am_names", names, _c_string))
+        f.write(_c_array("char *const", "am_init_rows", rows, _c_string))
+
+
+def _zip_atomically(root, entries, destination):
+    """Zip ``entries`` of ``root`` to a temporary file beside ``destination``, then rename."""
+    fd, tmp = tempfile.mkstemp(prefix=".", suffix=".fmu.part",
+                               dir=os.path.dirname(destination))
+    os.close(fd)
+    try:
+        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
+            for entry in entries:
+                full = os.path.join(root, entry)
+                if os.path.isfile(full):
+                    zf.write(full, entry)
+                    continue
+                for dirpath, _, files in os.walk(full):
+                    for name in sorted(files):
+                        p = os.path.join(dirpath, name)
+                        zf.write(p, os.path.relpath(p, root).replace(os.sep, "/"))
+        os.replace(tmp, destination)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise

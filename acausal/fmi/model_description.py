@@ -1,0 +1,435 @@
+"""The FMU's interface: value references, modelDescription.xml (FMI 2.0 and 3.0), units.
+
+:func:`fmu_layout` decides, from a :class:`~acausal.ReducedModel`, what every FMU variable is
+(causality, variability, initial, start, unit, ...) and its value reference, and computes the
+ModelStructure dependencies from casadi sparsity. :func:`model_description_xml` writes that
+layout as FMI 2.0 or FMI 3.0 XML. The C runtime uses the same value-reference layout:
+
+==================  ===================================================================
+value references    variables
+==================  ===================================================================
+``0 .. nv-1``       ``rm.names`` in the order of ``rm.vars`` (states, derivatives, all
+                    reported variables; outputs are the top-level RealOutputs)
+``nv .. +np``       ``rm.parameter_names`` (causality parameter, variability tunable)
+``.. +nu``          ``rm.input_names`` (top-level RealInputs)
+last                ``time`` (causality independent)
+==================  ===================================================================
+"""
+
+import math
+import re
+import uuid
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+
+import casadi as ca
+
+from ..errors import FMUError
+
+__all__ = ["FmuVariable", "FmuLayout", "fmu_layout", "model_description_xml",
+           "build_description_xml", "unit_exponents"]
+
+#: InitialUnknowns dependency lists longer than this (in total) are omitted, which FMI
+#: defines as "depends on all knowns": a chain of 1000 masses has 10^6 of them.
+MAX_INITIAL_DEPENDENCIES = 200_000
+
+_BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+# Derived units: SI base-unit exponents and factor to SI.
+_DERIVED = {
+    "N": ({"kg": 1, "m": 1, "s": -2}, 1.0),
+    "J": ({"kg": 1, "m": 2, "s": -2}, 1.0),
+    "W": ({"kg": 1, "m": 2, "s": -3}, 1.0),
+    "Pa": ({"kg": 1, "m": -1, "s": -2}, 1.0),
+    "Hz": ({"s": -1}, 1.0),
+    "V": ({"kg": 1, "m": 2, "s": -3, "A": -1}, 1.0),
+    "C": ({"s": 1, "A": 1}, 1.0),
+    "Ohm": ({"kg": 1, "m": 2, "s": -3, "A": -2}, 1.0),
+    "g": ({"kg": 1}, 1e-3),
+    "min": ({"s": 1}, 60.0),
+    "h": ({"s": 1}, 3600.0),
+    "deg": ({"rad": 1}, math.pi / 180.0),
+    "rpm": ({"rad": 1, "s": -1}, 2.0 * math.pi / 60.0),
+    "rev": ({"rad": 1}, 2.0 * math.pi),
+    "bar": ({"kg": 1, "m": -1, "s": -2}, 1e5),
+}
+_PREFIXES = {"G": 1e9, "M": 1e6, "k": 1e3, "d": 1e-1, "c": 1e-2, "m": 1e-3, "u": 1e-6,
+             "n": 1e-9}
+_FACTOR = re.compile(r"^([A-Za-z]+)(-?\d+)?$")
+
+
+def _symbol(sym):
+    if sym in _BASE_UNITS:
+        return {sym: 1}, 1.0
+    if sym in _DERIVED:
+        return dict(_DERIVED[sym][0]), _DERIVED[sym][1]
+    if len(sym) > 1 and sym[0] in _PREFIXES:
+        inner = _symbol(sym[1:])
+        if inner is not None:
+            return inner[0], inner[1] * _PREFIXES[sym[0]]
+    return None
+
+
+def unit_exponents(unit):
+    """SI base-unit exponents and factor of a unit in Modelica notation.
+
+    ``"N.m.s/rad"`` -> ``({"kg": 1, "m": 2, "s": -1, "rad": -1}, 1.0)``. Factors are joined
+    by ``.``; each ``/`` divides by the factor that follows it; ``"m/s/s"`` is m/s2.
+
+    Returns
+    -------
+    (dict, float) or None
+        None when the unit contains an unknown symbol.
+    """
+    exps, factor, sign = {}, 1.0, 1
+    for k, token in enumerate(re.split(r"([./])", unit)):
+        if k % 2:
+            sign = -1 if token == "/" else 1
+            continue
+        if token == "1":
+            continue
+        m = _FACTOR.match(token)
+        found = _symbol(m.group(1)) if m else None
+        if found is None:
+            return None
+        power = sign * (int(m.group(2)) if m.group(2) else 1)
+        for base, e in found[0].items():
+            exps[base] = exps.get(base, 0) + e * power
+        factor *= found[1] ** power
+    return {b: e for b, e in exps.items() if e}, factor
+
+
+@dataclass
+class FmuVariable:
+    """One FMU variable. ``initial`` is None where the FMI default applies."""
+
+    name: str
+    vr: int
+    causality: str
+    variability: str
+    initial: str = None
+    start: float = None
+    unit: str = None
+    description: str = ""
+    min: float = None
+    max: float = None
+    nominal: float = None
+    derivative: int = None      # value reference of the state, for state derivatives
+
+
+@dataclass
+class FmuLayout:
+    """Everything modelDescription.xml and the C model data say about the FMU."""
+
+    model_name: str
+    model_identifier: str
+    token: str
+    description: str
+    variables: list                         # FmuVariable, in value-reference order
+    states: list                            # value references of the states, state order
+    derivatives: list                       # value references of der(x), state order
+    outputs: list                           # value references of the outputs
+    output_dependencies: dict               # vr -> list of known vrs
+    derivative_dependencies: dict
+    initial_unknowns: list                  # value references, ascending
+    initial_dependencies: dict = field(default_factory=dict)   # vr -> list, or None = all
+    units: dict = field(default_factory=dict)                  # name -> (exponents, factor)
+    nominals: list = field(default_factory=list)               # per state
+    time_vr: int = 0
+
+
+def model_identifier(name):
+    """A C identifier from a model name (the FMU's binary and function-prefix name)."""
+    ident = re.sub(r"\W", "_", name, flags=re.ASCII)
+    return ident if ident and not ident[0].isdigit() else f"_{ident}"
+
+
+def _finite(value):
+    return value is not None and math.isfinite(value)
+
+
+def fmu_layout(rm):
+    """Compute the FMU interface of an explicit-ODE :class:`~acausal.ReducedModel`."""
+    if "time" in rm.names or "time" in rm.parameter_names or "time" in rm.input_names:
+        raise FMUError(f"{rm.name}: a variable is named 'time', which FMUs reserve for the "
+                       "independent variable")
+    nv, np_, nu = len(rm.names), len(rm.parameter_names), len(rm.input_names)
+    var_index = {n: k for k, n in enumerate(rm.names)}
+    start_index = {n: k for k, n in enumerate(rm.start_names)}
+    state_index = {n: k for k, n in enumerate(rm.state_names)}
+    outputs = set(rm.output_names)
+    missing = [n for n in rm.state_names + rm.start_names + rm.output_names
+               if n not in var_index]
+    if missing:
+        raise FMUError(f"{rm.name}: {', '.join(missing[:5])} are not reported variables of "
+                       "the reduced model, so the FMU cannot expose them")
+
+    variables, units, nominals = [], {}, []
+    der_vr = {}
+    for k, name in enumerate(rm.names):
+        info = rm.info[name]
+        causality = "output" if name in outputs else "local"
+        initial = start = None
+        if name in start_index:
+            initial, start = "exact", float(rm.start_values[start_index[name]])
+        elif name in state_index:
+            initial, start = "approx", float(rm.x_guess[state_index[name]])
+        if name.startswith("der(") and name[4:-1] in state_index:
+            der_vr[name[4:-1]] = k
+        nominal = info.nominal if _finite(info.nominal) and info.nominal > 0 else None
+        variables.append(FmuVariable(
+            name, k, causality, "continuous", initial, start, _unit(rm, name, info.unit, units),
+            info.description or "", info.min if _finite(info.min) else None,
+            info.max if _finite(info.max) else None, nominal))
+    for name in rm.state_names:
+        if name not in der_vr:
+            raise FMUError(f"{rm.name}: der({name}) is missing from the reported variables")
+        variables[der_vr[name]].derivative = var_index[name]
+        nom = variables[var_index[name]].nominal
+        nominals.append(nom if nom else 1.0)
+        variables[var_index[name]].nominal = nominals[-1]
+    for j, name in enumerate(rm.parameter_names):
+        info = rm.info[name]
+        variables.append(FmuVariable(
+            name, nv + j, "parameter", "tunable", None, float(rm.parameter_values[j]),
+            _unit(rm, name, info.unit, units), info.description or "",
+            info.min if _finite(info.min) else None, info.max if _finite(info.max) else None))
+    for j, name in enumerate(rm.input_names):
+        info = rm.info[name]
+        variables.append(FmuVariable(
+            name, nv + np_ + j, "input", "continuous", None, 0.0,
+            _unit(rm, name, info.unit, units), info.description or ""))
+    time_vr = nv + np_ + nu
+    variables.append(FmuVariable("time", time_vr, "independent", "continuous",
+                                 unit=_unit(rm, "time", "s", units),
+                                 description="Simulation time"))
+
+    states = [var_index[n] for n in rm.state_names]
+    derivatives = [der_vr[n] for n in rm.state_names]
+    out_vrs = [var_index[n] for n in rm.output_names]
+    out_deps, der_deps = _runtime_dependencies(rm, states, out_vrs, derivatives, nv + np_)
+    initial_unknowns = sorted(
+        v.vr for v in variables
+        if (v.causality == "output" or v.vr in set(states) or v.derivative is not None)
+        and v.initial != "exact")
+    init_deps = _initial_dependencies(rm, initial_unknowns, var_index, nv, np_)
+    token = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, "acausal:" + rm.name + ":" + ",".join(
+        f"{v.name}/{v.causality}/{v.initial}" for v in variables))) + "}"
+    return FmuLayout(
+        model_name=rm.name, model_identifier=model_identifier(rm.name), token=token,
+        description=f"{rm.name}, exported by acausal",
+        variables=variables, states=states, derivatives=derivatives, outputs=out_vrs,
+        output_dependencies=out_deps, derivative_dependencies=der_deps,
+        initial_unknowns=initial_unknowns, initial_dependencies=init_deps, units=units,
+        nominals=nominals, time_vr=time_vr)
+
+
+def _unit(rm, name, unit, units):
+    unit = unit or "1"
+    if unit not in units:
+        found = unit_exponents(unit)
+        if found is None:
+            raise FMUError(f"{rm.name}: unit {unit!r} of {name} is not an SI unit that "
+                           "acausal knows (kg, m, s, A, K, mol, cd, rad and N, J, W, Pa, Hz, "
+                           "V, C, Ohm, g, min, h, deg, rpm, rev, bar with prefixes)")
+        units[unit] = found
+    return unit
+
+
+def _rows_to_lists(sp, rows, columns_to_vr):
+    """Dependency lists (known value references) of selected rows of a sparsity pattern."""
+    crs_rowind, crs_col = sp.get_crs()
+    out = {}
+    for vr, r in rows:
+        cols = crs_col[crs_rowind[r]:crs_rowind[r + 1]]
+        out[vr] = sorted(columns_to_vr[c] for c in cols)
+    return out
+
+
+def _runtime_dependencies(rm, states, outputs, derivatives, input_vr0):
+    """Outputs and derivatives as functions of states and inputs (casadi sparsity)."""
+    knowns = ca.vertcat(rm.x, rm.u)
+    sp = ca.jacobian_sparsity(rm.vars, knowns) if knowns.numel() and rm.vars.numel() else None
+    col_vr = list(states) + [input_vr0 + j for j in range(rm.u.numel())]
+    if sp is None:
+        return {vr: [] for vr in outputs}, {vr: [] for vr in derivatives}
+    return (_rows_to_lists(sp, [(vr, vr) for vr in outputs], col_vr),
+            _rows_to_lists(sp, [(vr, vr) for vr in derivatives], col_vr))
+
+
+def _initial_dependencies(rm, unknowns, var_index, nv, np_):
+    """InitialUnknowns as functions of inputs, parameters and fixed start values.
+
+    The states solve ``init(t, x, u, p, s) = 0``; casadi propagates sparsity through the
+    rootfinder, so the dependencies of the implicitly defined initial states are structural.
+    """
+    if not unknowns:
+        return {}
+    knowns = ca.vertcat(rm.u, rm.p, rm.s)
+    col_vr = ([nv + np_ + j for j in range(rm.u.numel())]
+              + [nv + j for j in range(rm.p.numel())]
+              + [var_index[n] for n in rm.start_names])
+    if knowns.numel() == 0:
+        return {vr: [] for vr in unknowns}
+    k = ca.MX.sym("k", knowns.numel())
+    t = ca.MX.sym("t")
+    vars_fun = ca.Function("vars", [rm.t, rm.x, rm.u, rm.p], [rm.vars])
+    u_, p_ = k[:rm.u.numel()], k[rm.u.numel():rm.u.numel() + rm.p.numel()]
+    if rm.nx:
+        init = ca.Function("init", [rm.x, ca.vertcat(rm.t, knowns)], [rm.init])
+        solver = ca.rootfinder("init_solve", "newton", init)
+        x0 = solver(ca.MX.zeros(rm.nx), ca.vertcat(t, k))
+    else:
+        x0 = ca.MX(0, 1)
+    f = ca.Function("initial_unknowns", [k, t], [vars_fun(t, x0, u_, p_)])
+    sp = f.jac_sparsity(0, 0)
+    deps = _rows_to_lists(sp, [(vr, vr) for vr in unknowns], col_vr)
+    if sum(len(d) for d in deps.values()) > MAX_INITIAL_DEPENDENCIES:
+        return {vr: None for vr in unknowns}
+    return deps
+
+
+# ------------------------------------------------------------------------------ XML
+
+def _fmt(value):
+    return repr(float(value))
+
+
+def _unit_definitions(parent, units):
+    defs = ET.SubElement(parent, "UnitDefinitions")
+    for name in sorted(units):
+        exps, factor = units[name]
+        unit = ET.SubElement(defs, "Unit", name=name)
+        base = ET.SubElement(unit, "BaseUnit")
+        for b in _BASE_UNITS:
+            if exps.get(b):
+                base.set(b, str(exps[b]))
+        if factor != 1.0:
+            base.set("factor", _fmt(factor))
+
+
+def _log_categories(parent):
+    cats = ET.SubElement(parent, "LogCategories")
+    for name, text in (("logStatusError", "Errors: illegal calls, failed initialization "
+                        "or integration"),
+                       ("logStatusWarning", "Warnings"),
+                       ("logAll", "Everything else (when debug logging is on)")):
+        ET.SubElement(cats, "Category", name=name, description=text)
+
+
+def _deps_attr(element, deps, to_ref):
+    if deps is not None:
+        element.set("dependencies", " ".join(str(to_ref(d)) for d in deps))
+
+
+def model_description_xml(layout, fmi_version, sources=()):
+    """modelDescription.xml of a layout, as UTF-8 bytes.
+
+    Parameters
+    ----------
+    layout : FmuLayout
+    fmi_version : {"2.0", "3.0"}
+    sources : sequence of str
+        C files of the FMU's ``sources/`` directory (listed in FMI 2.0 SourceFiles).
+    """
+    v2 = fmi_version == "2.0"
+    now = datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
+    root = ET.Element("fmiModelDescription", fmiVersion=fmi_version,
+                      modelName=layout.model_name)
+    root.set("guid" if v2 else "instantiationToken", layout.token)
+    root.set("description", layout.description)
+    root.set("generationTool", "acausal")
+    root.set("generationDateAndTime", now)
+    root.set("variableNamingConvention", "structured")
+    if v2:
+        root.set("numberOfEventIndicators", "0")
+    common = {
+        "modelIdentifier": layout.model_identifier,
+        "canGetAndSetFMUstate" if v2 else "canGetAndSetFMUState": "true",
+        "canSerializeFMUstate" if v2 else "canSerializeFMUState": "true",
+        "providesDirectionalDerivative" if v2 else "providesDirectionalDerivatives": "true",
+    }
+    me = ET.SubElement(root, "ModelExchange", common)
+    if v2:
+        me.set("completedIntegratorStepNotNeeded", "true")
+    else:
+        me.set("needsCompletedIntegratorStep", "false")
+    cs = ET.SubElement(root, "CoSimulation", common)
+    cs.set("canHandleVariableCommunicationStepSize", "true")
+    if not v2:
+        cs.set("hasEventMode", "false")
+    if v2 and sources:
+        for element in (me, cs):
+            files = ET.SubElement(element, "SourceFiles")
+            for name in sources:
+                ET.SubElement(files, "File", name=name)
+    _unit_definitions(root, layout.units)
+    _log_categories(root)
+    ET.SubElement(root, "DefaultExperiment", startTime="0.0", tolerance="1e-06")
+    variables = ET.SubElement(root, "ModelVariables")
+    for v in layout.variables:
+        _variable(variables, v, v2)
+    _model_structure(root, layout, v2)
+    ET.indent(root, space="  ")
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
+
+
+def _variable(parent, v, v2):
+    attrs = {"name": v.name, "valueReference": str(v.vr)}
+    if v.description:
+        attrs["description"] = v.description
+    attrs["causality"] = v.causality
+    attrs["variability"] = v.variability
+    if v.initial:
+        attrs["initial"] = v.initial
+    values = {}
+    if v.unit:
+        values["unit"] = v.unit
+    if v.min is not None:
+        values["min"] = _fmt(v.min)
+    if v.max is not None:
+        values["max"] = _fmt(v.max)
+    if v.nominal is not None:
+        values["nominal"] = _fmt(v.nominal)
+    if v.start is not None:
+        values["start"] = _fmt(v.start)
+    if v.derivative is not None:
+        # FMI 2.0 refers to the state by its 1-based position in ModelVariables (equal to
+        # vr + 1 because variables are written in value-reference order), FMI 3.0 by vr.
+        values["derivative"] = str(v.derivative + 1 if v2 else v.derivative)
+    if v2:
+        sv = ET.SubElement(parent, "ScalarVariable", attrs)
+        ET.SubElement(sv, "Real", values)
+    else:
+        ET.SubElement(parent, "Float64", {**attrs, **values})
+
+
+def _model_structure(root, layout, v2):
+    ms = ET.SubElement(root, "ModelStructure")
+    ref = (lambda vr: vr + 1) if v2 else (lambda vr: vr)
+    key = "index" if v2 else "valueReference"
+    groups = [("Outputs", "Output", layout.outputs, layout.output_dependencies),
+              ("Derivatives", "ContinuousStateDerivative", layout.derivatives,
+               layout.derivative_dependencies),
+              ("InitialUnknowns", "InitialUnknown", layout.initial_unknowns,
+               layout.initial_dependencies)]
+    for group, tag3, vrs, deps in groups:
+        if not vrs:
+            continue
+        parent = ET.SubElement(ms, group) if v2 else ms
+        for vr in vrs:
+            unknown = ET.SubElement(parent, "Unknown" if v2 else tag3, {key: str(ref(vr))})
+            _deps_attr(unknown, deps.get(vr), ref)
+
+
+def build_description_xml(model_identifier, sources):
+    """sources/buildDescription.xml of an FMI 3.0 FMU, as UTF-8 bytes."""
+    root = ET.Element("fmiBuildDescription", fmiVersion="3.0")
+    config = ET.SubElement(root, "BuildConfiguration", modelIdentifier=model_identifier)
+    files = ET.SubElement(config, "SourceFileSet", language="C99")
+    for name in sources:
+        ET.SubElement(files, "SourceFile", name=name)
+    ET.SubElement(files, "PreprocessorDefinition", name="CASADI_SYMBOL_EXPORT", value="")
+    ET.SubElement(config, "Library", name="m")
+    ET.indent(root, space="  ")
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"

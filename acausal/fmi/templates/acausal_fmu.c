@@ -1,0 +1,1037 @@
+/* acausal FMU runtime core: instance, initialization, integrator, value references.
+ *
+ * Value references: [0, nv) the model's reported variables in the order of the casadi
+ * function am_vars, then np parameters, nu inputs and finally time (the independent
+ * variable). Which variables can be set, and when, follows from the generated tables:
+ * am_var_start[k] >= 0 marks a variable whose start value is fixed (an initial condition,
+ * FMI initial="exact"), am_var_state[k] >= 0 a continuous state (for non-fixed states the
+ * start value is the Newton guess, FMI initial="approx").
+ *
+ * Co-Simulation integrates with Rodas3 (Sandu et al. 1997: 4-stage, order 3 with an embedded
+ * order-2 estimate, L-stable, stiffly accurate), a variable step size from the tolerance, a
+ * banded LU with partial pivoting (the generator orders the Jacobian to a small bandwidth),
+ * and cubic Hermite dense output. Internal steps do not stop at communication points, so the
+ * results do not depend on the communication step size; they restart where inputs or
+ * parameters change, and stop exactly at time events. */
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "acausal_fmu.h"
+
+/* Must agree with the casadi_int option given to casadi's CodeGenerator. */
+typedef long long int casadi_int;
+typedef int (*CasadiFunction)(const double **arg, double **res, casadi_int *iw, double *w,
+                              int mem);
+typedef int (*CasadiWork)(casadi_int *sz_arg, casadi_int *sz_res, casadi_int *sz_iw,
+                          casadi_int *sz_w);
+
+#define AM_DECLARE(f)                                                                  \
+    int f(const double **arg, double **res, casadi_int *iw, double *w, int mem);       \
+    int f##_work(casadi_int *sz_arg, casadi_int *sz_res, casadi_int *sz_iw,            \
+                 casadi_int *sz_w);                                                    \
+    const casadi_int *f##_sparsity_out(casadi_int i);
+AM_DECLARE(am_ode)      /* (t, x, u, p) -> xdot */
+AM_DECLARE(am_vars)     /* (t, x, u, p) -> every reported variable */
+AM_DECLARE(am_jac)      /* (t, x, u, p) -> d xdot/dx (sparse), d xdot/dt */
+AM_DECLARE(am_init)     /* (t, x, u, p, s) -> initial-condition residual */
+AM_DECLARE(am_init_jac) /* (t, x, u, p, s) -> d init/dx (sparse) */
+AM_DECLARE(am_vars_fwd) /* (t, x, u, p, dx, du, dp) -> d vars */
+AM_DECLARE(am_init_fwd) /* (t, x, u, p, s, du, dp, ds) -> d init */
+AM_DECLARE(am_starts)   /* (t, x, u, p, s) -> residual of every fixed start value */
+
+/* Generated model data (acausal_model_data.c). */
+extern const double am_p0[], am_s0[], am_xguess[], am_xnominal[], am_tev[];
+extern const int am_var_state[], am_var_start[], am_red[], am_state_var[], am_start_var[];
+extern const char *const am_names[];
+extern const char *const am_init_rows[];
+extern const int am_jpos[], am_jkl, am_jku, am_irow[], am_icol[], am_icol_old[], am_ikl, am_iku;
+
+#define AM_MAGIC 0x61634631u /* "acF1": layout tag of snapshots and serialized states */
+#define AM_MAX_STEPS 5000000L
+#define AM_NEWTON_ITER 50
+
+/* Banded matrix in LAPACK gbtrf layout: element (i, j) at ab[kl + ku + i - j + j*ld]. */
+typedef struct {
+    int n, kl, ku, ld;
+    double *ab;
+    int *ipiv;
+} Band;
+
+/* Everything an FMU state holds: the snapshot is one allocation, copied as a whole. */
+typedef struct {
+    unsigned magic;
+    int nx, nu, np, ns;
+    int mode, ig_valid, init_dirty, stop_defined;
+    double t, ig_t0, ig_t1, ig_h, rtol, t_stop;
+    double data[]; /* x, u, p, s, ig_x0, ig_f0, ig_x1, ig_f1 */
+} Snapshot;
+
+struct AmInstance {
+    char name[256];
+    int co_simulation, logging_on;
+    void *env;
+    AmLogger logger;
+    AmAlloc alloc;
+    AmFree dealloc;
+    Snapshot *st;
+    size_t snapshot_bytes;
+    /* views into st->data */
+    double *x, *u, *p, *s, *ig_x0, *ig_f0, *ig_x1, *ig_f1;
+    /* scratch, not part of the state */
+    double *v, *xdot, *k[4], *ytmp, *rhs, *ft, *jnz, *atol, *r, *dx, *du, *dp, *ds, *dv;
+    int v_valid;
+    Band w, ij;
+    const double **arg;
+    double **res;
+    casadi_int *iw;
+    double *work;
+    long steps, rejected;
+};
+
+/* ---------------------------------------------------------------- small helpers */
+
+static int imax(int a, int b) { return a > b ? a : b; }
+static int imin(int a, int b) { return a < b ? a : b; }
+
+static void *take(AmInstance *I, size_t n, size_t size) {
+    return I->alloc(n > 0 ? n : 1, size);
+}
+
+void am_log(AmInstance *I, int status, const char *fmt, ...) {
+    char msg[1024];
+    va_list ap;
+    if (!I->logger || (status < AM_WARNING && !I->logging_on)) return;
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    I->logger(I, status,
+              status >= AM_ERROR ? "logStatusError"
+              : status == AM_WARNING ? "logStatusWarning" : "logAll",
+              msg);
+}
+
+static const char *mode_name(int mode) {
+    switch (mode) {
+    case AM_INSTANTIATED: return "Instantiated";
+    case AM_INIT: return "Initialization Mode";
+    case AM_EVENT: return "Event Mode";
+    case AM_CONT: return "Continuous-Time Mode";
+    case AM_STEP: return "Step Mode";
+    case AM_TERMINATED: return "Terminated";
+    default: return "an error state";
+    }
+}
+
+int am_check_mode(AmInstance *I, int allowed, const char *function) {
+    if (!(I->st->mode & allowed)) {
+        am_log(I, AM_ERROR, "%s must not be called in %s", function,
+               mode_name(I->st->mode));
+        return AM_ERROR;
+    }
+    return AM_OK;
+}
+
+int am_mode(const AmInstance *I) { return I->st->mode; }
+const char *am_instance_name(const AmInstance *I) { return I->name; }
+void *am_environment(const AmInstance *I) { return I->env; }
+int am_logging_on(const AmInstance *I) { return I->logging_on; }
+void am_set_logging(AmInstance *I, int on) { I->logging_on = on; }
+int am_is_co_simulation(const AmInstance *I) { return I->co_simulation; }
+double am_time(const AmInstance *I) { return I->st->t; }
+
+static const char *vr_name(unsigned vr) {
+    return vr <= (unsigned)(am_nv + am_np + am_nu) ? am_names[vr] : "(unknown)";
+}
+
+static int fail(AmInstance *I, const char *fmt, const char *what, double t) {
+    am_log(I, AM_ERROR, fmt, what, t);
+    I->st->mode = AM_FAILED;
+    return AM_ERROR;
+}
+
+/* ---------------------------------------------------------------- casadi calls */
+
+static int call(AmInstance *I, CasadiFunction f, int n_in, const double *const *in,
+                int n_out, double *const *out) {
+    int i;
+    for (i = 0; i < n_in; i++) I->arg[i] = in[i];
+    for (i = 0; i < n_out; i++) I->res[i] = out[i];
+    return f(I->arg, I->res, I->iw, I->work, 0);
+}
+
+static int eval_ode(AmInstance *I, double t, const double *x, double *xdot) {
+    const double *in[4] = {&t, x, I->u, I->p};
+    double *out[1] = {xdot};
+    return call(I, am_ode, 4, in, 1, out);
+}
+
+static int eval_vars(AmInstance *I) {
+    if (!I->v_valid) {
+        const double *in[4] = {&I->st->t, I->x, I->u, I->p};
+        double *out[1] = {I->v};
+        if (call(I, am_vars, 4, in, 1, out)) return AM_ERROR;
+        I->v_valid = 1;
+    }
+    return AM_OK;
+}
+
+/* ---------------------------------------------------------------- banded LU */
+
+static int band_alloc(AmInstance *I, Band *b, int n, int kl, int ku) {
+    b->n = n;
+    b->kl = kl;
+    b->ku = ku;
+    b->ld = 2 * kl + ku + 1;
+    b->ab = take(I, (size_t)b->ld * (size_t)n, sizeof(double));
+    b->ipiv = take(I, (size_t)n, sizeof(int));
+    return b->ab && b->ipiv;
+}
+
+static void band_clear(Band *b) { memset(b->ab, 0, sizeof(double) * b->ld * b->n); }
+
+static double *band_at(Band *b, int i, int j) {
+    return &b->ab[b->kl + b->ku + i - j + j * b->ld];
+}
+
+/* LU with partial pivoting (LAPACK dgbtf2). Returns 0, or 1 + the first zero pivot. */
+static int band_lu(Band *b) {
+    int n = b->n, kl = b->kl, kv = b->ku + b->kl, ld = b->ld, ju = 0, j, i, c;
+    double *ab = b->ab;
+    for (j = 0; j < n; j++) {
+        int km = imin(kl, n - 1 - j), jp = 0;
+        double best = fabs(ab[kv + j * ld]), piv;
+        for (i = 1; i <= km; i++) {
+            double a = fabs(ab[kv + i + j * ld]);
+            if (a > best) { best = a; jp = i; }
+        }
+        b->ipiv[j] = j + jp;
+        if (best == 0.0 || !isfinite(best)) return j + 1;
+        ju = imax(ju, imin(j + b->ku + jp, n - 1));
+        if (jp != 0)
+            for (c = j; c <= ju; c++) {
+                double *pa = &ab[kv + j - c + c * ld], *pb = &ab[kv + j + jp - c + c * ld];
+                double tmp = *pa;
+                *pa = *pb;
+                *pb = tmp;
+            }
+        piv = ab[kv + j * ld];
+        for (i = 1; i <= km; i++) ab[kv + i + j * ld] /= piv;
+        for (c = j + 1; c <= ju; c++) {
+            double a = ab[kv + j - c + c * ld];
+            if (a != 0.0)
+                for (i = 1; i <= km; i++) ab[kv + j + i - c + c * ld] -= ab[kv + i + j * ld] * a;
+        }
+    }
+    return 0;
+}
+
+static void band_solve(const Band *b, double *x) {
+    int n = b->n, kl = b->kl, kv = b->ku + b->kl, ld = b->ld, j, i;
+    const double *ab = b->ab;
+    for (j = 0; j < n - 1 && kl > 0; j++) {
+        int lm = imin(kl, n - 1 - j), l = b->ipiv[j];
+        if (l != j) { double tmp = x[l]; x[l] = x[j]; x[j] = tmp; }
+        for (i = 1; i <= lm; i++) x[j + i] -= ab[kv + i + j * ld] * x[j];
+    }
+    for (j = n - 1; j >= 0; j--) {
+        x[j] /= ab[kv + j * ld];
+        for (i = imax(0, j - kv); i < j; i++) x[i] -= ab[kv + i - j + j * ld] * x[j];
+    }
+}
+
+/* Scatter a casadi CCS matrix (sparsity sp, nonzeros nz) times `scale` into the band, with
+ * row i going to rowpos[i] and column j to colpos[j]. */
+static void band_scatter(Band *b, const casadi_int *sp, const double *nz, double scale,
+                         const int *rowpos, const int *colpos) {
+    casadi_int ncol = sp[1], j, k;
+    const casadi_int *colind = sp + 2, *row = sp + 2 + ncol + 1;
+    for (j = 0; j < ncol; j++)
+        for (k = colind[j]; k < colind[j + 1]; k++)
+            *band_at(b, rowpos[row[k]], colpos[j]) += scale * nz[k];
+}
+
+/* Solve the permuted system for x in place (tmp: n scratch values). */
+static void permuted_solve(const Band *b, const int *rowpos, const int *colpos, double *x,
+                           double *tmp) {
+    int i;
+    for (i = 0; i < b->n; i++) tmp[rowpos[i]] = x[i];
+    band_solve(b, tmp);
+    for (i = 0; i < b->n; i++) x[i] = tmp[colpos[i]];
+}
+
+/* ---------------------------------------------------------------- lifecycle */
+
+static size_t snapshot_doubles(void) {
+    return (size_t)(5 * am_nx + am_nu + am_np + am_ns);
+}
+
+static void bind_views(AmInstance *I) {
+    double *d = I->st->data;
+    I->x = d; d += am_nx;
+    I->u = d; d += am_nu;
+    I->p = d; d += am_np;
+    I->s = d; d += am_ns;
+    I->ig_x0 = d; d += am_nx;
+    I->ig_f0 = d; d += am_nx;
+    I->ig_x1 = d; d += am_nx;
+    I->ig_f1 = d;
+}
+
+static void set_defaults(AmInstance *I) {
+    Snapshot *st = I->st;
+    memset(st, 0, I->snapshot_bytes);
+    st->magic = AM_MAGIC;
+    st->nx = am_nx; st->nu = am_nu; st->np = am_np; st->ns = am_ns;
+    st->mode = AM_INSTANTIATED;
+    st->init_dirty = 1;
+    st->rtol = 1e-6;
+    bind_views(I);
+    memcpy(I->x, am_xguess, sizeof(double) * am_nx);
+    memcpy(I->p, am_p0, sizeof(double) * am_np);
+    memcpy(I->s, am_s0, sizeof(double) * am_ns);
+    I->v_valid = 0;
+    I->steps = I->rejected = 0;
+}
+
+static void update_work(casadi_int *sz, CasadiWork work) {
+    casadi_int a, r, i, w;
+    work(&a, &r, &i, &w);
+    if (a > sz[0]) sz[0] = a;
+    if (r > sz[1]) sz[1] = r;
+    if (i > sz[2]) sz[2] = i;
+    if (w > sz[3]) sz[3] = w;
+}
+
+AmInstance *am_instantiate(const char *name, int co_simulation, int logging_on, void *env,
+                           AmLogger logger, AmAlloc alloc, AmFree dealloc) {
+    AmInstance *I;
+    casadi_int sz[4] = {8, 2, 0, 0};
+    const casadi_int *jsp = am_jac_sparsity_out(0), *isp = am_init_jac_sparsity_out(0);
+    int i, ok;
+    if (!alloc || !dealloc) return NULL;
+    I = alloc(1, sizeof(AmInstance));
+    if (!I) return NULL;
+    snprintf(I->name, sizeof I->name, "%s", name ? name : "");
+    I->co_simulation = co_simulation;
+    I->logging_on = logging_on;
+    I->env = env;
+    I->logger = logger;
+    I->alloc = alloc;
+    I->dealloc = dealloc;
+    I->snapshot_bytes = sizeof(Snapshot) + sizeof(double) * snapshot_doubles();
+    I->st = take(I, 1, I->snapshot_bytes);
+    update_work(sz, am_ode_work);
+    update_work(sz, am_vars_work);
+    update_work(sz, am_jac_work);
+    update_work(sz, am_init_work);
+    update_work(sz, am_init_jac_work);
+    update_work(sz, am_vars_fwd_work);
+    update_work(sz, am_init_fwd_work);
+    update_work(sz, am_starts_work);
+    I->arg = take(I, (size_t)sz[0], sizeof(double *));
+    I->res = take(I, (size_t)sz[1], sizeof(double *));
+    I->iw = take(I, (size_t)sz[2], sizeof(casadi_int));
+    I->work = take(I, (size_t)sz[3], sizeof(double));
+    I->v = take(I, (size_t)am_nv, sizeof(double));
+    I->xdot = take(I, (size_t)am_nx, sizeof(double));
+    for (i = 0; i < 4; i++) I->k[i] = take(I, (size_t)am_nx, sizeof(double));
+    I->ytmp = take(I, (size_t)am_nx, sizeof(double));
+    I->rhs = take(I, (size_t)am_nx, sizeof(double));
+    I->ft = take(I, (size_t)am_nx, sizeof(double));
+    I->jnz = take(I, (size_t)imax((int)jsp[2 + jsp[1]], (int)isp[2 + isp[1]]), sizeof(double));
+    I->atol = take(I, (size_t)am_nx, sizeof(double));
+    I->r = take(I, (size_t)imax(am_nx, am_ns), sizeof(double));
+    I->dx = take(I, (size_t)am_nx, sizeof(double));
+    I->du = take(I, (size_t)am_nu, sizeof(double));
+    I->dp = take(I, (size_t)am_np, sizeof(double));
+    I->ds = take(I, (size_t)am_ns, sizeof(double));
+    I->dv = take(I, (size_t)am_nv, sizeof(double));
+    ok = I->st && I->arg && I->res && I->iw && I->work && I->v && I->xdot && I->ytmp &&
+         I->rhs && I->ft && I->jnz && I->atol && I->r && I->dx && I->du && I->dp && I->ds &&
+         I->dv && I->k[0] && I->k[1] && I->k[2] && I->k[3] &&
+         band_alloc(I, &I->w, am_nx, am_jkl, am_jku) &&
+         band_alloc(I, &I->ij, am_nx, am_ikl, am_iku);
+    if (!ok) {
+        am_log(I, AM_ERROR, "out of memory while instantiating %s", I->name);
+        am_free_instance(I);
+        return NULL;
+    }
+    set_defaults(I);
+    return I;
+}
+
+void am_free_instance(AmInstance *I) {
+    void *blocks[] = {I->st, I->arg, I->res, I->iw, I->work, I->v, I->xdot, I->k[0],
+                      I->k[1], I->k[2], I->k[3], I->ytmp, I->rhs, I->ft, I->jnz, I->atol,
+                      I->r, I->dx, I->du, I->dp, I->ds, I->dv, I->w.ab, I->w.ipiv,
+                      I->ij.ab, I->ij.ipiv};
+    size_t i;
+    if (!I) return;
+    for (i = 0; i < sizeof blocks / sizeof blocks[0]; i++)
+        if (blocks[i]) I->dealloc(blocks[i]);
+    I->dealloc(I);
+}
+
+int am_reset(AmInstance *I) {
+    set_defaults(I);
+    return AM_OK;
+}
+
+int am_setup_experiment(AmInstance *I, int tolerance_defined, double tolerance,
+                        double start_time, int stop_defined, double stop_time) {
+    if (tolerance_defined) {
+        if (!(tolerance > 0.0 && tolerance < 1.0)) {
+            am_log(I, AM_ERROR, "tolerance must be in (0, 1), got %g", tolerance);
+            return AM_ERROR;
+        }
+        I->st->rtol = tolerance;
+    }
+    if (stop_defined && !(stop_time >= start_time)) {
+        am_log(I, AM_ERROR, "stop time %g is before the start time %g", stop_time, start_time);
+        return AM_ERROR;
+    }
+    I->st->t = start_time;
+    I->st->stop_defined = stop_defined;
+    I->st->t_stop = stop_time;
+    I->v_valid = 0;
+    return AM_OK;
+}
+
+/* ---------------------------------------------------------------- initialization */
+
+static double max_abs(const double *a, int n) {
+    double m = 0.0;
+    int i;
+    for (i = 0; i < n; i++) m = fabs(a[i]) > m || isnan(a[i]) ? fabs(a[i]) : m;
+    return m;
+}
+
+static int init_residual(AmInstance *I, const double *x, double *r) {
+    const double *in[5] = {&I->st->t, x, I->u, I->p, I->s};
+    double *out[1] = {r};
+    return call(I, am_init, 5, in, 1, out);
+}
+
+/* Factorize d init/dx at x into I->ij. */
+static int init_factorize(AmInstance *I, const double *x) {
+    const double *in[5] = {&I->st->t, x, I->u, I->p, I->s};
+    double *out[1] = {I->jnz};
+    int bad;
+    if (call(I, am_init_jac, 5, in, 1, out)) return -1;
+    band_clear(&I->ij);
+    band_scatter(&I->ij, am_init_jac_sparsity_out(0), I->jnz, 1.0, am_irow, am_icol);
+    bad = band_lu(&I->ij);
+    return bad;
+}
+
+static int check_redundant_starts(AmInstance *I) {
+    const double *in[5] = {&I->st->t, I->x, I->u, I->p, I->s};
+    double *out[1] = {I->r};
+    int k;
+    if (am_nred == 0) return AM_OK;
+    if (call(I, am_starts, 5, in, 1, out)) return fail(I, "%s: evaluation failed at t=%g",
+                                                         "initial conditions", I->st->t);
+    for (k = 0; k < am_nred; k++) {
+        int j = am_red[k];
+        if (fabs(I->r[j]) > 1e-8 * (1.0 + fabs(I->s[j]))) {
+            am_log(I, AM_ERROR,
+                   "conflicting initial conditions: the start value %g of %s contradicts "
+                   "the other initial conditions (they imply %g)",
+                   I->s[j], am_names[am_start_var[j]], I->s[j] + I->r[j]);
+            I->st->mode = AM_FAILED;
+            return AM_ERROR;
+        }
+    }
+    return AM_OK;
+}
+
+/* Newton on init(t, x, u, p, s) = 0 from the current x (the guesses), dense-banded LU on
+ * the generated Jacobian, halving the step while the residual grows. */
+static int solve_initial(AmInstance *I) {
+    double *x = I->x, *r = I->r, *dx = I->dx, *xt = I->ytmp, rn, rt;
+    int it, i, converged = 0;
+    if (!I->st->init_dirty) return AM_OK;
+    if (am_nx > 0) {
+        if (init_residual(I, x, r))
+            return fail(I, "%s: evaluation of the initial system failed at t=%g",
+                        I->name, I->st->t);
+        rn = max_abs(r, am_nx);
+        for (it = 0; it < AM_NEWTON_ITER && !converged; it++) {
+            double lambda = 1.0;
+            int bad = init_factorize(I, x);
+            if (bad) {
+                am_log(I, AM_ERROR,
+                       "initialization of %s failed: %s with respect to %s", I->name,
+                       bad > 0 ? "the initial system is singular" : "evaluation failed",
+                       bad > 0 ? am_names[am_state_var[am_icol_old[bad - 1]]] : "the states");
+                I->st->mode = AM_FAILED;
+                return AM_ERROR;
+            }
+            for (i = 0; i < am_nx; i++) dx[i] = -r[i];
+            permuted_solve(&I->ij, am_irow, am_icol, dx, I->rhs);
+            for (;;) {
+                for (i = 0; i < am_nx; i++) xt[i] = x[i] + lambda * dx[i];
+                if (init_residual(I, xt, r)) rt = NAN;
+                else rt = max_abs(r, am_nx);
+                if ((rt <= rn || rn == 0.0) || lambda < 1.0 / 1024) break;
+                lambda *= 0.5;
+            }
+            converged = 1;
+            for (i = 0; i < am_nx; i++)
+                if (!(fabs(lambda * dx[i]) <= 1e-12 * (fabs(xt[i]) + am_xnominal[i])))
+                    converged = 0;
+            memcpy(x, xt, sizeof(double) * am_nx);
+            rn = rt;
+            if (!isfinite(rn)) break;
+        }
+        if (!(rn <= 1e-6 * (1.0 + max_abs(x, am_nx)))) {
+            int worst = 0;
+            for (i = 1; i < am_nx; i++)
+                if (!(fabs(r[i]) <= fabs(r[worst]))) worst = i;
+            am_log(I, AM_ERROR,
+                   "initialization of %s failed: Newton's method did not converge "
+                   "(largest residual %g in the %s)",
+                   I->name, rn, am_init_rows[worst]);
+            I->st->mode = AM_FAILED;
+            return AM_ERROR;
+        }
+    }
+    I->st->init_dirty = 0;
+    I->v_valid = 0;
+    return check_redundant_starts(I);
+}
+
+int am_enter_initialization(AmInstance *I) {
+    I->st->mode = AM_INIT;
+    return AM_OK;
+}
+
+int am_exit_initialization(AmInstance *I) {
+    int status = solve_initial(I);
+    if (status != AM_OK) return status;
+    I->st->ig_valid = 0;
+    I->st->ig_h = 0.0;
+    I->st->mode = I->co_simulation ? AM_STEP : AM_EVENT;
+    return AM_OK;
+}
+
+int am_enter_event_mode(AmInstance *I) {
+    I->st->mode = AM_EVENT;
+    return AM_OK;
+}
+
+int am_enter_continuous_time_mode(AmInstance *I) {
+    I->st->mode = AM_CONT;
+    return AM_OK;
+}
+
+static int next_time_event(double t) {
+    int k;
+    for (k = 0; k < am_nev; k++)
+        if (am_tev[k] > t + 1e-12 * (1.0 + fabs(t))) return k;
+    return -1;
+}
+
+/* The discrete part of the model: time events only, for now. State events (zero-crossing
+ * indicators) and discrete states will be updated here. */
+int am_event_update(AmInstance *I, int *next_defined, double *next_time) {
+    int k = next_time_event(I->st->t);
+    *next_defined = k >= 0;
+    *next_time = k >= 0 ? am_tev[k] : 0.0;
+    I->v_valid = 0;
+    return AM_OK;
+}
+
+int am_terminate(AmInstance *I) {
+    I->st->mode = AM_TERMINATED;
+    return AM_OK;
+}
+
+/* ---------------------------------------------------------------- get / set */
+
+int am_get_real(AmInstance *I, const unsigned int vr[], size_t n, double values[]) {
+    size_t i;
+    unsigned nv = (unsigned)am_nv, np = (unsigned)am_np, nu = (unsigned)am_nu;
+    if (n > 0 && (!vr || !values)) {
+        am_log(I, AM_ERROR, "get: null value reference or value array");
+        return AM_ERROR;
+    }
+    for (i = 0; i < n; i++) {
+        unsigned r = vr[i];
+        if (r < nv) {
+            if (I->st->mode == AM_INIT && solve_initial(I) != AM_OK) return AM_ERROR;
+            if (eval_vars(I) != AM_OK) {
+                am_log(I, AM_ERROR, "evaluation of the model variables failed at t=%g",
+                       I->st->t);
+                return AM_ERROR;
+            }
+            values[i] = I->v[r];
+        } else if (r < nv + np) {
+            values[i] = I->p[r - nv];
+        } else if (r < nv + np + nu) {
+            values[i] = I->u[r - nv - np];
+        } else if (r == nv + np + nu) {
+            values[i] = I->st->t;
+        } else {
+            am_log(I, AM_ERROR, "get: unknown value reference %u", r);
+            return AM_ERROR;
+        }
+    }
+    return AM_OK;
+}
+
+static void inputs_changed(AmInstance *I) {
+    I->v_valid = 0;
+    I->st->ig_valid = 0; /* the integrator restarts from the current point */
+    if (I->st->mode & (AM_INSTANTIATED | AM_INIT)) I->st->init_dirty = 1;
+}
+
+int am_set_real(AmInstance *I, const unsigned int vr[], size_t n, const double values[]) {
+    size_t i;
+    unsigned nv = (unsigned)am_nv, np = (unsigned)am_np, nu = (unsigned)am_nu;
+    int mode = I->st->mode;
+    if (n > 0 && (!vr || !values)) {
+        am_log(I, AM_ERROR, "set: null value reference or value array");
+        return AM_ERROR;
+    }
+    for (i = 0; i < n; i++) {
+        unsigned r = vr[i];
+        double value = values[i];
+        if (r > nv + np + nu) {
+            am_log(I, AM_ERROR, "set: unknown value reference %u", r);
+            return AM_ERROR;
+        }
+        if (!isfinite(value)) {
+            am_log(I, AM_ERROR, "set: value %g for %s is not finite", value, vr_name(r));
+            return AM_ERROR;
+        }
+        if (r < nv) {
+            int k = am_var_start[r], g = am_var_state[r];
+            if (k >= 0 && (mode & (AM_INSTANTIATED | AM_INIT))) {
+                I->s[k] = value;
+                inputs_changed(I);
+            } else if (g >= 0 && mode == AM_INSTANTIATED) {
+                I->x[g] = value; /* a guess for the initial state */
+                inputs_changed(I);
+            } else {
+                am_log(I, AM_ERROR,
+                       "%s cannot be set in %s (only fixed start values, before and during "
+                       "initialization, and state guesses before it)",
+                       am_names[r], mode_name(mode));
+                return AM_ERROR;
+            }
+        } else if (r < nv + np) {
+            if (!(mode & (AM_INSTANTIATED | AM_INIT | AM_EVENT | AM_STEP))) {
+                am_log(I, AM_ERROR, "parameter %s cannot be set in %s", am_names[r],
+                       mode_name(mode));
+                return AM_ERROR;
+            }
+            if (I->p[r - nv] != value) {
+                I->p[r - nv] = value;
+                inputs_changed(I);
+            }
+        } else if (r < nv + np + nu) {
+            if (!(mode & (AM_INSTANTIATED | AM_INIT | AM_EVENT | AM_CONT | AM_STEP))) {
+                am_log(I, AM_ERROR, "input %s cannot be set in %s", am_names[r],
+                       mode_name(mode));
+                return AM_ERROR;
+            }
+            if (I->u[r - nv - np] != value) {
+                I->u[r - nv - np] = value;
+                inputs_changed(I);
+            }
+        } else {
+            am_log(I, AM_ERROR, "set: %s is the independent variable", am_names[r]);
+            return AM_ERROR;
+        }
+    }
+    return AM_OK;
+}
+
+int am_no_such_variables(AmInstance *I, const unsigned int vr[], size_t n,
+                         const char *function) {
+    if (n == 0) return AM_OK;
+    am_log(I, AM_ERROR, "%s: unknown value reference %u (this model has only Real variables)",
+           function, vr ? vr[0] : 0u);
+    return AM_ERROR;
+}
+
+/* ---------------------------------------------------------------- Model Exchange */
+
+int am_set_time(AmInstance *I, double t) {
+    I->st->t = t;
+    I->v_valid = 0;
+    return AM_OK;
+}
+
+static int check_count(AmInstance *I, size_t n, int expected, const char *what) {
+    if ((long)n != expected) {
+        am_log(I, AM_ERROR, "%s: expected %d values, got %lu", what, expected,
+               (unsigned long)n);
+        return AM_ERROR;
+    }
+    return AM_OK;
+}
+
+int am_set_states(AmInstance *I, const double x[], size_t n) {
+    if (check_count(I, n, am_nx, "set continuous states")) return AM_ERROR;
+    memcpy(I->x, x, sizeof(double) * n);
+    I->v_valid = 0;
+    return AM_OK;
+}
+
+int am_get_states(AmInstance *I, double x[], size_t n) {
+    if (check_count(I, n, am_nx, "get continuous states")) return AM_ERROR;
+    if (I->st->mode == AM_INIT && solve_initial(I) != AM_OK) return AM_ERROR;
+    memcpy(x, I->x, sizeof(double) * n);
+    return AM_OK;
+}
+
+int am_get_derivatives(AmInstance *I, double dx[], size_t n) {
+    if (check_count(I, n, am_nx, "get derivatives")) return AM_ERROR;
+    if (I->st->mode == AM_INIT && solve_initial(I) != AM_OK) return AM_ERROR;
+    if (am_nx > 0 && eval_ode(I, I->st->t, I->x, dx)) {
+        am_log(I, AM_ERROR, "evaluation of the derivatives failed at t=%g", I->st->t);
+        return AM_ERROR;
+    }
+    return AM_OK;
+}
+
+int am_get_nominals(AmInstance *I, double nominal[], size_t n) {
+    if (check_count(I, n, am_nx, "get nominals of continuous states")) return AM_ERROR;
+    memcpy(nominal, am_xnominal, sizeof(double) * n);
+    return AM_OK;
+}
+
+int am_get_event_indicators(AmInstance *I, double z[], size_t n) {
+    (void)z;
+    return check_count(I, n, 0, "get event indicators");
+}
+
+/* ---------------------------------------------------------------- Co-Simulation */
+
+/* Rodas3 in the formulation of Hairer & Wanner / KPP: (1/(h g) I - J) K_i =
+ * f(t + alpha_i h, y + sum a_ij K_j) + sum (c_ij / h) K_j + h gamma_i f_t. */
+static const double RA[4][3] = {{0, 0, 0}, {0, 0, 0}, {2, 0, 0}, {2, 0, 1}};
+static const double RC[4][3] = {{0, 0, 0}, {4, 0, 0}, {1, -1, 0}, {1, -1, -8.0 / 3.0}};
+static const double RM[4] = {2, 0, 1, 1};
+static const double RE[4] = {0, 0, 0, 1};
+static const double RALPHA[4] = {0, 0, 1, 1};
+static const double RGAMMA[4] = {0.5, 1.5, 0, 0};
+static const int RNEWF[4] = {1, 0, 1, 1};
+#define RG 0.5
+
+static double error_norm(AmInstance *I, const double *y, const double *ynew,
+                         const double *err) {
+    double sum = 0.0;
+    int i;
+    for (i = 0; i < am_nx; i++) {
+        double sc = I->atol[i] + I->st->rtol * fmax(fabs(y[i]), fabs(ynew[i]));
+        double e = err[i] / sc;
+        sum += e * e;
+    }
+    return am_nx > 0 ? sqrt(sum / am_nx) : 0.0;
+}
+
+/* One step from (t, y) with f0 = f(t, y). Returns 0 and ynew/err_norm, 1 when W is
+ * singular or an evaluation failed (the caller reduces h). */
+static int rodas_step(AmInstance *I, double t, const double *y, const double *f0, double h,
+                      double *ynew, double *err_norm) {
+    const double *in[4] = {&t, y, I->u, I->p};
+    double *out[2] = {I->jnz, I->ft};
+    double *fi = I->rhs, *yi = I->ytmp;
+    int s, i, j;
+    if (call(I, am_jac, 4, in, 2, out)) return 1;
+    band_clear(&I->w);
+    band_scatter(&I->w, am_jac_sparsity_out(0), I->jnz, -1.0, am_jpos, am_jpos);
+    for (i = 0; i < am_nx; i++) *band_at(&I->w, i, i) += 1.0 / (h * RG);
+    if (band_lu(&I->w)) return 1;
+    for (s = 0; s < 4; s++) {
+        double *K = I->k[s];
+        if (s == 0) {
+            memcpy(K, f0, sizeof(double) * am_nx);
+        } else {
+            if (RNEWF[s]) {
+                for (i = 0; i < am_nx; i++) {
+                    yi[i] = y[i];
+                    for (j = 0; j < s; j++) yi[i] += RA[s][j] * I->k[j][i];
+                }
+                if (eval_ode(I, t + RALPHA[s] * h, yi, fi)) return 1;
+            } else if (s == 1) {
+                memcpy(fi, f0, sizeof(double) * am_nx);
+            }
+            for (i = 0; i < am_nx; i++) {
+                K[i] = fi[i];
+                for (j = 0; j < s; j++) K[i] += RC[s][j] / h * I->k[j][i];
+            }
+        }
+        if (RGAMMA[s] != 0.0)
+            for (i = 0; i < am_nx; i++) K[i] += h * RGAMMA[s] * I->ft[i];
+        permuted_solve(&I->w, am_jpos, am_jpos, K, I->dx);
+    }
+    for (i = 0; i < am_nx; i++) {
+        double e = 0.0;
+        ynew[i] = y[i];
+        for (s = 0; s < 4; s++) {
+            ynew[i] += RM[s] * I->k[s][i];
+            e += RE[s] * I->k[s][i];
+        }
+        I->dx[i] = e;
+        if (!isfinite(ynew[i]) || !isfinite(e)) return 1;
+    }
+    *err_norm = error_norm(I, y, ynew, I->dx);
+    return 0;
+}
+
+static double initial_step(AmInstance *I, const double *y, const double *f) {
+    double d0 = 0.0, d1 = 0.0;
+    int i;
+    for (i = 0; i < am_nx; i++) {
+        double sc = I->atol[i] + I->st->rtol * fabs(y[i]);
+        d0 += (y[i] / sc) * (y[i] / sc);
+        d1 += (f[i] / sc) * (f[i] / sc);
+    }
+    d0 = sqrt(d0 / am_nx);
+    d1 = sqrt(d1 / am_nx);
+    return (d0 < 1e-5 || d1 < 1e-5) ? 1e-6 : 0.01 * d0 / d1;
+}
+
+static void hermite(double t0, const double *x0, const double *f0, double t1,
+                    const double *x1, const double *f1, double t, double *x) {
+    double h = t1 - t0, th = (t - t0) / h, th2 = th * th, th3 = th2 * th;
+    double h00 = 2 * th3 - 3 * th2 + 1, h10 = th3 - 2 * th2 + th, h01 = -2 * th3 + 3 * th2,
+           h11 = th3 - th2;
+    int i;
+    for (i = 0; i < am_nx; i++)
+        x[i] = h00 * x0[i] + h10 * h * f0[i] + h01 * x1[i] + h11 * h * f1[i];
+}
+
+/* Integrate from the current point to t_end. */
+static int advance(AmInstance *I, double t_end) {
+    Snapshot *st = I->st;
+    double eps = 1e-13 * fmax(1.0, fabs(t_end));
+    long steps = 0;
+    int i, reject_before = 0;
+    for (i = 0; i < am_nx; i++) I->atol[i] = st->rtol * am_xnominal[i];
+    if (!st->ig_valid) {
+        st->ig_t0 = st->ig_t1 = st->t;
+        memcpy(I->ig_x1, I->x, sizeof(double) * am_nx);
+        if (eval_ode(I, st->t, I->x, I->ig_f1))
+            return fail(I, "%s: evaluation of the derivatives failed at t=%g", I->name, st->t);
+        memcpy(I->ig_x0, I->ig_x1, sizeof(double) * am_nx);
+        memcpy(I->ig_f0, I->ig_f1, sizeof(double) * am_nx);
+        if (!(st->ig_h > 0.0)) st->ig_h = initial_step(I, I->x, I->ig_f1);
+        st->ig_valid = 1;
+    }
+    while (st->ig_t1 < t_end - eps) {
+        double limit = INFINITY, h, err = 0.0, t1 = st->ig_t1;
+        int ev = next_time_event(t1), truncated = 0, status;
+        /* Steps may pass t_end (dense output covers it) but not a time event, where the
+         * right-hand side jumps, nor the stop time, past which the model may be undefined. */
+        if (ev >= 0) limit = am_tev[ev];
+        if (st->stop_defined && st->t_stop > t1 + eps) limit = fmin(limit, st->t_stop);
+        h = st->ig_h;
+        if (t1 + h >= limit - eps) { h = limit - t1; truncated = 1; }
+        for (;;) {
+            double fac;
+            if (!(h > 1e-14 * fmax(1.0, fabs(t1))))
+                return fail(I, "%s: the step size became too small at t=%.17g", I->name, t1);
+            status = rodas_step(I, t1, I->ig_x1, I->ig_f1, h, I->xdot, &err);
+            if (status) {
+                h *= 0.25;
+                truncated = 0;
+                I->rejected++;
+                continue;
+            }
+            fac = err > 0.0 ? 0.9 * pow(err, -1.0 / 3.0) : 6.0;
+            fac = fmin(reject_before ? 1.0 : 6.0, fmax(0.2, fac));
+            if (err <= 1.0) {
+                if (!truncated || h * fac < st->ig_h) st->ig_h = h * fac;
+                reject_before = 0;
+                break;
+            }
+            h *= fac;
+            truncated = 0;
+            reject_before = 1;
+            I->rejected++;
+        }
+        st->ig_t0 = t1;
+        memcpy(I->ig_x0, I->ig_x1, sizeof(double) * am_nx);
+        memcpy(I->ig_f0, I->ig_f1, sizeof(double) * am_nx);
+        st->ig_t1 = truncated ? limit : t1 + h;
+        memcpy(I->ig_x1, I->xdot, sizeof(double) * am_nx);
+        if (eval_ode(I, st->ig_t1, I->ig_x1, I->ig_f1))
+            return fail(I, "%s: evaluation of the derivatives failed at t=%g", I->name,
+                        st->ig_t1);
+        I->steps++;
+        if (++steps > AM_MAX_STEPS)
+            return fail(I, "%s: more than 5e6 integrator steps in one communication step "
+                           "(at t=%g)", I->name, st->ig_t1);
+    }
+    if (fabs(st->ig_t1 - t_end) <= eps)
+        memcpy(I->x, I->ig_x1, sizeof(double) * am_nx);
+    else
+        hermite(st->ig_t0, I->ig_x0, I->ig_f0, st->ig_t1, I->ig_x1, I->ig_f1, t_end, I->x);
+    st->t = t_end;
+    I->v_valid = 0;
+    return AM_OK;
+}
+
+int am_do_step(AmInstance *I, double t, double h, double *reached) {
+    Snapshot *st = I->st;
+    *reached = st->t;
+    if (!(h >= 0.0)) {
+        am_log(I, AM_ERROR, "communication step size must not be negative, got %g", h);
+        return AM_ERROR;
+    }
+    if (fabs(t - st->t) > 1e-9 * fmax(1.0, fabs(t))) {
+        am_log(I, AM_ERROR, "current communication point %.17g differs from the FMU's time "
+                            "%.17g", t, st->t);
+        return AM_ERROR;
+    }
+    if (am_nx == 0) {
+        st->t = t + h;
+        I->v_valid = 0;
+    } else if (advance(I, t + h) != AM_OK) {
+        return AM_ERROR;
+    }
+    *reached = st->t;
+    return AM_OK;
+}
+
+/* ---------------------------------------------------------------- derivatives */
+
+int am_directional_derivative(AmInstance *I, const unsigned int unknowns[], size_t nun,
+                              const unsigned int knowns[], size_t nkn, const double seed[],
+                              double sensitivity[]) {
+    unsigned nv = (unsigned)am_nv, np = (unsigned)am_np, nu = (unsigned)am_nu;
+    int in_init = I->st->mode == AM_INIT;
+    size_t i;
+    memset(I->dx, 0, sizeof(double) * am_nx);
+    memset(I->du, 0, sizeof(double) * am_nu);
+    memset(I->dp, 0, sizeof(double) * am_np);
+    memset(I->ds, 0, sizeof(double) * am_ns);
+    for (i = 0; i < nkn; i++) {
+        unsigned r = knowns[i];
+        if (r < nv && in_init && am_var_start[r] >= 0) {
+            I->ds[am_var_start[r]] += seed[i];
+        } else if (r < nv && !in_init && am_var_state[r] >= 0) {
+            I->dx[am_var_state[r]] += seed[i];
+        } else if (r >= nv && r < nv + np) {
+            I->dp[r - nv] += seed[i];
+        } else if (r >= nv + np && r < nv + np + nu) {
+            I->du[r - nv - np] += seed[i];
+        } else {
+            am_log(I, AM_ERROR,
+                   "directional derivative: %s (value reference %u) is not a known in %s "
+                   "(knowns: %s, inputs and parameters)",
+                   vr_name(r), r, mode_name(I->st->mode),
+                   in_init ? "fixed start values" : "states");
+            return AM_ERROR;
+        }
+    }
+    if (in_init) {
+        const double *in[8] = {&I->st->t, I->x, I->u, I->p, I->s, I->du, I->dp, I->ds};
+        double *out[1] = {I->r};
+        int k;
+        if (solve_initial(I) != AM_OK) return AM_ERROR;
+        if (am_nx > 0) {
+            if (call(I, am_init_fwd, 8, in, 1, out) || init_factorize(I, I->x)) {
+                am_log(I, AM_ERROR, "directional derivative: the initial system is singular");
+                return AM_ERROR;
+            }
+            for (k = 0; k < am_nx; k++) I->dx[k] = -I->r[k];
+            permuted_solve(&I->ij, am_irow, am_icol, I->dx, I->rhs);
+        }
+    }
+    {
+        const double *in[7] = {&I->st->t, I->x, I->u, I->p, I->dx, I->du, I->dp};
+        double *out[1] = {I->dv};
+        if (call(I, am_vars_fwd, 7, in, 1, out)) {
+            am_log(I, AM_ERROR, "directional derivative: evaluation failed at t=%g", I->st->t);
+            return AM_ERROR;
+        }
+    }
+    for (i = 0; i < nun; i++) {
+        unsigned r = unknowns[i];
+        if (r < nv) sensitivity[i] = I->dv[r];
+        else if (r < nv + np) sensitivity[i] = I->dp[r - nv];
+        else if (r < nv + np + nu) sensitivity[i] = I->du[r - nv - np];
+        else {
+            am_log(I, AM_ERROR, "directional derivative: unknown value reference %u", r);
+            return AM_ERROR;
+        }
+    }
+    return AM_OK;
+}
+
+/* ---------------------------------------------------------------- FMU state */
+
+int am_get_state(AmInstance *I, void **state) {
+    Snapshot *copy = *state ? *state : take(I, 1, I->snapshot_bytes);
+    if (!copy) {
+        am_log(I, AM_ERROR, "out of memory while saving the FMU state");
+        return AM_ERROR;
+    }
+    memcpy(copy, I->st, I->snapshot_bytes);
+    *state = copy;
+    return AM_OK;
+}
+
+static int valid_snapshot(AmInstance *I, const Snapshot *s) {
+    if (!s || s->magic != AM_MAGIC || s->nx != am_nx || s->nu != am_nu || s->np != am_np ||
+        s->ns != am_ns) {
+        am_log(I, AM_ERROR, "the FMU state does not belong to this model");
+        return 0;
+    }
+    return 1;
+}
+
+int am_set_state(AmInstance *I, const void *state) {
+    if (!valid_snapshot(I, state)) return AM_ERROR;
+    memcpy(I->st, state, I->snapshot_bytes);
+    bind_views(I);
+    I->v_valid = 0;
+    return AM_OK;
+}
+
+int am_free_state(AmInstance *I, void **state) {
+    if (state && *state) {
+        I->dealloc(*state);
+        *state = NULL;
+    }
+    return AM_OK;
+}
+
+size_t am_serialized_size(const AmInstance *I) { return I->snapshot_bytes; }
+
+int am_serialize(AmInstance *I, const void *state, unsigned char *buffer, size_t size) {
+    if (!valid_snapshot(I, state)) return AM_ERROR;
+    if (size < I->snapshot_bytes) {
+        am_log(I, AM_ERROR, "serialization buffer too small (%lu < %lu bytes)",
+               (unsigned long)size, (unsigned long)I->snapshot_bytes);
+        return AM_ERROR;
+    }
+    memcpy(buffer, state, I->snapshot_bytes);
+    return AM_OK;
+}
+
+int am_deserialize(AmInstance *I, const unsigned char *buffer, size_t size, void **state) {
+    Snapshot *copy;
+    if (size != I->snapshot_bytes) {
+        am_log(I, AM_ERROR, "serialized FMU state has %lu bytes, expected %lu",
+               (unsigned long)size, (unsigned long)I->snapshot_bytes);
+        return AM_ERROR;
+    }
+    copy = take(I, 1, I->snapshot_bytes);
+    if (!copy) return AM_ERROR;
+    memcpy(copy, buffer, size);
+    if (!valid_snapshot(I, copy)) {
+        I->dealloc(copy);
+        return AM_ERROR;
+    }
+    *state = copy;
+    return AM_OK;
+}
