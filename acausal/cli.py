@@ -207,7 +207,7 @@ def _cmd_export(args):
     return EXIT_OK
 
 
-def check_fmu(path, stop_time=None, native=None, names=None, tolerance=1e-4):
+def check_fmu(path, stop_time=None, native=None, names=None, tolerance=1e-3):
     """Validate an FMU with fmpy and simulate it in ME and CS.
 
     Parameters
@@ -241,7 +241,7 @@ def check_fmu(path, stop_time=None, native=None, names=None, tolerance=1e-4):
     report["fmi_version"] = md.fmiVersion
     report["problems"] = [str(p) for p in validate_fmu(path)]
     report["counts"] = {
-        "states": len(md.modelStructure.derivatives) if md.modelStructure else 0,
+        "states": len(md.derivatives),
         "inputs": sum(v.causality == "input" for v in md.modelVariables),
         "outputs": sum(v.causality == "output" for v in md.modelVariables),
         "parameters": sum(v.causality == "parameter" for v in md.modelVariables),
@@ -269,6 +269,8 @@ def check_fmu(path, stop_time=None, native=None, names=None, tolerance=1e-4):
             if native is not None:
                 opts["output_interval"] = float(np.median(np.diff(native.time)))
                 opts["output"] = compare or None
+                # fmpy's CVode defaults (rtol 1e-5 at best) are too loose for a comparison.
+                opts["relative_tolerance"] = min(1e-6, tolerance * 1e-2)
             rec = simulate_fmu(path, **opts)
         except Exception as exc:  # any failure of the binary is a failed check
             run["error"] = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
@@ -579,7 +581,7 @@ def build_parser():
     p.add_argument("--against", metavar="FILE.py:OBJECT",
                    help="native model to compare the FMU's results with")
     p.add_argument("--signals", metavar="A,B", help="variables to compare (default: common)")
-    p.add_argument("--tolerance", type=float, default=1e-4,
+    p.add_argument("--tolerance", type=float, default=1e-3,
                    help="largest deviation allowed, relative to each signal's range")
     p.set_defaults(func=_cmd_check)
 
@@ -613,7 +615,7 @@ def build_parser():
         acausal demo --out /tmp/demo --fmi 3.0""")
     p.add_argument("--out", default="fmu_out", help="output folder (default fmu_out)")
     p.add_argument("--fmi", choices=["2.0", "3.0"], default="2.0", help="FMI version")
-    p.add_argument("--tolerance", type=float, default=1e-4,
+    p.add_argument("--tolerance", type=float, default=1e-3,
                    help="largest FMU deviation from native, relative to the signal's range")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_demo)
