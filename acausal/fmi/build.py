@@ -10,13 +10,18 @@ from concurrent.futures import ThreadPoolExecutor
 
 from ..errors import FMUError
 
-__all__ = ["find_compiler", "platform_dirs", "compile_shared_library", "binary_problems",
-           "GENERATED_O1_LIMIT"]
+__all__ = ["find_compiler", "platform_dirs", "optimization_flag", "compile_shared_library",
+           "binary_problems"]
 
-#: casadi-generated files larger than this many bytes are compiled at -O0: gcc's time and
-#: memory at -O1 grow much faster than linearly with the size of one generated function
-#: (see benchmarks/bench_fmu.py for the measurements behind the number).
-GENERATED_O1_LIMIT = 1_500_000
+# gcc's time at -O1 grows much faster than linearly with the size of one casadi-generated
+# function (measured: a 205 kB explicit initial Jacobian, chain of 100 masses, 10 s at -O1 and
+# 0.9 s at -O0; the 353 kB ODE of 1000 masses 6.3 s at -O1, 1.8 s at -O0; its 1.4 MB vars
+# 38 s at -O1, 7.9 s at -O0), so generated files above a size limit are compiled at -O0. The
+# functions the integrator calls at every step (HOT) keep -O1 up to a larger size than those
+# evaluated at output points or once at initialization.
+HOT_O1_LIMIT = 250_000
+COLD_O1_LIMIT = 60_000
+HOT_FUNCTIONS = ("am_ode.c", "am_jac.c")
 
 _COMMON_FLAGS = ["-std=c99", "-fPIC", "-fvisibility=hidden", "-DCASADI_SYMBOL_EXPORT="]
 
@@ -52,6 +57,13 @@ def platform_dirs():
     if system == "Darwin":
         return f"darwin{bits}", f"{arch}-darwin", ".dylib"
     raise FMUError(f"FMU export on {system} is not supported yet (Linux and macOS are)")
+
+
+def optimization_flag(name, size, generated):
+    """The -O flag for one C file of ``size`` bytes (``generated``: by casadi)."""
+    if not generated:
+        return "-O2"
+    return "-O1" if size <= (HOT_O1_LIMIT if name in HOT_FUNCTIONS else COLD_O1_LIMIT) else "-O0"
 
 
 def _run(cmd, what):

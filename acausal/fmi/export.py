@@ -22,7 +22,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import maximum_bipartite_matching, reverse_cuthill_mckee
 
 from ..errors import FMUError
-from .build import GENERATED_O1_LIMIT, compile_shared_library, find_compiler, platform_dirs
+from .build import compile_shared_library, find_compiler, optimization_flag, platform_dirs
 from .model_description import build_description_xml, fmu_layout, model_description_xml
 
 __all__ = ["export_fmu"]
@@ -102,9 +102,8 @@ def export_fmu(model, path=None, fmi_version="2.0", timings=None):
             # Compile copies so that the objects stay out of the FMU's sources/.
             shutil.copy(os.path.join(src, name), os.path.join(objects_dir, name))
             size = os.path.getsize(os.path.join(src, name))
-            opt = ("-O2" if name not in generated else
-                   "-O1" if size <= GENERATED_O1_LIMIT else "-O0")
-            sources.append((os.path.join(objects_dir, name), opt))
+            sources.append((os.path.join(objects_dir, name),
+                            optimization_flag(name, size, name in generated)))
         file_times = compile_shared_library(sources, library, include_dir=src)
         t_compiled = time.perf_counter()
 
@@ -137,16 +136,17 @@ def _model_functions(rm):
                                      ca.densify(ca.jacobian(rm.ode, t))],
                     names, ["J", "ft"]),
         ca.Function("am_init", txup + [s], [ca.densify(rm.init)], names + ["s"], ["r"]),
-        ca.Function("am_init_jac", txup + [s], [ca.jacobian(rm.init, x)], names + ["s"],
-                    ["J"]),
         ca.Function("am_vars_fwd", txup + [dx, du, dp],
                     [ca.densify(ca.jtimes(rm.vars, ca.vertcat(x, u, p),
                                           ca.vertcat(dx, du, dp)))],
                     names + ["dx", "du", "dp"], ["dv"]),
-        ca.Function("am_init_fwd", txup + [s, du, dp, ds],
-                    [ca.densify(ca.jtimes(rm.init, ca.vertcat(u, p, s),
-                                          ca.vertcat(du, dp, ds)))],
-                    names + ["s", "du", "dp", "ds"], ["dr"]),
+        # Forward derivative of the initial residual. The runtime builds d init/dx from it
+        # column by column: an explicit Jacobian can be dense (positions fixed along a chain
+        # of masses make it triangular) and such C code is too large to compile.
+        ca.Function("am_init_fwd", txup + [s, dx, du, dp, ds],
+                    [ca.densify(ca.jtimes(rm.init, ca.vertcat(x, u, p, s),
+                                          ca.vertcat(dx, du, dp, ds)))],
+                    names + ["s", "dx", "du", "dp", "ds"], ["dr"]),
         ca.Function("am_starts", txup + [s], [ca.densify(ca.SX(starts))], names + ["s"],
                     ["r"]),
     ]

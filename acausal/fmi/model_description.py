@@ -236,25 +236,23 @@ def _unit(rm, name, unit, units):
     return unit
 
 
-def _rows_to_lists(sp, rows, columns_to_vr):
-    """Dependency lists (known value references) of selected rows of a sparsity pattern."""
-    crs_rowind, crs_col = sp.get_crs()
-    out = {}
-    for vr, r in rows:
-        cols = crs_col[crs_rowind[r]:crs_rowind[r + 1]]
-        out[vr] = sorted(columns_to_vr[c] for c in cols)
-    return out
+def _dependency_lists(sp, rows, columns_to_vr):
+    """Known value references per row of a sparsity pattern (rows: list of unknown vrs)."""
+    rowind, col = sp.get_crs()
+    return {vr: sorted(columns_to_vr[c] for c in col[rowind[i]:rowind[i + 1]])
+            for i, vr in enumerate(rows)}
 
 
 def _runtime_dependencies(rm, states, outputs, derivatives, input_vr0):
     """Outputs and derivatives as functions of states and inputs (casadi sparsity)."""
     knowns = ca.vertcat(rm.x, rm.u)
-    sp = ca.jacobian_sparsity(rm.vars, knowns) if knowns.numel() and rm.vars.numel() else None
-    col_vr = list(states) + [input_vr0 + j for j in range(rm.u.numel())]
-    if sp is None:
+    rows = list(outputs) + list(derivatives)
+    if not rows or knowns.numel() == 0:
         return {vr: [] for vr in outputs}, {vr: [] for vr in derivatives}
-    return (_rows_to_lists(sp, [(vr, vr) for vr in outputs], col_vr),
-            _rows_to_lists(sp, [(vr, vr) for vr in derivatives], col_vr))
+    sp = ca.jacobian_sparsity(rm.vars[rows], knowns)
+    col_vr = list(states) + [input_vr0 + j for j in range(rm.u.numel())]
+    deps = _dependency_lists(sp, rows, col_vr)
+    return {vr: deps[vr] for vr in outputs}, {vr: deps[vr] for vr in derivatives}
 
 
 def _initial_dependencies(rm, unknowns, var_index, nv, np_):
@@ -273,7 +271,7 @@ def _initial_dependencies(rm, unknowns, var_index, nv, np_):
         return {vr: [] for vr in unknowns}
     k = ca.MX.sym("k", knowns.numel())
     t = ca.MX.sym("t")
-    vars_fun = ca.Function("vars", [rm.t, rm.x, rm.u, rm.p], [rm.vars])
+    vars_fun = ca.Function("vars", [rm.t, rm.x, rm.u, rm.p], [rm.vars[unknowns]])
     u_, p_ = k[:rm.u.numel()], k[rm.u.numel():rm.u.numel() + rm.p.numel()]
     if rm.nx:
         init = ca.Function("init", [rm.x, ca.vertcat(rm.t, knowns)], [rm.init])
@@ -283,10 +281,9 @@ def _initial_dependencies(rm, unknowns, var_index, nv, np_):
         x0 = ca.MX(0, 1)
     f = ca.Function("initial_unknowns", [k, t], [vars_fun(t, x0, u_, p_)])
     sp = f.jac_sparsity(0, 0)
-    deps = _rows_to_lists(sp, [(vr, vr) for vr in unknowns], col_vr)
-    if sum(len(d) for d in deps.values()) > MAX_INITIAL_DEPENDENCIES:
+    if sp.nnz() > MAX_INITIAL_DEPENDENCIES:
         return {vr: None for vr in unknowns}
-    return deps
+    return _dependency_lists(sp, unknowns, col_vr)
 
 
 # ------------------------------------------------------------------------------ XML

@@ -36,9 +36,8 @@ AM_DECLARE(am_ode)      /* (t, x, u, p) -> xdot */
 AM_DECLARE(am_vars)     /* (t, x, u, p) -> every reported variable */
 AM_DECLARE(am_jac)      /* (t, x, u, p) -> d xdot/dx (sparse), d xdot/dt */
 AM_DECLARE(am_init)     /* (t, x, u, p, s) -> initial-condition residual */
-AM_DECLARE(am_init_jac) /* (t, x, u, p, s) -> d init/dx (sparse) */
 AM_DECLARE(am_vars_fwd) /* (t, x, u, p, dx, du, dp) -> d vars */
-AM_DECLARE(am_init_fwd) /* (t, x, u, p, s, du, dp, ds) -> d init */
+AM_DECLARE(am_init_fwd) /* (t, x, u, p, s, dx, du, dp, ds) -> d init */
 AM_DECLARE(am_starts)   /* (t, x, u, p, s) -> residual of every fixed start value */
 
 /* Generated model data (acausal_model_data.c). */
@@ -81,6 +80,7 @@ struct AmInstance {
     double *x, *u, *p, *s, *ig_x0, *ig_f0, *ig_x1, *ig_f1;
     /* scratch, not part of the state */
     double *v, *xdot, *k[4], *ytmp, *rhs, *ft, *jnz, *atol, *r, *dx, *du, *dp, *ds, *dv;
+    double *seed, *column, *zeros;
     int v_valid;
     Band w, ij;
     const double **arg;
@@ -308,7 +308,7 @@ AmInstance *am_instantiate(const char *name, int co_simulation, int logging_on, 
                            AmLogger logger, AmAlloc alloc, AmFree dealloc) {
     AmInstance *I;
     casadi_int sz[4] = {8, 2, 0, 0};
-    const casadi_int *jsp = am_jac_sparsity_out(0), *isp = am_init_jac_sparsity_out(0);
+    const casadi_int *jsp = am_jac_sparsity_out(0);
     int i, ok;
     if (!alloc || !dealloc) return NULL;
     I = alloc(1, sizeof(AmInstance));
@@ -326,7 +326,6 @@ AmInstance *am_instantiate(const char *name, int co_simulation, int logging_on, 
     update_work(sz, am_vars_work);
     update_work(sz, am_jac_work);
     update_work(sz, am_init_work);
-    update_work(sz, am_init_jac_work);
     update_work(sz, am_vars_fwd_work);
     update_work(sz, am_init_fwd_work);
     update_work(sz, am_starts_work);
@@ -340,7 +339,10 @@ AmInstance *am_instantiate(const char *name, int co_simulation, int logging_on, 
     I->ytmp = take(I, (size_t)am_nx, sizeof(double));
     I->rhs = take(I, (size_t)am_nx, sizeof(double));
     I->ft = take(I, (size_t)am_nx, sizeof(double));
-    I->jnz = take(I, (size_t)imax((int)jsp[2 + jsp[1]], (int)isp[2 + isp[1]]), sizeof(double));
+    I->jnz = take(I, (size_t)jsp[2 + jsp[1]], sizeof(double));
+    I->seed = take(I, (size_t)am_nx, sizeof(double));
+    I->column = take(I, (size_t)am_nx, sizeof(double));
+    I->zeros = take(I, (size_t)imax(am_nu, imax(am_np, am_ns)), sizeof(double));
     I->atol = take(I, (size_t)am_nx, sizeof(double));
     I->r = take(I, (size_t)imax(am_nx, am_ns), sizeof(double));
     I->dx = take(I, (size_t)am_nx, sizeof(double));
@@ -350,9 +352,8 @@ AmInstance *am_instantiate(const char *name, int co_simulation, int logging_on, 
     I->dv = take(I, (size_t)am_nv, sizeof(double));
     ok = I->st && I->arg && I->res && I->iw && I->work && I->v && I->xdot && I->ytmp &&
          I->rhs && I->ft && I->jnz && I->atol && I->r && I->dx && I->du && I->dp && I->ds &&
-         I->dv && I->k[0] && I->k[1] && I->k[2] && I->k[3] &&
-         band_alloc(I, &I->w, am_nx, am_jkl, am_jku) &&
-         band_alloc(I, &I->ij, am_nx, am_ikl, am_iku);
+         I->dv && I->seed && I->column && I->zeros && I->k[0] && I->k[1] && I->k[2] &&
+         I->k[3] && band_alloc(I, &I->w, am_nx, am_jkl, am_jku);
     if (!ok) {
         am_log(I, AM_ERROR, "out of memory while instantiating %s", I->name);
         am_free_instance(I);
@@ -365,8 +366,8 @@ AmInstance *am_instantiate(const char *name, int co_simulation, int logging_on, 
 void am_free_instance(AmInstance *I) {
     void *blocks[] = {I->st, I->arg, I->res, I->iw, I->work, I->v, I->xdot, I->k[0],
                       I->k[1], I->k[2], I->k[3], I->ytmp, I->rhs, I->ft, I->jnz, I->atol,
-                      I->r, I->dx, I->du, I->dp, I->ds, I->dv, I->w.ab, I->w.ipiv,
-                      I->ij.ab, I->ij.ipiv};
+                      I->r, I->dx, I->du, I->dp, I->ds, I->dv, I->seed, I->column,
+                      I->zeros, I->w.ab, I->w.ipiv, I->ij.ab, I->ij.ipiv};
     size_t i;
     if (!I) return;
     for (i = 0; i < sizeof blocks / sizeof blocks[0]; i++)
@@ -414,16 +415,34 @@ static int init_residual(AmInstance *I, const double *x, double *r) {
     return call(I, am_init, 5, in, 1, out);
 }
 
-/* Factorize d init/dx at x into I->ij. */
+/* Factorize d init/dx at x into I->ij, one forward derivative per column. The band is
+ * allocated on first use and released after initialization: it can be dense. */
 static int init_factorize(AmInstance *I, const double *x) {
-    const double *in[5] = {&I->st->t, x, I->u, I->p, I->s};
-    double *out[1] = {I->jnz};
-    int bad;
-    if (call(I, am_init_jac, 5, in, 1, out)) return -1;
+    const double *in[9] = {&I->st->t, x, I->u, I->p, I->s, I->seed, I->zeros, I->zeros,
+                           I->zeros};
+    double *out[1] = {I->column};
+    int i, j;
+    if (!I->ij.ab && !band_alloc(I, &I->ij, am_nx, am_ikl, am_iku)) {
+        am_log(I, AM_ERROR, "out of memory for the Jacobian of the initial system");
+        return -1;
+    }
     band_clear(&I->ij);
-    band_scatter(&I->ij, am_init_jac_sparsity_out(0), I->jnz, 1.0, am_irow, am_icol);
-    bad = band_lu(&I->ij);
-    return bad;
+    memset(I->seed, 0, sizeof(double) * am_nx);
+    for (j = 0; j < am_nx; j++) {
+        I->seed[j] = 1.0;
+        if (call(I, am_init_fwd, 9, in, 1, out)) return -1;
+        I->seed[j] = 0.0;
+        for (i = 0; i < am_nx; i++)
+            if (I->column[i] != 0.0) *band_at(&I->ij, am_irow[i], am_icol[j]) = I->column[i];
+    }
+    return band_lu(&I->ij);
+}
+
+static void release_init_band(AmInstance *I) {
+    if (I->ij.ab) I->dealloc(I->ij.ab);
+    if (I->ij.ipiv) I->dealloc(I->ij.ipiv);
+    I->ij.ab = NULL;
+    I->ij.ipiv = NULL;
 }
 
 static int check_redundant_starts(AmInstance *I) {
@@ -511,6 +530,7 @@ int am_enter_initialization(AmInstance *I) {
 int am_exit_initialization(AmInstance *I) {
     int status = solve_initial(I);
     if (status != AM_OK) return status;
+    release_init_band(I);
     I->st->ig_valid = 0;
     I->st->ig_h = 0.0;
     I->st->mode = I->co_simulation ? AM_STEP : AM_EVENT;
@@ -933,12 +953,14 @@ int am_directional_derivative(AmInstance *I, const unsigned int unknowns[], size
         }
     }
     if (in_init) {
-        const double *in[8] = {&I->st->t, I->x, I->u, I->p, I->s, I->du, I->dp, I->ds};
+        const double *in[9] = {&I->st->t, I->x, I->u, I->p, I->s, I->seed, I->du, I->dp,
+                               I->ds};
         double *out[1] = {I->r};
         int k;
         if (solve_initial(I) != AM_OK) return AM_ERROR;
         if (am_nx > 0) {
-            if (call(I, am_init_fwd, 8, in, 1, out) || init_factorize(I, I->x)) {
+            memset(I->seed, 0, sizeof(double) * am_nx);
+            if (call(I, am_init_fwd, 9, in, 1, out) || init_factorize(I, I->x)) {
                 am_log(I, AM_ERROR, "directional derivative: the initial system is singular");
                 return AM_ERROR;
             }

@@ -57,7 +57,7 @@ typedef struct {
     fmi2ComponentEnvironment env;
 } Env2;
 
-static void log2(AmInstance *inst, int status, const char *category, const char *message) {
+static void log_fmi2(AmInstance *inst, int status, const char *category, const char *message) {
     Env2 *e = am_environment(inst);
     /* The message is passed as an argument: FMI 2.0 loggers treat it as a format string. */
     if (e && e->logger)
@@ -129,7 +129,7 @@ FMI2_EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
     if (!env) return NULL;
     env->logger = functions->logger;
     env->env = functions->componentEnvironment;
-    inst = am_instantiate(instanceName, fmuType == fmi2CoSimulation, loggingOn, env, log2,
+    inst = am_instantiate(instanceName, fmuType == fmi2CoSimulation, loggingOn, env, log_fmi2,
                           calloc, free);
     if (!inst) free(env);
     return inst;

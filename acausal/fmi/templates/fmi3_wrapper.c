@@ -54,7 +54,7 @@ typedef struct {
     fmi3InstanceEnvironment env;
 } Env3;
 
-static void log3(AmInstance *inst, int status, const char *category, const char *message) {
+static void log_fmi3(AmInstance *inst, int status, const char *category, const char *message) {
     Env3 *e = am_environment(inst);
     if (e && e->logger) e->logger(e->env, (fmi3Status)status, category, message);
 }
@@ -119,7 +119,7 @@ static fmi3Instance instantiate(fmi3String name, fmi3String token, int co_simula
     if (!env) return NULL;
     env->logger = logMessage;
     env->env = environment;
-    inst = am_instantiate(name, co_simulation, loggingOn, env, log3, calloc, free);
+    inst = am_instantiate(name, co_simulation, loggingOn, env, log_fmi3, calloc, free);
     if (!inst) free(env);
     return inst;
 }
