@@ -92,24 +92,54 @@ def structural_check(equations, origins, variables):
     """Raise StructureError when the system is structurally singular as a whole.
 
     ``variables`` are all unknowns including derivatives. An equation that cannot be matched
-    even when states and derivatives both count as unknowns over-determines the model; a
-    variable that no equation determines leaves it under-determined.
+    even when states and derivatives both count as unknowns over-determines the model; the
+    variables that are then left without an equation are named too (the under-determined
+    part). When the superfluous equations are the zero cut forces of unconnected connectors,
+    the model is reported as under-determined: those connectors are what is missing.
     """
     n_eq, n_var = len(equations), len(variables)
     rowind, cols = _incidence(equations, [q.sym for q in variables])
     empty = [r for r in range(n_eq) if rowind[r + 1] == rowind[r]]
     if empty:
-        raise StructureError(
-            "over-determined: after connecting, these equations contain no unknown (they "
-            f"repeat what other equations already fix): {_describe(equations, origins, empty)}")
+        _raise_singular(equations, origins, variables, rowind, cols, empty,
+                        "these equations contain no unknown (they repeat what other "
+                        "equations already fix)")
     match = _matching(rowind, cols, n_eq, n_var)
     unmatched_eqs = [r for r in range(n_eq) if match[r] < 0]
     if unmatched_eqs:
-        raise StructureError(
-            f"over-determined or structurally singular: {len(unmatched_eqs)} equation(s) have "
-            "no unknown left to determine: "
-            f"{_describe(equations, origins, unmatched_eqs)}")
+        _raise_singular(equations, origins, variables, rowind, cols, unmatched_eqs,
+                        f"{len(unmatched_eqs)} equation(s) have no unknown left to determine")
     return rowind, cols, match
+
+
+def _undetermined(variables, rowind, cols, n_eq, skip):
+    """Unknowns (not states) that no equation outside ``skip`` can be matched to."""
+    present = {q.sym.element_hash() for q in variables}
+    highest = np.array([q._der is None or q._der.sym.element_hash() not in present
+                        for q in variables])
+    keep = np.ones(n_eq, dtype=bool)
+    keep[list(skip)] = False
+    counts = np.diff(rowind) * keep
+    sub_rowind = np.concatenate([[0], np.cumsum(counts)])
+    sub_cols = cols[np.repeat(keep, np.diff(rowind))]
+    match = _matching(sub_rowind, sub_cols, n_eq, len(variables), highest)
+    matched = set(int(c) for c in match if c >= 0)
+    return [q for i, q in enumerate(variables) if highest[i] and i not in matched]
+
+
+def _raise_singular(equations, origins, variables, rowind, cols, rows, what):
+    free = _undetermined(variables, rowind, cols, len(equations), rows)
+    listed = _describe(equations, origins, rows)
+    loose = [origins[r].where for r in rows if origins[r].where.endswith("(unconnected)")]
+    if free and len(loose) == len(rows):
+        connectors = ", ".join(w[:-len(" (unconnected)")] for w in loose[:_MAX_LIST])
+        raise StructureError(
+            f"under-determined: {connectors} not connected, so no equation determines "
+            f"{_names(free)}; connect it or remove the component (the zero cut force of "
+            f"an unconnected flange, {listed}, then has nothing left to determine)")
+    tail = f"; and no equation determines {_names(free)}" if free else ""
+    label = "over-determined and structurally singular" if free else "over-determined"
+    raise StructureError(f"{label}: {what}: {listed}{tail}")
 
 
 class _Graph:
