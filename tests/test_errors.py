@@ -90,7 +90,8 @@ def test_translational_to_rotational_flange_is_rejected():
     m = Model("mixed")
     m.mass = tr.Mass()
     m.inertia = rot.Inertia()
-    with expect(ConnectError, TypeError, "mass.flange_b", "inertia.flange_a"):
+    with expect(ConnectError, TypeError, "mass.flange_b", "inertia.flange_a", "translational",
+                "rotational"):
         connect(m.mass.flange_b, m.inertia.flange_a)
 
 
