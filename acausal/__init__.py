@@ -8,6 +8,8 @@ from .connector import Connector, RealInput, RealOutput
 from .errors import (AcausalError, ConnectError, FMUError, InitializationError, ModelError,
                      ParameterError, ParameterTypeError, SimulationError, StructureError)
 from .flatten import flatten
+from .optimize import (DataError, FitResult, IdentifiabilityError, OptimizationError,
+                       OptimizeResult, fit, optimize)
 from .reduced import ReducedModel, build
 from .result import Result
 from .simulate import simulate
@@ -19,4 +21,6 @@ __all__ = [
     "flatten", "build", "ReducedModel", "simulate", "Result",
     "AcausalError", "ModelError", "ConnectError", "ParameterError", "ParameterTypeError",
     "StructureError", "InitializationError", "SimulationError", "FMUError",
+    "fit", "optimize", "FitResult", "OptimizeResult", "IdentifiabilityError", "DataError",
+    "OptimizationError",
 ]
