@@ -8,7 +8,7 @@ The experiment is the one the reference was computed with (stop time, output int
 tolerance 1e-6).
 """
 
-from acausal import Model, connect, start
+from acausal import Model, connect
 from library import signals
 from library import translational as tr
 
