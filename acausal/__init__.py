@@ -6,21 +6,24 @@ Compose components, connect their flanges, simulate natively, export FMUs, fit p
 from .component import Component, Model, connect
 from .connector import Connector, RealInput, RealOutput
 from .errors import (AcausalError, ConnectError, FMUError, InitializationError, ModelError,
-                     ParameterError, ParameterTypeError, SimulationError, StructureError)
+                     ParameterError, ParameterTypeError, SimulationError, StructureError,
+                     UnitError)
 from .flatten import flatten
 from .optimize import (DataError, FitResult, IdentifiabilityError, OptimizationError,
                        OptimizeResult, fit, optimize)
 from .reduced import ReducedModel, build
 from .result import Result
 from .simulate import simulate
-from .variable import Flow, Parameter, Potential, StateSelect, Variable, der, start, time
+from .variable import (Discrete, Flow, Parameter, Potential, StateSelect, Variable, der, initial,
+                       pre, start, time)
 
 __all__ = [
     "Component", "Model", "connect", "Connector", "RealInput", "RealOutput",
-    "Variable", "Parameter", "Potential", "Flow", "StateSelect", "der", "start", "time",
+    "Variable", "Discrete", "Parameter", "Potential", "Flow", "StateSelect", "der", "pre",
+    "start", "time", "initial",
     "flatten", "build", "ReducedModel", "simulate", "Result",
     "AcausalError", "ModelError", "ConnectError", "ParameterError", "ParameterTypeError",
-    "StructureError", "InitializationError", "SimulationError", "FMUError",
+    "StructureError", "InitializationError", "SimulationError", "FMUError", "UnitError",
     "fit", "optimize", "FitResult", "OptimizeResult", "IdentifiabilityError", "DataError",
     "OptimizationError",
 ]

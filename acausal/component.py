@@ -35,6 +35,8 @@ class Component:
         object.__setattr__(self, "_connectors", {})
         object.__setattr__(self, "_quantities", {})
         object.__setattr__(self, "_connections", [])
+        object.__setattr__(self, "_conditions", [])
+        object.__setattr__(self, "_whens", [])
         for name, decl in self.declarations().items():
             q = Quantity(self, name, decl)
             self._quantities[name] = q
@@ -140,6 +142,33 @@ class Component:
         """Equations that hold at the start time only (``lhs == rhs``), as a list."""
         return []
 
+    def event(self, relation):
+        """Make a relation event-generating and return its held Boolean value (0/1).
+
+        Call inside :meth:`equations`. ``c = self.event(self.s_rel > self.s_rel0)`` is a
+        symbol that stays constant while the solver integrates and is re-evaluated at the
+        zero crossings of ``s_rel - s_rel0``, located to the integrator's tolerance. A plain
+        relation (without ``event``) is evaluated continuously, as Modelica's ``noEvent``.
+        """
+        relation = ca.SX(relation)
+        ops = {ca.OP_LT: 1.0, ca.OP_LE: 1.0}
+        op = next((o for o in ops if relation.is_op(o)), None)
+        if relation.numel() != 1 or op is None:
+            raise ModelError(f"{self.path}: event() takes a relation a < b, a <= b, a > b or "
+                             f"a >= b, got {relation}")
+        # casadi writes a > b as b < a: the relation holds when dep(1) - dep(0) > 0.
+        crossing = relation.dep(1) - relation.dep(0)
+        cond = Condition(self, len(self._conditions), relation, crossing)
+        self._conditions.append(cond)
+        return cond.sym
+
+    def when(self, condition, reinit):
+        """At the instant ``condition`` becomes true, reset states (Modelica ``when`` +
+        ``reinit``). ``reinit`` is a list of ``(variable, new value)`` pairs; the variables
+        must be states of the reduced model (or aliases of states).
+        """
+        self._whens.append((ca.SX(condition), [(ca.SX(v), ca.SX(e)) for v, e in reinit]))
+
     def time_events(self):
         """Times at which this component's equations change discontinuously."""
         return ()
@@ -177,6 +206,22 @@ class Model(Component):
         return model_html(self)
 
 
+class Condition:
+    """An event-generating relation of a component (see :meth:`Component.event`)."""
+
+    def __init__(self, owner, index, relation, crossing):
+        self.owner = owner
+        self.relation = relation
+        self.crossing = crossing
+        self.sym = ca.SX.sym(f"event{index}")
+        self.index = index
+
+    @property
+    def path(self):
+        prefix = self.owner.path
+        return f"{prefix}.event{self.index}" if prefix else f"event{self.index}"
+
+
 def _ancestors(component):
     chain = []
     while component is not None:
@@ -197,8 +242,12 @@ def connect(a, b):
     if a is b:
         raise ConnectError(f"cannot connect {a.path} to itself")
     if type(a).signature() != type(b).signature():
+        # Say what each connector carries: both domains call their connector "Flange".
+        def kind(c):
+            carried = ", ".join(n for n in type(c).declarations())
+            return f"{type(c).__module__}.{type(c).__name__} with {carried}"
         raise ConnectError(
-            f"cannot connect {a.path} ({type(a).__name__}) to {b.path} ({type(b).__name__}): "
+            f"cannot connect {a.path} ({kind(a)}) to {b.path} ({kind(b)}): "
             "the connectors are of different types")
     if a.owner is None or b.owner is None:
         loose = a if a.owner is None else b

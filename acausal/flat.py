@@ -39,6 +39,10 @@ class FlatModel:
         Residuals that hold at the start time only, and their origins.
     time_events : list of float
         Times at which some equation changes discontinuously.
+    conditions : list of Condition
+        Event-generating relations (held between events, monitored for zero crossings).
+    whens : list of (str, casadi.SX, list of (casadi.SX, casadi.SX))
+        ``(component, condition, [(variable, value), ...])``: reinit actions.
     """
 
     name: str
@@ -51,6 +55,16 @@ class FlatModel:
     initial_equations: list = field(default_factory=list)
     initial_origins: list = field(default_factory=list)
     time_events: list = field(default_factory=list)
+    conditions: list = field(default_factory=list)
+    whens: list = field(default_factory=list)
+
+    def discretes(self):
+        """Discrete (piecewise-constant) variables."""
+        return [v for v in self.variables if v.kind == "discrete"]
+
+    def pres(self):
+        """Quantities ``pre(v)`` that appear."""
+        return [v._pre for v in self.variables if v._pre is not None]
 
     def derivatives(self):
         """Quantities ``der(v)`` that appear, for every variable ``v`` (first order)."""

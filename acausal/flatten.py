@@ -64,6 +64,7 @@ def flatten(model):
     equations, origins = [], []
     init_eqs, init_origins = [], []
     events = set()
+    conditions, whens = [], []
     sets = _ConnectionSets()
     all_connectors = []
 
@@ -80,12 +81,16 @@ def flatten(model):
                 variables.append(q)
                 if comp is model and conn.causality == "output":
                     outputs.append(q)
+        comp._conditions.clear()
+        comp._whens.clear()
         for k, eq in enumerate(comp.equations()):
             equations.append(as_equation(eq, f"{where}, equation {k + 1}"))
             origins.append(Origin(where))
         for k, eq in enumerate(comp.initial_equations()):
             init_eqs.append(as_equation(eq, f"{where}, initial equation {k + 1}"))
             init_origins.append(Origin(where))
+        conditions.extend(comp._conditions)
+        whens.extend((where, cond, assignments) for cond, assignments in comp._whens)
         events.update(float(t) for t in comp.time_events())
         for a, b in comp._connections:
             sets.union((a, a.owner is comp), (b, b.owner is comp))
@@ -110,7 +115,7 @@ def flatten(model):
         variables=variables, parameters=parameters, inputs=inputs, outputs=outputs,
         equations=equations, origins=origins,
         initial_equations=init_eqs, initial_origins=init_origins,
-        time_events=sorted(events))
+        time_events=sorted(events), conditions=conditions, whens=whens)
 
 
 def _connection_equations(group, equations, origins):

@@ -2,20 +2,24 @@
 
 A ReducedModel is plain data around casadi expressions with fixed signatures:
 
-==============  =====================================  ========================================
-function        inputs                                 outputs
-==============  =====================================  ========================================
-``ode``         t, x, z, u, p                          xdot (nx)
-``alg``         t, x, z, u, p                          residual of the implicit part (nz)
-``vars``        t, x, z, u, p                          every reported variable (len(names))
-``out``         t, x, z, u, p                          top-level outputs y (len(output_names))
-``init``        t, x, z, u, p, s                       initial-condition residual (nx)
-==============  =====================================  ========================================
+====================  ==========================  =========================================
+expression            over                        value
+====================  ==========================  =========================================
+``ode``               t, x, z, u, p, d            xdot (nx)
+``alg``               t, x, z, u, p, d            residual of the implicit part (nz)
+``vars``              t, x, z, u, p, d            every reported variable (len(names))
+``out``               t, x, z, u, p, d            top-level outputs y (len(output_names))
+``init``              t, x, z, u, p, d, s         initial-condition residual (nx)
+``relations``         t, x, z, u, p, d            current truth (0/1) of each event relation
+``crossings``         t, x, z, u, p, d            zero-crossing function of each relation
+``when_conditions``   t, x, z, u, p, d            condition of each when-clause
+====================  ==========================  =========================================
 
 ``x`` are the states, ``z`` the unknowns of nonlinear algebraic blocks (empty for an explicit
-ODE), ``u`` the top-level inputs, ``p`` the parameters and ``s`` the start values of the
-variables whose start is fixed (initial conditions). The initial state solves
-``init = 0`` together with ``alg = 0``.
+ODE), ``u`` the top-level inputs, ``p`` the parameters, ``d`` the values held between events
+(event conditions, ``pre()`` of discrete variables, ``initial()``; empty for a continuous
+model) and ``s`` the start values of the variables whose start is fixed (initial
+conditions). The initial state solves ``init = 0`` together with ``alg = 0``.
 """
 
 from dataclasses import dataclass, field
@@ -25,12 +29,13 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import maximum_bipartite_matching
 
-from .errors import InitializationError, ParameterError
+from .errors import InitializationError, ParameterError, StructureError
 from .flatten import flatten
+from .units import check_units
 from .structure.aliases import eliminate_aliases
 from .structure.blt import sort_and_solve
 from .structure.index import _names, reduce_index
-from .variable import check_bounds, time
+from .variable import check_bounds, initial, time
 
 __all__ = ["ReducedModel", "VariableInfo", "build"]
 
@@ -110,6 +115,17 @@ class ReducedModel:
     start_residuals: ca.SX = None
     time_events: list = field(default_factory=list)
     statistics: dict = field(default_factory=dict)
+    # Hybrid part (empty for continuous models): d = [event conditions; pre values;
+    # initial()] is held constant by the integrator and updated at events.
+    d: ca.SX = field(default_factory=lambda: ca.SX(0, 1))
+    d_start: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    condition_names: list = field(default_factory=list)
+    discrete_names: list = field(default_factory=list)
+    pre_sources: list = field(default_factory=list)
+    relations: ca.SX = field(default_factory=lambda: ca.SX(0, 1))
+    crossings: ca.SX = field(default_factory=lambda: ca.SX(0, 1))
+    when_conditions: ca.SX = field(default_factory=lambda: ca.SX(0, 1))
+    reinits: list = field(default_factory=list)
 
     @property
     def nx(self):
@@ -124,12 +140,21 @@ class ReducedModel:
         """True when there are no implicit algebraic unknowns (explicit ODE)."""
         return self.nz == 0
 
+    @property
+    def is_hybrid(self):
+        """True when the model has events (conditions or discrete variables)."""
+        return self.d.numel() > 0
+
     def _args(self):
-        return [self.t, self.x, self.z, self.u, self.p]
+        return [self.t, self.x, self.z, self.u, self.p, self.d]
 
     def function(self, which):
-        """casadi.Function of one expression: ``ode``, ``alg``, ``vars``, ``out`` or ``init``."""
-        args, names = self._args(), ["t", "x", "z", "u", "p"]
+        """casadi.Function of one expression over (t, x, z, u, p, d) (``init``: and s).
+
+        ``which`` is ``ode``, ``alg``, ``vars``, ``out``, ``init``, ``relations``,
+        ``crossings`` or ``when_conditions``.
+        """
+        args, names = self._args(), ["t", "x", "z", "u", "p", "d"]
         if which == "init":
             args, names = args + [self.s], names + ["s"]
         return ca.Function(which, args, [getattr(self, which)], names, [which])
@@ -157,20 +182,24 @@ class ReducedModel:
                     f"{self.name}; parameters: {', '.join(self.parameter_names[:20]) or 'none'}")
         return p, s
 
-    def initial_state(self, p, s, u=None, t0=0.0, tol=1e-10):
-        """Solve the initial system for (x0, z0)."""
+    def initial_state(self, p, s, u=None, t0=0.0, d=None, tol=1e-10):
+        """Solve the initial system for (x0, z0) with the discrete values d held."""
         u = np.zeros(self.u.numel()) if u is None else np.asarray(u, dtype=float)
+        d = self.d_start if d is None else np.asarray(d, dtype=float)
         nx, nz = self.nx, self.nz
         w = ca.vertcat(self.x, self.z)
-        pars = ca.vertcat(self.t, self.u, self.p, self.s)
+        pars = ca.vertcat(self.t, self.u, self.p, self.s, self.d)
         res = ca.vertcat(self.init, self.alg)
         guess = np.concatenate([self.x_guess, self.z_guess])
         if nx + nz == 0:
+            # Nothing to solve, but fixed starts must still hold (e.g. on a mass that a rod
+            # ties to a fixed point): they are all redundant conditions here.
+            self._check_redundant(np.zeros(0), np.zeros(0), u, p, s, t0, d)
             return np.zeros(0), np.zeros(0)
         f = ca.Function("init_sys", [w, pars], [res])
         solver = ca.rootfinder("init_solve", "newton", f,
                                {"abstol": tol, "max_iter": 50, "error_on_fail": False})
-        pv = np.concatenate([[t0], u, p, s])
+        pv = np.concatenate([[t0], u, p, s, d])
         sol = np.array(solver(guess, pv)).ravel()
         r = np.array(f(sol, pv)).ravel()
         if not np.all(np.isfinite(sol)) or np.max(np.abs(r), initial=0.0) > 1e-6 * (
@@ -182,25 +211,50 @@ class ReducedModel:
                 f"the initial system of {self.name} could not be solved "
                 f"(largest residual {np.max(np.abs(r)):.3g} in the {what})")
         x0, z0 = sol[:nx], sol[nx:]
-        self._check_redundant(x0, z0, u, p, s, t0)
+        self._check_redundant(x0, z0, u, p, s, t0, d)
+        self._check_finite_rates(x0, z0, u, p, t0, d)
         return x0, z0
+
+    def _check_finite_rates(self, x0, z0, u, p, t0, d):
+        """Name the state derivatives that are not finite at the start (e.g. a zero mass),
+        before the integrator fails on them with a message of its own."""
+        if not self.nx:
+            return
+        f = ca.Function("rates0", self._args(), [self.ode])
+        bad = np.nonzero(~np.isfinite(np.array(f(t0, x0, z0, u, p, d)).ravel()))[0].tolist()
+        if not bad:
+            return
+        rates = ca.vertcat(*[self.ode[k] for k in bad])
+        # Culprits: parameters at 0 whose change to 1 alone makes those rates finite.
+        g = ca.Function("rates0_bad", self._args(), [rates])
+        zero = []
+        for k, name in enumerate(self.parameter_names):
+            if p[k] == 0 and ca.depends_on(rates, self.p[k]):
+                trial = np.array(p, dtype=float)
+                trial[k] = 1.0
+                if np.all(np.isfinite(np.array(g(t0, x0, z0, u, trial, d)))):
+                    zero.append(name)
+        hint = f" because {_short(zero)} = 0" if zero else ""
+        raise InitializationError(
+            f"{self.name}: {_short([f'der({self.state_names[k]})' for k in bad])} "
+            f"not finite at t={t0:g}{hint}")
 
     def _selected(self):
         red = set(self.redundant_starts)
         return [k for k in range(len(self.start_names)) if k not in red]
 
-    def _check_redundant(self, x0, z0, u, p, s, t0):
+    def _check_redundant(self, x0, z0, u, p, s, t0, d):
         if not self.redundant_starts:
             return
         f = ca.Function("starts", self._args() + [self.s], [self.start_residuals])
-        r = np.array(f(t0, x0, z0, u, p, s)).ravel()
+        r = np.array(f(t0, x0, z0, u, p, d, s)).ravel()
         for k in self.redundant_starts:
             if abs(r[k]) > 1e-8 * (1 + abs(s[k])):
                 others = [self.start_names[j] for j in self._selected()]
                 raise InitializationError(
                     f"conflicting initial conditions: {self.start_names[k]} = {s[k]:g} "
                     f"contradicts the other conditions (it would be {s[k] + r[k]:g} given "
-                    f"{_short(others)})")
+                    f"{_short(others) or 'the model equations alone'})")
 
     def __repr__(self):
         return (f"<ReducedModel {self.name}: {self.nx} states, {self.nz} implicit "
@@ -219,9 +273,18 @@ def _column(items):
 def build(model):
     """Flatten and reduce a model into a :class:`ReducedModel`."""
     flat = flatten(model)
+    check_units(flat)
     al = eliminate_aliases(flat)
-    known_syms = [q.sym for q in flat.parameters] + [q.sym for q in flat.inputs] + [time]
-    known_vals = [q.value for q in flat.parameters] + [0.0] * len(flat.inputs) + [0.0]
+    discretes = flat.discretes()
+    pres = [q.previous() for q in discretes]
+    cond_syms = [c.sym for c in flat.conditions]
+    d_syms = cond_syms + [q.sym for q in pres] + ([initial] if discretes or cond_syms else [])
+    d_start = ([0.0] * len(cond_syms) + [_guess(q) for q in discretes]
+               + ([1.0] if discretes or cond_syms else []))
+    known_syms = ([q.sym for q in flat.parameters] + [q.sym for q in flat.inputs] + [time]
+                  + d_syms)
+    known_vals = ([q.value for q in flat.parameters] + [0.0] * len(flat.inputs) + [0.0]
+                  + d_start)
     idx = reduce_index(al.equations, al.origins, al.variables, (known_syms, known_vals))
     blt = sort_and_solve(idx.equations, idx.origins, idx.unknowns)
 
@@ -236,19 +299,29 @@ def build(model):
     report_exprs = [alias_expr.get(q.sym.element_hash(), q.sym) for q in reported]
     state_set = {q.sym.element_hash() for q in idx.states}
     # Fixed starts become initial conditions s_k; initial equations are added as written.
-    fixed = [q for q in flat.variables if q.fixed]
+    fixed = [q for q in flat.variables if q.fixed and q.kind != "discrete"]
     s_syms = [ca.SX.sym(f"start({q.path})") for q in fixed]
     start_res = [alias_expr.get(q.sym.element_hash(), q.sym) - s_k
                  for q, s_k in zip(fixed, s_syms)]
     init_eqs = list(al.initial_equations)
 
+    # Event relations and when-clauses, written in flat variables: substitute aliases too.
+    relations = al.substitute([c.relation for c in flat.conditions])
+    crossings = al.substitute([c.crossing for c in flat.conditions])
+    when_conds = al.substitute([cond for _, cond, _ in flat.whens])
+    reinit_vars = [v for _, _, assigns in flat.whens for v, _ in assigns]
+    reinit_vals = al.substitute([e for _, _, assigns in flat.whens for _, e in assigns])
+    reinit_exprs = al.substitute(reinit_vars)
+
     pieces = [_column([q.sym for q in idx.state_derivatives]), _column(report_exprs),
-              _column(start_res), _column(init_eqs), _column(blt.residuals)]
+              _column(start_res), _column(init_eqs), _column(blt.residuals),
+              _column(relations), _column(crossings), _column(when_conds),
+              _column(reinit_vals), _column(reinit_exprs)]
     if blt.assignments:
         (v, vdef), = blt.assignments
         _, pieces = ca.substitute_inplace([v], [vdef], pieces, False)
-    ode, var_exprs, start_exprs, init_exprs, alg = (
-        [p[k] for k in range(p.numel())] for p in pieces)
+    (ode, var_exprs, start_exprs, init_exprs, alg, relations, crossings, when_conds,
+     reinit_vals, reinit_exprs) = (ca.vertsplit(piece) for piece in pieces)
     nx = len(idx.states)
 
     names = [q.path for q in reported] + [f"der({q.path})" for q in idx.states]
@@ -271,6 +344,15 @@ def build(model):
     # Redundant initial equations (not start values) cannot be rechecked by name; keep
     # them in the list only when they are start values.
     red_starts = [k for k in redundant if k < len(fixed)]
+    x_syms = [q.sym for q in idx.states]
+    reinits, k = [], 0
+    for where, _, assigns in flat.whens:
+        group = []
+        for var, _ in assigns:
+            group.append(_reinit_target(where, var, reinit_exprs[k], reinit_vals[k], x, x_syms))
+            k += 1
+        reinits.append(group)
+    names_index = {n: i for i, n in enumerate(names)}
     return ReducedModel(
         name=flat.name, t=time, x=x, z=z, u=u, p=p, s=s_vec,
         state_names=[q.path for q in idx.states],
@@ -286,7 +368,28 @@ def build(model):
         out=_column([var_exprs[names.index(q.path)] for q in flat.outputs]),
         init=init, names=names, output_names=[q.path for q in flat.outputs], info=info,
         redundant_starts=red_starts, start_residuals=_column(list(start_exprs)),
-        time_events=list(flat.time_events), statistics=stats)
+        time_events=list(flat.time_events), statistics=stats,
+        d=_column(d_syms), d_start=np.array(d_start, dtype=float),
+        condition_names=[c.path for c in flat.conditions],
+        discrete_names=[q.path for q in discretes],
+        pre_sources=[names_index[q.path] for q in discretes],
+        relations=_column(relations), crossings=_column(crossings),
+        when_conditions=_column(when_conds), reinits=reinits)
+
+
+def _reinit_target(where, var, var_expr, value, x, x_syms):
+    """(state index, new state value) for reinit(var, value); var must be (an alias of) a state."""
+    jac = ca.jacobian(var_expr, x) if x.numel() else ca.SX(1, 0)
+    ri, ci = jac.sparsity().get_triplet()
+    if len(ci) != 1 or not jac.nz[0].is_constant() or ca.depends_on(
+            ca.substitute(var_expr, x, ca.DM.zeros(x.shape)), x):
+        raise StructureError(f"{where}: reinit({var}) needs a state variable, but {var} is "
+                             "not a state of the reduced model (states: "
+                             f"{_short([str(s) for s in x_syms])})")
+    i = int(ci[0])
+    a = float(jac.nz[0])
+    rest = ca.substitute(var_expr, x[i], 0)
+    return i, (value - rest) / a
 
 
 def _guess(q):

@@ -1,4 +1,4 @@
-"""Native simulation with casadi's SUNDIALS integrators."""
+"""Native simulation with casadi's SUNDIALS integrators, with time and state events."""
 
 import casadi as ca
 import numpy as np
@@ -9,6 +9,13 @@ from .reduced import ReducedModel, build
 from .result import Result
 
 __all__ = ["simulate", "reduced_model"]
+
+#: Event instants are located to this fraction of the output interval.
+EVENT_TIME_TOL = 1e-10
+#: Event iterations at one instant before giving up (chattering or inconsistent modes).
+MAX_EVENT_ITERATIONS = 50
+#: Output intervals integrated by one solver run between events.
+WINDOW = 50
 
 
 def _fingerprint(model):
@@ -68,7 +75,8 @@ def simulate(model, stop_time=1.0, interval=None, rtol=1e-6, atol=1e-8, paramete
     stop_time, start_time : float
         Time horizon [s].
     interval : float, optional
-        Output interval [s] (default: 500 intervals over the horizon).
+        Output interval [s] (default: 500 intervals over the horizon). Events add points:
+        the values just before and just after each event, at the same time.
     rtol, atol : float
         Relative and absolute tolerances of the integrator.
     parameters : dict, optional
@@ -78,6 +86,8 @@ def simulate(model, stop_time=1.0, interval=None, rtol=1e-6, atol=1e-8, paramete
         Top-level inputs: a constant, or ``(times, values)`` interpolated linearly.
     integrator : str, optional
         casadi integrator plugin (default ``"cvodes"`` for an ODE, ``"idas"`` for a DAE).
+    max_steps : int
+        Maximum number of integrator steps per output interval.
     """
     rm = reduced_model(model)
     if not stop_time > start_time:
@@ -88,59 +98,301 @@ def simulate(model, stop_time=1.0, interval=None, rtol=1e-6, atol=1e-8, paramete
     if not interval > 0:
         raise ParameterError(f"interval must be positive, got {interval}")
     p, s = rm.parameter_vector(parameters)
-    u_expr = _input_expressions(rm, inputs)
+    run = _Run(rm, p, s, _input_expressions(rm, inputs), integrator, rtol, atol, max_steps)
     n = int(round((stop_time - start_time) / interval))
     grid = start_time + interval * np.arange(n + 1)
     if grid[-1] < stop_time - 1e-12 * max(1.0, abs(stop_time)):
         grid = np.append(grid, stop_time)
     grid[-1] = stop_time
-    events = [e for e in rm.time_events if start_time < e < stop_time]
-
-    u_fun = ca.Function("u", [rm.t], [u_expr])
-    x0, z0 = rm.initial_state(p, s, np.array(u_fun(start_time)).ravel(), start_time)
-
-    ode = ca.substitute(rm.ode, rm.u, u_expr)
-    alg = ca.substitute(rm.alg, rm.u, u_expr)
-    plugin = integrator or ("cvodes" if rm.is_ode else "idas")
-    dae = {"x": rm.x, "p": rm.p, "t": rm.t, "ode": ode}
-    if rm.nz:
-        dae.update(z=rm.z, alg=alg)
-    opts = {"abstol": atol, "reltol": rtol}
-    if plugin in ("cvodes", "idas"):
-        opts["max_num_steps"] = max_steps
-
-    times, xs, zs = [grid[:1]], [x0[:, None]], [z0[:, None]]
-    bounds = [start_time] + events + [stop_time]
-    x, z = x0, z0
-    for ta, tb in zip(bounds[:-1], bounds[1:]):
-        out = grid[(grid > ta + 1e-14) & (grid < tb - 1e-14)]
-        out = np.append(out, tb)
-        if rm.nx == 0:
-            xs.append(np.zeros((0, len(out))))
-            zs.append(np.zeros((rm.nz, len(out))))
-            times.append(out)
-            continue
-        try:
-            F = ca.integrator("F", plugin, dae, float(ta), out.tolist(), opts)
-            sol = F(x0=x, z0=z, p=p)
-        except RuntimeError as exc:
-            raise SimulationError(
-                f"integration of {rm.name} failed between t={ta:g} and t={tb:g} "
-                f"({plugin}): {str(exc).splitlines()[-1]}") from None
-        X = np.array(sol["xf"]).reshape(rm.nx, len(out))
-        Z = np.array(sol["zf"]).reshape(rm.nz, len(out)) if rm.nz else np.zeros((0, len(out)))
-        times.append(out)
-        xs.append(X)
-        zs.append(Z)
-        x, z = X[:, -1], Z[:, -1] if rm.nz else z0
-    t = np.concatenate(times)
-    X = np.concatenate(xs, axis=1)
-    Z = np.concatenate(zs, axis=1)
+    if rm.is_hybrid:
+        t, X, Z, D = run.hybrid(grid, interval)
+    else:
+        t, X, Z, D = run.continuous(grid)
     if not np.all(np.isfinite(X)):
         raise SimulationError(f"{rm.name}: the solution became non-finite")
-    vars_fun = ca.Function("vars", [rm.t, rm.x, rm.z, rm.p],
-                           [ca.substitute(rm.vars, rm.u, u_expr)])
-    values = np.array(vars_fun.map(len(t))(t[None, :], X, Z, np.tile(p[:, None], len(t))))
+    values = run.variables(t, X, Z, D)
     params = dict(zip(rm.parameter_names, p))
-    return Result(t, rm.names, values.T, info=rm.info, parameters=params, events=events,
-                  statistics=rm.statistics)
+    return Result(t, rm.names, values.T, info=rm.info, parameters=params,
+                  events=run.events, statistics=rm.statistics)
+
+
+class _Run:
+    """One simulation: integrator set-up, output collection, event handling."""
+
+    def __init__(self, rm, p, s, u_expr, plugin, rtol, atol, max_steps):
+        self.rm, self.p, self.s = rm, p, s
+        self.u_expr = u_expr
+        self.plugin = plugin or ("cvodes" if rm.is_ode else "idas")
+        self.opts = {"abstol": atol, "reltol": rtol}
+        if self.plugin in ("cvodes", "idas"):
+            self.opts["max_num_steps"] = max_steps
+        self.events = []
+        sub = lambda e: ca.substitute(e, rm.u, u_expr)  # noqa: E731
+        self.ode, self.alg = sub(rm.ode), sub(rm.alg)
+        self.u_fun = ca.Function("u", [rm.t], [u_expr])
+        args = [rm.t, rm.x, rm.z, rm.p, rm.d]
+        self.vars_fun = ca.Function("vars", args, [sub(rm.vars)])
+
+    def variables(self, t, X, Z, D):
+        n = len(t)
+        f = self.vars_fun.map(n)
+        return np.array(f(t[None, :], X, Z, np.tile(self.p[:, None], n), D))
+
+    def _integrator(self, name, t0, grid, extra_p=None):
+        rm = self.rm
+        pars = rm.p if extra_p is None else ca.vertcat(rm.p, extra_p)
+        dae = {"x": rm.x, "p": pars, "t": rm.t, "ode": self.ode}
+        if rm.nz:
+            dae.update(z=rm.z, alg=self.alg)
+        return ca.integrator(name, self.plugin, dae, float(t0), list(grid), self.opts)
+
+    def _fail(self, ta, tb, exc):
+        raise SimulationError(
+            f"integration of {self.rm.name} failed between t={ta:g} and t={tb:g} "
+            f"({self.plugin}): {str(exc).splitlines()[-1]}") from None
+
+    # -- continuous models ----------------------------------------------------------------
+    def continuous(self, grid):
+        rm = self.rm
+        t0, tf = grid[0], grid[-1]
+        x, z = rm.initial_state(self.p, self.s, self._u(t0), t0)
+        events = [e for e in rm.time_events if t0 < e < tf]
+        times, xs, zs = [grid[:1]], [x[:, None]], [z[:, None]]
+        bounds = [t0] + events + [tf]
+        for ta, tb in zip(bounds[:-1], bounds[1:]):
+            out = grid[(grid > ta + 1e-14) & (grid < tb - 1e-14)]
+            out = np.append(out, tb)
+            if rm.nx == 0:
+                X, Z = np.zeros((0, len(out))), np.tile(z[:, None], len(out))
+            else:
+                try:
+                    sol = self._integrator("F", ta, out)(x0=x, z0=z, p=self.p)
+                except RuntimeError as exc:
+                    self._fail(ta, tb, exc)
+                X = np.array(sol["xf"]).reshape(rm.nx, len(out))
+                Z = (np.array(sol["zf"]).reshape(rm.nz, len(out)) if rm.nz
+                     else np.zeros((0, len(out))))
+            times.append(out)
+            xs.append(X)
+            zs.append(Z)
+            x, z = X[:, -1], Z[:, -1]
+        self.events = events
+        t = np.concatenate(times)
+        return (t, np.concatenate(xs, axis=1), np.concatenate(zs, axis=1),
+                np.zeros((0, len(t))))
+
+    def _u(self, t):
+        return np.array(self.u_fun(t)).ravel()
+
+    # -- hybrid models --------------------------------------------------------------------
+    def hybrid(self, grid, interval):
+        """Integrate between events; locate each state event by bisection.
+
+        Output points are integrated in windows of WINDOW intervals by one solver run (so
+        the solver keeps its order and step size); a window that crosses an event is cut
+        there and the crossing bracketed by single steps.
+        """
+        rm = self.rm
+        self._setup_hybrid(interval)
+        t0, tf = grid[0], grid[-1]
+        x, z, d = self._initialize(t0)
+        out = _Output()
+        out.add(t0, x, z, d)
+        time_events = [e for e in rm.time_events if t0 < e < tf]
+        stops = np.unique(np.concatenate([grid, time_events]))
+        grid_index = {float(g): k for k, g in enumerate(grid)}
+        tol = EVENT_TIME_TOL * max(interval, 1e-12)
+        k = 0   # index into stops of the current time t
+        t = t0
+        while k < len(stops) - 1:
+            n = self._window_length(stops, k, t, grid_index)
+            if n > 1:
+                window = stops[k + 1:k + 1 + n]
+                X, Z = self._run_window(t, interval * n, x, z, d, n)
+                flipped = next((j for j in range(n)
+                                if self._flipped(window[j], X[:, j], Z[:, j], d)), None)
+                done = n if flipped is None else flipped
+                for j in range(done):
+                    out.add(window[j], X[:, j], Z[:, j], d)
+                if done:
+                    t, x, z = window[done - 1], X[:, done - 1], Z[:, done - 1]
+                    k += done
+                if flipped is None:
+                    continue
+            t, x, z, d, k = self._advance(t, x, z, d, stops, k, tol, out, time_events)
+        return out.arrays(rm)
+
+    @staticmethod
+    def _window_length(stops, k, t, grid_index):
+        """How many of the following stops are consecutive grid points (at most WINDOW)."""
+        gi = grid_index.get(float(stops[k]))
+        if gi is None or t != stops[k]:
+            return 0
+        n = 0
+        while (n < WINDOW and k + 1 + n < len(stops)
+               and grid_index.get(float(stops[k + 1 + n])) == gi + n + 1):
+            n += 1
+        return n
+
+    def _advance(self, t, x, z, d, stops, k, tol, out, time_events):
+        """From t (= stops[k] or an event instant before stops[k + 1]) to the next stop or
+        the first event before it."""
+        t_next = stops[k + 1]
+        x1, z1 = self._step(t, t_next, x, z, d)
+        if not self._flipped(t_next, x1, z1, d):
+            t, x, z = t_next, x1, z1
+            k += 1
+            if t in time_events:
+                out.add(t, x, z, d)
+                x, z, d = self._event_iteration(t, x, z, d)
+                self.events.append(float(t))
+            out.add(t, x, z, d)
+            return t, x, z, d, k
+        lo, hi, xh, zh = t, t_next, x1, z1
+        while hi - lo > tol:
+            mid = 0.5 * (lo + hi)
+            xm, zm = self._step(t, mid, x, z, d)
+            if self._flipped(mid, xm, zm, d):
+                hi, xh, zh = mid, xm, zm
+            else:
+                lo = mid
+        out.add(hi, xh, zh, d)
+        x, z, d = self._event_iteration(hi, xh, zh, d)
+        self.events.append(float(hi))
+        out.add(hi, x, z, d)
+        return hi, x, z, d, k
+
+    def _setup_hybrid(self, interval):
+        rm = self.rm
+        args = [rm.t, rm.x, rm.z, rm.p, rm.d]
+        sub = lambda e: ca.substitute(e, rm.u, self.u_expr)  # noqa: E731
+        self.rel_fun = ca.Function("relations", args, [sub(rm.relations)])
+        self.when_fun = ca.Function("whens", args, [sub(rm.when_conditions)])
+        reinit = [sub(v) for group in rm.reinits for _, v in group]
+        self.reinit_fun = ca.Function("reinit", args, [ca.vertcat(*reinit) if reinit
+                                                      else ca.SX(0, 1)])
+        self.disc_fun = ca.Function("discretes", args, [sub(rm.vars[rm.pre_sources])])
+        self.nc = len(rm.condition_names)
+        self.npre = len(rm.pre_sources)
+        # One integrator over scaled time tau in [0, 1]: t = ta + tau*h, so any interval
+        # can be integrated without building a new solver.
+        tau, ta, h = ca.SX.sym("tau"), ca.SX.sym("t_a"), ca.SX.sym("h")
+        ode = h * ca.substitute(self.ode, rm.t, ta + tau * h)
+        alg = ca.substitute(self.alg, rm.t, ta + tau * h)
+        dae = {"x": rm.x, "p": ca.vertcat(rm.p, rm.d, ta, h), "t": tau, "ode": ode}
+        if rm.nz:
+            dae.update(z=rm.z, alg=alg)
+        self.stepper = (ca.integrator("segment", self.plugin, dae, 0.0, [1.0], self.opts)
+                        if rm.nx else None)
+        self.dae = dae
+        self.windows = {}
+
+    def _run_window(self, ta, h, x, z, d, n):
+        """Integrate n equal output intervals of total length h from ta in one solver run."""
+        rm = self.rm
+        if rm.nx == 0:
+            return np.zeros((0, n)), np.tile(z[:, None], n)
+        if n not in self.windows:
+            taus = [(j + 1) / n for j in range(n)]
+            self.windows[n] = ca.integrator(f"window{n}", self.plugin, self.dae, 0.0, taus,
+                                            self.opts)
+        try:
+            sol = self.windows[n](x0=x, z0=z, p=np.concatenate([self.p, d, [ta, h]]))
+        except RuntimeError as exc:
+            self._fail(ta, ta + h, exc)
+        X = np.array(sol["xf"]).reshape(rm.nx, n)
+        Z = np.array(sol["zf"]).reshape(rm.nz, n) if rm.nz else np.zeros((0, n))
+        return X, Z
+
+    def _step(self, ta, tb, x, z, d):
+        if self.stepper is None or tb <= ta:
+            return x, z
+        try:
+            sol = self.stepper(x0=x, z0=z, p=np.concatenate([self.p, d, [ta, tb - ta]]))
+        except RuntimeError as exc:
+            self._fail(ta, tb, exc)
+        return (np.array(sol["xf"]).ravel(),
+                np.array(sol["zf"]).ravel() if self.rm.nz else z)
+
+    def _relations(self, t, x, z, d):
+        return np.array(self.rel_fun(t, x, z, self.p, d)).ravel()
+
+    def _flipped(self, t, x, z, d):
+        return self.nc and np.any(self._relations(t, x, z, d) != d[:self.nc])
+
+    def _with(self, d, conditions=None, pres=None, init=None):
+        d = d.copy()
+        if conditions is not None:
+            d[:self.nc] = conditions
+        if pres is not None:
+            d[self.nc:self.nc + self.npre] = pres
+        if init is not None:
+            d[-1] = init
+        return d
+
+    def _initialize(self, t0):
+        """Initial values: pre() = start values, relations iterated to a fixed point."""
+        rm = self.rm
+        d = self._with(rm.d_start, init=1.0)
+        for _ in range(MAX_EVENT_ITERATIONS):
+            x, z = rm.initial_state(self.p, self.s, self._u(t0), t0, d)
+            c = self._relations(t0, x, z, d)
+            if np.array_equal(c, d[:self.nc]):
+                break
+            d = self._with(d, conditions=c)
+        else:
+            raise SimulationError(f"{rm.name}: the initial event conditions do not settle")
+        pres = np.array(self.disc_fun(t0, x, z, self.p, d)).ravel()
+        d = self._with(d, pres=pres, init=0.0)
+        return self._event_iteration(t0, x, z, d)
+
+    def _event_iteration(self, t, x, z, d):
+        """Update conditions, pre() values and reinit states until nothing changes."""
+        rm = self.rm
+        whens_before = np.array(self.when_fun(t, x, z, self.p, d)).ravel()
+        for _ in range(MAX_EVENT_ITERATIONS):
+            c = self._relations(t, x, z, d)
+            d1 = self._with(d, conditions=c)
+            pres = np.array(self.disc_fun(t, x, z, self.p, d1)).ravel()
+            d1 = self._with(d1, pres=pres)
+            whens = np.array(self.when_fun(t, x, z, self.p, d1)).ravel()
+            fired = (whens > 0.5) & (whens_before <= 0.5)
+            if np.any(fired):
+                x = self._reinit(t, x, z, d1, fired)
+            whens_before = whens
+            if np.array_equal(d1, d) and not np.any(fired):
+                return x, z, d
+            d = d1
+        raise SimulationError(
+            f"{rm.name}: event iteration at t={t:g} did not converge (the discrete "
+            f"variables {', '.join(rm.discrete_names[:6])} keep changing)")
+
+    def _reinit(self, t, x, z, d, fired):
+        values = np.array(self.reinit_fun(t, x, z, self.p, d)).ravel()
+        x = x.copy()
+        k = 0
+        for w, group in enumerate(self.rm.reinits):
+            for i, _ in group:
+                if fired[w]:
+                    x[i] = values[k]
+                k += 1
+        return x
+
+
+class _Output:
+    """Collects output points (time may repeat: before and after an event)."""
+
+    def __init__(self):
+        self.t, self.x, self.z, self.d = [], [], [], []
+
+    def add(self, t, x, z, d):
+        self.t.append(float(t))
+        self.x.append(x)
+        self.z.append(z)
+        self.d.append(d)
+
+    def arrays(self, rm):
+        n = len(self.t)
+        Z = np.column_stack(self.z) if rm.nz else np.zeros((0, n))
+        X = np.column_stack(self.x) if rm.nx else np.zeros((0, n))
+        return np.array(self.t), X, Z, np.column_stack(self.d)

@@ -418,6 +418,10 @@ def _display(expr, root):
 
 
 def _or_unknown(q):
+    # Causal blocks are generic in the unit of the signal they carry (as MSL's Real
+    # signals): their dimensionless parameters take whatever unit the signal has.
+    if getattr(q.owner, "unit_generic", False) and q.decl.unit == "1":
+        return UNKNOWN
     try:
         d = dimension_of(q)
     except UnitError as exc:

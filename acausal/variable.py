@@ -24,13 +24,16 @@ from .errors import ModelError, ParameterError, ParameterTypeError
 __all__ = [
     "StateSelect",
     "Variable",
+    "Discrete",
     "Parameter",
     "Potential",
     "Flow",
     "Quantity",
     "start",
     "der",
+    "pre",
     "time",
+    "initial",
 ]
 
 
@@ -46,6 +49,9 @@ class StateSelect(enum.IntEnum):
 
 #: The independent variable. Components that depend on time use it in their equations.
 time = ca.SX.sym("time")
+
+#: 1 while the initial values are computed (Modelica's ``initial()``), 0 afterwards.
+initial = ca.SX.sym("initial()")
 
 # Symbol -> Quantity, so der() and the compiler find the metadata of any symbol. Weak, so
 # the entries go away with the components that own them.
@@ -108,6 +114,17 @@ class Variable(Declaration):
     """A continuous unknown of a component (a function of time)."""
 
 
+class Discrete(Variable):
+    """A piecewise-constant variable (Modelica Boolean/Integer/discrete Real).
+
+    Its equations are evaluated continuously, but it can only change at events, because
+    everything it depends on (event conditions, ``pre()`` values) is held between events.
+    Its start value is ``pre(v)`` at the initial time.
+    """
+
+    kind = "discrete"
+
+
 class Potential(Variable):
     """A potential (across) variable of a connector: equal for all connected connectors."""
 
@@ -159,7 +176,7 @@ class Quantity:
     """
 
     __slots__ = ("owner", "name", "decl", "sym", "kind", "value", "fixed", "base",
-                 "_der", "__weakref__")
+                 "_der", "_pre", "__weakref__")
 
     def __init__(self, owner, name, decl, kind=None, base=None):
         self.owner = owner
@@ -168,6 +185,7 @@ class Quantity:
         self.kind = kind or decl.kind
         self.base = base
         self._der = None
+        self._pre = None
         self.value = None if decl.start is None else _check_real(
             decl.start, f"default of {type(owner).__name__}.{name}")
         self.fixed = bool(decl.fixed)
@@ -177,8 +195,8 @@ class Quantity:
     @property
     def path(self):
         """Hierarchical name, e.g. ``"mass.flange_a.s"``."""
-        if self.kind == "der":
-            return f"der({self.base.path})"
+        if self.kind in ("der", "pre"):
+            return f"{self.kind}({self.base.path})"
         if self.kind == "signal":
             return self.owner.path
         return f"{self.owner.path}.{self.name}"
@@ -196,9 +214,19 @@ class Quantity:
                                  base=self)
         return self._der
 
+    def previous(self):
+        """The Quantity of ``pre(self)``, created on first use."""
+        if self.kind != "discrete":
+            raise ModelError(f"pre({self.path}): only Discrete variables have pre() values")
+        if self._pre is None:
+            self._pre = Quantity(self.owner, f"pre({self.name})", _DER_DECL, kind="pre",
+                                 base=self)
+        return self._pre
+
     def set_value(self, value, fixed=None):
         """Set the parameter value or start value, checking type and bounds."""
-        what = self.path
+        # While a component is being constructed it has no name yet: say "Mass.m".
+        what = self.path if self.owner.path else f"{type(self.owner).__name__}.{self.name}"
         value = _check_real(value, what)
         if self.is_parameter:
             check_bounds(what, value, self.decl.min, self.decl.max)
@@ -245,3 +273,12 @@ def der(expr):
         return ca.SX.zeros(expr.shape)
     rates = [der(s) for s in syms]
     return ca.jtimes(expr, ca.vertcat(*syms), ca.vertcat(*rates))
+
+
+def pre(var):
+    """Value of a Discrete variable just before the current event (Modelica ``pre``)."""
+    var = ca.SX(var)
+    q = quantity_of(var) if var.is_symbolic() else None
+    if q is None:
+        raise ModelError(f"pre({var}): takes a Discrete variable")
+    return q.previous().sym

@@ -29,6 +29,9 @@ PULSE_EVENT_PERIODS = 500
 class SO(Component):
     """Block with one output signal ``y``."""
 
+    #: Dimensionless parameters (offset, height, k, ...) take the unit of the signal.
+    unit_generic = True
+
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.y = RealOutput("Connector of Real output signal")

@@ -24,11 +24,14 @@ def close(actual, expected, tol=TOL):
     np.testing.assert_allclose(actual, expected, rtol=0, atol=tol)
 
 
-def driven_mass(source, m=2.0, signal=None, port=None):
-    """A mass driven by `source` at its flange_a, optionally fed by a signal block."""
+def driven_mass(source, m=2.0, signal=None, port=None, starts=None):
+    """A mass driven by `source` at its flange_a, optionally fed by a signal block.
+
+    `starts` are the mass's fixed start values (default s = 0, v = 0).
+    """
     model = Model("driven")
     model.src = source
-    model.mass = tr.Mass(m=m, s=0.0, v=0.0)
+    model.mass = tr.Mass(m=m, **(dict(s=0.0, v=0.0) if starts is None else starts))
     connect(model.src.flange, model.mass.flange_a)
     if signal is not None:
         model.sig = signal
@@ -42,8 +45,8 @@ def test_constant_force_on_mass_is_uniform_acceleration():
     t = res.time
     close(res["mass.s"], 3.0 * t**2 / (2 * 2.0))
     close(res["mass.v"], 3.0 * t / 2.0)
-    # Accelerating force f, cut force into the source's flange -f (DESIGN.md sign convention).
-    close(res["src.f"], 3.0)
+    # MSL's PartialForce: f = flange.f, the cut force into the flange (-3 N accelerates).
+    close(res["src.f"], -3.0)
     close(res["src.flange.f"], -3.0)
     close(res["src.s"], res["mass.s"])
 
@@ -132,13 +135,13 @@ def test_force_step_restarts_at_start_time():
     tau = np.maximum(t - 0.5, 0.0)
     s = np.where(t < 0.5, t**2 / 2, 0.125 + 0.5 * tau + 3.0 * tau**2 / 2)
     close(res["mass.s"], s)
-    close(res["src.f"], np.where(t < 0.5, 1.0, 3.0))
+    close(res["src.f"], -np.where(t < 0.5, 1.0, 3.0))
 
 
 def test_position_exact_follows_reference_and_needs_its_acceleration():
     model = driven_mass(tr.Position(exact=True), m=2.0,
-                        signal=signals.Sine(amplitude=0.5, f=1.0), port="s_ref")
-    # Mass default start values are fixed (s=0, v=0), consistent with the sine at t=0.
+                        signal=signals.Sine(amplitude=0.5, f=1.0), port="s_ref", starts={})
+    # The position is prescribed: the model has no state, a fixed start would conflict.
     res = run(model, 1.0)
     t = res.time
     w = 2 * math.pi
@@ -262,7 +265,7 @@ def test_constant_speed_supplies_the_damping_force():
     connect(model.damper.flange_a, model.fixed.flange)
     res = run(model, 1.0)
     close(res["mass.s"], 0.1 + 0.7 * res.time)
-    close(res["src.f"], 3.0 * 0.7)
+    close(res["src.f"], -3.0 * 0.7)
     close(res["damper.lossPower"], 3.0 * 0.7**2)
 
 
@@ -293,7 +296,7 @@ def test_sign_force_regularisations_match_msl(reg):
         "CoSine": np.where(abs(v) >= v0, np.sign(v),
                            np.sign(v) * (1 - np.cos(math.pi / 2 * v / v0))),
     }[reg]
-    close(res["src.f"], f_nominal * expected, tol=1e-12)
+    close(res["src.f"], -f_nominal * expected, tol=1e-12)
     # The mass passes through the regularised band: v reaches well below v0.
     assert v.min() < v0 / 2
 

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..variable import time
+from ..variable import initial as initial_flag, time
 
 __all__ = ["AliasResult", "eliminate_aliases"]
 
@@ -37,6 +37,14 @@ class AliasResult:
     origins: list
     aliases: list
     initial_equations: list
+    substitution: tuple = (ca.SX(0, 1), ca.SX(0, 1))
+
+    def substitute(self, exprs):
+        """Apply the alias substitution to other expressions (list in, list out)."""
+        old, new = self.substitution
+        if not exprs or old.numel() == 0:
+            return list(exprs)
+        return ca.vertsplit(ca.substitute(ca.vertcat(*exprs), old, new))
 
 
 def _priority(q):
@@ -177,8 +185,10 @@ def eliminate_aliases(flat):
     n = len(variables)
     xs = ca.vertcat(*[q.sym for q in variables])
     g0 = ca.vertcat(*flat.equations) if flat.equations else ca.SX(0, 1)
-    not_constant = ca.vertcat(time, *[q.sym for q in flat.inputs],
-                              *[d.sym for d in flat.derivatives()])
+    not_constant = ca.vertcat(time, initial_flag, *[q.sym for q in flat.inputs],
+                              *[d.sym for d in flat.derivatives()],
+                              *[q.sym for q in flat.pres()],
+                              *[c.sym for c in flat.conditions])
     uf = _SignedUnionFind(n)
     consumed = np.zeros(g0.numel(), dtype=bool)
     # Substituting aliases exposes new ones (s_rel = flange_b.s - flange_a.s has three
@@ -243,4 +253,4 @@ def eliminate_aliases(flat):
         initial = ca.vertsplit(ca.substitute(ca.vertcat(*initial), old, new))
     alias_values = ca.vertsplit(new[:len(members)]) if members else []
     return AliasResult(keep, ca.vertsplit(equations), [flat.origins[r] for r in live],
-                       list(zip(aliased, alias_values)), initial)
+                       list(zip(aliased, alias_values)), initial, (old, new))

@@ -131,15 +131,15 @@ class PartialElementaryTwoFlangesAndSupport2(_OptionalSupport, PartialTwoFlanges
 
 
 class PartialForce(PartialElementaryOneFlangeAndSupport2):
-    """Force source: ``f`` accelerates the flange (``flange.f = -f``)."""
+    """Force element: ``f = flange.f`` (MSL sign: a positive ``f`` pulls the flange back)."""
 
     s = Variable(unit="m", description="Distance between flange and support (= flange.s - support.s)")
-    f = Variable(unit="N", description="Accelerating force acting at flange (= -flange.f)")
+    f = Variable(unit="N", description="Accelerating force acting at flange (= flange.f)")
 
     def equations(self):
         return super().equations() + [
             self.s == self.flange.s - self.s_support,
-            self.flange.f == -self.f,
+            self.f == self.flange.f,
         ]
 
 

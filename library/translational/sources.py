@@ -220,7 +220,7 @@ class ConstantForce(PartialForce):
     f_constant = Parameter(1.0, unit="N", description="Nominal force (if negative, force is acting as load in positive direction of motion)")
 
     def equations(self):
-        return super().equations() + [self.f == self.f_constant]
+        return super().equations() + [self.f == -self.f_constant]
 
 
 class ForceStep(PartialForce):
@@ -244,7 +244,7 @@ class ForceStep(PartialForce):
 
     def equations(self):
         return super().equations() + [
-            self.f == self.offset_force + ca.if_else(time < self.start_time, 0, self.step_force)]
+            self.f == -self.offset_force - ca.if_else(time < self.start_time, 0, self.step_force)]
 
     def time_events(self):
         return (self._quantities["start_time"].value,)
@@ -284,7 +284,7 @@ class LinearSpeedDependentForce(_SpeedDependentForce):
     def equations(self):
         ratio = self.v / self.v_nominal
         law = ca.fabs(ratio) if self.force_direction else ratio
-        return super().equations() + [self.f == self.f_nominal * law]
+        return super().equations() + [self.f == -self.f_nominal * law]
 
 
 class QuadraticSpeedDependentForce(_SpeedDependentForce):
@@ -308,7 +308,7 @@ class QuadraticSpeedDependentForce(_SpeedDependentForce):
         ratio = self.v / self.v_nominal
         # ratio*|ratio| is MSL's smooth(1, if v >= 0 then ratio^2 else -ratio^2) without a branch.
         law = ratio ** 2 if self.force_direction else ratio * ca.fabs(ratio)
-        return super().equations() + [self.f == self.f_nominal * law]
+        return super().equations() + [self.f == -self.f_nominal * law]
 
 
 class ConstantSpeed(PartialForce):
@@ -358,5 +358,5 @@ class SignForce(PartialForce):
     def equations(self):
         return super().equations() + [
             self.v == der(self.s),
-            self.f == self.f_nominal * _regularized_sign(self.v, self.v0, self.reg),
+            self.f == -self.f_nominal * _regularized_sign(self.v, self.v0, self.reg),
         ]
