@@ -32,7 +32,10 @@ class Experiment:
         Start of the horizon [s].
     atol_factor : float
         Ratio of absolute to relative tolerance; the default 1e-2 keeps states of size
-        ~1e-2 (positions in cm, small angles) resolved to the relative tolerance.
+        ~1e-2 (positions in cm, small angles) resolved to the relative tolerance. An MSL
+        example whose states carry a small ``nominal`` (which scales the absolute tolerance
+        of Modelica tools per state) uses that nominal here, since ``simulate()`` takes one
+        absolute tolerance for all states.
     """
 
     stop_time: float
