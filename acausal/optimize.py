@@ -362,9 +362,7 @@ class _Run:
     def __init__(self, rm, t0, t_end, inputs, overrides, plugin, opts, quad=None):
         self.rm = rm
         self.t0, self.t_end = float(t0), float(t_end)
-        self.inputs = inputs
         self.p_num, self.s_num = rm.parameter_vector(overrides)
-        self.overrides = dict(overrides or {})
         self.plugin, self.opts = plugin, opts
         # With tabulated inputs the dynamics are MX calls of the model's SX functions, so
         # that a table is a casadi interpolant (a lookup) rather than a pw_lin expression
@@ -568,6 +566,38 @@ def _solve(solver, args, what):
             f"{what} did not converge: IPOPT status {status} after "
             f"{stats.get('iter_count', '?')} iterations; {_HINT}", status, stats)
     return sol, stats
+
+
+class _LastPoint(ca.Callback):
+    """A casadi Function that remembers its last input and outputs (no derivatives)."""
+
+    def __init__(self, fun):
+        ca.Callback.__init__(self)
+        self._fun = fun
+        self._x = None
+        self._out = None
+        self.evaluations = 0
+        self.construct(f"{fun.name()}_cached", {})
+
+    def get_n_in(self):
+        return 1
+
+    def get_n_out(self):
+        return self._fun.n_out()
+
+    def get_sparsity_in(self, i):
+        return self._fun.sparsity_in(0)
+
+    def get_sparsity_out(self, i):
+        return self._fun.sparsity_out(i)
+
+    def eval(self, arg):
+        x = np.array(arg[0]).ravel()
+        if self._x is None or not np.array_equal(x, self._x):
+            self._out = self._fun.call([arg[0]])
+            self._x = x
+            self.evaluations += 1
+        return self._out
 
 
 def _simulation_count(stats):
@@ -879,7 +909,9 @@ def fit(model, data, parameters, *, inputs=None, overrides=None, weights=None, b
     nlp_opts = _ipopt_options(tol, max_iter, verbose, hessian, ipopt_options)
     pp = ca.MX.sym("p", 0)
     if hessian == "gauss-newton" or sensitivity == "forward":
-        RJ = R.factory("nlp_residuals_jac", ["i0"], ["o0", "jac:o0:i0"])
+        # IPOPT asks for the gradient and the Hessian at the same point; one cached
+        # simulation with sensitivities serves both.
+        RJ = _LastPoint(R.factory("nlp_residuals_jac", ["i0"], ["o0", "jac:o0:i0"]))
         rr, J = RJ(wvec)
         nlp_opts["grad_f"] = ca.Function("nlp_grad_f", [wvec, pp], [0.5 * ca.sumsqr(rr),
                                                                    J.T @ rr],
@@ -894,6 +926,13 @@ def fit(model, data, parameters, *, inputs=None, overrides=None, weights=None, b
     solver = ca.nlpsol("fit", "ipopt", nlp, nlp_opts)
     sol, stats = _solve(solver, {"x0": w0, "lbx": lbw, "ubx": ubw, "lbg": 0, "ubg": 0},
                         f"fit of {', '.join(unknowns.names)}")
+    # Model evaluations: objective and constraint calls, sensitivity runs, the rank checks
+    # and the fitted results.
+    simulations = (int(stats.get("n_call_nlp_f", 0)) + int(stats.get("n_call_nlp_g", 0))
+                   + int(stats.get("n_call_nlp_jac_g", 0))
+                   + (RJ.evaluations if "grad_f" in nlp_opts else
+                      int(stats.get("n_call_nlp_grad_f", 0)))
+                   + int(check_identifiability) + 1 + n_exp)
     ws = np.array(sol["x"]).ravel()
     est = ws[:len(unknowns)] * unknowns.scale
 
@@ -936,7 +975,7 @@ def fit(model, data, parameters, *, inputs=None, overrides=None, weights=None, b
         confidence=confidence, covariance=cov, correlation=corr, residuals=r, cost=cost,
         jacobian=J, singular_values=sv, predictions=predictions, results=results,
         status=stats["return_status"], success=bool(stats.get("success", True)),
-        iterations=int(stats["iter_count"]), simulations=_simulation_count(stats),
+        iterations=int(stats["iter_count"]), simulations=simulations,
         stats=stats, method=method, time=_time.perf_counter() - t_start,
         _experiments=exps)
 
@@ -948,7 +987,8 @@ def _check_rank(J, theta, unknowns, rank_tol, where):
     if not np.all(np.isfinite(Jr)):
         raise OptimizationError(f"the sensitivities at the {where} are not finite; the model "
                                 "could not be integrated there", "Invalid_Number", {})
-    _, sv, vt = np.linalg.svd(Jr, full_matrices=True)
+    # The full V (the null space) is needed only with fewer residuals than unknowns.
+    _, sv, vt = np.linalg.svd(Jr, full_matrices=Jr.shape[0] < Jr.shape[1])
     sv_full = np.zeros(len(unknowns))
     sv_full[:len(sv)] = sv
     if rank_tol <= 0:

@@ -219,3 +219,17 @@ def test_failed_solve_reports_ipopt_status(free_data):
         fit(oscillator(), free_data, {"spring.c": 1.0, "damper.d": 1.0}, max_iter=1)
     assert info.value.status == "Maximum_Iterations_Exceeded"
     assert isinstance(info.value, AcausalError)
+
+
+def test_rotational_first_spring_and_damper():
+    msl_rotational = pytest.importorskip("library.examples.msl_rotational")
+    res = simulate(msl_rotational.first(), stop_time=1.0, interval=1e-4, rtol=1e-11,
+                   atol=1e-13)
+    t = np.linspace(0.0, 1.0, 201)
+    data = {"time": t, **{n: np.interp(t, res.time, res[n])
+                          for n in ("inertia2.w", "inertia3.w")}}
+    # 10 % off: the fit of an oscillation frequency is not convex, and from 20 % off
+    # Gauss-Newton ends in a neighbouring local minimum (spring.c ~ 8190).
+    est = fit(msl_rotational.first(), data, {"spring.c": 9e3, "damper.d": 11.0})
+    assert est.parameters["spring.c"] == pytest.approx(1e4, rel=1e-3)
+    assert est.parameters["damper.d"] == pytest.approx(10.0, rel=1e-3)
