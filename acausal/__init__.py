@@ -9,6 +9,7 @@ from .errors import (AcausalError, ConnectError, FMUError, InitializationError, 
                      ParameterError, ParameterTypeError, SimulationError, StructureError,
                      UnitError)
 from .flatten import flatten
+from .fmi import check_fmu, export_fmu
 from .optimize import (DataError, FitResult, IdentifiabilityError, OptimizationError,
                        OptimizeResult, fit, optimize)
 from .reduced import ReducedModel, build
@@ -21,7 +22,7 @@ __all__ = [
     "Component", "Model", "connect", "Connector", "RealInput", "RealOutput",
     "Variable", "Discrete", "Parameter", "Potential", "Flow", "StateSelect", "der", "pre",
     "start", "time", "initial",
-    "flatten", "build", "ReducedModel", "simulate", "Result",
+    "flatten", "build", "ReducedModel", "simulate", "Result", "export_fmu", "check_fmu",
     "AcausalError", "ModelError", "ConnectError", "ParameterError", "ParameterTypeError",
     "StructureError", "InitializationError", "SimulationError", "FMUError", "UnitError",
     "fit", "optimize", "FitResult", "OptimizeResult", "IdentifiabilityError", "DataError",

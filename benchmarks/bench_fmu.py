@@ -40,9 +40,10 @@ def chain(n, c=1e4, d=1.0):
 def run(n, directory):
     t0 = time.perf_counter()
     rm = reduced_model(chain(n))
+    t_reduce = time.perf_counter() - t0
     timings = {}
     path = export_fmu(rm, os.path.join(directory, f"chain{n}.fmu"), timings=timings)
-    timings["reduce"] = time.perf_counter() - t0
+    timings["reduce"] = t_reduce
     name = f"mass{n}.s"
     t0 = time.perf_counter()
     native = simulate(rm, stop_time=1.0, interval=1e-2, rtol=1e-8, atol=1e-10)
@@ -61,7 +62,7 @@ def run(n, directory):
 
 
 def main(sizes):
-    header = (f"{'N':>5} {'states':>6} {'reduce':>7} {'codegen':>7} {'compile':>7} "
+    header = (f"{'N':>5} {'states':>6} {'reduce':>7} {'layout':>7} {'codegen':>7} {'compile':>7} "
               f"{'export':>7} | {'native':>7} {'FMU CS':>7} {'CS err':>8} {'FMU ME':>7} "
               f"{'ME err':>8}")
     print(header)
@@ -71,10 +72,11 @@ def main(sizes):
             r = run(n, directory)
             me = (f"{r['ModelExchange']:7.2f} {r['ModelExchange_err']:8.1e}"
                   if "ModelExchange" in r else f"{'-':>7} {'-':>8}")
-            print(f"{r['n']:5d} {r['states']:6d} {r['reduce']:7.2f} {r['codegen']:7.2f} "
-                  f"{r['compile']:7.2f} {r['total']:7.2f} | {r['native']:7.2f} "
+            print(f"{r['n']:5d} {r['states']:6d} {r['reduce']:7.2f} {r['layout']:7.2f} "
+                  f"{r['codegen']:7.2f} {r['compile']:7.2f} {r['total'] + r['reduce']:7.2f} | "
+                  f"{r['native']:7.2f} "
                   f"{r['CoSimulation']:7.2f} {r['CoSimulation_err']:8.1e} {me}", flush=True)
-    print("times in seconds; export = reduce + codegen + compile + packaging; errors: "
+    print("times in seconds; export = reduce + layout + codegen + compile + packaging; errors: "
           "max |FMU - native| / range of the last mass's position")
 
 

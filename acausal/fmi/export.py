@@ -44,7 +44,8 @@ def export_fmu(model, path=None, fmi_version="2.0", timings=None):
         Destination ``.fmu`` (default ``fmu_out/<model name>.fmu``). Folders are created.
     fmi_version : {"2.0", "3.0"}
     timings : dict, optional
-        When given, filled with seconds spent in ``"reduce"``, ``"codegen"``, ``"compile"``
+        When given, filled with seconds spent in ``"reduce"``, ``"layout"`` (interface and
+        dependencies), ``"codegen"``, ``"compile"``
         (and per file under ``"compile_files"``), ``"package"`` and ``"total"``.
 
     Returns
@@ -71,12 +72,14 @@ def export_fmu(model, path=None, fmi_version="2.0", timings=None):
             f"{rm.name} has {rm.nz} implicit algebraic variables "
             f"({', '.join(rm.algebraic_names[:10])}{' ...' if rm.nz > 10 else ''}); FMU "
             "export supports explicit ODE models only so far")
+    _refuse_hybrid(rm)
     path = os.fspath(path) if path is not None else os.path.join("fmu_out", f"{rm.name}.fmu")
     find_compiler()   # fail before any work when there is none
     destination = os.path.abspath(path)
     os.makedirs(os.path.dirname(destination), exist_ok=True)
     fmi2_platform, fmi3_platform, suffix = platform_dirs()
     layout = fmu_layout(rm)
+    t_layout = time.perf_counter()
 
     with tempfile.TemporaryDirectory(prefix="acausal_fmu_") as work:
         src = os.path.join(work, "sources")
@@ -115,10 +118,31 @@ def export_fmu(model, path=None, fmi_version="2.0", timings=None):
         _zip_atomically(work, ["modelDescription.xml", "binaries", "sources"], destination)
     t_end = time.perf_counter()
     if timings is not None:
-        timings.update(reduce=t_reduced - t_start, codegen=t_codegen - t0,
+        timings.update(reduce=t_reduced - t_start, layout=t_layout - t_reduced,
+                       codegen=t_codegen - t0,
                        compile=t_compiled - t_codegen, compile_files=file_times,
                        package=t_end - t_compiled, total=t_end - t_start)
     return path
+
+
+def _refuse_hybrid(rm):
+    """Discrete states and state events are not exported yet: say so instead of dropping them.
+
+    (Time events are supported: ME reports them as next event times, CS stops at them.)
+    """
+    def count(attribute):
+        value = getattr(rm, attribute, None)
+        return value.numel() if value is not None else 0
+
+    discrete, crossings, whens = count("d"), count("crossings"), count("when_conditions")
+    if discrete or crossings or whens:
+        names = list(getattr(rm, "discrete_names", []))[:10] + list(
+            getattr(rm, "condition_names", []))[:10]
+        raise FMUError(
+            f"{rm.name} is a hybrid model ({discrete} discrete variables, {crossings} "
+            f"zero-crossing conditions, {whens} when-conditions"
+            f"{': ' + ', '.join(names) if names else ''}); FMU export supports continuous "
+            "models with time events only so far")
 
 
 def _model_functions(rm):
