@@ -1,4 +1,4 @@
-"""The continuous MSL mechanics examples against the MSL reference results.
+"""The MSL mechanics examples (continuous and hybrid) against the MSL reference results.
 
 Each example is simulated with its experiment (tolerance 1e-6, as the reference), its
 compared signals are written to CSV and the shared judge (``tools/msl_compare.py``: tube
@@ -24,8 +24,13 @@ CONTINUOUS = ["Translational.SignConvention", "Translational.Accelerate",
               "Translational.Damper", "Translational.Oscillator",
               "Rotational.First", "Rotational.ElasticBearing"]
 
+#: Examples with state and time events; their friction elements' ``mode``,
+#: ``startForward`` and ``startBackward`` are among the compared signals.
+HYBRID = ["Translational.ElastoGap", "Translational.Brake", "Translational.Friction",
+          "Rotational.Backlash", "Rotational.CoupledClutches"]
 
-@pytest.mark.parametrize("example", CONTINUOUS)
+
+@pytest.mark.parametrize("example", CONTINUOUS + HYBRID)
 def test_example_passes_the_judge(example, tmp_path):
     verdict = msl_compare.compare(example, out_dir=tmp_path, shared=SHARED)
     print(verdict.report)

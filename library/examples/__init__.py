@@ -2,9 +2,10 @@
 
 - :mod:`library.examples.textbook` -- the nine systems of the textbook chapter.
 - :mod:`library.examples.msl_translational`, :mod:`library.examples.msl_rotational` -- the
-  continuous examples of the Modelica Standard Library's mechanics, rebuilt one-to-one so
-  their results can be compared with the MSL reference results
-  (:mod:`library.examples.msl_compare`).
+  continuous examples of the Modelica Standard Library's mechanics, and
+  :mod:`library.examples.msl_hybrid` its examples with events (contact, friction, stops,
+  backlash, clutches), rebuilt one-to-one so their results can be compared with the MSL
+  reference results (:mod:`library.examples.msl_compare`).
 
 Every builder returns a :class:`~acausal.Model` whose ``experiment`` attribute is an
 :class:`Experiment`; ``model.experiment.run(model)`` simulates it with those settings.

@@ -6,10 +6,10 @@
     python -m library.examples.msl_compare --all --out results/
 
 For each example: build it (:mod:`~library.examples.msl_translational`,
-:mod:`~library.examples.msl_rotational`), simulate it with its experiment, write the signals
-listed in the reference's ``comparisonSignals.txt`` to ``<out>/<Example>.csv`` (columns
-named exactly as in the reference), and run the judge ``tools/msl_compare.py`` of the shared
-folder on it. The judge's report is printed; the exit status is 0 only when every signal of
+:mod:`~library.examples.msl_rotational`, :mod:`~library.examples.msl_hybrid`), simulate it
+with its experiment, write the signals listed in the reference's ``comparisonSignals.txt``
+to ``<out>/<Example>.csv`` (columns named exactly as in the reference), and run the judge
+``tools/msl_compare.py`` of the shared folder on it. The judge's report is printed; the exit status is 0 only when every signal of
 every example passed.
 
 The shared folder (holding ``reference/msl`` and ``tools/msl_compare.py``) is given with
@@ -37,6 +37,11 @@ EXAMPLES = {
     "Translational.Oscillator": ("msl_translational", "oscillator"),
     "Rotational.First": ("msl_rotational", "first"),
     "Rotational.ElasticBearing": ("msl_rotational", "elastic_bearing"),
+    "Translational.ElastoGap": ("msl_hybrid", "elasto_gap"),
+    "Translational.Brake": ("msl_hybrid", "brake"),
+    "Translational.Friction": ("msl_hybrid", "friction"),
+    "Rotational.Backlash": ("msl_hybrid", "backlash"),
+    "Rotational.CoupledClutches": ("msl_hybrid", "coupled_clutches"),
 }
 
 _REPO = Path(__file__).resolve().parents[2]

@@ -2,10 +2,12 @@
 
 from .components import *  # noqa: F401,F403
 from .components import __all__ as _components
+from .hybrid import *  # noqa: F401,F403
+from .hybrid import __all__ as _hybrid
 from .interfaces import Flange, Flange_a, Flange_b, Support
 from .sensors import *  # noqa: F401,F403
 from .sensors import __all__ as _sensors
 from .sources import *  # noqa: F401,F403
 from .sources import __all__ as _sources
 
-__all__ = ["Flange", "Flange_a", "Flange_b", "Support", *_components, *_sources, *_sensors]
+__all__ = ["Flange", "Flange_a", "Flange_b", "Support", *_components, *_hybrid, *_sources, *_sensors]
