@@ -126,6 +126,9 @@ class ReducedModel:
     crossings: ca.SX = field(default_factory=lambda: ca.SX(0, 1))
     when_conditions: ca.SX = field(default_factory=lambda: ca.SX(0, 1))
     reinits: list = field(default_factory=list)
+    # Solved blocks whose Jacobian depends on d (e.g. friction modes): (Jacobian over
+    # (t, x, z, u, p, d), equation origins, unknown names), checked for regularity at events.
+    switched_blocks: list = field(default_factory=list)
 
     @property
     def nx(self):
@@ -286,7 +289,7 @@ def build(model):
     known_vals = ([q.value for q in flat.parameters] + [0.0] * len(flat.inputs) + [0.0]
                   + d_start)
     idx = reduce_index(al.equations, al.origins, al.variables, (known_syms, known_vals))
-    blt = sort_and_solve(idx.equations, idx.origins, idx.unknowns)
+    blt = sort_and_solve(idx.equations, idx.origins, idx.unknowns, _column(d_syms))
 
     x = _column([q.sym for q in idx.states])
     z = _column([q.sym for q in blt.implicit])
@@ -316,12 +319,20 @@ def build(model):
     pieces = [_column([q.sym for q in idx.state_derivatives]), _column(report_exprs),
               _column(start_res), _column(init_eqs), _column(blt.residuals),
               _column(relations), _column(crossings), _column(when_conds),
-              _column(reinit_vals), _column(reinit_exprs)]
+              _column(reinit_vals), _column(reinit_exprs),
+              _column([ca.vec(jac) for jac, _, _ in blt.switched])]
     if blt.assignments:
         (v, vdef), = blt.assignments
         _, pieces = ca.substitute_inplace([v], [vdef], pieces, False)
+    switched_jacs = pieces.pop()
     (ode, var_exprs, start_exprs, init_exprs, alg, relations, crossings, when_conds,
      reinit_vals, reinit_exprs) = (ca.vertsplit(piece) for piece in pieces)
+    switched, k = [], 0
+    for jac, rows, cols in blt.switched:
+        n = jac.size1()
+        switched.append((ca.reshape(switched_jacs[k:k + n * n], n, n),
+                         [idx.origins[r] for r in rows], [idx.unknowns[c].path for c in cols]))
+        k += n * n
     nx = len(idx.states)
 
     names = [q.path for q in reported] + [f"der({q.path})" for q in idx.states]
@@ -374,7 +385,7 @@ def build(model):
         discrete_names=[q.path for q in discretes],
         pre_sources=[names_index[q.path] for q in discretes],
         relations=_column(relations), crossings=_column(crossings),
-        when_conditions=_column(when_conds), reinits=reinits)
+        when_conditions=_column(when_conds), reinits=reinits, switched_blocks=switched)
 
 
 def _reinit_target(where, var, var_expr, value, x, x_syms):

@@ -16,6 +16,9 @@ EVENT_TIME_TOL = 1e-10
 MAX_EVENT_ITERATIONS = 50
 #: Output intervals integrated by one solver run between events.
 WINDOW = 50
+#: A mode-dependent linear block whose Jacobian has a reciprocal condition number below
+#: this is singular in the current mode.
+SINGULAR_RCOND = 1e-12
 
 
 def _fingerprint(model):
@@ -272,6 +275,8 @@ class _Run:
         self.reinit_fun = ca.Function("reinit", args, [ca.vertcat(*reinit) if reinit
                                                       else ca.SX(0, 1)])
         self.disc_fun = ca.Function("discretes", args, [sub(rm.vars[rm.pre_sources])])
+        self.block_funs = [ca.Function("block", args, [sub(jac)])
+                           for jac, _, _ in rm.switched_blocks]
         self.nc = len(rm.condition_names)
         self.npre = len(rm.pre_sources)
         # One integrator over scaled time tau in [0, 1]: t = ta + tau*h, so any interval
@@ -361,11 +366,30 @@ class _Run:
                 x = self._reinit(t, x, z, d1, fired)
             whens_before = whens
             if np.array_equal(d1, d) and not np.any(fired):
+                self._check_regular(t, x, z, d)
                 return x, z, d
             d = d1
+        self._check_regular(t, x, z, d)
         raise SimulationError(
             f"{rm.name}: event iteration at t={t:g} did not converge (the discrete "
             f"variables {', '.join(rm.discrete_names[:6])} keep changing)")
+
+    def _check_regular(self, t, x, z, d):
+        """Raise when a block of mode-dependent equations is singular in the current mode
+        (e.g. two friction elements locked on the same motion: their forces are then not
+        determined), instead of integrating with undefined values."""
+        for fun, (_, origins, unknowns) in zip(self.block_funs, self.rm.switched_blocks):
+            jac = np.atleast_2d(np.array(fun(t, x, z, self.p, d)))
+            if np.all(np.isfinite(jac)):
+                sv = np.linalg.svd(jac, compute_uv=False)
+                if sv[-1] > SINGULAR_RCOND * max(sv[0], 1e-300):
+                    continue
+            where = sorted({o.where for o in origins})
+            raise SimulationError(
+                f"{self.rm.name}: at t={t:g} the equations of {', '.join(where)} are singular "
+                f"in the current mode: they do not determine {', '.join(unknowns)} (e.g. "
+                "friction elements or locks that fix the same motion; let at most one of "
+                "them hold it)")
 
     def _reinit(self, t, x, z, d, fired):
         values = np.array(self.reinit_fun(t, x, z, self.p, d)).ravel()

@@ -37,19 +37,28 @@ class BLTResult:
         Equations of nonlinear blocks (``0 = r``) as one vector (or an empty list).
     blocks : list of (int, str)
         Size and kind ("explicit", "linear", "nonlinear") of each block, in order.
+    switched : list of (casadi.SX, list of int, list of int)
+        Solved blocks whose Jacobian depends on the ``watch`` symbols of
+        :func:`sort_and_solve` (values held between events, e.g. friction modes): the
+        Jacobian (over knowns and earlier unknowns), its equations and its unknowns (indices
+        into the arguments). Such a block can be regular in one mode and singular in
+        another, which only shows at run time.
     """
 
     assignments: list
     implicit: list
     residuals: list
     blocks: list = field(default_factory=list)
+    switched: list = field(default_factory=list)
 
 
-def sort_and_solve(equations, origins, unknowns):
+def sort_and_solve(equations, origins, unknowns, watch=None):
     """Sort the equations into blocks and solve each for its unknowns.
 
     Scalar blocks (the vast majority) share one Jacobian evaluation: for ``g_i`` linear in
     its unknown ``z_i`` with pivot ``a_i = dg_i/dz_i``, ``z_i = -g_i(z_i = 0) / a_i``.
+    Solved blocks whose Jacobian depends on ``watch`` (a column of symbols) are listed in
+    :attr:`BLTResult.switched`.
     """
     n = len(unknowns)
     if len(equations) != n:
@@ -77,7 +86,13 @@ def sort_and_solve(equations, origins, unknowns):
     scalar_solution = {i: k for k, i in enumerate(scalar)}
     solved = -offsets / pivots[scalar] if scalar else None
 
-    assignments, implicit, residuals, blocks = [], [], [], []
+    # Rows whose pivot (diagonal Jacobian entry) depends on the watched symbols: only their
+    # blocks can switch between regular and singular.
+    switching = np.zeros(n, dtype=bool)
+    if watch is not None and watch.numel():
+        rows = ca.jacobian_sparsity(pivots, watch).get_triplet()[0]
+        switching[np.asarray(rows, dtype=np.int64)] = True
+    assignments, implicit, residuals, blocks, switched = [], [], [], [], []
     for b in range(nb):
         a, e = int(rowblock[b]), int(rowblock[b + 1])
         if sizes[b] == 1 and not nonlinear_pivot[a]:
@@ -86,6 +101,8 @@ def sort_and_solve(equations, origins, unknowns):
                 _singular_block(equations, origins, unknowns, rowperm[a:e], colperm[a:e])
             assignments.append((a, e, solved[scalar_solution[a]]))
             blocks.append((1, "explicit"))
+            if switching[a]:
+                switched.append((pivot, [int(rowperm[a])], [int(colperm[a])]))
             continue
         kind = _solve_block(gp[a:e], zp[a:e], jac[a:e, a:e], assignments, a, e)
         if kind == "singular":
@@ -93,11 +110,15 @@ def sort_and_solve(equations, origins, unknowns):
         if kind == "nonlinear":
             implicit.extend(unknowns[c] for c in colperm[a:e])
             residuals.append(gp[a:e])
+        elif watch is not None and watch.numel() and ca.depends_on(jac[a:e, a:e], watch):
+            switched.append((jac[a:e, a:e], [int(r) for r in rowperm[a:e]],
+                             [int(c) for c in colperm[a:e]]))
         blocks.append((e - a, kind))
-    v = ca.vertcat(*[zp[a:e] for a, e, _ in _merge(assignments)])
-    vdef = ca.vertcat(*[d for _, _, d in _merge(assignments)])
+    merged = _merge(assignments)
+    v = ca.vertcat(*[zp[a:e] for a, e, _ in merged])
+    vdef = ca.vertcat(*[d for _, _, d in merged])
     return BLTResult([(v, vdef)] if v.numel() else [], implicit,
-                     residuals and [ca.vertcat(*residuals)], blocks)
+                     residuals and [ca.vertcat(*residuals)], blocks, switched)
 
 
 def _merge(assignments):
@@ -105,10 +126,10 @@ def _merge(assignments):
     merged = []
     for a, e, d in assignments:
         if merged and merged[-1][1] == a:
-            pa, _, pd = merged[-1]
-            merged[-1] = (pa, e, pd + [d])
+            merged[-1][1] = e
+            merged[-1][2].append(d)
         else:
-            merged.append((a, e, [d]))
+            merged.append([a, e, [d]])
     return [(a, e, ca.vertcat(*d)) for a, e, d in merged]
 
 
