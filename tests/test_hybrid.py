@@ -133,3 +133,25 @@ def test_brakes_that_lock_the_same_mass_are_named():
     with pytest.raises(AcausalError, match=r"t=1\b.*brake1, brake2.*singular") as info:
         simulate(m, stop_time=2.0, interval=1e-3)
     assert "brake1.sa" in str(info.value) and "brake2.sa" in str(info.value)
+
+
+@pytest.mark.parametrize("element", [rot.ElastoBacklash, rot.ElastoBacklash2])
+def test_undamped_backlash_contact_and_free_flight_times(element):
+    # An inertia released at phi0 beyond the half backlash bMax swings on the spring for a
+    # quarter period pi/(2w), w = sqrt(c/J), leaves contact at speed w*(phi0 - bMax),
+    # crosses the gap 2*bMax freely and touches the other side.
+    J, c, b, phi0 = 2.0, 800.0, 0.2, 0.15
+    m = Model("Backlash")
+    m.fixed = rot.Fixed()
+    m.backlash = element(c=c, d=0, b=b)
+    m.inertia = rot.Inertia(J=J, phi=phi0, w=0.0)
+    connect(m.fixed.flange, m.backlash.flange_a)
+    connect(m.backlash.flange_b, m.inertia.flange_a)
+    res = simulate(m, stop_time=0.4, interval=1e-3, rtol=1e-10, atol=1e-12)
+    w = math.sqrt(c / J)
+    t1 = math.pi / (2 * w)
+    t2 = t1 + b / (w * (phi0 - b / 2))
+    assert res.events[:2] == pytest.approx([t1, t2], abs=1e-7)
+    assert _at(res, "inertia.w", 0.5 * (t1 + t2)) == pytest.approx(-w * (phi0 - b / 2),
+                                                                  rel=1e-7)
+    assert _at(res, "backlash.tau", 0.5 * (t1 + t2)) == 0

@@ -104,17 +104,16 @@ class ElastoBacklash2(_PartialBacklash):
     def equations(self):
         tau_c, rigid, above, below = self._spring()
         total = self.tau_c + self.tau_d
+        # Unlike ElastoBacklash these relations are not noEvent: lift-off is an event.
         pushing = ca.logic_not(self.event(total <= 0))
         pulling = ca.logic_not(self.event(total >= 0))
+        acting = ca.logic_or(ca.logic_or(initial, rigid), ca.if_else(
+            above, pushing, ca.if_else(below, pulling, 0)))
         return super().equations() + [
             self.tau_c == tau_c,
             self.tau_d == self.d * self.w_rel,
-            self.tau == ca.if_else(ca.logic_or(initial, rigid), total, ca.if_else(
-                above, ca.if_else(pushing, total, 0),
-                ca.if_else(below, ca.if_else(pulling, total, 0), 0))),
-            self.lossPower == ca.if_else(ca.logic_or(initial, rigid), self.tau_d * self.w_rel,
-                                         ca.if_else(above, ca.if_else(pushing, self.tau_d * self.w_rel, 0),
-                                                    ca.if_else(below, ca.if_else(pulling, self.tau_d * self.w_rel, 0), 0))),
+            self.tau == ca.if_else(acting, total, 0),
+            self.lossPower == ca.if_else(acting, self.tau_d * self.w_rel, 0),
         ]
 
 
@@ -207,8 +206,8 @@ class BearingFriction(_SupportFriction):
             self.tau0 == interpolate(self.tau_pos, 0.0) * self.unit_torque,
             self.tau0_max == self.peak * self.tau0,
             self.free == 0,
-            self.tau == ca.if_else(self.locked, self.sa * self.unit_torque,
-                                   sliding_value(self, self.tau_pos, self.w / self.unit_angular_velocity) * self.unit_torque),
+            self.tau == ca.if_else(self.locked, self.sa * self.unit_torque, sliding_value(
+                self, self.tau_pos, self.w / self.unit_angular_velocity) * self.unit_torque),
         ]
 
 

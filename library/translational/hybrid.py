@@ -11,8 +11,10 @@ import casadi as ca
 
 from acausal import Component, Discrete, Parameter, RealInput, StateSelect, Variable, der, pre
 
-from .._friction import FORWARD, UNKNOWN, friction_table, interpolate, mode_machine, sliding_value
-from .interfaces import PartialCompliantWithRelativeStates, PartialElementaryTwoFlangesAndSupport2, PartialRigid
+from .._friction import (FORWARD, UNKNOWN, friction_table, interpolate, mode_machine,
+                         sliding_value)
+from .interfaces import (PartialCompliantWithRelativeStates,
+                         PartialElementaryTwoFlangesAndSupport2, PartialRigid)
 
 __all__ = ["PartialFriction", "ElastoGap", "SupportFriction", "Brake",
            "MassWithStopAndFriction"]
@@ -164,8 +166,9 @@ class SupportFriction(_TableFriction):
             self.f0 == interpolate(self.f_pos, 0.0) * self.unit_force,
             self.f0_max == self.peak * self.f0,
             self.free == 0,
-            self.f == ca.if_else(self.locked, self.sa * self.unit_force,
-                                 sliding_value(self, self.f_pos, self.v / self.unit_velocity) * self.unit_force),
+            self.f == ca.if_else(
+                self.locked, self.sa * self.unit_force,
+                sliding_value(self, self.f_pos, self.v / self.unit_velocity) * self.unit_force),
         ]
 
 
