@@ -1,0 +1,333 @@
+"""Batch runs of one model over many parameter values: ``sweep()``.
+
+The model is reduced once in the calling process. Workers receive it as a pickled
+:class:`~acausal.ReducedModel` (casadi SX pickled inside one casadi pickle context, so the
+symbols shared between its expressions stay shared): for a 20-mass chain that is 0.3 MB,
+4 ms to pack and 25 ms to unpack, against 120 ms to rebuild the model from its components,
+and it works for any model, including ones not built by an importable function. Each worker
+unpacks it once and keeps it, keyed by a digest, for all the runs it is given.
+
+Runs are grouped into a few chunks per worker so that the per-task cost of an executor
+(pickling, scheduling, a round trip to a Dask scheduler) is paid per chunk, not per run.
+"""
+
+import concurrent.futures as cf
+import hashlib
+import inspect
+import itertools
+import math
+import multiprocessing
+import os
+import pickle
+
+import casadi as ca
+import numpy as np
+
+from .errors import ModelError, ParameterError
+from .progress import progress
+from .simulate import reduced_model, simulate
+
+__all__ = ["sweep"]
+
+#: Chunks per worker: enough for load balancing and a moving progress bar, few enough that
+#: the per-task overhead stays small against the runs themselves.
+CHUNKS_PER_WORKER = 4
+
+_REDUCERS = {
+    "final": lambda t, v: v[-1],
+    "max": lambda t, v: np.max(v),
+    "min": lambda t, v: np.min(v),
+    # Time average, so that extra points at events do not weigh more than others.
+    "mean": lambda t, v: (np.trapezoid(v, t) / (t[-1] - t[0]) if t[-1] > t[0] else v[-1]),
+}
+
+# Models unpacked in this (worker) process, by digest of their pickled form.
+_MODELS = {}
+
+
+def sweep(model, parameters, outputs=None, executor=None, reduce="final", trajectories=False,
+          max_workers=None, show_progress=None, **options):
+    """Simulate many variants of one model and tabulate a summary of each run.
+
+    Parameters
+    ----------
+    model : Model or ReducedModel
+        Reduced once here, then shipped to the workers.
+    parameters : dict, list of dict or pandas.DataFrame
+        The variants. A dict maps parameter (or fixed start value) names to lists of values
+        and gives their full grid (the last name varies fastest; a scalar is one value for
+        every run). A list of dicts or a DataFrame gives one run per entry or row; a name
+        missing from an entry keeps the model's value.
+    outputs : list of str, optional
+        Variables to summarize (default: the states).
+    executor : None, "serial", concurrent.futures.Executor or distributed.Client
+        Where runs are executed: ``None`` (default) a pool of processes on this machine with
+        ``max_workers`` workers (default ``os.cpu_count()``); ``"serial"`` this process;
+        any ``concurrent.futures.Executor``; or a Dask ``distributed.Client``, to which the
+        model is scattered once. A given executor or client is left open.
+    reduce : {"final", "max", "min", "mean"} or callable
+        Summary of each output over a run: the final value, extremes, the time average, or
+        ``reduce(time, values) -> float``.
+    trajectories : bool or "array"
+        Also return the trajectories: ``True`` gives a dict run index -> Result (successful
+        runs only); ``"array"`` a numpy array of shape (runs, time points, outputs) on the
+        output grid ``table.attrs["time"]``, NaN for failed runs (at an event exactly on a
+        grid point, the value after the event).
+    max_workers : int, optional
+        Number of processes of the default pool.
+    show_progress : bool, optional
+        Force the progress bar on or off (default: on when writing to a terminal).
+    **options
+        Passed to :func:`~acausal.simulate` for every run: ``stop_time``, ``interval``,
+        ``rtol``, ``atol``, ``start_time``, ``inputs``, ``integrator``, ``max_steps``.
+
+    Returns
+    -------
+    table : pandas.DataFrame
+        One row per run (index ``run``): a column per swept name, a column per output with
+        its summary (NaN when the run failed), and ``error`` (None, or the exception type
+        and message of a failed run). ``table.attrs`` holds ``time`` (the output grid) and
+        ``outputs``.
+    trajectories : dict or numpy.ndarray
+        Only when ``trajectories`` is requested: ``(table, trajectories)`` is returned.
+
+    Raises
+    ------
+    ParameterError
+        A swept name is neither a parameter nor a fixed start value, or ``parameters`` is
+        malformed. Failures of single runs (a value out of bounds, an integrator failure)
+        are not raised but recorded in ``error``.
+    ModelError
+        An output is not a variable of the model.
+    """
+    pd = _pandas()
+    rm = reduced_model(model)
+    _check_options(options)
+    runs = _variants(parameters, pd)
+    names = list(dict.fromkeys(k for run in runs for k in run))
+    _check_names(rm, names)
+    outputs = list(rm.state_names if outputs is None else
+                   [outputs] if isinstance(outputs, str) else outputs)
+    _check_outputs(rm, outputs)
+    reducer = _reducer(reduce)
+    if trajectories not in (False, True, "array"):
+        raise ParameterError(f"trajectories must be False, True or 'array', got {trajectories!r}")
+    keep_results = trajectories is True
+
+    records = _execute(rm, list(enumerate(runs)), outputs, keep_results, options, executor,
+                       max_workers, show_progress)
+
+    defaults = dict(zip(rm.parameter_names, rm.parameter_values))
+    defaults.update(zip(rm.start_names, rm.start_values))
+    grid = _grid(options)
+    table = {n: [run.get(n, defaults[n]) for run in runs] for n in names}
+    summary = {o: np.full(len(runs), np.nan) for o in outputs}
+    errors = [None] * len(runs)
+    results = {}
+    array = np.full((len(runs), len(grid), len(outputs)), np.nan) if trajectories == "array" \
+        else None
+    for index, error, time, values, result in records:
+        if error is None:
+            try:
+                for k, o in enumerate(outputs):
+                    summary[o][index] = float(reducer(time, values[:, k]))
+            except Exception as exc:  # a user's reducer must not abort the sweep either
+                error = f"reduce failed: {type(exc).__name__}: {exc}"
+                for o in outputs:
+                    summary[o][index] = np.nan
+        errors[index] = error
+        if error is None and result is not None:
+            results[index] = result
+        if error is None and array is not None:
+            rows = np.searchsorted(time, grid + 1e-12 * max(1.0, abs(grid[-1])), "right") - 1
+            array[index] = values[np.clip(rows, 0, len(time) - 1)]
+    table.update(summary)
+    # object dtype keeps None for successful runs (a string dtype would turn it into NaN)
+    table["error"] = pd.Series(errors, dtype=object)
+    df = pd.DataFrame(table)
+    df.index.name = "run"
+    df.attrs["time"] = grid
+    df.attrs["outputs"] = outputs
+    if trajectories is True:
+        return df, results
+    if trajectories == "array":
+        return df, array
+    return df
+
+
+# -- set-up ---------------------------------------------------------------------------------
+def _pandas():
+    try:
+        import pandas as pd
+    except ImportError:
+        raise ImportError("sweep() returns a pandas DataFrame; install pandas "
+                          "(pip install acausal[pandas])") from None
+    return pd
+
+
+def _check_options(options):
+    if "parameters" in options:
+        raise ParameterError("give fixed parameter values as scalars in sweep(parameters=...)")
+    allowed = set(inspect.signature(simulate).parameters) - {"model", "parameters"}
+    unknown = sorted(set(options) - allowed)
+    if unknown:
+        raise TypeError(f"sweep() got unknown simulate options {unknown}; "
+                        f"allowed: {', '.join(sorted(allowed))}")
+
+
+def _variants(parameters, pd):
+    """The runs as a list of dicts name -> value."""
+    if isinstance(parameters, pd.DataFrame):
+        return [{str(k): v for k, v in row.items()} for row in
+                parameters.to_dict(orient="records")]
+    if isinstance(parameters, dict):
+        axes = [(name, [values] if np.isscalar(values) else list(values))
+                for name, values in parameters.items()]
+        empty = [name for name, values in axes if not values]
+        if empty:
+            raise ParameterError(f"no values given for {empty}")
+        keys = [name for name, _ in axes]
+        return [dict(zip(keys, combo)) for combo in
+                itertools.product(*(values for _, values in axes))]
+    if isinstance(parameters, (list, tuple)) and all(isinstance(p, dict) for p in parameters):
+        return [dict(p) for p in parameters]
+    raise ParameterError("parameters must be a dict name -> values (grid), a list of dicts "
+                         f"(samples) or a pandas DataFrame, got {type(parameters).__name__}")
+
+
+def _check_names(rm, names):
+    known = set(rm.parameter_names) | set(rm.start_names)
+    unknown = [n for n in names if n not in known]
+    if unknown:
+        raise ParameterError(
+            f"{unknown} are neither parameters nor fixed start values of model {rm.name}; "
+            f"parameters: {', '.join(rm.parameter_names[:20])}"
+            f"{' ...' if len(rm.parameter_names) > 20 else ''}")
+
+
+def _check_outputs(rm, outputs):
+    known = set(rm.names) | set(rm.parameter_names)
+    unknown = [o for o in outputs if o not in known]
+    if unknown:
+        raise ModelError(f"outputs {unknown} are not variables of model {rm.name}")
+
+
+def _reducer(reduce):
+    if callable(reduce):
+        return reduce
+    if reduce in _REDUCERS:
+        return _REDUCERS[reduce]
+    raise ParameterError(f"reduce must be one of {sorted(_REDUCERS)} or a callable "
+                         f"reduce(time, values), got {reduce!r}")
+
+
+def _grid(options):
+    """The output grid simulate() uses for these options (without event points)."""
+    defaults = {k: v.default for k, v in inspect.signature(simulate).parameters.items()}
+    start = float(options.get("start_time", defaults["start_time"]))
+    stop = float(options.get("stop_time", defaults["stop_time"]))
+    interval = options.get("interval") or (stop - start) / 500
+    if not (stop > start and interval > 0):
+        return np.array([start])
+    grid = start + interval * np.arange(int(round((stop - start) / interval)) + 1)
+    if grid[-1] < stop - 1e-12 * max(1.0, abs(stop)):
+        grid = np.append(grid, stop)
+    grid[-1] = stop
+    return grid
+
+
+# -- execution ------------------------------------------------------------------------------
+def _pack(rm):
+    # One pickle context for the whole model keeps the symbols shared by its expressions
+    # identical after unpickling (pickling an SX alone would give fresh, unrelated symbols).
+    with ca.global_pickle_context():
+        payload = pickle.dumps(rm, protocol=pickle.HIGHEST_PROTOCOL)
+    return hashlib.sha1(payload).hexdigest(), payload
+
+
+def _install(token, payload):
+    """Unpack a model into this process's cache (once per process and model)."""
+    if token not in _MODELS:
+        with ca.global_unpickle_context():
+            _MODELS[token] = pickle.loads(payload)
+    return _MODELS[token]
+
+
+def _run_chunk(token, payload, runs, outputs, keep_results, options):
+    """Simulate runs [(index, parameters), ...]; a failing run gives its error message.
+
+    ``payload`` may be None when the process was initialized with the model.
+    """
+    rm = _MODELS[token] if payload is None else _install(token, payload)
+    records = []
+    for index, params in runs:
+        try:
+            res = simulate(rm, parameters=params, **options)
+            values = np.column_stack([res[o] for o in outputs])
+        except Exception as exc:  # recorded for this run; the other runs go on
+            records.append((index, f"{type(exc).__name__}: {exc}", None, None, None))
+        else:
+            records.append((index, None, res.time, values, res if keep_results else None))
+    return records
+
+
+def _chunks(runs, workers):
+    size = max(1, math.ceil(len(runs) / (workers * CHUNKS_PER_WORKER)))
+    return [runs[k:k + size] for k in range(0, len(runs), size)]
+
+
+def _is_dask_client(executor):
+    return hasattr(executor, "scatter") and hasattr(executor, "get_executor")
+
+
+def _execute(rm, runs, outputs, keep_results, options, executor, max_workers, show_progress):
+    """Run all chunks on the chosen executor and return every run's record."""
+    if not (executor is None or executor == "serial" or _is_dask_client(executor)
+            or isinstance(executor, cf.Executor)):
+        raise ParameterError(f"executor must be None, 'serial', a concurrent.futures.Executor "
+                             f"or a distributed.Client, got {executor!r}")
+    token, payload = _pack(rm)
+    with progress(total=len(runs), desc=f"sweep {rm.name}", unit="run",
+                  enabled=show_progress) as bar:
+        if executor == "serial" or (executor is None and len(runs) <= 1):
+            _MODELS.setdefault(token, rm)
+            records = []
+            for run in runs:
+                records.extend(_run_chunk(token, None, [run], outputs, keep_results, options))
+                bar.update()
+            return records
+        if executor is None:
+            workers = max(1, min(max_workers or os.cpu_count() or 1, len(runs)))
+            # fork: workers start in milliseconds with casadi already imported; spawn would
+            # re-import numpy/scipy/casadi/acausal in each of them.
+            context = multiprocessing.get_context(
+                "fork" if "fork" in multiprocessing.get_all_start_methods() else None)
+            with cf.ProcessPoolExecutor(workers, mp_context=context, initializer=_install,
+                                        initargs=(token, payload)) as pool:
+                return _collect(pool, _chunks(runs, workers), token, None, outputs,
+                                keep_results, options, bar)
+        if _is_dask_client(executor):
+            workers = max(1, sum(w.get("nthreads", 1) for w in
+                                 executor.scheduler_info()["workers"].values()))
+            shipped = executor.scatter(payload, broadcast=True, hash=False)
+            pool = executor.get_executor(pure=False)
+            return _collect(pool, _chunks(runs, workers), token, shipped, outputs,
+                            keep_results, options, bar)
+        workers = getattr(executor, "_max_workers", None) or os.cpu_count() or 1
+        return _collect(executor, _chunks(runs, workers), token, payload, outputs,
+                        keep_results, options, bar)
+
+
+def _collect(pool, chunks, token, payload, outputs, keep_results, options, bar):
+    futures = {pool.submit(_run_chunk, token, payload, chunk, outputs, keep_results, options):
+               chunk for chunk in chunks}
+    records = []
+    for future in cf.as_completed(futures):
+        chunk = futures[future]
+        try:
+            records.extend(future.result())
+        except Exception as exc:  # a worker died or could not be reached: these runs failed
+            records.extend((index, f"worker failed: {type(exc).__name__}: {exc}", None, None,
+                            None) for index, _ in chunk)
+        bar.update(len(chunk))
+    return records
