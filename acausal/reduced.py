@@ -34,7 +34,7 @@ from .flatten import flatten
 from .units import check_units
 from .structure.aliases import eliminate_aliases
 from .structure.blt import sort_and_solve
-from .structure.index import _names, reduce_index
+from .structure.index import _names, priority_matching, reduce_index
 from .variable import check_bounds, initial, time
 
 __all__ = ["ReducedModel", "VariableInfo", "build"]
@@ -129,6 +129,12 @@ class ReducedModel:
     # Solved blocks whose Jacobian depends on d (e.g. friction modes): (Jacobian over
     # (t, x, z, u, p, d), equation origins, unknown names), checked for regularity at events.
     switched_blocks: list = field(default_factory=list)
+    # Sparse initial system: residual init_system(t, x, w, u, p, d, s) = 0 in (x, w), w all
+    # non-state unknowns (z is part of w at the indices z_in_w).
+    w: ca.SX = field(default_factory=lambda: ca.SX(0, 1))
+    init_system: ca.SX = field(default_factory=lambda: ca.SX(0, 1))
+    w_guess: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    z_in_w: list = field(default_factory=list)
 
     @property
     def nx(self):
@@ -189,34 +195,42 @@ class ReducedModel:
         """Solve the initial system for (x0, z0) with the discrete values d held."""
         u = np.zeros(self.u.numel()) if u is None else np.asarray(u, dtype=float)
         d = self.d_start if d is None else np.asarray(d, dtype=float)
-        nx, nz = self.nx, self.nz
-        w = ca.vertcat(self.x, self.z)
-        pars = ca.vertcat(self.t, self.u, self.p, self.s, self.d)
-        res = ca.vertcat(self.init, self.alg)
-        guess = np.concatenate([self.x_guess, self.z_guess])
-        if nx + nz == 0:
+        nx = self.nx
+        if nx + self.w.numel() == 0:
             # Nothing to solve, but fixed starts must still hold (e.g. on a mass that a rod
             # ties to a fixed point): they are all redundant conditions here.
             self._check_redundant(np.zeros(0), np.zeros(0), u, p, s, t0, d)
             return np.zeros(0), np.zeros(0)
-        f = ca.Function("init_sys", [w, pars], [res])
-        solver = ca.rootfinder("init_solve", "newton", f,
-                               {"abstol": tol, "max_iter": 50, "error_on_fail": False})
         pv = np.concatenate([[t0], u, p, s, d])
-        sol = np.array(solver(guess, pv)).ravel()
-        r = np.array(f(sol, pv)).ravel()
+        guess = np.concatenate([self.x_guess, self.w_guess])
+        sol, r = _newton(*self._init_functions(), guess, pv, tol)
+        x0 = sol[:nx]
+        z0 = sol[nx:][self.z_in_w] if self.z_in_w else np.zeros(0)
         if not np.all(np.isfinite(sol)) or np.max(np.abs(r), initial=0.0) > 1e-6 * (
-                1 + np.max(np.abs(sol), initial=0.0)):
-            bad = int(np.argmax(np.abs(r)))
-            what = (f"initial condition on {self.start_names[self._selected()[bad]]}"
-                    if bad < nx else f"algebraic equation {bad - nx}")
+                1 + np.max(np.abs(sol[np.isfinite(sol)]), initial=0.0)):
+            if np.all(np.isfinite(x0)):
+                self._check_finite_rates(x0, z0, u, p, t0, d)
+            bad = int(np.nanargmax(np.abs(r))) if np.any(np.isfinite(r)) else 0
+            what = "an initial condition" if bad >= self.w.numel() else "a model equation"
             raise InitializationError(
-                f"the initial system of {self.name} could not be solved "
-                f"(largest residual {np.max(np.abs(r)):.3g} in the {what})")
-        x0, z0 = sol[:nx], sol[nx:]
+                f"the initial system of {self.name} could not be solved (largest residual "
+                f"{np.nanmax(np.abs(r)):.3g} in {what}); check that the fixed start values "
+                "are consistent and the parameters physical")
         self._check_redundant(x0, z0, u, p, s, t0, d)
         self._check_finite_rates(x0, z0, u, p, t0, d)
         return x0, z0
+
+    def _init_functions(self):
+        """Residual and sparse Jacobian of the initial system (built once)."""
+        cached = self.__dict__.get("_init_cache")
+        if cached is None:
+            unknowns = ca.vertcat(self.x, self.w)
+            pars = ca.vertcat(self.t, self.u, self.p, self.s, self.d)
+            res = ca.Function("init_residual", [unknowns, pars], [self.init_system])
+            jac = ca.Function("init_jacobian", [unknowns, pars],
+                              [ca.jacobian(self.init_system, unknowns)])
+            cached = self.__dict__["_init_cache"] = (res, jac)
+        return cached
 
     def _check_finite_rates(self, x0, z0, u, p, t0, d):
         """Name the state derivatives that are not finite at the start (e.g. a zero mass),
@@ -263,6 +277,47 @@ class ReducedModel:
         return (f"<ReducedModel {self.name}: {self.nx} states, {self.nz} implicit "
                 f"algebraics, {len(self.names)} variables, {len(self.parameter_names)} "
                 "parameters>")
+
+
+def _newton(res, jac, guess, pv, tol, max_iter=50):
+    """Newton's method with a sparse LU: returns (solution, residual).
+
+    Full steps first (initial systems of mechanics are linear up to power terms such as
+    f*v, for which full steps converge in two iterations while a monotone line search
+    crawls); damped steps only if full steps fail to converge.
+    """
+    for damped in (False, True):
+        x, r = _newton_run(res, jac, np.array(guess, dtype=float), pv, tol, max_iter, damped)
+        if np.max(np.abs(r), initial=0.0) <= tol * (1 + np.max(np.abs(x), initial=0.0)):
+            break
+    return x, r
+
+
+def _newton_run(res, jac, x, pv, tol, max_iter, damped):
+    from scipy.sparse import csc_matrix
+    from scipy.sparse.linalg import splu
+
+    r = np.array(res(x, pv)).ravel()
+    for _ in range(max_iter):
+        norm = np.max(np.abs(r), initial=0.0)
+        if norm <= tol * (1 + np.max(np.abs(x), initial=0.0)) or not np.isfinite(norm):
+            break
+        j = jac(x, pv)
+        rows, cols = j.sparsity().get_triplet()
+        m = csc_matrix((np.array(j.nonzeros()), (rows, cols)), shape=j.shape)
+        try:
+            step = splu(m).solve(-r)
+        except RuntimeError:
+            break   # singular: the caller reports it through the residual
+        lam = 1.0
+        trial = x + step
+        rt = np.array(res(trial, pv)).ravel()
+        while damped and lam > 1e-4 and not np.max(np.abs(rt), initial=0.0) < norm:
+            lam *= 0.5
+            trial = x + lam * step
+            rt = np.array(res(trial, pv)).ravel()
+        x, r = trial, rt
+    return x, r
 
 
 def _short(names, k=8):
@@ -338,9 +393,14 @@ def build(model):
     names = [q.path for q in reported] + [f"der({q.path})" for q in idx.states]
     var_exprs = list(var_exprs) + list(ode)
     conditions = list(start_exprs) + list(init_exprs)
-    condition_names = [q.path for q in fixed] + [
-        f"initial equation of {o.where}" for o in flat.initial_origins]
-    selected, redundant = _select_conditions(conditions, condition_names, x, idx, al, flat)
+    # The initial system stays sparse: model equations + conditions over (x, w), where w
+    # are all non-state unknowns. (Conditions written in x alone can be dense: with
+    # relative states, each absolute position depends on every s_rel before it.)
+    w = _column([q.sym for q in idx.unknowns])
+    sparse_conditions = start_res + init_eqs
+    selected, redundant = _select_conditions(idx.equations, sparse_conditions, x, w, idx,
+                                             al, flat)
+    init_system = _column(idx.equations + [sparse_conditions[k] for k in selected])
 
     info = _variable_info(flat, reported, idx, blt, state_set)
     s_vec = _column(s_syms)
@@ -377,7 +437,9 @@ def build(model):
         z_guess=np.array([_guess(q) for q in blt.implicit], dtype=float),
         ode=_column(list(ode)), alg=_column(list(alg)), vars=_column(var_exprs),
         out=_column([var_exprs[names.index(q.path)] for q in flat.outputs]),
-        init=init, names=names, output_names=[q.path for q in flat.outputs], info=info,
+        init=init, w=w, init_system=init_system,
+        w_guess=np.array([_guess(q) for q in idx.unknowns], dtype=float),
+        z_in_w=[idx.unknowns.index(q) for q in blt.implicit], names=names, output_names=[q.path for q in flat.outputs], info=info,
         redundant_starts=red_starts, start_residuals=_column(list(start_exprs)),
         time_events=list(flat.time_events), statistics=stats,
         d=_column(d_syms), d_start=np.array(d_start, dtype=float),
@@ -407,24 +469,38 @@ def _guess(q):
     return q.value if q.value is not None else 0.0
 
 
-def _select_conditions(conditions, names, x, idx, al, flat):
-    """Match initial conditions to states; the rest must be implied (checked later)."""
-    nx = x.numel()
-    m = len(conditions)
+def _select_conditions(equations, conditions, x, w, idx, al, flat):
+    """Choose initial conditions that, with the model equations, determine (x, w).
+
+    Greedy on the transversal matroid of the sparse initial system: the model equations
+    first (they determine w given x), then the conditions in order. Conditions left over
+    are implied by the others (or conflict): they are checked after the solve.
+    """
+    nx, m, ne = x.numel(), len(conditions), len(equations)
     if m == 0 and nx == 0:
         return [], []
-    if m:
-        sp = ca.jacobian_sparsity(ca.vertcat(*conditions), x) if nx else None
-    match = np.full(m, -1)
-    if m and nx:
-        rowind, cols = sp.get_crs()
-        graph = csr_matrix((np.ones(len(cols)), cols, rowind), shape=(m, nx))
-        match = np.asarray(maximum_bipartite_matching(graph, perm_type="column"))
-    selected = [k for k in range(m) if match[k] >= 0]
-    redundant = [k for k in range(m) if match[k] < 0]
+    rows = equations + conditions
+    if rows and x.numel() + w.numel():
+        # Unknowns ordered w first. The model equations are matched to the w they
+        # determine first (a perfect matching exists: BLT solved them), then conditions are
+        # added in order; a shortfall then shows up at the states.
+        nw = w.numel()
+        sp = ca.jacobian_sparsity(ca.vertcat(*rows), ca.vertcat(w, x))
+        ri, ci = (np.asarray(a) for a in sp.get_triplet())
+        eq_w = csr_matrix((np.ones(len(ri)), (ri, ci)), shape=(len(rows), nw + nx))[:ne, :nw]
+        first = np.asarray(maximum_bipartite_matching(eq_w.tocsr(), perm_type="column"))
+        initial = {int(r): int(c) for r, c in enumerate(first) if c >= 0}
+        # Transposed: rows are unknowns, columns equations and conditions.
+        graph = csr_matrix((np.ones(len(ri)), (ci, ri)), shape=(nw + nx, len(rows)))
+        match = priority_matching(graph, list(range(ne, len(rows))), initial)
+    else:
+        match = {}
+    selected = [k - ne for k in sorted(match) if k >= ne]
+    redundant = [k for k in range(m) if k + ne not in match]
     if len(selected) < nx:
-        covered = set(int(c) for c in match if c >= 0)
-        missing = [q for i, q in enumerate(idx.states) if i not in covered]
+        covered = set(match.values())
+        nw = w.numel()
+        missing = [q for i, q in enumerate(idx.states) if nw + i not in covered]
         related = _related_names(missing, al)
         raise InitializationError(
             f"{flat.name}: {nx} states but only {len(selected)} independent initial "

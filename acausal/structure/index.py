@@ -292,14 +292,16 @@ def _numeric_jacobian(g, rows, cols, known):
     return m
 
 
-def _priority_matching(jac, order):
-    """Match every row to a column, trying columns in `order` (greedy on the transversal
-    matroid: the matched column set is the best basis for that order).
+def priority_matching(jac, order, initial=None):
+    """Match rows to columns, trying columns in `order` (greedy on the transversal matroid:
+    the matched column set is the best basis for that order).
 
-    Returns the matched columns, or None when some row cannot be matched.
+    ``initial`` is a matching ``{column: row}`` to start from (its rows stay matched).
+    Returns ``{column: row}``; every row is matched when the structure allows it.
     """
     csc = jac.tocsc()
-    match_row, match_col = {}, {}
+    match_col = dict(initial or {})
+    match_row = {r: c for c, r in match_col.items()}
     for c in order:
         parent, seen, stack, free = {}, set(), [c], None
         while stack and free is None:
@@ -320,8 +322,8 @@ def _priority_matching(jac, order):
             match_row[r], match_col[col] = col, r
             r = previous
         if len(match_row) == jac.shape[0]:
-            return sorted(match_col)
-    return None
+            break
+    return match_col
 
 
 def _regular(square):
@@ -368,7 +370,8 @@ def _select_dummies(g, known):
         jac = _numeric_jacobian(g, rows, cols, known)
         order = sorted(range(len(cols)),
                        key=lambda c: (_base_priority(g, cols[c]), -len(g.q[cols[c]].path)))
-        picked = _priority_matching(jac, order)
+        match = priority_matching(jac, order)
+        picked = sorted(match) if len(match) == len(rows) else None
         if picked is not None and not _regular(jac[:, picked]):
             picked = _dense_selection(jac, order, len(rows)) if len(rows) <= 300 else None
         if picked is None:
