@@ -19,6 +19,7 @@ import math
 import multiprocessing
 import os
 import pickle
+import threading
 
 import casadi as ca
 import numpy as np
@@ -287,47 +288,70 @@ def _execute(rm, runs, outputs, keep_results, options, executor, max_workers, sh
         raise ParameterError(f"executor must be None, 'serial', a concurrent.futures.Executor "
                              f"or a distributed.Client, got {executor!r}")
     token, payload = _pack(rm)
-    with progress(total=len(runs), desc=f"sweep {rm.name}", unit="run",
-                  enabled=show_progress) as bar:
-        if executor == "serial" or (executor is None and len(runs) <= 1):
-            _MODELS.setdefault(token, rm)
-            records = []
+    def bar():
+        return progress(total=len(runs), desc=f"sweep {rm.name}", unit="run",
+                        enabled=show_progress)
+
+    if executor == "serial" or (executor is None and len(runs) <= 1):
+        _MODELS.setdefault(token, rm)
+        records = []
+        with bar() as shown:
             for run in runs:
                 records.extend(_run_chunk(token, None, [run], outputs, keep_results, options))
-                bar.update()
-            return records
-        if executor is None:
-            workers = max(1, min(max_workers or os.cpu_count() or 1, len(runs)))
-            # fork: workers start in milliseconds with casadi already imported; spawn would
-            # re-import numpy/scipy/casadi/acausal in each of them.
-            context = multiprocessing.get_context(
-                "fork" if "fork" in multiprocessing.get_all_start_methods() else None)
-            with cf.ProcessPoolExecutor(workers, mp_context=context, initializer=_install,
-                                        initargs=(token, payload)) as pool:
-                return _collect(pool, _chunks(runs, workers), token, None, outputs,
-                                keep_results, options, bar)
-        if _is_dask_client(executor):
-            workers = max(1, sum(w.get("nthreads", 1) for w in
-                                 executor.scheduler_info()["workers"].values()))
-            shipped = executor.scatter(payload, broadcast=True, hash=False)
-            pool = executor.get_executor(pure=False)
-            return _collect(pool, _chunks(runs, workers), token, shipped, outputs,
-                            keep_results, options, bar)
-        workers = getattr(executor, "_max_workers", None) or os.cpu_count() or 1
-        return _collect(executor, _chunks(runs, workers), token, payload, outputs,
-                        keep_results, options, bar)
+                shown.update()
+        return records
+    if executor is None:
+        workers = max(1, min(max_workers or os.cpu_count() or 1, len(runs)))
+        with cf.ProcessPoolExecutor(workers, mp_context=_process_context(),
+                                    initializer=_install, initargs=(token, payload)) as pool:
+            # Submitting starts the workers: before the bar, whose monitor thread would
+            # otherwise be alive while forking.
+            futures = _submit(pool, _chunks(runs, workers), token, None, outputs,
+                              keep_results, options)
+            return _collect(futures, bar())
+    if _is_dask_client(executor):
+        workers = max(1, sum(w.get("nthreads", 1) for w in
+                             executor.scheduler_info()["workers"].values()))
+        shipped = executor.scatter(payload, broadcast=True, hash=False)
+        futures = _submit(executor.get_executor(pure=False), _chunks(runs, workers), token,
+                          shipped, outputs, keep_results, options)
+        return _collect(futures, bar())
+    workers = getattr(executor, "_max_workers", None) or os.cpu_count() or 1
+    futures = _submit(executor, _chunks(runs, workers), token, payload, outputs,
+                      keep_results, options)
+    return _collect(futures, bar())
 
 
-def _collect(pool, chunks, token, payload, outputs, keep_results, options, bar):
-    futures = {pool.submit(_run_chunk, token, payload, chunk, outputs, keep_results, options):
-               chunk for chunk in chunks}
+def _process_context():
+    """fork where it is safe: workers start in milliseconds with casadi and the model already
+    in memory, where spawn re-imports numpy/scipy/casadi/acausal in each (0.7 s here).
+    With other threads alive (a Dask client, a GUI) forking can deadlock, so a fork server
+    with acausal preloaded is used instead."""
+    methods = multiprocessing.get_all_start_methods()
+    if "fork" in methods and threading.active_count() == 1:
+        return multiprocessing.get_context("fork")
+    if "forkserver" in methods:
+        context = multiprocessing.get_context("forkserver")
+        context.set_forkserver_preload(["acausal.sweep"])
+        return context
+    return multiprocessing.get_context("spawn")
+
+
+def _submit(pool, chunks, token, payload, outputs, keep_results, options):
+    return {pool.submit(_run_chunk, token, payload, chunk, outputs, keep_results, options):
+            chunk for chunk in chunks}
+
+
+def _collect(futures, bar):
+    """Records of all chunks as they complete (the bar is created after the workers)."""
     records = []
-    for future in cf.as_completed(futures):
-        chunk = futures[future]
-        try:
-            records.extend(future.result())
-        except Exception as exc:  # a worker died or could not be reached: these runs failed
-            records.extend((index, f"worker failed: {type(exc).__name__}: {exc}", None, None,
-                            None) for index, _ in chunk)
-        bar.update(len(chunk))
+    with bar:
+        for future in cf.as_completed(futures):
+            chunk = futures[future]
+            try:
+                records.extend(future.result())
+            except Exception as exc:  # a worker died or could not be reached: runs failed
+                records.extend((index, f"worker failed: {type(exc).__name__}: {exc}", None,
+                                None, None) for index, _ in chunk)
+            bar.update(len(chunk))
     return records

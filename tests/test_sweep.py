@@ -2,6 +2,7 @@
 default process pool, any concurrent.futures executor, and a real Dask LocalCluster."""
 
 import concurrent.futures as cf
+import threading
 
 import numpy as np
 import pytest
@@ -93,6 +94,20 @@ def test_process_pool_records_failures(model):
                   max_workers=2, **OPTIONS)
     assert list(table["error"].isna()) == [True, False, True, True]
     assert "mass.m" in table["error"].iloc[1]
+
+
+def test_process_pool_with_threads_alive(model, serial_table):
+    # Forking with other threads alive can deadlock: the pool then uses a fork server.
+    stop = threading.Event()
+    thread = threading.Thread(target=stop.wait, daemon=True)
+    thread.start()
+    try:
+        table = sweep(model, {"damper.d": DAMPING}, outputs=["mass.s", "mass.v"],
+                      max_workers=2, show_progress=True, **OPTIONS)
+    finally:
+        stop.set()
+        thread.join()
+    pd.testing.assert_frame_equal(table, serial_table)
 
 
 def test_any_executor(model, serial_table):
