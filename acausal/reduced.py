@@ -279,6 +279,10 @@ class ReducedModel:
                 "parameters>")
 
 
+#: Largest initial system for which a singular Newton step falls back to least squares.
+_DENSE_FALLBACK = 2000
+
+
 def _newton(res, jac, guess, pv, tol, max_iter=50):
     """Newton's method with a sparse LU: returns (solution, residual).
 
@@ -308,7 +312,14 @@ def _newton_run(res, jac, x, pv, tol, max_iter, damped):
         try:
             step = splu(m).solve(-r)
         except RuntimeError:
-            break   # singular: the caller reports it through the residual
+            # Discrete unknowns enter the Jacobian with zero derivatives, so each step
+            # updates them from the previous iterate: a transient, inconsistent mode (e.g.
+            # two friction elements locked on one motion) can make one Jacobian singular.
+            # A least-squares step carries on to the consistent mode; for large systems
+            # the caller reports the failure through the residual.
+            if m.shape[0] > _DENSE_FALLBACK:
+                break
+            step = np.linalg.lstsq(m.toarray(), -r, rcond=None)[0]
         lam = 1.0
         trial = x + step
         rt = np.array(res(trial, pv)).ravel()
