@@ -22,6 +22,7 @@ model) and ``s`` the start values of the variables whose start is fixed (initial
 conditions). The initial state solves ``init = 0`` together with ``alg = 0``.
 """
 
+import time as time_module
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -341,9 +342,13 @@ def _column(items):
 
 def build(model):
     """Flatten and reduce a model into a :class:`ReducedModel`."""
+    clock = _PhaseClock()
     flat = flatten(model)
+    clock("flatten")
     check_units(flat)
+    clock("units")
     al = eliminate_aliases(flat)
+    clock("aliases")
     discretes = flat.discretes()
     pres = [q.previous() for q in discretes]
     cond_syms = [c.sym for c in flat.conditions]
@@ -355,7 +360,9 @@ def build(model):
     known_vals = ([q.value for q in flat.parameters] + [0.0] * len(flat.inputs) + [0.0]
                   + d_start)
     idx = reduce_index(al.equations, al.origins, al.variables, (known_syms, known_vals))
+    clock("index reduction")
     blt = sort_and_solve(idx.equations, idx.origins, idx.unknowns, _column(d_syms))
+    clock("blt")
 
     x = _column([q.sym for q in idx.states])
     z = _column([q.sym for q in blt.implicit])
@@ -393,6 +400,7 @@ def build(model):
     switched_jacs = pieces.pop()
     (ode, var_exprs, start_exprs, init_exprs, alg, relations, crossings, when_conds,
      reinit_vals, reinit_exprs) = (ca.vertsplit(piece) for piece in pieces)
+    clock("substitution")
     switched, k = [], 0
     for jac, rows, cols in blt.switched:
         n = jac.size1()
@@ -435,6 +443,8 @@ def build(model):
             k += 1
         reinits.append(group)
     names_index = {n: i for i, n in enumerate(names)}
+    clock("initialization and metadata")
+    stats["seconds"] = clock.phases
     return ReducedModel(
         name=flat.name, t=time, x=x, z=z, u=u, p=p, s=s_vec,
         state_names=[q.path for q in idx.states],
@@ -459,6 +469,19 @@ def build(model):
         pre_sources=[names_index[q.path] for q in discretes],
         relations=_column(relations), crossings=_column(crossings),
         when_conditions=_column(when_conds), reinits=reinits, switched_blocks=switched)
+
+
+class _PhaseClock:
+    """Wall-clock seconds per build phase (reported in ReducedModel.statistics)."""
+
+    def __init__(self):
+        self.phases = {}
+        self._last = time_module.perf_counter()
+
+    def __call__(self, phase):
+        now = time_module.perf_counter()
+        self.phases[phase] = now - self._last
+        self._last = now
 
 
 def _reinit_target(where, var, var_expr, value, x, x_syms):

@@ -102,6 +102,47 @@ def _unit_coefficients(jac):
     return np.where((a == b) & (np.abs(a) == 1.0), a, 0.0)
 
 
+class _Offset:
+    """A constant plus a linear combination of symbolic parameter expressions ("atoms").
+
+    Composing alias offsets with casadi arithmetic costs a Python-to-C call per operation;
+    keeping them as coefficient dictionaries until the end costs almost nothing.
+    """
+
+    __slots__ = ("const", "terms")
+
+    def __init__(self, const, terms):
+        self.const = const
+        self.terms = terms
+
+    def _combine(self, other, sign):
+        if isinstance(other, _Offset):
+            terms = dict(self.terms)
+            for k, v in other.terms.items():
+                terms[k] = terms.get(k, 0.0) + sign * v
+            return _Offset(self.const + sign * other.const, terms)
+        return _Offset(self.const + sign * other, self.terms)
+
+    def __add__(self, other):
+        return self._combine(other, 1.0)
+
+    __radd__ = __add__
+
+    def __sub__(self, other):
+        return self._combine(other, -1.0)
+
+    def __rsub__(self, other):
+        return (-self)._combine(other, 1.0)
+
+    def __mul__(self, k):
+        return _Offset(self.const * k, {a: v * k for a, v in self.terms.items()})
+
+    __rmul__ = __mul__
+
+    def __neg__(self):
+        return self * -1.0
+
+
 class _SignedUnionFind:
     """x_i = sign_i * x_parent + offset_i; node `zero` is the constant 0."""
 
@@ -146,7 +187,7 @@ class _SignedUnionFind:
 _MAX_ROUNDS = 10
 
 
-def _alias_substitution(members, targets, signs, offsets, xs):
+def _alias_substitution(members, targets, signs, offsets, xs, atoms):
     """Vectors (old, new) with new = sign * x[target] + offset (target -1: the constant)."""
     n = xs.numel()
     m = len(members)
@@ -157,17 +198,23 @@ def _alias_substitution(members, targets, signs, offsets, xs):
     # values in column-major order and permute the signs.
     proj = ca.DM.triplet(rows, [targets[k] for k in rows], ca.DM([signs[k] for k in rows]),
                          m, n)
-    numeric = [o if isinstance(o, float) else 0.0 for o in offsets]
-    symbolic = [(k, o) for k, o in enumerate(offsets) if not isinstance(o, float)]
+    numeric = [o.const if isinstance(o, _Offset) else o for o in offsets]
     new = ca.mtimes(proj, xs) + ca.DM(numeric)
-    if symbolic:
-        pick = ca.DM(ca.Sparsity.triplet(m, len(symbolic), [k for k, _ in symbolic],
-                                         list(range(len(symbolic)))), 1.0)
-        new = new + ca.mtimes(pick, ca.vertcat(*[o for _, o in symbolic]))
+    ri, ci, vi = [], [], []
+    for k, o in enumerate(offsets):
+        if isinstance(o, _Offset):
+            for a, v in o.terms.items():
+                if v != 0.0:
+                    ri.append(k)
+                    ci.append(a)
+                    vi.append(v)
+    if ri:
+        coef = ca.DM.triplet(ri, ci, ca.DM(vi), m, len(atoms))
+        new = new + ca.mtimes(coef, ca.vertcat(*atoms))
     return xs[members], new
 
 
-def _current_map(uf, xs):
+def _current_map(uf, xs, atoms):
     members, targets, signs, offsets = [], [], [], []
     for i in range(uf.zero):
         root, s, c = uf.find(i)
@@ -176,7 +223,7 @@ def _current_map(uf, xs):
             targets.append(-1 if root == uf.zero else root)
             signs.append(s)
             offsets.append(c)
-    return _alias_substitution(members, targets, signs, offsets, xs)
+    return _alias_substitution(members, targets, signs, offsets, xs, atoms)
 
 
 def eliminate_aliases(flat):
@@ -190,15 +237,19 @@ def eliminate_aliases(flat):
                               *[q.sym for q in flat.pres()],
                               *[c.sym for c in flat.conditions])
     uf = _SignedUnionFind(n)
+    atoms = []   # symbolic offsets (parameter expressions) met in alias equations
     consumed = np.zeros(g0.numel(), dtype=bool)
     # Substituting aliases exposes new ones (s_rel = flange_b.s - flange_a.s has three
     # unknowns until flange_a.s is known to be constant): repeat until nothing changes.
     for _ in range(_MAX_ROUNDS):
         live = np.nonzero(~consumed)[0].tolist()
-        old, new = _current_map(uf, xs)
+        old, new = _current_map(uf, xs, atoms)
         current = ca.substitute(g0[live], old, new) if old.numel() else g0[live]
         found = False
         for row, terms, off in _affine_rows(current, xs, not_constant):
+            if not isinstance(off, float):
+                atoms.append(off)
+                off = _Offset(0.0, {len(atoms) - 1: 1.0})
             if len(terms) == 1:
                 (c, a), = terms
                 ok = uf.union(c, uf.zero, 1.0, -a * off)
@@ -241,7 +292,7 @@ def eliminate_aliases(flat):
                 der_members.append(variables[i]._der.sym)
                 der_targets.append(None if best is None else variables[best].derivative().sym)
                 der_signs.append(k)
-    old, new = _alias_substitution(members, targets, signs, offsets, xs)
+    old, new = _alias_substitution(members, targets, signs, offsets, xs, atoms)
     if der_members:
         old = ca.vertcat(old, *der_members)
         new = ca.vertcat(new, *[0.0 if t is None else s * t

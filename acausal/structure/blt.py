@@ -71,6 +71,7 @@ def sort_and_solve(equations, origins, unknowns, watch=None):
     if ca.sprank(sp) < n:
         _singular(sp, equations, origins, unknowns)
     nb, rowperm, colperm, rowblock, colblock, _, _ = sp.btf()
+    rowblock = np.asarray(rowblock, dtype=np.int64)
     gp, zp = g[rowperm], z[colperm]
     jac = ca.jacobian(gp, zp)
     pivots = ca.diag(jac)
@@ -79,12 +80,14 @@ def sort_and_solve(equations, origins, unknowns, watch=None):
     ri, ci = (np.asarray(a, dtype=np.int64) for a in
               ca.jacobian_sparsity(pivots, zp).get_triplet())
     nonlinear_pivot[ri[ri == ci]] = True
-    scalar = [int(rowblock[b]) for b in range(nb)
-              if sizes[b] == 1 and not nonlinear_pivot[rowblock[b]]]
-    # g_i with its own unknown set to 0 (one small substitution per scalar block).
-    offsets = ca.vertcat(*[ca.substitute(gp[i], zp[i], 0) for i in scalar]) if scalar else None
-    scalar_solution = {i: k for k, i in enumerate(scalar)}
-    solved = -offsets / pivots[scalar] if scalar else None
+    is_scalar = (sizes == 1) & ~nonlinear_pivot[rowblock[:-1]]
+    scalar = rowblock[:-1][is_scalar].astype(np.int64)
+    position = np.full(n, -1, dtype=np.int64)
+    position[scalar] = np.arange(len(scalar))
+    structural = np.zeros(n, dtype=bool)
+    structural[np.asarray(pivots.sparsity().row(), dtype=np.int64)] = True
+    solved = (-_own_unknown_zeroed(gp, zp, jac.sparsity(), scalar) / pivots[scalar.tolist()]
+              if len(scalar) else None)
 
     # Rows whose pivot (diagonal Jacobian entry) depends on the watched symbols: only their
     # blocks can switch between regular and singular.
@@ -93,17 +96,21 @@ def sort_and_solve(equations, origins, unknowns, watch=None):
         rows = ca.jacobian_sparsity(pivots, watch).get_triplet()[0]
         switching[np.asarray(rows, dtype=np.int64)] = True
     assignments, implicit, residuals, blocks, switched = [], [], [], [], []
+    run = None   # (first row, first index into solved) of consecutive scalar blocks
     for b in range(nb):
         a, e = int(rowblock[b]), int(rowblock[b + 1])
-        if sizes[b] == 1 and not nonlinear_pivot[a]:
-            pivot = pivots[a]
-            if pivot.is_constant() and float(pivot) == 0.0:
+        if is_scalar[b]:
+            if not structural[a]:
                 _singular_block(equations, origins, unknowns, rowperm[a:e], colperm[a:e])
-            assignments.append((a, e, solved[scalar_solution[a]]))
+            if run is None:
+                run = (a, position[a])
             blocks.append((1, "explicit"))
             if switching[a]:
-                switched.append((pivot, [int(rowperm[a])], [int(colperm[a])]))
+                switched.append((pivots[a], [int(rowperm[a])], [int(colperm[a])]))
             continue
+        if run is not None:
+            assignments.append((run[0], a, solved[int(run[1]):int(position[a - 1]) + 1]))
+            run = None
         kind = _solve_block(gp[a:e], zp[a:e], jac[a:e, a:e], assignments, a, e)
         if kind == "singular":
             _singular_block(equations, origins, unknowns, rowperm[a:e], colperm[a:e])
@@ -114,11 +121,40 @@ def sort_and_solve(equations, origins, unknowns, watch=None):
             switched.append((jac[a:e, a:e], [int(r) for r in rowperm[a:e]],
                              [int(c) for c in colperm[a:e]]))
         blocks.append((e - a, kind))
+    if run is not None:
+        assignments.append((run[0], n, solved[int(run[1]):]))
     merged = _merge(assignments)
     v = ca.vertcat(*[zp[a:e] for a, e, _ in merged])
     vdef = ca.vertcat(*[d for _, _, d in merged])
     return BLTResult([(v, vdef)] if v.numel() else [], implicit,
                      residuals and [ca.vertcat(*residuals)], blocks, switched)
+
+
+def _own_unknown_zeroed(gp, zp, sparsity, rows):
+    """g_i with z_i = 0 for each row i in `rows` (other unknowns kept).
+
+    Rows are grouped so that no row of a group depends on another member's own unknown;
+    each group then needs one substitution call instead of one per row.
+    """
+    rowind, cols = (np.asarray(a, dtype=np.int64) for a in sparsity.get_crs())
+    colour = {}
+    groups = []
+    for i in rows.tolist():
+        deps = cols[rowind[i]:rowind[i + 1]]
+        taken = {colour[j] for j in deps.tolist() if j != i and j in colour}
+        # Later rows that depend on z_i see colour[i] when they are coloured.
+        c = next(k for k in range(len(taken) + 1) if k not in taken)
+        colour[i] = c
+        if c == len(groups):
+            groups.append([])
+        groups[c].append(i)
+    out = [None] * len(rows)
+    order = {i: k for k, i in enumerate(rows.tolist())}
+    for group in groups:
+        values = ca.vertsplit(ca.substitute(gp[group], zp[group], ca.DM.zeros(len(group))))
+        for i, v in zip(group, values):
+            out[order[i]] = v
+    return ca.vertcat(*out)
 
 
 def _merge(assignments):
