@@ -12,6 +12,7 @@ Runs are grouped into a few chunks per worker so that the per-task cost of an ex
 """
 
 import concurrent.futures as cf
+import dataclasses
 import hashlib
 import inspect
 import itertools
@@ -62,10 +63,11 @@ def sweep(model, parameters, outputs=None, executor=None, reduce="final", trajec
     outputs : list of str, optional
         Variables to summarize (default: the states).
     executor : None, "serial", concurrent.futures.Executor or distributed.Client
-        Where runs are executed: ``None`` (default) a pool of processes on this machine with
-        ``max_workers`` workers (default ``os.cpu_count()``); ``"serial"`` this process;
-        any ``concurrent.futures.Executor``; or a Dask ``distributed.Client``, to which the
-        model is scattered once. A given executor or client is left open.
+        Where runs are executed: ``None`` (default) a pool of processes on this machine,
+        started for this call, with ``max_workers`` workers (default: the cores available);
+        ``"serial"`` this process; any ``concurrent.futures.Executor``; or a Dask
+        ``distributed.Client``, to which the model is scattered once. A given executor or
+        client is left open.
     reduce : {"final", "max", "min", "mean"} or callable
         Summary of each output over a run: the final value, extremes, the time average, or
         ``reduce(time, values) -> float``.
@@ -115,8 +117,9 @@ def sweep(model, parameters, outputs=None, executor=None, reduce="final", trajec
         raise ParameterError(f"trajectories must be False, True or 'array', got {trajectories!r}")
     keep_results = trajectories is True
 
-    records = _execute(rm, list(enumerate(runs)), outputs, keep_results, options, executor,
-                       max_workers, show_progress)
+    shipped = rm if keep_results else _reporting(rm, outputs)
+    records = _execute(shipped, list(enumerate(runs)), outputs, keep_results, options,
+                       executor, max_workers, show_progress)
 
     defaults = dict(zip(rm.parameter_names, rm.parameter_values))
     defaults.update(zip(rm.start_names, rm.start_values))
@@ -213,6 +216,22 @@ def _check_outputs(rm, outputs):
         raise ModelError(f"outputs {unknown} are not variables of model {rm.name}")
 
 
+def _reporting(rm, outputs):
+    """The model reporting only the outputs (and what events need).
+
+    Evaluating every reported variable on the output grid is most of a run's time when only
+    a few are summarized (for a 20-mass chain, 23 of 37 ms for 462 variables), while the
+    integration does not depend on them. ``pre_sources`` index into ``vars``, so the
+    variables they point at stay, behind the outputs.
+    """
+    index = {n: k for k, n in enumerate(rm.names)}
+    keep = [index[o] for o in outputs if o in index]
+    rows = keep + list(rm.pre_sources)
+    return dataclasses.replace(
+        rm, vars=rm.vars[rows] if rows else ca.SX(0, 1), names=[rm.names[k] for k in rows],
+        pre_sources=list(range(len(keep), len(rows))))
+
+
 def _reducer(reduce):
     if callable(reduce):
         return reduce
@@ -301,7 +320,7 @@ def _execute(rm, runs, outputs, keep_results, options, executor, max_workers, sh
                 shown.update()
         return records
     if executor is None:
-        workers = max(1, min(max_workers or os.cpu_count() or 1, len(runs)))
+        workers = max(1, min(max_workers or _cores(), len(runs)))
         with cf.ProcessPoolExecutor(workers, mp_context=_process_context(),
                                     initializer=_install, initargs=(token, payload)) as pool:
             # Submitting starts the workers: before the bar, whose monitor thread would
@@ -316,10 +335,18 @@ def _execute(rm, runs, outputs, keep_results, options, executor, max_workers, sh
         futures = _submit(executor.get_executor(pure=False), _chunks(runs, workers), token,
                           shipped, outputs, keep_results, options)
         return _collect(futures, bar())
-    workers = getattr(executor, "_max_workers", None) or os.cpu_count() or 1
+    workers = getattr(executor, "_max_workers", None) or _cores()
     futures = _submit(executor, _chunks(runs, workers), token, payload, outputs,
                       keep_results, options)
     return _collect(futures, bar())
+
+
+def _cores():
+    """Cores this process may run on (fewer than os.cpu_count() under an affinity mask)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not available on macOS and Windows
+        return os.cpu_count() or 1
 
 
 def _process_context():

@@ -9,6 +9,8 @@ import pytest
 
 from acausal import Model, ModelError, ParameterError, connect, simulate
 from acausal.sweep import sweep
+from acausal.simulate import reduced_model
+from library import signals
 from library import translational as tr
 
 pd = pytest.importorskip("pandas")
@@ -168,3 +170,35 @@ def test_dask_local_cluster(model, serial_table):
                         executor=client, **OPTIONS)
     pd.testing.assert_frame_equal(table, serial_table)
     assert list(failing["error"].isna()) == [True, False]
+
+
+def breakaway():
+    m = Model("Breakaway")
+    m.ramp = signals.Ramp(height=20.0, duration=10)
+    m.force = tr.Force()
+    m.block = tr.Mass(m=2.0, s=0.0, v=0.0)
+    m.friction = tr.SupportFriction(f_pos=[[0, 3.0]], peak=1.5)
+    connect(m.ramp.y, m.force.f)
+    connect(m.force.flange, m.block.flange_a)
+    connect(m.block.flange_b, m.friction.flange_a)
+    return m
+
+
+def test_hybrid_model_equals_single_runs():
+    # Only the outputs are evaluated in the workers; a hybrid model's pre() sources must
+    # survive that, and the event sequence with them.
+    model = breakaway()
+    options = dict(stop_time=4.0, interval=1e-2, rtol=1e-8, atol=1e-10)
+    outputs = ["block.v", "friction.mode"]
+    assert reduced_model(model).pre_sources
+    masses = [1.0, 2.0, 4.0]
+    table = sweep(model, {"block.m": masses}, outputs=outputs, max_workers=2, **options)
+    _, array = sweep(model, {"block.m": masses}, outputs=outputs, trajectories="array",
+                     executor="serial", **options)
+    for k, mass in enumerate(masses):
+        res = simulate(model, parameters={"block.m": mass}, **options)
+        assert res.events
+        assert table["block.v"].iloc[k] == res["block.v"][-1]
+        assert table["friction.mode"].iloc[k] == res["friction.mode"][-1]
+        grid = np.searchsorted(res.time, table.attrs["time"] + 1e-9, "right") - 1
+        np.testing.assert_array_equal(array[k, :, 0], res["block.v"][grid])
