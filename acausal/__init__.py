@@ -15,6 +15,7 @@ from .optimize import (DataError, FitResult, IdentifiabilityError, OptimizationE
 from .reduced import ReducedModel, build
 from .result import Result
 from .simulate import simulate
+from .sweep import sweep
 from .variable import (Discrete, Flow, Parameter, Potential, StateSelect, Variable, der, initial,
                        pre, start, time)
 
@@ -26,5 +27,5 @@ __all__ = [
     "AcausalError", "ModelError", "ConnectError", "ParameterError", "ParameterTypeError",
     "StructureError", "InitializationError", "SimulationError", "FMUError", "UnitError",
     "fit", "optimize", "FitResult", "OptimizeResult", "IdentifiabilityError", "DataError",
-    "OptimizationError",
+    "OptimizationError", "sweep",
 ]
