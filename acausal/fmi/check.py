@@ -55,24 +55,44 @@ class FMUCheck:
         return "\n".join(lines)
 
 
-def compare_signals(time, values, ref_time, ref_values):
+def compare_signals(time, values, ref_time, ref_values, event_window=0.0):
     """Largest deviation of ``values`` from ``ref_values`` relative to the reference's range.
 
     The reference is interpolated linearly onto ``time`` when the grids differ.
+
+    With ``event_window`` > 0 (for hybrid models) each value is compared with the reference
+    at ``time`` and ``time -+ event_window`` and the smallest deviation counts: a signal that
+    jumps at an event (``mode``, a velocity reset) is then judged by the values before and
+    after it when the two runs place the event up to ``event_window`` apart, or when the
+    event falls on an output point (where either value is right); the reference's output
+    points inside the window count as well (values that hold between two close events).
     """
+    ref_time = np.asarray(ref_time, dtype=float)
     ref = np.asarray(ref_values, dtype=float)
     val = np.asarray(values, dtype=float)
-    if len(time) != len(ref_time) or not np.allclose(time, ref_time, rtol=0, atol=1e-12):
-        ref = np.interp(time, ref_time, ref)
+    time = np.asarray(time, dtype=float)
     span = float(np.ptp(ref)) if len(ref) else 0.0
     peak = float(np.max(np.abs(ref), initial=0.0))
     scale = span if span > 1e-9 * max(1.0, peak) else max(1.0, peak)
+    if event_window > 0:
+        dev = np.min([np.abs(val - np.interp(time + shift, ref_time, ref))
+                      for shift in (0.0, -event_window, event_window)], axis=0)
+        # Values that hold only between events closer than the window (a startForward that
+        # is true for a nanosecond): any reference output point in the window counts too.
+        lo = np.searchsorted(ref_time, time - event_window, side="left")
+        hi = np.searchsorted(ref_time, time + event_window, side="right")
+        for k in np.flatnonzero((dev > 0) & (hi > lo)):
+            dev[k] = min(dev[k], float(np.min(np.abs(val[k] - ref[lo[k]:hi[k]]))))
+        return float(np.max(dev, initial=0.0)) / scale
+    if len(time) != len(ref_time) or not np.allclose(time, ref_time, rtol=0, atol=1e-12):
+        ref = np.interp(time, ref_time, ref)
     return float(np.max(np.abs(val - ref), initial=0.0)) / scale
 
 
 def check_fmu(path, model=None, stop_time=1.0, interval=None, parameters=None,
               names=None, rtol=1e-9, tolerance=1e-5, interfaces=("ModelExchange",
-                                                                 "CoSimulation")):
+                                                                 "CoSimulation"),
+              event_window=None):
     """Validate an FMU and, given its model, compare it with the native simulation.
 
     Parameters
@@ -93,6 +113,9 @@ def check_fmu(path, model=None, stop_time=1.0, interval=None, parameters=None,
         of the native run.
     tolerance : float
         Bound for the errors (relative to each signal's range).
+    event_window : float, optional
+        For hybrid models: how far apart [s] the FMU and the native run may place an event
+        (see :func:`compare_signals`; default ``1e-6 * stop_time``, 0 for continuous models).
 
     Returns
     -------
@@ -118,6 +141,8 @@ def check_fmu(path, model=None, stop_time=1.0, interval=None, parameters=None,
     if names is None:
         names = list(rm.names) if len(rm.names) <= 200 else list(
             dict.fromkeys(rm.state_names + rm.output_names))
+    window = event_window if event_window is not None else (
+        1e-6 * stop_time if rm.is_hybrid else 0.0)
     native = simulate(rm, stop_time=stop_time, interval=interval, rtol=rtol,
                       atol=rtol * 1e-2, parameters=parameters)
     for interface in interfaces:
@@ -125,7 +150,8 @@ def check_fmu(path, model=None, stop_time=1.0, interval=None, parameters=None,
                               output_interval=interval, relative_tolerance=rtol,
                               start_values=dict(parameters or {}), output=names)
         check.errors[interface] = {
-            n: compare_signals(result["time"], result[n], native.time, native[n])
+            n: compare_signals(result["time"], result[n], native.time, native[n],
+                               event_window=window)
             for n in names}
     return check
 

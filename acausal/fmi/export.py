@@ -39,7 +39,10 @@ def export_fmu(model, path=None, fmi_version="2.0", timings=None):
     Parameters
     ----------
     model : Model or ReducedModel
-        An explicit-ODE model (no implicit algebraic loops left after reduction).
+        An explicit-ODE model (no implicit algebraic loops left after reduction), possibly
+        hybrid: event conditions become event indicators (Model Exchange) or are located
+        inside ``doStep`` (Co-Simulation); discrete variables, ``pre()`` and
+        ``when``/``reinit`` are updated by the FMU's event iteration.
     path : str or os.PathLike, optional
         Destination ``.fmu`` (default ``fmu_out/<model name>.fmu``). Folders are created.
     fmi_version : {"2.0", "3.0"}
@@ -72,7 +75,6 @@ def export_fmu(model, path=None, fmi_version="2.0", timings=None):
             f"{rm.name} has {rm.nz} implicit algebraic variables "
             f"({', '.join(rm.algebraic_names[:10])}{' ...' if rm.nz > 10 else ''}); FMU "
             "export supports explicit ODE models only so far")
-    _refuse_hybrid(rm)
     path = os.fspath(path) if path is not None else os.path.join("fmu_out", f"{rm.name}.fmu")
     find_compiler()   # fail before any work when there is none
     destination = os.path.abspath(path)
@@ -125,54 +127,51 @@ def export_fmu(model, path=None, fmi_version="2.0", timings=None):
     return path
 
 
-def _refuse_hybrid(rm):
-    """Discrete states and state events are not exported yet: say so instead of dropping them.
-
-    (Time events are supported: ME reports them as next event times, CS stops at them.)
-    """
-    def count(attribute):
-        value = getattr(rm, attribute, None)
-        return value.numel() if value is not None else 0
-
-    discrete, crossings, whens = count("d"), count("crossings"), count("when_conditions")
-    if discrete or crossings or whens:
-        names = list(getattr(rm, "discrete_names", []))[:10] + list(
-            getattr(rm, "condition_names", []))[:10]
-        raise FMUError(
-            f"{rm.name} is a hybrid model ({discrete} discrete variables, {crossings} "
-            f"zero-crossing conditions, {whens} when-conditions"
-            f"{': ' + ', '.join(names) if names else ''}); FMU export supports continuous "
-            "models with time events only so far")
-
-
 def _model_functions(rm):
-    """The casadi Functions the runtime calls (see templates/acausal_fmu.c)."""
-    t, x, u, p, s = rm.t, rm.x, rm.u, rm.p, rm.s
+    """The casadi Functions the runtime calls (see templates/acausal_fmu.c).
+
+    Every function takes ``d`` (held event conditions, pre() values, initial(); empty for a
+    continuous model) after ``p``: the runtime keeps it constant between events and updates
+    it in the event iteration with ``am_rel`` and ``am_disc``.
+    """
+    t, x, u, p, d, s = rm.t, rm.x, rm.u, rm.p, rm.d, rm.s
     dx, du, dp, ds = (ca.SX.sym(n, e.numel()) for n, e in
                       (("dx", x), ("du", u), ("dp", p), ("ds", s)))
-    txup = [t, x, u, p]
-    names = ["t", "x", "u", "p"]
+    txupd = [t, x, u, p, d]
+    names = ["t", "x", "u", "p", "d"]
     starts = rm.start_residuals if rm.start_residuals is not None else ca.SX(s.numel(), 1)
+    reinit = [value for group in rm.reinits for _, value in group]
+    discretes = rm.vars[list(rm.pre_sources)] if rm.pre_sources else ca.SX(0, 1)
     return [
-        ca.Function("am_ode", txup, [ca.densify(rm.ode)], names, ["xdot"]),
-        ca.Function("am_vars", txup, [ca.densify(rm.vars)], names, ["v"]),
-        ca.Function("am_jac", txup, [ca.jacobian(rm.ode, x),
-                                     ca.densify(ca.jacobian(rm.ode, t))],
+        ca.Function("am_ode", txupd, [ca.densify(rm.ode)], names, ["xdot"]),
+        ca.Function("am_vars", txupd, [ca.densify(rm.vars)], names, ["v"]),
+        ca.Function("am_jac", txupd, [ca.jacobian(rm.ode, x),
+                                      ca.densify(ca.jacobian(rm.ode, t))],
                     names, ["J", "ft"]),
-        ca.Function("am_init", txup + [s], [ca.densify(rm.init)], names + ["s"], ["r"]),
-        ca.Function("am_vars_fwd", txup + [dx, du, dp],
+        ca.Function("am_init", txupd + [s], [ca.densify(rm.init)], names + ["s"], ["r"]),
+        ca.Function("am_vars_fwd", txupd + [dx, du, dp],
                     [ca.densify(ca.jtimes(rm.vars, ca.vertcat(x, u, p),
                                           ca.vertcat(dx, du, dp)))],
                     names + ["dx", "du", "dp"], ["dv"]),
         # Forward derivative of the initial residual. The runtime builds d init/dx from it
         # column by column: an explicit Jacobian can be dense (positions fixed along a chain
         # of masses make it triangular) and such C code is too large to compile.
-        ca.Function("am_init_fwd", txup + [s, dx, du, dp, ds],
+        ca.Function("am_init_fwd", txupd + [s, dx, du, dp, ds],
                     [ca.densify(ca.jtimes(rm.init, ca.vertcat(x, u, p, s),
                                           ca.vertcat(dx, du, dp, ds)))],
                     names + ["s", "dx", "du", "dp", "ds"], ["dr"]),
-        ca.Function("am_starts", txup + [s], [ca.densify(ca.SX(starts))], names + ["s"],
+        ca.Function("am_starts", txupd + [s], [ca.densify(ca.SX(starts))], names + ["s"],
                     ["r"]),
+        # Hybrid part: the current truth (0/1) of each event relation, its zero-crossing
+        # function (> 0 where a '<' relation holds: the event indicators), and for the
+        # event iteration the discrete variables whose pre() is held in d, the
+        # when-conditions and the reinit values (in the order of rm.reinits).
+        ca.Function("am_rel", txupd, [ca.densify(rm.relations)], names, ["c"]),
+        ca.Function("am_cross", txupd, [ca.densify(rm.crossings)], names, ["g"]),
+        ca.Function("am_disc", txupd,
+                    [ca.densify(discretes), ca.densify(rm.when_conditions),
+                     ca.densify(ca.vertcat(*reinit) if reinit else ca.SX(0, 1))],
+                    names, ["q", "w", "r"]),
     ]
 
 
@@ -274,6 +273,8 @@ def _write_model_data(rm, layout, filename):
             rows.append(f"initial condition on {rm.start_names[deps[0]]}" if len(deps) == 1
                         else f"initial equation {i + 1} of the initial system")
     names = [v.name for v in layout.variables]
+    reinit_state = [i for group in rm.reinits for i, _ in group]
+    reinit_when = [w for w, group in enumerate(rm.reinits) for _ in group]
     with open(filename, "w", encoding="ascii") as f:
         f.write(f"/* Model data of {rm.name}, generated by acausal. */\n")
         f.write('#include "acausal_fmu.h"\n\n')
@@ -282,13 +283,19 @@ def _write_model_data(rm, layout, filename):
                             ("ns", rm.s.numel()), ("nv", nv),
                             ("nred", len(rm.redundant_starts)),
                             ("nev", len(rm.time_events)), ("jkl", jkl), ("jku", jku),
-                            ("ikl", ikl), ("iku", iku)):
+                            ("ikl", ikl), ("iku", iku), ("nd", rm.d.numel()),
+                            ("nc", len(rm.condition_names)), ("npre", len(rm.pre_sources)),
+                            ("nwhen", rm.when_conditions.numel()),
+                            ("nreinit", len(reinit_state))):
             f.write(f"const int am_{name} = {value};\n")
         f.write(_c_array("double", "am_p0", rm.parameter_values, _real))
         f.write(_c_array("double", "am_s0", rm.start_values, _real))
         f.write(_c_array("double", "am_xguess", rm.x_guess, _real))
         f.write(_c_array("double", "am_xnominal", layout.nominals, _real))
         f.write(_c_array("double", "am_tev", sorted(rm.time_events), _real))
+        f.write(_c_array("double", "am_d0", rm.d_start, _real))
+        f.write(_c_array("int", "am_reinit_state", reinit_state, _int))
+        f.write(_c_array("int", "am_reinit_when", reinit_when, _int))
         f.write(_c_array("int", "am_var_state", var_state, _int))
         f.write(_c_array("int", "am_var_start", var_start, _int))
         f.write(_c_array("int", "am_red", rm.redundant_starts, _int))

@@ -12,8 +12,15 @@ value references    variables
                     reported variables; outputs are the top-level RealOutputs)
 ``nv .. +np``       ``rm.parameter_names`` (causality parameter, variability tunable)
 ``.. +nu``          ``rm.input_names`` (top-level RealInputs)
-last                ``time`` (causality independent)
+``time``            causality independent
+``.. +nc``          one event indicator per event condition (``rm.crossings``, moved by
+                    1e-10 away from the held condition, see templates/acausal_fmu.c), named
+                    ``eventIndicator.<condition>``; FMI 3.0 lists them as EventIndicator
 ==================  ===================================================================
+
+Discrete variables of a hybrid model (``rm.discrete_names``: friction ``mode``,
+``locked``, a gap's ``contact``, ...) are Real (Float64) with variability "discrete": they
+change at events only.
 """
 
 import math
@@ -136,6 +143,7 @@ class FmuLayout:
     units: dict = field(default_factory=dict)                  # name -> (exponents, factor)
     nominals: list = field(default_factory=list)               # per state
     time_vr: int = 0
+    event_indicators: list = field(default_factory=list)       # value references
 
 
 def model_identifier(name):
@@ -149,7 +157,8 @@ def _finite(value):
 
 
 def fmu_layout(rm):
-    """Compute the FMU interface of an explicit-ODE :class:`~acausal.ReducedModel`."""
+    """Compute the FMU interface of an explicit-ODE (possibly hybrid)
+    :class:`~acausal.ReducedModel`."""
     if "time" in rm.names or "time" in rm.parameter_names or "time" in rm.input_names:
         raise FMUError(f"{rm.name}: a variable is named 'time', which FMUs reserve for the "
                        "independent variable")
@@ -166,9 +175,11 @@ def fmu_layout(rm):
 
     variables, units, nominals = [], {}, []
     der_vr = {}
+    discrete = set(rm.discrete_names)
     for k, name in enumerate(rm.names):
         info = rm.info[name]
         causality = "output" if name in outputs else "local"
+        variability = "discrete" if name in discrete else "continuous"
         initial = start = None
         if name in start_index:
             initial, start = "exact", float(rm.start_values[start_index[name]])
@@ -178,7 +189,8 @@ def fmu_layout(rm):
             der_vr[name[4:-1]] = k
         nominal = info.nominal if _finite(info.nominal) and info.nominal > 0 else None
         variables.append(FmuVariable(
-            name, k, causality, "continuous", initial, start, _unit(rm, name, info.unit, units),
+            name, k, causality, variability, initial, start,
+            _unit(rm, name, info.unit, units),
             info.description or "", info.min if _finite(info.min) else None,
             info.max if _finite(info.max) else None, nominal))
     for name in rm.state_names:
@@ -203,6 +215,13 @@ def fmu_layout(rm):
     variables.append(FmuVariable("time", time_vr, "independent", "continuous",
                                  unit=_unit(rm, "time", "s", units),
                                  description="Simulation time"))
+    indicators = []
+    for j, cond in enumerate(rm.condition_names):
+        indicators.append(time_vr + 1 + j)
+        variables.append(FmuVariable(
+            f"eventIndicator.{cond}", time_vr + 1 + j, "local", "continuous",
+            description=f"Zero-crossing function of the event condition {cond} (> 0 "
+                        "while its relation holds), moved 1e-10 away from the held value"))
 
     states = [var_index[n] for n in rm.state_names]
     derivatives = [der_vr[n] for n in rm.state_names]
@@ -221,7 +240,7 @@ def fmu_layout(rm):
         variables=variables, states=states, derivatives=derivatives, outputs=out_vrs,
         output_dependencies=out_deps, derivative_dependencies=der_deps,
         initial_unknowns=initial_unknowns, initial_dependencies=init_deps, units=units,
-        nominals=nominals, time_vr=time_vr)
+        nominals=nominals, time_vr=time_vr, event_indicators=indicators)
 
 
 def _unit(rm, name, unit, units):
@@ -271,15 +290,18 @@ def _initial_dependencies(rm, unknowns, var_index, nv, np_):
         return {vr: [] for vr in unknowns}
     k = ca.MX.sym("k", knowns.numel())
     t = ca.MX.sym("t")
-    vars_fun = ca.Function("vars", [rm.t, rm.x, rm.u, rm.p], [rm.vars[unknowns]])
+    # The held event values d are an input that is not a known: with d symbolic, every
+    # branch of a mode-dependent expression counts (the union over all modes).
+    d = ca.MX.sym("d", rm.d.numel())
+    vars_fun = ca.Function("vars", [rm.t, rm.x, rm.u, rm.p, rm.d], [rm.vars[unknowns]])
     u_, p_ = k[:rm.u.numel()], k[rm.u.numel():rm.u.numel() + rm.p.numel()]
     if rm.nx:
-        init = ca.Function("init", [rm.x, ca.vertcat(rm.t, knowns)], [rm.init])
+        init = ca.Function("init", [rm.x, ca.vertcat(rm.t, knowns, rm.d)], [rm.init])
         solver = ca.rootfinder("init_solve", "newton", init)
-        x0 = solver(ca.MX.zeros(rm.nx), ca.vertcat(t, k))
+        x0 = solver(ca.MX.zeros(rm.nx), ca.vertcat(t, k, d))
     else:
         x0 = ca.MX(0, 1)
-    f = ca.Function("initial_unknowns", [k, t], [vars_fun(t, x0, u_, p_)])
+    f = ca.Function("initial_unknowns", [k, t, d], [vars_fun(t, x0, u_, p_, d)])
     sp = f.jac_sparsity(0, 0)
     if sp.nnz() > MAX_INITIAL_DEPENDENCIES:
         return {vr: None for vr in unknowns}
@@ -339,7 +361,7 @@ def model_description_xml(layout, fmi_version, sources=()):
     root.set("generationDateAndTime", now)
     root.set("variableNamingConvention", "structured")
     if v2:
-        root.set("numberOfEventIndicators", "0")
+        root.set("numberOfEventIndicators", str(len(layout.event_indicators)))
     common = {
         "modelIdentifier": layout.model_identifier,
         "canGetAndSetFMUstate" if v2 else "canGetAndSetFMUState": "true",
@@ -417,6 +439,10 @@ def _model_structure(root, layout, v2):
         for vr in vrs:
             unknown = ET.SubElement(parent, "Unknown" if v2 else tag3, {key: str(ref(vr))})
             _deps_attr(unknown, deps.get(vr), ref)
+    if not v2:
+        # FMI 2.0 only counts them (numberOfEventIndicators); FMI 3.0 names them.
+        for vr in layout.event_indicators:
+            ET.SubElement(ms, "EventIndicator", valueReference=str(vr))
 
 
 def build_description_xml(model_identifier, sources):

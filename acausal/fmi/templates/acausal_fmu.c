@@ -12,7 +12,18 @@
  * banded LU with partial pivoting (the generator orders the Jacobian to a small bandwidth),
  * and cubic Hermite dense output. Internal steps do not stop at communication points, so the
  * results do not depend on the communication step size; they restart where inputs or
- * parameters change, and stop exactly at time events. */
+ * parameters change, and stop exactly at time events.
+ *
+ * Hybrid models (acausal/reduced.py): every model function also takes d = [event
+ * conditions; pre() values of the discrete variables; initial()], held constant between
+ * events. The event iteration (acausal.simulate._Run._event_iteration) updates d: the
+ * conditions from the relations (am_rel), the pre() values from the discrete variables
+ * (am_disc), and fires the when-clauses that became true (reinit of states), until nothing
+ * changes. Model Exchange reports the relations' zero-crossing functions (am_cross) as
+ * event indicators and iterates in fmi2NewDiscreteStates / fmi3UpdateDiscreteStates.
+ * Co-Simulation compares the relations after each accepted step with the held conditions
+ * and, where one flipped, locates the first event by bisection on re-steps from the
+ * step's start (as simulate() does with its integrator), iterates there and restarts. */
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -32,17 +43,22 @@ typedef int (*CasadiWork)(casadi_int *sz_arg, casadi_int *sz_res, casadi_int *sz
     int f##_work(casadi_int *sz_arg, casadi_int *sz_res, casadi_int *sz_iw,            \
                  casadi_int *sz_w);                                                    \
     const casadi_int *f##_sparsity_out(casadi_int i);
-AM_DECLARE(am_ode)      /* (t, x, u, p) -> xdot */
-AM_DECLARE(am_vars)     /* (t, x, u, p) -> every reported variable */
-AM_DECLARE(am_jac)      /* (t, x, u, p) -> d xdot/dx (sparse), d xdot/dt */
-AM_DECLARE(am_init)     /* (t, x, u, p, s) -> initial-condition residual */
-AM_DECLARE(am_vars_fwd) /* (t, x, u, p, dx, du, dp) -> d vars */
-AM_DECLARE(am_init_fwd) /* (t, x, u, p, s, dx, du, dp, ds) -> d init */
-AM_DECLARE(am_starts)   /* (t, x, u, p, s) -> residual of every fixed start value */
+AM_DECLARE(am_ode)      /* (t, x, u, p, d) -> xdot */
+AM_DECLARE(am_vars)     /* (t, x, u, p, d) -> every reported variable */
+AM_DECLARE(am_jac)      /* (t, x, u, p, d) -> d xdot/dx (sparse), d xdot/dt */
+AM_DECLARE(am_init)     /* (t, x, u, p, d, s) -> initial-condition residual */
+AM_DECLARE(am_vars_fwd) /* (t, x, u, p, d, dx, du, dp) -> d vars */
+AM_DECLARE(am_init_fwd) /* (t, x, u, p, d, s, dx, du, dp, ds) -> d init */
+AM_DECLARE(am_starts)   /* (t, x, u, p, d, s) -> residual of every fixed start value */
+AM_DECLARE(am_rel)      /* (t, x, u, p, d) -> truth (0/1) of each event relation */
+AM_DECLARE(am_cross)    /* (t, x, u, p, d) -> zero-crossing function of each relation */
+AM_DECLARE(am_disc)     /* (t, x, u, p, d) -> discrete variables (pre sources), when
+                           conditions, reinit values */
 
 /* Generated model data (acausal_model_data.c). */
-extern const double am_p0[], am_s0[], am_xguess[], am_xnominal[], am_tev[];
+extern const double am_p0[], am_s0[], am_xguess[], am_xnominal[], am_tev[], am_d0[];
 extern const int am_var_state[], am_var_start[], am_red[], am_state_var[], am_start_var[];
+extern const int am_reinit_state[], am_reinit_when[];
 extern const char *const am_names[];
 extern const char *const am_init_rows[];
 extern const int am_jpos[], am_jkl, am_jku, am_irow[], am_icol[], am_icol_old[], am_ikl, am_iku;
@@ -50,6 +66,18 @@ extern const int am_jpos[], am_jkl, am_jku, am_irow[], am_icol[], am_icol_old[],
 #define AM_MAGIC 0x61634631u /* "acF1": layout tag of snapshots and serialized states */
 #define AM_MAX_STEPS 5000000L
 #define AM_NEWTON_ITER 50
+/* As acausal.simulate: event iterations at one instant, and the relative width to which
+ * Co-Simulation brackets an event time. */
+#define AM_MAX_EVENT_ITER 50
+#define AM_EVENT_TOL 1e-13
+#define AM_HYSTERESIS 1e-10
+/* Co-Simulation of a hybrid model: the relations are also checked at this many interior
+ * points of each step's dense output (a step may cross a relation twice), and steps are
+ * at most AM_HYBRID_MAX_STEP of the experiment's duration, or without a stop time at most
+ * the communication step (the error estimate alone lets a step of an exactly integrated
+ * motion, such as a free flight, grow past several events). */
+#define AM_DENSE_CHECKS 4
+#define AM_HYBRID_MAX_STEP 0.02
 
 /* Banded matrix in LAPACK gbtrf layout: element (i, j) at ab[kl + ku + i - j + j*ld]. */
 typedef struct {
@@ -63,8 +91,9 @@ typedef struct {
     unsigned magic;
     int nx, nu, np, ns;
     int mode, ig_valid, init_dirty, stop_defined;
-    double t, ig_t0, ig_t1, ig_h, rtol, t_stop;
-    double data[]; /* x, u, p, s, ig_x0, ig_f0, ig_x1, ig_f1 */
+    int pending; /* CS: an event (state or time) at ig_t1 waits for its event iteration */
+    double t, ig_t0, ig_t1, ig_h, rtol, t_start, t_stop;
+    double data[]; /* x, u, p, s, ig_x0, ig_f0, ig_x1, ig_f1, d */
 } Snapshot;
 
 struct AmInstance {
@@ -77,17 +106,21 @@ struct AmInstance {
     Snapshot *st;
     size_t snapshot_bytes;
     /* views into st->data */
-    double *x, *u, *p, *s, *ig_x0, *ig_f0, *ig_x1, *ig_f1;
+    double *x, *u, *p, *s, *ig_x0, *ig_f0, *ig_x1, *ig_f1, *d;
     /* scratch, not part of the state */
     double *v, *xdot, *k[4], *ytmp, *rhs, *ft, *jnz, *atol, *r, *dx, *du, *dp, *ds, *dv;
     double *seed, *column, *zeros;
+    /* hybrid scratch: relations, new d, discretes, whens (now, before), reinit values,
+     * crossings, a re-stepped state, the initial guess */
+    double *c, *dnew, *q, *wh, *wh0, *rv, *g, *xe, *xguess;
+    int *fired;
     int v_valid;
     Band w, ij;
     const double **arg;
     double **res;
     casadi_int *iw;
     double *work;
-    long steps, rejected;
+    long steps, rejected, events;
 };
 
 /* ---------------------------------------------------------------- small helpers */
@@ -142,7 +175,7 @@ int am_is_co_simulation(const AmInstance *I) { return I->co_simulation; }
 double am_time(const AmInstance *I) { return I->st->t; }
 
 static const char *vr_name(unsigned vr) {
-    return vr <= (unsigned)(am_nv + am_np + am_nu) ? am_names[vr] : "(unknown)";
+    return vr <= (unsigned)(am_nv + am_np + am_nu + am_nc) ? am_names[vr] : "(unknown)";
 }
 
 static int fail(AmInstance *I, const char *fmt, const char *what, double t) {
@@ -162,20 +195,58 @@ static int call(AmInstance *I, CasadiFunction f, int n_in, const double *const *
 }
 
 static int eval_ode(AmInstance *I, double t, const double *x, double *xdot) {
-    const double *in[4] = {&t, x, I->u, I->p};
+    const double *in[5] = {&t, x, I->u, I->p, I->d};
     double *out[1] = {xdot};
-    return call(I, am_ode, 4, in, 1, out);
+    return call(I, am_ode, 5, in, 1, out);
 }
 
 static int eval_vars(AmInstance *I) {
     if (!I->v_valid) {
-        const double *in[4] = {&I->st->t, I->x, I->u, I->p};
+        const double *in[5] = {&I->st->t, I->x, I->u, I->p, I->d};
         double *out[1] = {I->v};
-        if (call(I, am_vars, 4, in, 1, out)) return AM_ERROR;
+        if (call(I, am_vars, 5, in, 1, out)) return AM_ERROR;
         I->v_valid = 1;
     }
     return AM_OK;
 }
+
+static int eval_rel(AmInstance *I, double t, const double *x, const double *d, double *c) {
+    const double *in[5] = {&t, x, I->u, I->p, d};
+    double *out[1] = {c};
+    return call(I, am_rel, 5, in, 1, out);
+}
+
+/* The event indicators: each relation's zero-crossing function g (the relation holds
+ * where g > 0, or g >= 0 for <=) moved by AM_HYSTERESIS away from the held condition, so
+ * that at the root an importer locates, the relation has flipped (an importer's root can
+ * land on g = 0 exactly, where a strict relation has not). */
+static int eval_cross(AmInstance *I, double t, const double *x, double *g) {
+    const double *in[5] = {&t, x, I->u, I->p, I->d};
+    double *out[1] = {g};
+    int i;
+    if (call(I, am_cross, 5, in, 1, out)) return 1;
+    for (i = 0; i < am_nc; i++) g[i] += I->d[i] > 0.5 ? AM_HYSTERESIS : -AM_HYSTERESIS;
+    return 0;
+}
+
+/* Discrete variables into I->q, when-conditions into I->wh, reinit values into I->rv. */
+static int eval_disc(AmInstance *I, double t, const double *x, const double *d) {
+    const double *in[5] = {&t, x, I->u, I->p, d};
+    double *out[3] = {I->q, I->wh, I->rv};
+    return call(I, am_disc, 5, in, 3, out);
+}
+
+/* 1 when a relation at (t, x) differs from its held condition, 0 if none, -1 on failure. */
+static int flipped(AmInstance *I, double t, const double *x) {
+    int i;
+    if (am_nc == 0) return 0;
+    if (eval_rel(I, t, x, I->d, I->c)) return -1;
+    for (i = 0; i < am_nc; i++)
+        if (I->c[i] != I->d[i]) return 1;
+    return 0;
+}
+
+static int has_initial_flag(void) { return am_nd > am_nc + am_npre; }
 
 /* ---------------------------------------------------------------- banded LU */
 
@@ -264,7 +335,7 @@ static void permuted_solve(const Band *b, const int *rowpos, const int *colpos, 
 /* ---------------------------------------------------------------- lifecycle */
 
 static size_t snapshot_doubles(void) {
-    return (size_t)(5 * am_nx + am_nu + am_np + am_ns);
+    return (size_t)(5 * am_nx + am_nu + am_np + am_ns + am_nd);
 }
 
 static void bind_views(AmInstance *I) {
@@ -276,7 +347,8 @@ static void bind_views(AmInstance *I) {
     I->ig_x0 = d; d += am_nx;
     I->ig_f0 = d; d += am_nx;
     I->ig_x1 = d; d += am_nx;
-    I->ig_f1 = d;
+    I->ig_f1 = d; d += am_nx;
+    I->d = d;
 }
 
 static void set_defaults(AmInstance *I) {
@@ -291,8 +363,9 @@ static void set_defaults(AmInstance *I) {
     memcpy(I->x, am_xguess, sizeof(double) * am_nx);
     memcpy(I->p, am_p0, sizeof(double) * am_np);
     memcpy(I->s, am_s0, sizeof(double) * am_ns);
+    memcpy(I->d, am_d0, sizeof(double) * am_nd);
     I->v_valid = 0;
-    I->steps = I->rejected = 0;
+    I->steps = I->rejected = I->events = 0;
 }
 
 static void update_work(casadi_int *sz, CasadiWork work) {
@@ -329,6 +402,9 @@ AmInstance *am_instantiate(const char *name, int co_simulation, int logging_on, 
     update_work(sz, am_vars_fwd_work);
     update_work(sz, am_init_fwd_work);
     update_work(sz, am_starts_work);
+    update_work(sz, am_rel_work);
+    update_work(sz, am_cross_work);
+    update_work(sz, am_disc_work);
     I->arg = take(I, (size_t)sz[0], sizeof(double *));
     I->res = take(I, (size_t)sz[1], sizeof(double *));
     I->iw = take(I, (size_t)sz[2], sizeof(casadi_int));
@@ -350,7 +426,18 @@ AmInstance *am_instantiate(const char *name, int co_simulation, int logging_on, 
     I->dp = take(I, (size_t)am_np, sizeof(double));
     I->ds = take(I, (size_t)am_ns, sizeof(double));
     I->dv = take(I, (size_t)am_nv, sizeof(double));
-    ok = I->st && I->arg && I->res && I->iw && I->work && I->v && I->xdot && I->ytmp &&
+    I->c = take(I, (size_t)am_nc, sizeof(double));
+    I->dnew = take(I, (size_t)am_nd, sizeof(double));
+    I->q = take(I, (size_t)am_npre, sizeof(double));
+    I->wh = take(I, (size_t)am_nwhen, sizeof(double));
+    I->wh0 = take(I, (size_t)am_nwhen, sizeof(double));
+    I->rv = take(I, (size_t)am_nreinit, sizeof(double));
+    I->g = take(I, (size_t)am_nc, sizeof(double));
+    I->xe = take(I, (size_t)am_nx, sizeof(double));
+    I->xguess = take(I, (size_t)am_nx, sizeof(double));
+    I->fired = take(I, (size_t)am_nwhen, sizeof(int));
+    ok = I->c && I->dnew && I->q && I->wh && I->wh0 && I->rv && I->g && I->xe &&
+         I->xguess && I->fired && I->st && I->arg && I->res && I->iw && I->work && I->v && I->xdot && I->ytmp &&
          I->rhs && I->ft && I->jnz && I->atol && I->r && I->dx && I->du && I->dp && I->ds &&
          I->dv && I->seed && I->column && I->zeros && I->k[0] && I->k[1] && I->k[2] &&
          I->k[3] && band_alloc(I, &I->w, am_nx, am_jkl, am_jku);
@@ -367,7 +454,8 @@ void am_free_instance(AmInstance *I) {
     void *blocks[] = {I->st, I->arg, I->res, I->iw, I->work, I->v, I->xdot, I->k[0],
                       I->k[1], I->k[2], I->k[3], I->ytmp, I->rhs, I->ft, I->jnz, I->atol,
                       I->r, I->dx, I->du, I->dp, I->ds, I->dv, I->seed, I->column,
-                      I->zeros, I->w.ab, I->w.ipiv, I->ij.ab, I->ij.ipiv};
+                      I->zeros, I->w.ab, I->w.ipiv, I->ij.ab, I->ij.ipiv, I->c, I->dnew,
+                      I->q, I->wh, I->wh0, I->rv, I->g, I->xe, I->xguess, I->fired};
     size_t i;
     if (!I) return;
     for (i = 0; i < sizeof blocks / sizeof blocks[0]; i++)
@@ -394,6 +482,7 @@ int am_setup_experiment(AmInstance *I, int tolerance_defined, double tolerance,
         return AM_ERROR;
     }
     I->st->t = start_time;
+    I->st->t_start = start_time;
     I->st->stop_defined = stop_defined;
     I->st->t_stop = stop_time;
     I->v_valid = 0;
@@ -410,16 +499,16 @@ static double max_abs(const double *a, int n) {
 }
 
 static int init_residual(AmInstance *I, const double *x, double *r) {
-    const double *in[5] = {&I->st->t, x, I->u, I->p, I->s};
+    const double *in[6] = {&I->st->t, x, I->u, I->p, I->d, I->s};
     double *out[1] = {r};
-    return call(I, am_init, 5, in, 1, out);
+    return call(I, am_init, 6, in, 1, out);
 }
 
 /* Factorize d init/dx at x into I->ij, one forward derivative per column. The band is
  * allocated on first use and released after initialization: it can be dense. */
 static int init_factorize(AmInstance *I, const double *x) {
-    const double *in[9] = {&I->st->t, x, I->u, I->p, I->s, I->seed, I->zeros, I->zeros,
-                           I->zeros};
+    const double *in[10] = {&I->st->t, x, I->u, I->p, I->d, I->s, I->seed, I->zeros,
+                            I->zeros, I->zeros};
     double *out[1] = {I->column};
     int i, j;
     if (!I->ij.ab && !band_alloc(I, &I->ij, am_nx, am_ikl, am_iku)) {
@@ -430,7 +519,7 @@ static int init_factorize(AmInstance *I, const double *x) {
     memset(I->seed, 0, sizeof(double) * am_nx);
     for (j = 0; j < am_nx; j++) {
         I->seed[j] = 1.0;
-        if (call(I, am_init_fwd, 9, in, 1, out)) return -1;
+        if (call(I, am_init_fwd, 10, in, 1, out)) return -1;
         I->seed[j] = 0.0;
         for (i = 0; i < am_nx; i++)
             if (I->column[i] != 0.0) *band_at(&I->ij, am_irow[i], am_icol[j]) = I->column[i];
@@ -446,11 +535,11 @@ static void release_init_band(AmInstance *I) {
 }
 
 static int check_redundant_starts(AmInstance *I) {
-    const double *in[5] = {&I->st->t, I->x, I->u, I->p, I->s};
+    const double *in[6] = {&I->st->t, I->x, I->u, I->p, I->d, I->s};
     double *out[1] = {I->r};
     int k;
     if (am_nred == 0) return AM_OK;
-    if (call(I, am_starts, 5, in, 1, out)) return fail(I, "%s: evaluation failed at t=%g",
+    if (call(I, am_starts, 6, in, 1, out)) return fail(I, "%s: evaluation failed at t=%g",
                                                          "initial conditions", I->st->t);
     for (k = 0; k < am_nred; k++) {
         int j = am_red[k];
@@ -466,12 +555,11 @@ static int check_redundant_starts(AmInstance *I) {
     return AM_OK;
 }
 
-/* Newton on init(t, x, u, p, s) = 0 from the current x (the guesses), dense-banded LU on
- * the generated Jacobian, halving the step while the residual grows. */
-static int solve_initial(AmInstance *I) {
+/* Newton on init(t, x, u, p, d, s) = 0 from the current x (the guesses), dense-banded LU
+ * on the generated Jacobian, halving the step while the residual grows. */
+static int newton_initial(AmInstance *I) {
     double *x = I->x, *r = I->r, *dx = I->dx, *xt = I->ytmp, rn, rt;
     int it, i, converged = 0;
-    if (!I->st->init_dirty) return AM_OK;
     if (am_nx > 0) {
         if (init_residual(I, x, r))
             return fail(I, "%s: evaluation of the initial system failed at t=%g",
@@ -517,9 +605,85 @@ static int solve_initial(AmInstance *I) {
             return AM_ERROR;
         }
     }
+    I->v_valid = 0;
+    return AM_OK;
+}
+
+/* The event iteration at (t, x) (x is updated in place by reinit), as
+ * acausal.simulate._Run._event_iteration: conditions from the relations, pre() values from
+ * the discrete variables, rising when-conditions fire their reinits; repeated until
+ * neither d changes nor a when-clause fires. */
+static int event_iteration(AmInstance *I, double t, double *x, int *states_changed) {
+    double *d = I->d, *d1 = I->dnew;
+    int it, i;
+    *states_changed = 0;
+    if (am_nd == 0) return AM_OK;
+    I->v_valid = 0;
+    if (eval_disc(I, t, x, d)) goto failed;
+    memcpy(I->wh0, I->wh, sizeof(double) * am_nwhen);
+    for (it = 0; it < AM_MAX_EVENT_ITER; it++) {
+        int fired = 0, changed = 0;
+        memcpy(d1, d, sizeof(double) * am_nd);
+        if (eval_rel(I, t, x, d, d1)) goto failed; /* the conditions: d1[0 .. nc) */
+        if (eval_disc(I, t, x, d1)) goto failed;
+        memcpy(d1 + am_nc, I->q, sizeof(double) * am_npre);
+        if (eval_disc(I, t, x, d1)) goto failed;
+        for (i = 0; i < am_nwhen; i++) {
+            I->fired[i] = I->wh[i] > 0.5 && I->wh0[i] <= 0.5;
+            fired |= I->fired[i];
+        }
+        if (fired) {
+            for (i = 0; i < am_nreinit; i++)
+                if (I->fired[am_reinit_when[i]]) x[am_reinit_state[i]] = I->rv[i];
+            *states_changed = 1;
+        }
+        memcpy(I->wh0, I->wh, sizeof(double) * am_nwhen);
+        for (i = 0; i < am_nd; i++)
+            if (d1[i] != d[i]) changed = 1;
+        memcpy(d, d1, sizeof(double) * am_nd);
+        if (!changed && !fired) return AM_OK;
+    }
+    return fail(I, "%s: the event iteration at t=%g did not converge (the discrete "
+                   "variables keep changing)", I->name, t);
+failed:
+    return fail(I, "%s: evaluation of the event conditions failed at t=%g", I->name, t);
+}
+
+/* Initial values (acausal.simulate._Run._initialize): initial() = 1 and pre() = start
+ * values, the initial system solved and the relations iterated to a fixed point; then
+ * pre() = the discrete values, initial() = 0 and the event iteration. */
+static int solve_initial(AmInstance *I) {
+    double t = I->st->t;
+    int it, changed;
+    if (!I->st->init_dirty) return AM_OK;
+    memcpy(I->d, am_d0, sizeof(double) * am_nd);
+    if (has_initial_flag()) I->d[am_nd - 1] = 1.0;
+    memcpy(I->xguess, I->x, sizeof(double) * am_nx);
+    for (it = 0;; it++) {
+        memcpy(I->x, I->xguess, sizeof(double) * am_nx);
+        if (newton_initial(I) != AM_OK) return AM_ERROR;
+        changed = flipped(I, t, I->x);
+        if (changed < 0)
+            return fail(I, "%s: evaluation of the event conditions failed at t=%g",
+                        I->name, t);
+        if (!changed) break;
+        if (it + 1 >= AM_MAX_EVENT_ITER)
+            return fail(I, "%s: the initial event conditions do not settle (t=%g)", I->name,
+                        t);
+        memcpy(I->d, I->c, sizeof(double) * am_nc);
+    }
+    if (check_redundant_starts(I) != AM_OK) return AM_ERROR;
+    if (am_nd > 0) {
+        if (eval_disc(I, t, I->x, I->d))
+            return fail(I, "%s: evaluation of the discrete variables failed at t=%g",
+                        I->name, t);
+        memcpy(I->d + am_nc, I->q, sizeof(double) * am_npre);
+        if (has_initial_flag()) I->d[am_nd - 1] = 0.0;
+        if (event_iteration(I, t, I->x, &changed) != AM_OK) return AM_ERROR;
+    }
     I->st->init_dirty = 0;
     I->v_valid = 0;
-    return check_redundant_starts(I);
+    return AM_OK;
 }
 
 int am_enter_initialization(AmInstance *I) {
@@ -554,10 +718,14 @@ static int next_time_event(double t) {
     return -1;
 }
 
-/* The discrete part of the model: time events only, for now. State events (zero-crossing
- * indicators) and discrete states will be updated here. */
-int am_event_update(AmInstance *I, int *next_defined, double *next_time) {
-    int k = next_time_event(I->st->t);
+/* Model Exchange event mode: the event iteration at the current point (after a state
+ * event, a time event, or whenever the importer asks), then the next time event. */
+int am_event_update(AmInstance *I, int *next_defined, double *next_time,
+                    int *states_changed) {
+    int k;
+    *states_changed = 0;
+    if (event_iteration(I, I->st->t, I->x, states_changed) != AM_OK) return AM_ERROR;
+    k = next_time_event(I->st->t);
     *next_defined = k >= 0;
     *next_time = k >= 0 ? am_tev[k] : 0.0;
     I->v_valid = 0;
@@ -594,6 +762,14 @@ int am_get_real(AmInstance *I, const unsigned int vr[], size_t n, double values[
             values[i] = I->u[r - nv - np];
         } else if (r == nv + np + nu) {
             values[i] = I->st->t;
+        } else if (r <= nv + np + nu + (unsigned)am_nc) {
+            if (I->st->mode == AM_INIT && solve_initial(I) != AM_OK) return AM_ERROR;
+            if (eval_cross(I, I->st->t, I->x, I->g)) {
+                am_log(I, AM_ERROR, "evaluation of the event indicators failed at t=%g",
+                       I->st->t);
+                return AM_ERROR;
+            }
+            values[i] = I->g[r - nv - np - nu - 1];
         } else {
             am_log(I, AM_ERROR, "get: unknown value reference %u", r);
             return AM_ERROR;
@@ -619,7 +795,7 @@ int am_set_real(AmInstance *I, const unsigned int vr[], size_t n, const double v
     for (i = 0; i < n; i++) {
         unsigned r = vr[i];
         double value = values[i];
-        if (r > nv + np + nu) {
+        if (r > nv + np + nu + (unsigned)am_nc) {
             am_log(I, AM_ERROR, "set: unknown value reference %u", r);
             return AM_ERROR;
         }
@@ -662,8 +838,11 @@ int am_set_real(AmInstance *I, const unsigned int vr[], size_t n, const double v
                 I->u[r - nv - np] = value;
                 inputs_changed(I);
             }
-        } else {
+        } else if (r == nv + np + nu) {
             am_log(I, AM_ERROR, "set: %s is the independent variable", am_names[r]);
+            return AM_ERROR;
+        } else {
+            am_log(I, AM_ERROR, "set: %s is an event indicator (calculated)", am_names[r]);
             return AM_ERROR;
         }
     }
@@ -726,8 +905,14 @@ int am_get_nominals(AmInstance *I, double nominal[], size_t n) {
 }
 
 int am_get_event_indicators(AmInstance *I, double z[], size_t n) {
-    (void)z;
-    return check_count(I, n, 0, "get event indicators");
+    if (check_count(I, n, am_nc, "get event indicators")) return AM_ERROR;
+    if (am_nc == 0) return AM_OK;
+    if (I->st->mode == AM_INIT && solve_initial(I) != AM_OK) return AM_ERROR;
+    if (eval_cross(I, I->st->t, I->x, z)) {
+        am_log(I, AM_ERROR, "evaluation of the event indicators failed at t=%g", I->st->t);
+        return AM_ERROR;
+    }
+    return AM_OK;
 }
 
 /* ---------------------------------------------------------------- Co-Simulation */
@@ -759,11 +944,11 @@ static double error_norm(AmInstance *I, const double *y, const double *ynew,
  * singular or an evaluation failed (the caller reduces h). */
 static int rodas_step(AmInstance *I, double t, const double *y, const double *f0, double h,
                       double *ynew, double *err_norm) {
-    const double *in[4] = {&t, y, I->u, I->p};
+    const double *in[5] = {&t, y, I->u, I->p, I->d};
     double *out[2] = {I->jnz, I->ft};
     double *fi = I->rhs, *yi = I->ytmp;
     int s, i, j;
-    if (call(I, am_jac, 4, in, 2, out)) return 1;
+    if (call(I, am_jac, 5, in, 2, out)) return 1;
     band_clear(&I->w);
     band_scatter(&I->w, am_jac_sparsity_out(0), I->jnz, -1.0, am_jpos, am_jpos);
     for (i = 0; i < am_nx; i++) *band_at(&I->w, i, i) += 1.0 / (h * RG);
@@ -828,31 +1013,131 @@ static void hermite(double t0, const double *x0, const double *f0, double t1,
         x[i] = h00 * x0[i] + h10 * h * f0[i] + h01 * x1[i] + h11 * h * f1[i];
 }
 
+/* Restart the integrator at the current point (after initialization, or where inputs or
+ * parameters changed). A relation that the change flipped is an event right here. */
+static int restart(AmInstance *I) {
+    Snapshot *st = I->st;
+    int f;
+    st->ig_t0 = st->ig_t1 = st->t;
+    st->pending = 0;
+    memcpy(I->ig_x1, I->x, sizeof(double) * am_nx);
+    f = flipped(I, st->t, I->x);
+    if (f < 0)
+        return fail(I, "%s: evaluation of the event conditions failed at t=%g", I->name,
+                    st->t);
+    st->pending = f;
+    if (eval_ode(I, st->t, I->x, I->ig_f1))
+        return fail(I, "%s: evaluation of the derivatives failed at t=%g", I->name, st->t);
+    memcpy(I->ig_x0, I->ig_x1, sizeof(double) * am_nx);
+    memcpy(I->ig_f0, I->ig_f1, sizeof(double) * am_nx);
+    if (!(st->ig_h > 0.0)) st->ig_h = initial_step(I, I->x, I->ig_f1);
+    st->ig_valid = 1;
+    return AM_OK;
+}
+
+/* After an accepted step of a hybrid model: find the first of AM_DENSE_CHECKS interior
+ * points of the dense output and the step's end where a relation differs from its held
+ * condition. Then bisect on re-steps from (ig_t0, ig_x0) to the first point, within
+ * AM_EVENT_TOL, where it has flipped, and end the step there with an event pending. */
+static int locate_event(AmInstance *I) {
+    Snapshot *st = I->st;
+    double lo = st->ig_t0, hi = st->ig_t1, err;
+    double tol = AM_EVENT_TOL * fmax(1.0, fabs(hi));
+    int j, f, found = 0;
+    for (j = 1; j <= AM_DENSE_CHECKS + 1 && !found; j++) {
+        double tj = j > AM_DENSE_CHECKS
+                        ? st->ig_t1
+                        : st->ig_t0 + (st->ig_t1 - st->ig_t0) * j / (AM_DENSE_CHECKS + 1);
+        if (j > AM_DENSE_CHECKS) {
+            memcpy(I->xe, I->ig_x1, sizeof(double) * am_nx);
+        } else {
+            hermite(st->ig_t0, I->ig_x0, I->ig_f0, st->ig_t1, I->ig_x1, I->ig_f1, tj, I->xe);
+            if (!(flipped(I, tj, I->xe) > 0)) continue;
+            /* Confirm on the integrator's own solution at tj. */
+            if (rodas_step(I, st->ig_t0, I->ig_x0, I->ig_f0, tj - st->ig_t0, I->xe, &err))
+                return fail(I, "%s: integration failed while locating an event near "
+                               "t=%.17g", I->name, tj);
+        }
+        f = flipped(I, tj, I->xe);
+        if (f < 0)
+            return fail(I, "%s: evaluation of the event conditions failed at t=%g", I->name,
+                        tj);
+        if (f) {
+            found = 1;
+            hi = tj;
+            memcpy(I->ig_x1, I->xe, sizeof(double) * am_nx);
+        }
+    }
+    if (!found) return AM_OK;
+    while (hi - lo > tol) {
+        double mid = 0.5 * (lo + hi);
+        if (!(mid > lo && mid < hi)) break;
+        if (rodas_step(I, st->ig_t0, I->ig_x0, I->ig_f0, mid - st->ig_t0, I->xe, &err))
+            return fail(I, "%s: integration failed while locating an event near t=%.17g",
+                        I->name, mid);
+        f = flipped(I, mid, I->xe);
+        if (f < 0)
+            return fail(I, "%s: evaluation of the event conditions failed at t=%g", I->name,
+                        mid);
+        if (f) {
+            hi = mid;
+            memcpy(I->ig_x1, I->xe, sizeof(double) * am_nx);
+        } else {
+            lo = mid;
+        }
+    }
+    st->ig_t1 = hi;
+    if (eval_ode(I, hi, I->ig_x1, I->ig_f1))
+        return fail(I, "%s: evaluation of the derivatives failed at t=%g", I->name, hi);
+    st->pending = 1;
+    return AM_OK;
+}
+
+/* The pending event at ig_t1: event iteration there, then the next step starts from it. */
+static int handle_event(AmInstance *I) {
+    Snapshot *st = I->st;
+    int changed;
+    if (event_iteration(I, st->ig_t1, I->ig_x1, &changed) != AM_OK) return AM_ERROR;
+    I->events++;
+    am_log(I, AM_OK, "%s: event at t=%.17g%s", I->name, st->ig_t1,
+           changed ? " (states reinitialized)" : "");
+    st->pending = 0;
+    st->ig_t0 = st->ig_t1;
+    if (eval_ode(I, st->ig_t1, I->ig_x1, I->ig_f1))
+        return fail(I, "%s: evaluation of the derivatives failed at t=%g", I->name,
+                    st->ig_t1);
+    memcpy(I->ig_x0, I->ig_x1, sizeof(double) * am_nx);
+    memcpy(I->ig_f0, I->ig_f1, sizeof(double) * am_nx);
+    return AM_OK;
+}
+
 /* Integrate from the current point to t_end. */
 static int advance(AmInstance *I, double t_end) {
     Snapshot *st = I->st;
-    double eps = 1e-13 * fmax(1.0, fabs(t_end));
+    double eps = 1e-13 * fmax(1.0, fabs(t_end)), h_max = INFINITY;
     long steps = 0;
     int i, reject_before = 0;
+    if (am_nc > 0)
+        h_max = st->stop_defined && st->t_stop > st->t_start
+                    ? AM_HYBRID_MAX_STEP * (st->t_stop - st->t_start)
+                    : t_end - st->t;
     for (i = 0; i < am_nx; i++) I->atol[i] = st->rtol * am_xnominal[i];
-    if (!st->ig_valid) {
-        st->ig_t0 = st->ig_t1 = st->t;
-        memcpy(I->ig_x1, I->x, sizeof(double) * am_nx);
-        if (eval_ode(I, st->t, I->x, I->ig_f1))
-            return fail(I, "%s: evaluation of the derivatives failed at t=%g", I->name, st->t);
-        memcpy(I->ig_x0, I->ig_x1, sizeof(double) * am_nx);
-        memcpy(I->ig_f0, I->ig_f1, sizeof(double) * am_nx);
-        if (!(st->ig_h > 0.0)) st->ig_h = initial_step(I, I->x, I->ig_f1);
-        st->ig_valid = 1;
-    }
-    while (st->ig_t1 < t_end - eps) {
+    if (!st->ig_valid && restart(I) != AM_OK) return AM_ERROR;
+    for (;;) {
         double limit = INFINITY, h, err = 0.0, t1 = st->ig_t1;
-        int ev = next_time_event(t1), truncated = 0, status;
+        int ev, truncated = 0, status;
+        if (st->pending && st->ig_t1 <= t_end + eps) {
+            if (handle_event(I) != AM_OK) return AM_ERROR;
+            continue;
+        }
+        if (st->ig_t1 >= t_end - eps) break;
         /* Steps may pass t_end (dense output covers it) but not a time event, where the
          * right-hand side jumps, nor the stop time, past which the model may be undefined. */
+        ev = next_time_event(t1);
         if (ev >= 0) limit = am_tev[ev];
         if (st->stop_defined && st->t_stop > t1 + eps) limit = fmin(limit, st->t_stop);
         h = st->ig_h;
+        if (h_max > 0.0) h = fmin(h, h_max);
         if (t1 + h >= limit - eps) { h = limit - t1; truncated = 1; }
         for (;;) {
             double fac;
@@ -889,12 +1174,39 @@ static int advance(AmInstance *I, double t_end) {
         if (++steps > AM_MAX_STEPS)
             return fail(I, "%s: more than 5e6 integrator steps in one communication step "
                            "(at t=%g)", I->name, st->ig_t1);
+        if (am_nd == 0) continue;
+        /* Hybrid: a relation that differs from its held condition inside the step is a
+         * state event; reaching a time event is an event too. */
+        if (locate_event(I) != AM_OK) return AM_ERROR;
+        if (!st->pending && truncated && ev >= 0 && limit == am_tev[ev]) st->pending = 1;
     }
     if (fabs(st->ig_t1 - t_end) <= eps)
         memcpy(I->x, I->ig_x1, sizeof(double) * am_nx);
     else
         hermite(st->ig_t0, I->ig_x0, I->ig_f0, st->ig_t1, I->ig_x1, I->ig_f1, t_end, I->x);
     st->t = t_end;
+    I->v_valid = 0;
+    return AM_OK;
+}
+
+/* Without continuous states only events happen: time events and relations that the
+ * inputs or time flip, handled at the time events and at the communication points. */
+static int advance_discrete(AmInstance *I, double t_end) {
+    Snapshot *st = I->st;
+    double eps = 1e-13 * fmax(1.0, fabs(t_end));
+    int k, changed, f;
+    for (k = next_time_event(st->t); k >= 0 && am_tev[k] <= t_end + eps;
+         k = next_time_event(st->t)) {
+        st->t = am_tev[k];
+        if (event_iteration(I, st->t, I->x, &changed) != AM_OK) return AM_ERROR;
+        I->events++;
+    }
+    st->t = t_end;
+    f = flipped(I, st->t, I->x);
+    if (f < 0)
+        return fail(I, "%s: evaluation of the event conditions failed at t=%g", I->name,
+                    st->t);
+    if (f && event_iteration(I, st->t, I->x, &changed) != AM_OK) return AM_ERROR;
     I->v_valid = 0;
     return AM_OK;
 }
@@ -911,10 +1223,10 @@ int am_do_step(AmInstance *I, double t, double h, double *reached) {
                             "%.17g", t, st->t);
         return AM_ERROR;
     }
-    if (am_nx == 0) {
+    if (am_nx == 0 && am_nd == 0) {
         st->t = t + h;
         I->v_valid = 0;
-    } else if (advance(I, t + h) != AM_OK) {
+    } else if ((am_nx == 0 ? advance_discrete(I, t + h) : advance(I, t + h)) != AM_OK) {
         return AM_ERROR;
     }
     *reached = st->t;
@@ -953,14 +1265,14 @@ int am_directional_derivative(AmInstance *I, const unsigned int unknowns[], size
         }
     }
     if (in_init) {
-        const double *in[9] = {&I->st->t, I->x, I->u, I->p, I->s, I->seed, I->du, I->dp,
-                               I->ds};
+        const double *in[10] = {&I->st->t, I->x, I->u, I->p, I->d, I->s, I->seed, I->du,
+                                I->dp, I->ds};
         double *out[1] = {I->r};
         int k;
         if (solve_initial(I) != AM_OK) return AM_ERROR;
         if (am_nx > 0) {
             memset(I->seed, 0, sizeof(double) * am_nx);
-            if (call(I, am_init_fwd, 9, in, 1, out) || init_factorize(I, I->x)) {
+            if (call(I, am_init_fwd, 10, in, 1, out) || init_factorize(I, I->x)) {
                 am_log(I, AM_ERROR, "directional derivative: the initial system is singular");
                 return AM_ERROR;
             }
@@ -969,9 +1281,9 @@ int am_directional_derivative(AmInstance *I, const unsigned int unknowns[], size
         }
     }
     {
-        const double *in[7] = {&I->st->t, I->x, I->u, I->p, I->dx, I->du, I->dp};
+        const double *in[8] = {&I->st->t, I->x, I->u, I->p, I->d, I->dx, I->du, I->dp};
         double *out[1] = {I->dv};
-        if (call(I, am_vars_fwd, 7, in, 1, out)) {
+        if (call(I, am_vars_fwd, 8, in, 1, out)) {
             am_log(I, AM_ERROR, "directional derivative: evaluation failed at t=%g", I->st->t);
             return AM_ERROR;
         }

@@ -29,6 +29,9 @@ typedef void (*AmFree)(void *p);
 /* Model constants, from the generated acausal_model_data.c. */
 extern const char am_token[];
 extern const int am_nx, am_nu, am_np, am_ns, am_nv, am_nred, am_nev;
+/* Hybrid part: held values d = [nc event conditions; npre pre() values; initial()],
+ * nwhen when-clauses with nreinit reinit actions in all. All zero for a continuous model. */
+extern const int am_nd, am_nc, am_npre, am_nwhen, am_nreinit;
 
 AmInstance *am_instantiate(const char *name, int co_simulation, int logging_on,
                            void *env, AmLogger logger, AmAlloc alloc, AmFree dealloc);
@@ -51,7 +54,10 @@ int am_enter_initialization(AmInstance *inst);
 int am_exit_initialization(AmInstance *inst);
 int am_enter_event_mode(AmInstance *inst);
 int am_enter_continuous_time_mode(AmInstance *inst);
-int am_event_update(AmInstance *inst, int *next_event_defined, double *next_event_time);
+/* The event iteration at the current time and state; *states_changed is set when a
+ * reinit changed the continuous states. */
+int am_event_update(AmInstance *inst, int *next_event_defined, double *next_event_time,
+                    int *states_changed);
 int am_terminate(AmInstance *inst);
 int am_reset(AmInstance *inst);
 

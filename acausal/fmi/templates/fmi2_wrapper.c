@@ -284,16 +284,17 @@ FMI2_EXPORT fmi2Status fmi2EnterEventMode(fmi2Component c) {
 }
 
 FMI2_EXPORT fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info) {
-    int defined;
+    int defined, changed;
     double next;
     fmi2Status status;
     CHECK_ME(c, AM_EVENT, "fmi2NewDiscreteStates");
     if (!info) return fmi2Error;
-    status = (fmi2Status)am_event_update(I, &defined, &next);
+    /* The whole event iteration runs in this one call. */
+    status = (fmi2Status)am_event_update(I, &defined, &next, &changed);
     info->newDiscreteStatesNeeded = fmi2False;
     info->terminateSimulation = fmi2False;
     info->nominalsOfContinuousStatesChanged = fmi2False;
-    info->valuesOfContinuousStatesChanged = fmi2False;
+    info->valuesOfContinuousStatesChanged = changed ? fmi2True : fmi2False;
     info->nextEventTimeDefined = defined ? fmi2True : fmi2False;
     info->nextEventTime = next;
     return status;

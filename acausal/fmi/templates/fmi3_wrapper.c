@@ -489,7 +489,7 @@ FMI3_EXPORT fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance,
                                                 fmi3Boolean *valuesOfContinuousStatesChanged,
                                                 fmi3Boolean *nextEventTimeDefined,
                                                 fmi3Float64 *nextEventTime) {
-    int defined;
+    int defined, changed;
     double next;
     fmi3Status status;
     CHECK(AM_EVENT, "fmi3UpdateDiscreteStates");
@@ -497,11 +497,12 @@ FMI3_EXPORT fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance,
         !nominalsOfContinuousStatesChanged || !valuesOfContinuousStatesChanged ||
         !nextEventTimeDefined || !nextEventTime)
         return fmi3Error;
-    status = (fmi3Status)am_event_update(I, &defined, &next);
+    /* The whole event iteration runs in this one call. */
+    status = (fmi3Status)am_event_update(I, &defined, &next, &changed);
     *discreteStatesNeedUpdate = false;
     *terminateSimulation = false;
     *nominalsOfContinuousStatesChanged = false;
-    *valuesOfContinuousStatesChanged = false;
+    *valuesOfContinuousStatesChanged = changed != 0;
     *nextEventTimeDefined = defined != 0;
     *nextEventTime = next;
     return status;
@@ -570,7 +571,7 @@ FMI3_EXPORT fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance,
                                                       size_t *nEventIndicators) {
     CHECK(AM_ANY_MODE, "fmi3GetNumberOfEventIndicators");
     if (!nEventIndicators) return fmi3Error;
-    *nEventIndicators = 0;
+    *nEventIndicators = (size_t)am_nc;
     return fmi3OK;
 }
 
