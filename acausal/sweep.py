@@ -1,14 +1,16 @@
 """Batch runs of one model over many parameter values: ``sweep()``.
 
-The model is reduced once in the calling process. Workers receive it as a pickled
+The model is reduced once in the calling process and shipped to the workers as a pickled
 :class:`~acausal.ReducedModel` (casadi SX pickled inside one casadi pickle context, so the
-symbols shared between its expressions stay shared): for a 20-mass chain that is 0.3 MB,
-4 ms to pack and 25 ms to unpack, against 120 ms to rebuild the model from its components,
-and it works for any model, including ones not built by an importable function. Each worker
-unpacks it once and keeps it, keyed by a digest, for all the runs it is given.
+symbols shared between its expressions stay shared). Measured on a 20-mass chain: 0.23 MB,
+3 ms to pack, 6 ms to unpack, against 84 ms to rebuild it from its components (200 masses:
+2.3 MB, 34 ms, 29 ms against 0.7 s). It also works for models no importable function
+builds. Serialized casadi Functions would not do: simulate() builds its integrators from
+the SX expressions. Each worker unpacks a model once and keeps it, keyed by a digest.
 
-Runs are grouped into a few chunks per worker so that the per-task cost of an executor
-(pickling, scheduling, a round trip to a Dask scheduler) is paid per chunk, not per run.
+Workers evaluate only the requested outputs, not every variable of the model; runs are
+grouped into a few chunks per worker so that the per-task cost of an executor (pickling,
+scheduling, a round trip to a Dask scheduler) is paid per chunk, not per run.
 """
 
 import concurrent.futures as cf
@@ -43,8 +45,11 @@ _REDUCERS = {
     "mean": lambda t, v: (np.trapezoid(v, t) / (t[-1] - t[0]) if t[-1] > t[0] else v[-1]),
 }
 
-# Models unpacked in this (worker) process, by digest of their pickled form.
+# Models unpacked in this (worker) process, by digest of their pickled form; a long-lived
+# Dask worker sees many sweeps, so only the most recent few are kept.
 _MODELS = {}
+_MODELS_KEPT = 4
+_MODELS_LOCK = threading.Lock()   # a thread pool's workers share the cache
 
 
 def sweep(model, parameters, outputs=None, executor=None, reduce="final", trajectories=False,
@@ -267,18 +272,24 @@ def _pack(rm):
 
 def _install(token, payload):
     """Unpack a model into this process's cache (once per process and model)."""
-    if token not in _MODELS:
-        with ca.global_unpickle_context():
-            _MODELS[token] = pickle.loads(payload)
-    return _MODELS[token]
+    with _MODELS_LOCK:
+        if token not in _MODELS:
+            while len(_MODELS) >= _MODELS_KEPT:
+                _MODELS.pop(next(iter(_MODELS)))
+            with ca.global_unpickle_context():
+                _MODELS[token] = pickle.loads(payload)
+        return _MODELS[token]
 
 
 def _run_chunk(token, payload, runs, outputs, keep_results, options):
-    """Simulate runs [(index, parameters), ...]; a failing run gives its error message.
-
-    ``payload`` may be None when the process was initialized with the model.
-    """
+    """Simulate runs in a worker; ``payload`` is None when the worker was initialized with
+    the model."""
     rm = _MODELS[token] if payload is None else _install(token, payload)
+    return _simulate_runs(rm, runs, outputs, keep_results, options)
+
+
+def _simulate_runs(rm, runs, outputs, keep_results, options):
+    """Simulate runs [(index, parameters), ...]; a failing run gives its error message."""
     records = []
     for index, params in runs:
         try:
@@ -306,19 +317,19 @@ def _execute(rm, runs, outputs, keep_results, options, executor, max_workers, sh
             or isinstance(executor, cf.Executor)):
         raise ParameterError(f"executor must be None, 'serial', a concurrent.futures.Executor "
                              f"or a distributed.Client, got {executor!r}")
-    token, payload = _pack(rm)
+
     def bar():
         return progress(total=len(runs), desc=f"sweep {rm.name}", unit="run",
                         enabled=show_progress)
 
     if executor == "serial" or (executor is None and len(runs) <= 1):
-        _MODELS.setdefault(token, rm)
         records = []
         with bar() as shown:
             for run in runs:
-                records.extend(_run_chunk(token, None, [run], outputs, keep_results, options))
+                records.extend(_simulate_runs(rm, [run], outputs, keep_results, options))
                 shown.update()
         return records
+    token, payload = _pack(rm)
     if executor is None:
         workers = max(1, min(max_workers or _cores(), len(runs)))
         with cf.ProcessPoolExecutor(workers, mp_context=_process_context(),

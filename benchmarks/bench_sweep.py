@@ -1,21 +1,22 @@
 """Sweep throughput: serial, a process pool and Dask, on one 200-variant sweep.
 
-The model is a chain of 20 masses (benchmarks/models.py ``chain``), swept over a 20 x 10 grid
-of the first damper and the last spring, 5 s simulated with output every 10 ms. Each
-executor's time covers the whole ``sweep()`` call: reducing/packing the model, starting the
-process pool (the default executor starts one per call), shipping the model, running and
-tabulating. The Dask cluster (2 worker processes, 1 thread each) is started beforehand, as a
-user's cluster would be, and reused; its start-up is printed separately. All tables must be identical.
+The model is a chain of 20 masses (benchmarks/models.py ``chain``), swept over a 20 x 10
+grid of the first damper and the last spring, 5 s simulated with output every 10 ms. Each
+executor's time covers the whole ``sweep()`` call: packing the (already reduced) model,
+starting the process pool (the default executor starts one per call), shipping the model,
+running and tabulating. The Dask cluster (2 worker processes, 1 thread each) is started
+beforehand, as a user's cluster would be, and reused; its start-up is printed separately.
+All tables must be identical.
 
-The machine is often shared, so next to wall time the table gives the CPU time the runs
-used (this process, the pool's reaped workers, or the Dask workers' own clocks) and the load
-average before each measurement: CPU time close to serial's means the parallel machinery
-costs little, and a ratio below the worker count then comes from cores taken by others.
-The last column, "idle est.", is what the ratio would be with the workers' cores to
-themselves: serial CPU time / (CPU time / workers), an estimate, not a measurement.
-
-Each executor is measured ``--repeat`` times, interleaved, and the fastest run is reported
-(the usual estimate of the undisturbed time on a machine shared with other work).
+Serial and process-pool sweeps are measured ``--repeat`` times, interleaved, then Dask as
+often; the fastest of each is reported (the usual estimate of the undisturbed time on a
+machine shared with other work). Next to wall time the table gives the CPU time the runs
+used (this process, the pool's reaped workers, or the Dask workers' own clocks) and the
+1-minute load average before the measurement: CPU time close to serial's means the
+parallel machinery costs little, and a ratio below the worker count then comes from cores
+taken by other work. The last column, "idle est.", is the ratio the workers would reach
+with their cores to themselves, serial CPU time / (CPU time / workers): an estimate, not a
+measurement.
 
 Run: ``python benchmarks/bench_sweep.py [--masses 20] [--workers 2] [--repeat 3]``
 """
