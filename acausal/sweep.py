@@ -298,6 +298,10 @@ def _simulate_runs(rm, runs, outputs, keep_results, options):
         except Exception as exc:  # recorded for this run; the other runs go on
             records.append((index, f"{type(exc).__name__}: {exc}", None, None, None))
         else:
+            if keep_results:
+                # Evaluated here, so that the Result travels as arrays (simulate() may
+                # compute variables lazily, from objects that do not pickle).
+                res.values
             records.append((index, None, res.time, values, res if keep_results else None))
     return records
 

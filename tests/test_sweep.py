@@ -136,6 +136,10 @@ def test_trajectories(model):
                            trajectories=True, executor="serial", **OPTIONS)
     assert list(results) == [0]
     assert results[0]["mass.s"][-1] == table["mass.s"].iloc[0]
+    _, shipped = sweep(model, {"mass.m": [0.1, 0.2]}, outputs=["mass.s"], trajectories=True,
+                       max_workers=2, **OPTIONS)
+    assert sorted(shipped) == [0, 1]
+    np.testing.assert_array_equal(shipped[0].values, results[0].values)
     table, array = sweep(model, {"mass.m": [0.1, -1.0]}, outputs=["mass.s", "mass.v"],
                          trajectories="array", max_workers=2, **OPTIONS)
     grid = table.attrs["time"]
