@@ -121,6 +121,7 @@ def sweep(model, parameters, outputs=None, executor=None, reduce="final", trajec
     if trajectories not in (False, True, "array"):
         raise ParameterError(f"trajectories must be False, True or 'array', got {trajectories!r}")
     keep_results = trajectories is True
+    grid = _grid(options)
 
     shipped = rm if keep_results else _reporting(rm, outputs)
     records = _execute(shipped, list(enumerate(runs)), outputs, keep_results, options,
@@ -128,7 +129,6 @@ def sweep(model, parameters, outputs=None, executor=None, reduce="final", trajec
 
     defaults = dict(zip(rm.parameter_names, rm.parameter_values))
     defaults.update(zip(rm.start_names, rm.start_values))
-    grid = _grid(options)
     table = {n: [run.get(n, defaults[n]) for run in runs] for n in names}
     summary = {o: np.full(len(runs), np.nan) for o in outputs}
     errors = [None] * len(runs)
@@ -187,8 +187,9 @@ def _check_options(options):
 def _variants(parameters, pd):
     """The runs as a list of dicts name -> value."""
     if isinstance(parameters, pd.DataFrame):
-        return [{str(k): v for k, v in row.items()} for row in
-                parameters.to_dict(orient="records")]
+        # NaN is how a table says "not given": the model's value is kept.
+        return [{str(k): v for k, v in row.items() if not (isinstance(v, float) and v != v)}
+                for row in parameters.to_dict(orient="records")]
     if isinstance(parameters, dict):
         axes = [(name, [values] if np.isscalar(values) else list(values))
                 for name, values in parameters.items()]
@@ -247,13 +248,17 @@ def _reducer(reduce):
 
 
 def _grid(options):
-    """The output grid simulate() uses for these options (without event points)."""
+    """The output grid simulate() uses for these options (without event points); a bad
+    horizon is refused here rather than in every run."""
     defaults = {k: v.default for k, v in inspect.signature(simulate).parameters.items()}
     start = float(options.get("start_time", defaults["start_time"]))
     stop = float(options.get("stop_time", defaults["stop_time"]))
-    interval = options.get("interval") or (stop - start) / 500
-    if not (stop > start and interval > 0):
-        return np.array([start])
+    if not stop > start:
+        raise ParameterError(f"stop_time ({stop}) must be greater than start_time ({start})")
+    interval = options.get("interval")
+    interval = (stop - start) / 500 if interval is None else float(interval)
+    if not interval > 0:
+        raise ParameterError(f"interval must be positive, got {interval}")
     grid = start + interval * np.arange(int(round((stop - start) / interval)) + 1)
     if grid[-1] < stop - 1e-12 * max(1.0, abs(stop)):
         grid = np.append(grid, stop)
@@ -344,8 +349,7 @@ def _execute(rm, runs, outputs, keep_results, options, executor, max_workers, sh
                               keep_results, options)
             return _collect(futures, bar())
     if _is_dask_client(executor):
-        workers = max(1, sum(w.get("nthreads", 1) for w in
-                             executor.scheduler_info()["workers"].values()))
+        workers = max(1, sum(executor.nthreads().values()))
         shipped = executor.scatter(payload, broadcast=True, hash=False)
         futures = _submit(executor.get_executor(pure=False), _chunks(runs, workers), token,
                           shipped, outputs, keep_results, options)

@@ -69,9 +69,10 @@ def test_samples_and_dataframe_fill_in_defaults(model):
     assert list(table["damper.d"]) == [1.0, 0.4]
     assert list(table["spring.c"]) == [4.0, 9.0]
     assert list(table["mass.s"]) != [0.1, 0.2]       # the output column, not the start value
-    frame = sweep(model, pd.DataFrame(samples[:1]), outputs=["mass.s"], executor="serial",
+    # A DataFrame's NaN (an entry not given) keeps the model's value, as above.
+    frame = sweep(model, pd.DataFrame(samples), outputs=["mass.s"], executor="serial",
                   **OPTIONS)
-    assert frame["mass.s"].iloc[0] == table["mass.s"].iloc[0]
+    pd.testing.assert_frame_equal(frame, table)
 
 
 def test_failing_variant_is_recorded(model):
@@ -154,6 +155,8 @@ def test_bad_arguments_raise_before_running(model):
         sweep(model, {"spring.k": [1.0]}, executor="serial", **OPTIONS)
     with pytest.raises(ModelError, match="mass.q"):
         sweep(model, {"spring.c": [1.0]}, outputs=["mass.q"], executor="serial", **OPTIONS)
+    with pytest.raises(ParameterError, match="interval"):
+        sweep(model, {"spring.c": [1.0]}, interval=-1.0)
     with pytest.raises(TypeError, match="stop"):
         sweep(model, {"spring.c": [1.0]}, stop=1.0)
     with pytest.raises(ParameterError, match="reduce"):
