@@ -18,7 +18,7 @@ taken by other work. The last column, "idle est.", is the ratio the workers woul
 with their cores to themselves, serial CPU time / (CPU time / workers): an estimate, not a
 measurement.
 
-Run: ``python benchmarks/bench_sweep.py [--masses 20] [--workers 2] [--repeat 3]``
+Run: ``python benchmarks/bench_sweep.py [--masses 20] [--workers 2] [--repeat 5]``
 """
 
 import argparse
@@ -70,7 +70,7 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--masses", type=int, default=20)
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--repeat", type=int, default=5)
     args = parser.parse_args(argv)
     n, workers = args.masses, args.workers
     model = chain(n)
