@@ -9,7 +9,7 @@ from .errors import (AcausalError, ConnectError, FMUError, InitializationError, 
                      ParameterError, ParameterTypeError, SimulationError, StructureError,
                      UnitError)
 from .flatten import flatten
-from .fmi import check_fmu, export_fmu
+from .fmi import check_fmu, export_fmu, import_fmu
 from .optimize import (DataError, FitResult, IdentifiabilityError, OptimizationError,
                        OptimizeResult, fit, optimize)
 from .reduced import ReducedModel, build
@@ -17,13 +17,13 @@ from .result import Result
 from .simulate import simulate
 from .sweep import sweep
 from .variable import (Discrete, Flow, Parameter, Potential, StateSelect, Variable, der, initial,
-                       pre, start, time)
+                       input_derivative, pre, start, time)
 
 __all__ = [
     "Component", "Model", "connect", "Connector", "RealInput", "RealOutput",
     "Variable", "Discrete", "Parameter", "Potential", "Flow", "StateSelect", "der", "pre",
-    "start", "time", "initial",
-    "flatten", "build", "ReducedModel", "simulate", "Result", "export_fmu", "check_fmu",
+    "start", "time", "initial", "input_derivative",
+    "flatten", "build", "ReducedModel", "simulate", "Result", "export_fmu", "check_fmu", "import_fmu",
     "AcausalError", "ModelError", "ConnectError", "ParameterError", "ParameterTypeError",
     "StructureError", "InitializationError", "SimulationError", "FMUError", "UnitError",
     "fit", "optimize", "FitResult", "OptimizeResult", "IdentifiabilityError", "DataError",

@@ -1,8 +1,11 @@
 """Instance tree -> FlatModel: collect quantities and equations, resolve connection sets."""
 
+import casadi as ca
+
 from .component import Component, as_equation
 from .errors import ConnectError, ModelError
 from .flat import FlatModel, Origin
+from .variable import quantity_of
 
 __all__ = ["flatten"]
 
@@ -95,8 +98,10 @@ def flatten(model):
         for a, b in comp._connections:
             sets.union((a, a.owner is comp), (b, b.owner is comp))
 
-    for group in sets.groups():
+    groups = sets.groups()
+    for group in groups:
         _connection_equations(group, equations, origins)
+    _propagate_input_rates(groups, model)
 
     for conn in all_connectors:
         if sets.has_inside(conn):
@@ -136,6 +141,39 @@ def _connection_equations(group, equations, origins):
                 equations.append(q.sym - q0.sym)
                 origins.append(Origin(where, f"{q.path} = {q0.path}"))
     _check_signal_set(group, where)
+
+
+def _propagate_input_rates(groups, model):
+    """Give a top-level input the derivative declared on a signal it drives.
+
+    A component that takes a signal and its derivative as separate inputs declares the
+    relation on its own input connector (:func:`acausal.input_derivative`); when those inputs
+    are connected to inputs of the top-level model, index reduction needs the relation on the
+    top-level inputs, written in top-level inputs.
+    """
+    driven = {}   # id of a signal quantity -> the top-level input quantity driving its set
+    members = []
+    for group in groups:
+        if group[0][0].causality is None:
+            continue
+        driver = next((c.quantity for c, outside in group
+                       if outside and c.owner is model and c.causality == "input"), None)
+        if driver is not None:
+            for conn, _ in group:
+                driven[id(conn.quantity)] = driver
+                members.append(conn.quantity)
+    inner = [q.sym for q in members]
+    outer = [driven[id(q)].sym for q in members]
+    tops = {id(q) for q in driven.values()}
+    for q in members:
+        driver = driven[id(q)]
+        if q.rate is None or q is driver:
+            continue
+        rate = ca.substitute(q.rate, ca.vertcat(*inner), ca.vertcat(*outer))
+        # Usable only when written in top-level inputs, parameters and time.
+        if all(quantity_of(s) is None or quantity_of(s).is_parameter
+               or id(quantity_of(s)) in tops for s in ca.symvar(rate)):
+            driver.rate = rate
 
 
 def _check_signal_set(group, where):

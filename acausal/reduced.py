@@ -396,7 +396,7 @@ def build(model):
               _column([ca.vec(jac) for jac, _, _ in blt.switched])]
     if blt.assignments:
         (v, vdef), = blt.assignments
-        _, pieces = ca.substitute_inplace([v], [vdef], pieces, False)
+        pieces = _substitute_assignments(v, vdef, pieces)
     switched_jacs = pieces.pop()
     (ode, var_exprs, start_exprs, init_exprs, alg, relations, crossings, when_conds,
      reinit_vals, reinit_exprs) = (ca.vertsplit(piece) for piece in pieces)
@@ -482,6 +482,31 @@ class _PhaseClock:
         now = time_module.perf_counter()
         self.phases[phase] = now - self._last
         self._last = now
+
+
+def _has_calls(exprs):
+    """True when the expressions call external Functions (e.g. an imported FMU)."""
+    expr = ca.vertcat(*[ca.vec(e) for e in exprs])
+    syms = ca.symvar(expr)
+    if not syms:
+        return False
+    f = ca.Function("calls", [ca.vertcat(*syms)], [expr])
+    return any(f.instruction_id(k) == ca.OP_CALL for k in range(f.n_instructions()))
+
+
+def _substitute_assignments(v, vdef, pieces):
+    """Substitute the solved variables ``v = vdef`` (each defined in terms of earlier ones).
+
+    ``substitute_inplace`` handles this in one pass, but (casadi 3.8) it replaces the outputs
+    of call nodes by their inputs, so models with external Functions substitute one
+    variable after the other instead.
+    """
+    if not _has_calls([vdef] + pieces):
+        return ca.substitute_inplace([v], [vdef], pieces, False)[1]
+    defs = []
+    for k in range(v.numel()):
+        defs.append(ca.substitute(vdef[k], v[:k], ca.vertcat(*defs)) if k else vdef[k])
+    return [ca.substitute(piece, v, ca.vertcat(*defs)) for piece in pieces]
 
 
 def _reinit_target(where, var, var_expr, value, x, x_syms):

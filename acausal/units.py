@@ -386,6 +386,13 @@ def _first_failure(equations, known, dims):
             work[out[0]] = CONST
             value[out[0]] = f.instruction_constant(k)
             continue
+        if op == ca.OP_CALL:
+            # External functions (imported FMUs) carry no unit information of their own.
+            for o in out:
+                if o >= 0:
+                    work[o] = UNKNOWN
+                    value.pop(o, None)
+            continue
         ins = f.instruction_input(k)
         args = [work[i] for i in ins]
         if any(a is None for a in args):

@@ -34,6 +34,7 @@ __all__ = [
     "pre",
     "time",
     "initial",
+    "input_derivative",
 ]
 
 
@@ -173,10 +174,13 @@ class Quantity:
         For variables: the start value is an initial condition.
     base : Quantity or None
         For derivatives: the quantity differentiated.
+    rate : casadi.SX or None
+        For signal inputs: the expression of their time derivative, used by index reduction
+        when the signal is an input of the top-level model (see :func:`input_derivative`).
     """
 
     __slots__ = ("owner", "name", "decl", "sym", "kind", "value", "fixed", "base",
-                 "_der", "_pre", "__weakref__")
+                 "_der", "_pre", "rate", "__weakref__")
 
     def __init__(self, owner, name, decl, kind=None, base=None):
         self.owner = owner
@@ -186,6 +190,7 @@ class Quantity:
         self.base = base
         self._der = None
         self._pre = None
+        self.rate = None
         self.value = None if decl.start is None else _check_real(
             decl.start, f"default of {type(owner).__name__}.{name}")
         self.fixed = bool(decl.fixed)
@@ -273,6 +278,23 @@ def der(expr):
         return ca.SX.zeros(expr.shape)
     rates = [der(s) for s in syms]
     return ca.jtimes(expr, ca.vertcat(*syms), ca.vertcat(*rates))
+
+
+def input_derivative(signal, rate):
+    """Declare ``rate`` as the time derivative of the signal ``signal``.
+
+    Index reduction differentiates equations; a top-level input has no derivative of its
+    own, so a component that receives a quantity together with its derivatives as separate
+    inputs (the MSL adaptors' ``p``, ``pder``, ``pder2``, Modelica's ``derivative``
+    annotation) declares how they relate. While ``signal`` is an unknown of the model (it is
+    connected inside it) the declaration is not used: its derivative follows from the
+    equations that determine it.
+    """
+    sym = ca.SX(signal)
+    q = quantity_of(sym) if sym.is_symbolic() else None
+    if q is None or q.kind != "signal":
+        raise ModelError(f"input_derivative({signal!r}): takes a signal connector")
+    q.rate = ca.SX(rate)
 
 
 def pre(var):

@@ -22,7 +22,7 @@ pytestmark = [
 
 CONTINUOUS = ["Translational.SignConvention", "Translational.Accelerate",
               "Translational.Damper", "Translational.Oscillator",
-              "Rotational.First", "Rotational.ElasticBearing"]
+              "Rotational.First", "Rotational.ElasticBearing", "Rotational.GenerationOfFMUs"]
 
 #: Examples with state and time events; their friction elements' ``mode``,
 #: ``startForward`` and ``startBackward`` are among the compared signals.
@@ -49,3 +49,47 @@ def test_command_line_prints_the_verdict(tmp_path, capsys):
     assert out.strip().splitlines()[-1] == "2 passed, 0 failed"
     header = (tmp_path / "Translational.Accelerate.csv").read_text().splitlines()[0]
     assert header == "time,accelerate.s,accelerate.v"
+
+
+@pytest.fixture(scope="module")
+def generation_fmus(tmp_path_factory):
+    from library.examples import msl_fmus
+    return msl_fmus.export_parts(tmp_path_factory.mktemp("generation_of_fmus"))
+
+
+def _judge(result, aliases, out_csv):
+    """Write the compared signals under the reference's names and run the judge."""
+    import contextlib
+    import io
+
+    import numpy as np
+
+    data = np.column_stack([result.time] + [result[v] for v in aliases.values()])
+    np.savetxt(out_csv, data, delimiter=",", header=",".join(["time", *aliases]),
+               comments="", fmt="%.17g")
+    buffer = io.StringIO()
+    with contextlib.redirect_stdout(buffer):
+        status = msl_compare.load_judge(SHARED).main(
+            [str(out_csv), str(SHARED / "reference" / "msl" / "Rotational.GenerationOfFMUs")])
+    return status, buffer.getvalue()
+
+
+def test_generation_of_fmus_cosimulated_the_msl_way(generation_fmus, tmp_path):
+    """Each block exported as an FMU, the rest of the example as one more FMU, coupled by
+    the co-simulation master (Gauss-Seidel, linear extrapolation, algebraic loop solved)."""
+    from library.examples import msl_fmus
+    res = msl_fmus.cosimulate_fmus(generation_fmus)
+    status, report = _judge(res, msl_fmus.COMPARED_ALIASES, tmp_path / "cosim.csv")
+    print(report)
+    assert status == 0, report
+    assert report.strip().splitlines()[-1] == "10 passed, 0 failed"
+
+
+def test_generation_of_fmus_imported_into_the_dae(generation_fmus, tmp_path):
+    """The four block FMUs imported back as Model Exchange components of the model."""
+    from library.examples import msl_fmus
+    m = msl_fmus.imported_fmus(generation_fmus)
+    res = m.experiment.run(m)
+    status, report = _judge(res, msl_fmus.IMPORTED_ALIASES, tmp_path / "imported.csv")
+    print(report)
+    assert status == 0, report

@@ -20,7 +20,7 @@ from scipy.sparse.csgraph import maximum_bipartite_matching
 
 from ..errors import StructureError
 from ..flat import Origin
-from ..variable import time
+from ..variable import quantity_of, time
 
 __all__ = ["IndexResult", "reduce_index", "structural_check"]
 
@@ -176,7 +176,7 @@ class _Graph:
         vs = self.inc[r]
         syms = ca.vertcat(*[self.q[i].sym for i in vs])
         rates = ca.vertcat(*[self.q[self.der[i]].sym for i in vs])
-        de = ca.jtimes(e, syms, rates) + ca.jacobian(e, time)
+        de = ca.jtimes(e, syms, rates) + ca.jacobian(e, time) + _known_rates(e, self.index)
         k = len(self.eqs)
         self.eqs.append(de)
         base = self.origins[r]
@@ -188,6 +188,19 @@ class _Graph:
         self.diff_of.append(r)
         self.diffed[r] = k
         return k
+
+
+def _known_rates(e, unknown_index):
+    """Contribution of knowns with a declared derivative (top-level inputs, see
+    :func:`acausal.variable.input_derivative`) to the time derivative of ``e``."""
+    total = ca.SX(0)
+    for s in ca.symvar(e):
+        if s.element_hash() in unknown_index:
+            continue
+        q = quantity_of(s)
+        if q is not None and q.rate is not None:
+            total = total + ca.jacobian(e, s) * q.rate
+    return total
 
 
 def _pantelides(g, max_rounds):

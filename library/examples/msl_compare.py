@@ -42,6 +42,7 @@ EXAMPLES = {
     "Translational.Friction": ("msl_hybrid", "friction"),
     "Rotational.Backlash": ("msl_hybrid", "backlash"),
     "Rotational.CoupledClutches": ("msl_hybrid", "coupled_clutches"),
+    "Rotational.GenerationOfFMUs": ("msl_fmus", "generation_of_fmus"),
 }
 
 _REPO = Path(__file__).resolve().parents[2]

@@ -1,5 +1,7 @@
 """Translational mechanics: flanges with position ``s`` [m] and cut force ``f`` [N]."""
 
+from .adaptors import *  # noqa: F401,F403
+from .adaptors import __all__ as _adaptors
 from .components import *  # noqa: F401,F403
 from .components import __all__ as _components
 from .hybrid import *  # noqa: F401,F403
@@ -10,4 +12,4 @@ from .sensors import __all__ as _sensors
 from .sources import *  # noqa: F401,F403
 from .sources import __all__ as _sources
 
-__all__ = ["Flange", "Flange_a", "Flange_b", "Support", *_components, *_hybrid, *_sources, *_sensors]
+__all__ = ["Flange", "Flange_a", "Flange_b", "Support", *_components, *_adaptors, *_hybrid, *_sources, *_sensors]
