@@ -167,11 +167,35 @@ def test_fmus_of_both_versions_in_the_dae_and_under_the_master(tmp_path, fmi_ver
     imported.plant = import_fmu(path)
     imported.src = signals.Constant(k=0.2)
     connect(imported.src.y, imported.plant.f)
-    res = simulate(imported, stop_time=2.0, interval=0.01, rtol=1e-10, atol=1e-12,
-                   parameters={"plant.mass.m": 0.1})
+    res = simulate(imported, stop_time=2.0, interval=0.01, rtol=1e-10, atol=1e-12)
     assert np.max(np.abs(res["plant.s"] - ref["plant.s"])) < 1e-8
     for interface in ("cs", "me"):
         co = cosimulate({"plant": path}, [], stop_time=2.0, step=0.01,
                         interfaces={"plant": interface}, parameters={"plant.f": 0.2},
                         tolerance=1e-8)
         assert np.max(np.abs(co["plant.s"] - ref["plant.s"])) < 1e-5
+
+
+def test_angle_to_torque_adaptor_takes_its_input_derivatives():
+    """InverseInertia's inputs phi, w, a are top-level inputs: index reduction must use w
+    and a as the derivatives of phi (MSL's state2), not differentiate the input."""
+    t = np.linspace(0.0, 1.0, 201)
+    res = simulate(msl_fmus.inverse_inertia(J=2.2), stop_time=1.0, interval=0.01,
+                   inputs={"phi": (t, np.sin(3 * t)), "w": (t, 3 * np.cos(3 * t)),
+                           "a": (t, -9 * np.sin(3 * t))})
+    np.testing.assert_allclose(res["tau"], -2.2 * 9 * np.sin(3 * res.time), atol=2e-3)
+    np.testing.assert_allclose(res["inertia.w"], 3 * np.cos(3 * res.time), atol=1e-3)
+
+
+def test_force_to_position_adaptor_outputs_derivatives():
+    m = Model("pushed")
+    m.mass = tr.Mass(m=2.0, s=0.0, v=0.0)
+    m.adaptor = tr.GeneralForceToPositionAdaptor()
+    m.f = RealInput(unit="N")
+    connect(m.mass.flange_b, m.adaptor.flange)
+    connect(m.f, m.adaptor.f)
+    # flange.f = f is the cut force into the adaptor: the mass feels -f.
+    res = simulate(m, stop_time=1.0, inputs={"f": -4.0})
+    np.testing.assert_allclose(res["adaptor.pder2"], 2.0, rtol=1e-9)
+    np.testing.assert_allclose(res["adaptor.pder"], 2.0 * res.time, atol=1e-6)
+    np.testing.assert_allclose(res["adaptor.p"], res.time ** 2, atol=1e-6)

@@ -246,11 +246,20 @@ class Instance:
         return np.array(buf[:], dtype=float)
 
     def directional_derivative(self, unknowns, knowns, seed):
-        if self.v2:
-            return np.array(self._call("getDirectionalDerivative", list(unknowns),
-                                       list(knowns), list(seed)), dtype=float)
+        """d(unknowns)/d(knowns) times ``seed`` (value references; same call in 2.0 and 3.0)."""
         return np.array(self._call("getDirectionalDerivative", list(unknowns), list(knowns),
                                    list(seed)), dtype=float)
+
+    def set_parameters(self, refs, values):
+        """Change tunable parameters during the run: FMI 2.0 and 3.0 Model Exchange allow
+        that in event mode only."""
+        self._call("enterEventMode")
+        self.set_real(refs, values)
+        self._call("newDiscreteStates" if self.v2 else "updateDiscreteStates")
+        self._call("enterContinuousTimeMode")
+
+    def completed_integrator_step(self):
+        self._call("completedIntegratorStep")
 
     def close(self):
         """Terminate and free the instance (errors while terminating are ignored: the

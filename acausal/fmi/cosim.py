@@ -94,7 +94,7 @@ class _Slave:
                            f"Exchange FMU from t={t:g} to t={t + h:g} failed: {sol.message}")
         inst.set_time(t + h)
         inst.set_states(sol.y[:, -1])
-        inst._call("completedIntegratorStep")
+        inst.completed_integrator_step()
         return True
 
     def get_state(self):
@@ -250,7 +250,7 @@ class _Coupling:
                          for s, out, d, inp in (self.links[k] for k in loop))
 
 
-def _interpolate(order, extrapolation):
+def _check_options(order, extrapolation):
     if order not in ("jacobi", "gauss-seidel"):
         raise FMUError(f"order must be 'jacobi' or 'gauss-seidel', got {order!r}")
     if extrapolation not in ("hold", "linear"):
@@ -293,7 +293,7 @@ def cosimulate(fmus, connections, stop_time, step, start_time=0.0, order="gauss-
     Result
         Every Real variable of every FMU as ``"<instance>.<variable>"``.
     """
-    _interpolate(order, extrapolation)
+    _check_options(order, extrapolation)
     if not step > 0 or not stop_time > start_time:
         raise FMUError(f"need step > 0 and stop_time > start_time (got step={step}, "
                        f"start_time={start_time}, stop_time={stop_time})")

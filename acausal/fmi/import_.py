@@ -145,17 +145,7 @@ class _MEFunction(ca.Callback):
         p = v[1 + self.nx + self.nu:]
         inst = self.instance
         if self.np and (self.p_set is None or np.any(p != self.p_set)):
-            # FMI 2.0 lets tunable parameters change in event mode only.
-            if inst.v2:
-                inst._call("enterEventMode")
-                inst.set_real(self.par_vr, p)
-                inst._call("newDiscreteStates")
-                inst._call("enterContinuousTimeMode")
-            else:
-                inst._call("enterEventMode")
-                inst.set_real(self.par_vr, p)
-                inst._call("updateDiscreteStates")
-                inst._call("enterContinuousTimeMode")
+            inst.set_parameters(self.par_vr, p)
             self.p_set = p.copy()
         inst.set_time(t)
         if self.nx:

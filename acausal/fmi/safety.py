@@ -201,6 +201,11 @@ class ModelDescription:
 
     @property
     def states(self):
+        """Continuous states in the FMU's state-vector order (that of the ModelStructure
+        derivatives)."""
+        by_name = {v.name: v for v in self.variables}
+        if self.derivatives:
+            return [by_name[d].derivative_of for d in self.derivatives]
         return [v.derivative_of for v in self.variables if v.derivative_of is not None]
 
 

@@ -12,10 +12,11 @@ into signals. The two sides of a cut use complementary adaptors:
   ``a = der(v)``); index reduction uses them as the derivatives of the position, as MSL's
   ``state1``/``state2`` functions do, instead of differentiating the position input.
 
-Signs as in MSL: the force-to-position adaptor applies its input as ``flange.f = f``; the
-position-to-force adaptor outputs ``f = -flange.f``, the force that the flange exerts on what
-is connected to it. Connecting the outputs of one to the inputs of the other reproduces the
-uncut connection.
+Signs as in MSL: the force-to-position adaptor sets its flange's cut force to the input,
+``flange.f = f``, so the part connected to it feels ``-f`` (``f`` is the force with which
+that part pushes the other side of the cut); the position-to-force adaptor outputs
+``f = -flange.f``, the force with which the part connected to it pushes back. Connecting
+the outputs of one to the inputs of the other reproduces the uncut connection.
 
 The general adaptors carry MSL's generic connector names (``p``, ``pder``, ``pder2``, ``f``);
 the specific ones the mechanical names (``s``, ``v``, ``a``, ``f``).
