@@ -18,7 +18,9 @@ class Result:
     ----------
     time : numpy.ndarray
     names : list of str
-    values : numpy.ndarray, shape (len(time), len(names))
+    values : numpy.ndarray, shape (len(time), len(names)), or a callable returning it
+        A callable is evaluated on first access (simulate() computes the variables from the
+        state trajectories only when they are read).
     info : dict of str -> VariableInfo, optional
         Units and descriptions.
     parameters : dict of str -> float, optional
@@ -32,11 +34,21 @@ class Result:
         self.time = np.asarray(time, dtype=float)
         self.names = list(names)
         self._index = {n: k for k, n in enumerate(self.names)}
-        self.values = np.asarray(values, dtype=float).reshape(len(self.time), len(self.names))
+        self._values = values if callable(values) else self._shaped(values)
         self.info = dict(info or {})
         self.parameters = dict(parameters or {})
         self.events = list(events or [])
         self.statistics = dict(statistics or {})
+
+    def _shaped(self, values):
+        return np.asarray(values, dtype=float).reshape(len(self.time), len(self.names))
+
+    @property
+    def values(self):
+        """All variables, array of shape (len(time), len(names))."""
+        if callable(self._values):
+            self._values = self._shaped(self._values())
+        return self._values
 
     def __getitem__(self, name):
         if name == "time":

@@ -113,10 +113,10 @@ def simulate(model, stop_time=1.0, interval=None, rtol=1e-6, atol=1e-8, paramete
         t, X, Z, D = run.continuous(grid)
     if not np.all(np.isfinite(X)):
         raise SimulationError(f"{rm.name}: the solution became non-finite")
-    values = run.variables(t, X, Z, D)
     params = dict(zip(rm.parameter_names, p))
-    return Result(t, rm.names, values.T, info=rm.info, parameters=params,
-                  events=run.events, statistics=rm.statistics)
+    # Every variable is computed from the trajectories on first access, not before.
+    return Result(t, rm.names, lambda: run.variables(t, X, Z, D), info=rm.info,
+                  parameters=params, events=run.events, statistics=rm.statistics)
 
 
 class _Run:
@@ -137,9 +137,29 @@ class _Run:
         self.vars_fun = ca.Function("vars", args, [sub(rm.vars)])
 
     def variables(self, t, X, Z, D):
-        n = len(t)
-        f = self.vars_fun.map(n)
-        return np.array(f(t[None, :], X, Z, np.tile(self.p[:, None], n), D))
+        """Every reported variable at every output point: array (len(t), len(names)).
+
+        Evaluated point by point through a casadi function buffer writing straight into
+        numpy memory (a mapped function over all points costs more to create, and
+        converting its DM output to numpy more again).
+        """
+        rm = self.rm
+        buf, evaluate = self.vars_fun.buffer()
+        inputs = [np.zeros(1), np.zeros(rm.nx), np.zeros(rm.nz), np.array(self.p, dtype=float),
+                  np.zeros(rm.d.numel())]
+        for k, a in enumerate(inputs):
+            buf.set_arg(k, memoryview(a))
+        out = np.zeros(rm.vars.numel())
+        buf.set_res(0, memoryview(out))
+        values = np.empty((len(t), out.size))
+        for k in range(len(t)):
+            inputs[0][0] = t[k]
+            inputs[1][:] = X[:, k]
+            inputs[2][:] = Z[:, k]
+            inputs[4][:] = D[:, k]
+            evaluate()
+            values[k] = out
+        return values
 
     def _integrator(self, name, t0, grid, extra_p=None):
         rm = self.rm

@@ -109,7 +109,11 @@ def compile_shared_library(sources, output, include_dir, jobs=None):
             objects.append(obj)
             times[os.path.basename(src)] = dt
     t0 = time.perf_counter()
-    link = [cc, "-shared", "-fvisibility=hidden", "-o", output, *objects, "-lm"]
+    # -Bsymbolic: the FMU's own calls to its fmi2*/fmi3* functions bind inside the library,
+    # so an importer that loads several FMUs with RTLD_GLOBAL cannot interpose another
+    # FMU's functions (seen as a crash when two FMUs shared a model identifier).
+    link = [cc, "-shared", "-fvisibility=hidden", "-Wl,-Bsymbolic", "-o", output, *objects,
+            "-lm"]
     if platform.system() == "Linux":
         link.insert(2, "-Wl,-z,defs")   # undefined symbols are a link error, not a load error
     _run(link, "linking")

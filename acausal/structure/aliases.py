@@ -54,6 +54,11 @@ def _priority(q):
 def _affine_rows(g, u, not_constant):
     """Rows of g of the form a*x + b*y + c with a, b in {-1, +1}, c a parameter expression.
 
+    Also finds pairs of rows a*x + b*y + c*z + e = 0 and a*x + b*y + c'*z' + e = 0 (the
+    same combination of two unknowns defines two variables, e.g. the s_rel of a spring and
+    of a damper between the same flanges): their difference c*z - c'*z' = 0 is an alias,
+    returned as that two-term row in place of the second row.
+
     Returns a list of (row, [(col, coeff), ...], offset).
     """
     if g.numel() == 0:
@@ -61,7 +66,7 @@ def _affine_rows(g, u, not_constant):
     sp = ca.jacobian_sparsity(g, u)
     rowind, cols = (np.asarray(a) for a in sp.get_crs())
     counts = np.diff(rowind)
-    rows = np.nonzero((counts >= 1) & (counts <= 2))[0]
+    rows = np.nonzero((counts >= 1) & (counts <= 3))[0]
     if len(rows) == 0:
         return []
     gc = g[rows.tolist()]
@@ -78,12 +83,29 @@ def _affine_rows(g, u, not_constant):
     for r, c, value in zip(jrow.tolist(), jcol.tolist(), unit.tolist()):
         entries.setdefault(r, []).append((c, value))
     out = []
+    seen = {}   # (pair of unknowns with normalised coefficients, offset) -> (row, third)
     for k, row in enumerate(rows.tolist()):
         terms = entries.get(k, ())
         if varying[k] or len(terms) != counts[row] or any(v == 0.0 for _, v in terms):
             continue
         off = offsets[k]
-        out.append((row, terms, float(off) if off.is_constant() else off))
+        off = float(off) if off.is_constant() else off
+        if len(terms) <= 2:
+            out.append((row, terms, off))
+            continue
+        for third in range(3):
+            pair = [t for i, t in enumerate(terms) if i != third]
+            sign = pair[0][1]   # normalise so the first coefficient of the pair is +1
+            key = (pair[0][0], pair[1][0], pair[1][1] * sign,
+                   off * sign if isinstance(off, float) else (sign, str(off)))
+            other = seen.get(key)
+            if other is None:
+                seen[key] = (row, terms[third][0], terms[third][1] * sign)
+            elif other[1] != terms[third][0]:
+                # (row) - (other row), both normalised: c*z - c'*z' = 0.
+                out.append((row, [(terms[third][0], terms[third][1] * sign),
+                                  (other[1], -other[2])], 0.0))
+                break
     return out
 
 

@@ -1,0 +1,80 @@
+"""Simulation speed of acausal against a hand-written casadi ODE of the same system.
+
+Usage: python benchmarks/bench_simulate.py [N ...]   (default 10 100 1000)
+
+Both sides integrate the chain of benchmarks/models.py (n masses, each tied to its left
+neighbour by a spring and a damper) with cvodes at the same tolerances on the same output
+grid, in this process. "acausal" is ``simulate()`` on an already built model (the build is
+timed by bench_build.py): initialization and integration; the Result computes its variables
+on first access, timed separately in "+ all vars" (every reported variable of the model on
+every output point). The baseline builds its integrator and integrates positions and
+velocities of the masses directly.
+"""
+
+import sys
+import time
+
+import casadi as ca
+import numpy as np
+
+from acausal import simulate
+from acausal.simulate import reduced_model
+
+sys.path.insert(0, __file__.rsplit("/", 1)[0])
+from models import chain  # noqa: E402
+
+C, D, M = 1e3, 1.0, 1.0
+STOP, INTERVAL, RTOL, ATOL = 1.0, 1e-3, 1e-6, 1e-8
+
+
+def hand_written(n):
+    """The chain as a hand-written casadi ODE: (integrator, x0)."""
+    s, v = ca.SX.sym("s", n), ca.SX.sym("v", n)
+    left_s = ca.vertcat(0, s[:-1])
+    left_v = ca.vertcat(0, v[:-1])
+    f = C * (s - left_s) + D * (v - left_v)          # force in each link
+    f_right = ca.vertcat(f[1:], 0)
+    a = (f_right - f) / M
+    grid = np.arange(1, int(round(STOP / INTERVAL)) + 1) * INTERVAL
+    F = ca.integrator("baseline", "cvodes", {"x": ca.vertcat(s, v), "ode": ca.vertcat(v, a)},
+                      0.0, grid, {"abstol": ATOL, "reltol": RTOL})
+    x0 = np.zeros(2 * n)
+    x0[0] = 0.01
+    return F, x0
+
+
+def _run_baseline(n):
+    F, x0 = hand_written(n)
+    return F(x0=x0), x0
+
+
+def best_of(fn, repeat=3):
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
+def main(argv):
+    sizes = [int(a) for a in argv] or [10, 100, 1000]
+    print(f"{'N':>6} {'baseline [s]':>13} {'acausal [s]':>12} {'ratio':>7} "
+          f"{'+ all vars [s]':>15} {'rel. diff':>9}")
+    for n in sizes:
+        # The baseline is timed as a casadi user would run it: build the integrator, call it.
+        t_base, (sol, x0) = best_of(lambda: _run_baseline(n))
+        model = chain(n, c=C, d=D, m=M)
+        reduced_model(model)   # build once, outside the timing
+        run = lambda: simulate(model, stop_time=STOP, interval=INTERVAL,  # noqa: E731
+                               rtol=RTOL, atol=ATOL)
+        t_ours, res = best_of(run)
+        t_all, _ = best_of(lambda: run().values)
+        first = np.array(sol["xf"])[0, :]
+        err = np.max(np.abs(res["mass0.s"][1:] - first)) / np.ptp(first)
+        print(f"{n:>6} {t_base:13.4f} {t_ours:12.4f} {t_ours / t_base:7.2f} {t_all:15.4f} "
+              f"{err:9.1e}", flush=True)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
