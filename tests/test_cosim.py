@@ -199,3 +199,8 @@ def test_force_to_position_adaptor_outputs_derivatives():
     np.testing.assert_allclose(res["adaptor.pder2"], 2.0, rtol=1e-9)
     np.testing.assert_allclose(res["adaptor.pder"], 2.0 * res.time, atol=1e-6)
     np.testing.assert_allclose(res["adaptor.p"], res.time ** 2, atol=1e-6)
+
+
+def test_fmus_given_as_a_list_are_named_by_their_models(fmus):
+    res = cosimulate([fmus["m1"]], [], stop_time=0.05, step=0.01)
+    assert "Mass1.mass.s" in res.names

@@ -11,6 +11,7 @@ import os
 import shutil
 import stat
 import subprocess
+import tempfile
 import zipfile
 from pathlib import Path
 
@@ -156,14 +157,20 @@ def _listing(path):
 
 
 @pytest.fixture
-def sandbox(tmp_path):
-    """A folder for the FMU and a witness that nothing lands next to it."""
+def sandbox(tmp_path, monkeypatch):
+    """A folder for the FMU, the temporary folder redirected next to it, and the checks
+    that nothing was written outside the FMU's folder and that the extraction folder of a
+    refused FMU is gone."""
     inner = tmp_path / "a" / "b"
     inner.mkdir(parents=True)
+    scratch = tmp_path / "scratch"
+    scratch.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch))
     before = _listing(tmp_path)
     yield inner
     after = _listing(tmp_path)
     assert [p for p in after if p not in before and not p.startswith(str(inner))] == []
+    assert list(scratch.iterdir()) == []
 
 
 def _rezip(src, dst, transform):
@@ -182,6 +189,7 @@ def test_zip_slip_entry_is_refused(sandbox):
     path = build_fmu(sandbox, extra={"../../escaped.txt": "gotcha"})
     with pytest.raises(FMUError, match=r"\.\./\.\./escaped\.txt.*escapes"):
         import_fmu(path)
+    # The extraction folder would have been <tmp_path>/scratch/<name>: two levels up.
     assert not (sandbox.parent.parent / "escaped.txt").exists()
 
 

@@ -297,20 +297,28 @@ def cosimulate(fmus, connections, stop_time, step, start_time=0.0, order="gauss-
     if not step > 0 or not stop_time > start_time:
         raise FMUError(f"need step > 0 and stop_time > start_time (got step={step}, "
                        f"start_time={start_time}, stop_time={stop_time})")
-    if not isinstance(fmus, dict):
-        opened = [open_fmu(p) for p in fmus]
-        fmus = {f.name: f for f in opened}
     interfaces = dict(interfaces or {})
-    slaves = {}
+    slaves, opened = {}, []
     try:
+        if not isinstance(fmus, dict):
+            paths, fmus = list(fmus), {}
+            for p in paths:
+                f = open_fmu(p)
+                opened.append(f)
+                fmus[f.name] = f
         for name, path in fmus.items():
-            slaves[name] = _Slave(name, open_fmu(path), interfaces.get(name), tolerance)
+            fmu = open_fmu(path)
+            if fmu is not path:
+                opened.append(fmu)
+            slaves[name] = _Slave(name, fmu, interfaces.get(name), tolerance)
         return _Master(slaves, connections, order, extrapolation, rejection_tolerance,
                        max_halvings).run(start_time, stop_time, step, parameters or {},
                                          tolerance, output_interval)
     finally:
         for s in slaves.values():
             s.instance.close()
+        for f in opened:   # FMUs opened here are extracted here: remove them
+            f.close()
 
 
 class _Master:

@@ -312,6 +312,14 @@ def import_fmu(path, **parameters):
         variable concerned.
     """
     fmu = open_fmu(path)
+    try:
+        return _component(fmu, parameters)
+    except BaseException:
+        fmu.close()   # a refused FMU leaves no extracted files behind
+        raise
+
+
+def _component(fmu, parameters):
     md = fmu.description
     reals = [v for v in md.variables if v.type == "Real"]
     params = [v for v in reals if v.causality == "parameter"]
