@@ -94,6 +94,49 @@ def open_fmu(path):
     return OpenFMU(path)
 
 
+# FMI 2.0 loggers are variadic, which ctypes cannot receive; fmpy's native proxy formats the
+# message and forwards it to one process-wide Python logger. That logger must outlive every
+# instance (a freed callback would crash the next FMU that logs through fmpy's default
+# callbacks), so there is one dispatcher, routing by the componentEnvironment pointer.
+_FMI2_LOGGER = None
+_BY_ENVIRONMENT = weakref.WeakValueDictionary()
+
+
+def _dispatch(environment, instance_name, status, category, message):
+    target = _BY_ENVIRONMENT.get(environment or 0)
+    if target is not None:
+        target._logger(None, instance_name, status, category, message)
+        return
+    # Not ours (e.g. fmpy.simulate_fmu with its default callbacks): print as fmpy does.
+    label = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"][status] \
+        if 0 <= status < 6 else str(status)
+    text = message.decode("utf-8", "replace") if isinstance(message, bytes) else message
+    print(f"[{label}] {text}")
+
+
+def _fmi2_callbacks(instance, fmpy):
+    from ctypes import byref, c_void_p
+
+    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                           fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+    global _FMI2_LOGGER
+    if _FMI2_LOGGER is None:
+        _FMI2_LOGGER = fmi2CallbackLoggerTYPE(_dispatch)
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = _FMI2_LOGGER
+    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
+    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
+    key = id(instance)
+    callbacks.componentEnvironment = c_void_p(key)
+    _BY_ENVIRONMENT[key] = instance
+    try:
+        from fmpy.logging import addLoggerProxy
+        addLoggerProxy(byref(callbacks))
+    except Exception:   # no proxy for this platform: messages arrive unformatted
+        pass
+    return callbacks
+
+
 class Instance:
     """One running FMU instance.
 
@@ -142,22 +185,8 @@ class Instance:
 
     def _instantiate(self, fmpy):
         if self.v2:
-            from ctypes import byref
-
-            from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                                   fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
-            callbacks = fmi2CallbackFunctions()
-            callbacks.logger = fmi2CallbackLoggerTYPE(self._logger)
-            callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
-            callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy.free)
-            try:
-                # fmpy's native proxy formats the variadic message before it reaches Python.
-                from fmpy.logging import addLoggerProxy
-                addLoggerProxy(byref(callbacks))
-            except Exception:   # without the proxy the unformatted message is logged
-                pass
-            self._callbacks = callbacks
-            self._call("instantiate", callbacks=callbacks, loggingOn=True)
+            self._callbacks = _fmi2_callbacks(self, fmpy)
+            self._call("instantiate", callbacks=self._callbacks, loggingOn=True)
         else:
             self._call("instantiate", loggingOn=True, logMessage=self._logger)
 
