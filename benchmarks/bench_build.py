@@ -1,43 +1,60 @@
-"""Build time (flatten, alias elimination, index reduction, BLT + expressions) of large models.
+"""Build time and peak memory of large models, phase by phase.
 
-Usage: python benchmarks/bench_build.py [N ...]   (default 100 1000 10000)
-Prints one row per model: seconds per phase, total, peak memory (RSS) and the reduced size.
+Usage: python benchmarks/bench_build.py [MODEL ...]
+MODEL is chainN or latticeNxM (default: chain100 chain1000 chain10000 lattice10x10
+lattice30x30 lattice100x100). Each model is built in its own process so that the peak
+resident memory is that model's.
 """
 
+import json
 import resource
+import subprocess
 import sys
 import time
 
-from acausal.flatten import flatten
-from acausal.reduced import build
-from acausal.structure.aliases import eliminate_aliases
-
-sys.path.insert(0, __file__.rsplit("/", 1)[0])
-from models import chain, lattice  # noqa: E402
+DEFAULT = ["chain100", "chain1000", "chain10000", "lattice10x10", "lattice30x30",
+           "lattice100x100"]
+PHASES = ["flatten", "units", "aliases", "index reduction", "blt", "substitution",
+          "initialization and metadata"]
 
 
-def measure(make, label):
+def _one(spec):
+    sys.path.insert(0, __file__.rsplit("/", 1)[0])
+    from models import chain, lattice
+    from acausal import build
+
     t0 = time.perf_counter()
-    model = make()
+    if spec.startswith("chain"):
+        model = chain(int(spec[5:]))
+    else:
+        nx, ny = (int(a) for a in spec[7:].split("x"))
+        model = lattice(nx, ny)
     t1 = time.perf_counter()
-    flat = flatten(model)
-    t2 = time.perf_counter()
-    eliminate_aliases(flat)
-    t3 = time.perf_counter()
     rm = build(model)
-    t4 = time.perf_counter()
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    print(f"{label:>16} construct {t1 - t0:6.2f}s flatten {t2 - t1:6.2f}s aliases {t3 - t2:6.2f}s "
-          f"build(total) {t4 - t3:6.2f}s peak {peak:7.0f} MB  states {rm.nx} "
-          f"variables {len(rm.names)}", flush=True)
-    return t4 - t3
+    t2 = time.perf_counter()
+    print(json.dumps({
+        "model": spec, "construct": t1 - t0, "build": t2 - t1,
+        "phases": rm.statistics["seconds"], "states": rm.nx, "variables": len(rm.names),
+        "equations": rm.statistics["equations"],
+        "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
 
 
 def main(argv):
-    sizes = [int(a) for a in argv] or [100, 1000, 10000]
-    for n in sizes:
-        measure(lambda: chain(n), f"chain {n}")
+    specs = argv or DEFAULT
+    print(f"| model | equations | states | construct [s] | build [s] | "
+          + " | ".join(PHASES) + " | peak RSS [MB] |")
+    print("|" + "---|" * (6 + len(PHASES)))
+    for spec in specs:
+        out = subprocess.run([sys.executable, __file__, "--one", spec], capture_output=True,
+                             text=True, check=True).stdout.strip().splitlines()[-1]
+        r = json.loads(out)
+        phases = " | ".join(f"{r['phases'].get(p, 0.0):.2f}" for p in PHASES)
+        print(f"| {r['model']} | {r['equations']} | {r['states']} | {r['construct']:.2f} | "
+              f"{r['build']:.2f} | {phases} | {r['peak_mb']:.0f} |", flush=True)
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    if sys.argv[1:2] == ["--one"]:
+        _one(sys.argv[2])
+    else:
+        main(sys.argv[1:])

@@ -25,6 +25,8 @@ from ..variable import quantity_of, time
 __all__ = ["IndexResult", "reduce_index", "structural_check"]
 
 _MAX_LIST = 12
+#: Largest differentiated-constraint set for the dense (QR) fallback of dummy selection.
+MAX_DENSE_SELECTION = 4000
 
 
 @dataclass
@@ -349,17 +351,22 @@ def _regular(square):
     return d.size == 0 or d.min() > 1e-10 * max(1.0, d.max())
 
 
-def _dense_selection(jac, order, nrows):
-    """Fallback: greedy rank-increasing column choice (small, numerically delicate cases)."""
-    dense = jac.toarray()
-    picked, rank = [], 0
-    for c in order:
-        trial = picked + [c]
-        if np.linalg.matrix_rank(dense[:, trial], tol=1e-9) > rank:
-            picked, rank = trial, rank + 1
-            if rank == nrows:
-                return sorted(picked)
-    return None
+def _dense_selection(jac, levels, nrows):
+    """Fallback when the structural choice is numerically singular (cancellations, e.g.
+    dummies chosen along a closed loop of a lattice): QR with column pivoting on columns
+    scaled by state priority, so that low-priority derivatives are pivoted first and the
+    choice is numerically sound.
+    """
+    from scipy.linalg import qr
+
+    levels = np.asarray(levels, dtype=float)
+    scale = 10.0 ** (3.0 * (levels.max() - levels))
+    _, r, piv = qr(jac.toarray() * scale, mode="economic", pivoting=True)
+    diag = np.abs(np.diag(r))
+    if diag.size < nrows or diag[nrows - 1] <= 1e-9 * max(diag[0], 1e-300):
+        return None
+    picked = sorted(int(c) for c in piv[:nrows])
+    return picked if _regular(jac[:, picked]) else None
 
 
 def _select_dummies(g, known):
@@ -385,8 +392,10 @@ def _select_dummies(g, known):
                        key=lambda c: (_base_priority(g, cols[c]), -len(g.q[cols[c]].path)))
         match = priority_matching(jac, order)
         picked = sorted(match) if len(match) == len(rows) else None
-        if picked is not None and not _regular(jac[:, picked]):
-            picked = _dense_selection(jac, order, len(rows)) if len(rows) <= 300 else None
+        if picked is None or not _regular(jac[:, picked]):
+            levels = [_base_priority(g, j) for j in cols]
+            picked = (_dense_selection(jac, levels, len(rows))
+                      if len(rows) <= MAX_DENSE_SELECTION else None)
         if picked is None:
             raise StructureError(
                 "structurally singular: the constraints "
