@@ -1,0 +1,88 @@
+"""Run every benchmark and write benchmarks/README.md (the one command for the table).
+
+Usage: python benchmarks/run_all.py [--quick]
+
+--quick skips the largest cases (10,000-mass chain, 100x100 lattice, 1000-mass FMU).
+Each benchmark prints its own table; this script runs them one after the other in
+subprocesses and collects their output under a header naming the machine.
+"""
+
+import datetime
+import os
+import platform
+import subprocess
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+
+INTRO = """# Benchmarks
+
+Regenerate this file with `python benchmarks/run_all.py` (a few minutes). Every ratio is
+measured in one process against a baseline run in that same process. Timings depend on the
+load of the machine: a 2-core machine shared with other work shows up to 2x noise.
+
+What each table measures:
+
+- **build**: `acausal.build()` of generated models (benchmarks/models.py): a chain of masses,
+  each tied to its left neighbour by a spring and a damper, and a 2-D lattice of masses with
+  spring-dampers to the right and upper neighbours; seconds per compiler phase and the peak
+  resident memory of the process that built it.
+- **simulate**: `simulate()` of a built chain against a hand-written casadi ODE of the same
+  system (positions and velocities), both with cvodes, rtol 1e-6, atol 1e-8, 1000 output
+  points. The Result computes its variables on first access; "+ all vars" is the time
+  to compute every reported variable at every output point.
+- **FMU**: `export_fmu()` phases (C generation, compile) and size, and fmpy's ME/CS runs of
+  the FMU against the native simulation.
+- **sweep**: runs per second of `sweep()` serial, on 2 processes and on a Dask LocalCluster
+  with 2 workers.
+- **fit**: `fit()` (IPOPT, exact sensitivities) against scipy.optimize.least_squares with
+  finite differences on the same model and data.
+"""
+
+RUNS = [
+    ("Build", ["bench_build.py"], ["bench_build.py", "chain100", "chain1000", "lattice10x10",
+                                   "lattice30x30"]),
+    ("Simulate", ["bench_simulate.py"], ["bench_simulate.py", "10", "100"]),
+    ("FMU export and simulation", ["bench_fmu.py"], ["bench_fmu.py", "10", "100"]),
+    ("Sweep", ["bench_sweep.py"], ["bench_sweep.py"]),
+    ("Fit", ["bench_fit.py"], ["bench_fit.py"]),
+]
+
+
+def machine():
+    cpu = "unknown CPU"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    import casadi
+    import fmpy
+    import numpy
+    return (f"{platform.machine()}, {cpu}, {os.cpu_count()} cores, "
+            f"Python {platform.python_version()}, casadi {casadi.__version__}, "
+            f"fmpy {fmpy.__version__}, numpy {numpy.__version__}")
+
+
+def main(argv):
+    quick = "--quick" in argv
+    parts = [INTRO, f"Machine: {machine()}. Run on {datetime.date.today().isoformat()}.\n"]
+    for title, full, short in RUNS:
+        args = short if quick else full
+        print(f"running {' '.join(args)} ...", flush=True)
+        proc = subprocess.run([sys.executable, str(HERE / args[0]), *args[1:]],
+                              capture_output=True, text=True, cwd=HERE.parent)
+        out = proc.stdout.strip()
+        if proc.returncode:
+            out += f"\n(exit status {proc.returncode}: {proc.stderr.strip().splitlines()[-1]})"
+        block = out if out.lstrip().startswith("|") else f"```\n{out}\n```"
+        parts.append(f"## {title}\n\n`python benchmarks/{' '.join(args)}`\n\n{block}\n")
+    (HERE / "README.md").write_text("\n".join(parts))
+    print("wrote", HERE / "README.md")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
