@@ -19,7 +19,7 @@ from acausal.errors import ParameterError
 __all__ = [
     "SO", "SignalSource", "SISO", "SI2SO",
     "Constant", "Step", "Ramp", "Sine", "Cosine", "ExpSine", "Pulse", "TimeTable",
-    "Gain", "Add", "Feedback",
+    "Gain", "Add", "Feedback", "Sin", "Atan",
 ]
 
 #: How many pulse edges an unbounded Pulse reports as time events.
@@ -370,3 +370,25 @@ class Feedback(SI2SO):
 
     def equations(self):
         return super().equations() + [self.y == self.u1 - self.u2]
+
+
+class Sin(SISO):
+    """Output the sine of the input, ``y = sin(u)`` (MSL Blocks.Math.Sin)."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.u.unit = "rad"
+
+    def equations(self):
+        return super().equations() + [self.y == ca.sin(self.u)]
+
+
+class Atan(SISO):
+    """Output the inverse tangent of the input, ``y = atan(u)`` [rad] (MSL Blocks.Math.Atan)."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.y.unit = "rad"
+
+    def equations(self):
+        return super().equations() + [self.y == ca.atan(self.u)]

@@ -1,5 +1,6 @@
-"""Rotational elements with events (MSL Rotational.Components): backlash, and Coulomb
-friction in bearings, brakes and clutches.
+"""Rotational elements with events (MSL Rotational.Components): backlash, Coulomb
+friction in bearings, brakes and clutches, a freewheel, and gears with mesh efficiency and
+bearing friction.
 
 Friction elements share :class:`PartialFriction`, MSL's mode machine: ``mode`` is -1
 (sliding backward), 0 (stuck), 1 (sliding forward), 2 (free, not active) or 3 (unknown,
@@ -7,15 +8,21 @@ before initialization); the Booleans ``startForward``, ``startBackward``, ``lock
 ``free`` are reported as 0/1.
 """
 
+import numpy as np
+
 import casadi as ca
 
-from acausal import Component, Discrete, Parameter, RealInput, Variable, der, initial
+from acausal import (Component, Discrete, Parameter, RealInput, StateSelect, Variable, connect,
+                     der, initial, pre)
+from acausal.errors import ParameterError
 
-from .._friction import UNKNOWN, friction_table, interpolate, mode_machine, sliding_value
-from .interfaces import PartialCompliantWithRelativeStates, PartialElementaryTwoFlangesAndSupport2
+from .._friction import (BACKWARD, FORWARD, FREE, STUCK, UNKNOWN, friction_table, interpolate,
+                         mode_machine, sliding_value)
+from .interfaces import (PartialCompliantWithRelativeStates,
+                         PartialElementaryTwoFlangesAndSupport2, PartialTwoFlanges, Support)
 
 __all__ = ["ElastoBacklash", "ElastoBacklash2", "PartialFriction", "BearingFriction",
-           "Brake", "Clutch"]
+           "Brake", "Clutch", "OneWayClutch", "LossyGear", "Gearbox"]
 
 #: Backlash below which the element is a plain spring-damper (MSL ``bEps``): avoids an
 #: endless sequence of state events for b = 0.
@@ -117,6 +124,14 @@ class ElastoBacklash2(_PartialBacklash):
         ]
 
 
+class _Units:
+    """MSL's protected unit constants of the friction elements; min = max pins them (they
+    only carry the units of the path parameter ``sa``)."""
+
+    unit_torque = Parameter(1.0, unit="N.m", min=1.0, max=1.0, description="Unit torque (constant)")
+    unit_angular_acceleration = Parameter(1.0, unit="rad/s2", min=1.0, max=1.0, description="Unit angular acceleration (constant)")
+
+
 class PartialFriction(Component):
     """MSL's Coulomb friction mode machine (Rotational.Interfaces.PartialFriction).
 
@@ -135,9 +150,8 @@ class PartialFriction(Component):
     """
 
     w_small = Parameter(1.0e10, unit="rad/s", min=0.0, description="Relative angular velocity near to zero if jumps due to a reinit(..) of the velocity can occur")
-    # MSL's protected constants; min = max pins them (they only carry the units of sa).
-    unit_torque = Parameter(1.0, unit="N.m", min=1.0, max=1.0, description="Unit torque (constant)")
-    unit_angular_acceleration = Parameter(1.0, unit="rad/s2", min=1.0, max=1.0, description="Unit angular acceleration (constant)")
+    unit_torque = _Units.unit_torque
+    unit_angular_acceleration = _Units.unit_angular_acceleration
     unit_angular_velocity = Parameter(1.0, unit="rad/s", min=1.0, max=1.0, description="Unit angular velocity (constant: friction tables take w in rad/s)")
     w_relfric = Variable(unit="rad/s", description="Relative angular velocity between frictional surfaces")
     a_relfric = Variable(unit="rad/s2", description="Relative angular acceleration between frictional surfaces")
@@ -298,3 +312,340 @@ class Clutch(_NormalForce, PartialFriction, PartialCompliantWithRelativeStates):
             self.a_relfric == self.a_rel,
             self.lossPower == self.tau * self.w_relfric,
         ] + self._friction_law(self.w_rel)
+
+
+class OneWayClutch(_NormalForce, _Units, PartialCompliantWithRelativeStates):
+    """Freewheel in parallel with a clutch: the flanges lock when ``w_rel`` would become
+    negative and separate freely (or against the clutch friction) when ``w_rel > 0``.
+
+    While stuck the element transmits any torque ``tau = sa`` that holds ``w_rel`` at 0 or
+    pushes it negative; it starts sliding forward when ``sa`` exceeds ``tau0_max`` (the
+    clutch's breakaway torque, or a tiny ``1e-4*mu0*cgeo*fn_max`` when disengaged). Sliding
+    forward, the clutch torque is ``mu(w_rel)*cgeo*fn``; when ``w_rel`` returns to 0 the
+    flanges lock again. There is no backward sliding, so MSL's OneWayClutch has neither
+    ``startBackward`` nor ``mode``: its states are ``startForward``, ``locked`` and
+    ``stuck``.
+
+    Parameters
+    ----------
+    mu_pos : array_like, keyword-only
+        Positive sliding friction coefficient as rows ``[w_rel, mu]`` (relative angular
+        velocity [rad/s] >= 0), interpolated linearly, extrapolated through the last two
+        rows. Default ``[[0, 0.5]]``.
+    peak : float
+        Peak for maximum value of mu at w_rel == 0 (``tau0_max = max(peak, 1 + 1e-4)*tau0``),
+        >= 1.
+    cgeo : float
+        Geometry constant containing friction distribution assumption [m] (clutch torque
+        = cgeo*mu*fn), >= 0.
+    fn_max : float
+        Maximum normal force [N], >= 0.
+    w_small : float
+        Relative angular velocity [rad/s] above which a stuck element starts sliding at
+        once (after a reinit of the velocity); MSL's default 1e10 disables this.
+
+    Input ``f_normalized``: normalized normal force 0..1 (the clutch is disengaged when
+    <= 0). Variables: ``u`` (= f_normalized), ``mu``, ``fn`` [N], ``tau0``, ``tau0_max``
+    [N.m], ``sa``, ``lossPower`` [W] (0 while stuck), the Booleans (0/1) ``free``,
+    ``startForward``, ``locked``, ``stuck`` (= locked or w_rel <= 0), and those of
+    :class:`~library.rotational.interfaces.PartialCompliantWithRelativeStates`.
+    """
+
+    #: MSL's relative hysteresis eps0 of the breakaway torque.
+    EPS0 = 1.0e-4
+
+    w_small = Parameter(1.0e10, unit="rad/s", min=0.0, description="Relative angular velocity near to zero if jumps due to a reinit(..) of the velocity can occur")
+    unit_angular_velocity = PartialFriction.unit_angular_velocity
+    u = Variable(description="Normalized force input signal (0..1)")
+    tau0 = Variable(unit="N.m", description="Friction torque for w=0 and sliding")
+    tau0_max = Variable(unit="N.m", description="Maximum friction torque for w=0 and locked")
+    sa = Variable(0.0, description="Path parameter of tau = f(a_rel) Friction characteristic")
+    free = Discrete(0.0, description="= true, if frictional element is not active")
+    startForward = Discrete(0.0, description="= true, if w_rel=0 and start of forward sliding or w_rel > w_small")
+    locked = Discrete(0.0, description="= true, if w_rel=0 and not sliding")
+    stuck = Discrete(0.0, description="w_rel=0 (locked or start forward sliding)")
+    lossPower = Variable(unit="W", description="Loss power leaving component via heatPort")
+
+    def __init__(self, *, mu_pos=((0.0, 0.5),), **kwargs):
+        super().__init__(**kwargs)
+        self._add_normal_force(mu_pos, "OneWayClutch")
+
+    def equations(self):
+        and_, or_ = ca.logic_and, ca.logic_or
+        mu0 = interpolate(self.mu_pos, 0.0)
+        peak2 = ca.fmax(self.peak, 1 + self.EPS0)
+        tau0_max_low = self.EPS0 * mu0 * self.cgeo * self.fn_max
+        sa_torque = self.sa * self.unit_torque
+        start_forward = or_(
+            and_(pre(self.stuck), or_(or_(
+                self.event(sa_torque > self.tau0_max),
+                and_(pre(self.startForward), self.event(sa_torque > self.tau0))),
+                self.event(self.w_rel > self.w_small))),
+            and_(initial, self.event(self.w_rel > 0)))
+        return super().equations() + [
+            self.u == self.f_normalized,
+            self.free == self.event(self.u <= 0),
+            self.fn == ca.if_else(self.free, 0, self.fn_max * self.u),
+            self.tau0 == mu0 * self.cgeo * self.fn,
+            self.tau0_max == ca.if_else(self.free, tau0_max_low, peak2 * self.tau0),
+            self.startForward == start_forward,
+            self.locked == and_(pre(self.stuck), ca.logic_not(self.startForward)),
+            # MSL interpolates mu_pos at w_rel itself: the clutch only slides forward.
+            self.mu == interpolate(self.mu_pos, self.w_rel / self.unit_angular_velocity),
+            self.a_rel == self.unit_angular_acceleration * ca.if_else(
+                self.locked, 0, self.sa - self.tau0 / self.unit_torque),
+            self.tau == ca.if_else(self.locked, sa_torque, ca.if_else(
+                self.free, 0, self.mu * self.cgeo * self.fn)),
+            self.stuck == or_(self.locked, self.event(self.w_rel <= 0)),
+            self.lossPower == ca.if_else(self.stuck, 0, self.tau * self.w_rel),
+        ]
+
+
+#: Tolerance of MSL's isEqual(eta, 1.0, Modelica.Constants.eps).
+_EPS = float(np.finfo(float).eps)
+
+
+def _loss_columns(table, what="LossyGear.loss_table"):
+    """Check a LossyGear table and return its four characteristics.
+
+    Parameters
+    ----------
+    table : array_like
+        Rows ``[w, eta_mf1, eta_mf2, tau_bf1, tau_bf2]``: angular velocity [rad/s] >= 0 of
+        flange_a (strictly increasing), mesh efficiencies 0 < eta <= 1 when flange_a /
+        flange_b drives, and the bearing friction torques [N.m] with respect to flange_a in
+        both cases (MSL ``lossTable``).
+    what : str
+        Name used in error messages.
+
+    Returns
+    -------
+    tuple
+        ``(ideal, [eta_mf1, eta_mf2, tau_bf1, tau_bf2])``: whether the table is MSL's
+        lossless ``[[0, 1, 1, 0, 0]]``, and each column as a ``[[w, value], ...]`` table for
+        :func:`~library._friction.interpolate`.
+    """
+    arr = np.atleast_2d(np.asarray(table, dtype=float))
+    if arr.ndim != 2 or arr.shape[1] != 5 or arr.shape[0] < 1:
+        raise ParameterError(f"{what} must have rows [w, eta_mf1, eta_mf2, tau_bf1, tau_bf2], "
+                             f"got shape {np.shape(table)}")
+    columns = [friction_table(arr[:, [0, k]], what) for k in range(1, 5)]
+    if np.any(arr[:, 0] < 0):
+        raise ParameterError(f"{what}: the speeds (first column) must be >= 0, since the "
+                             "table is interpolated at |w|")
+    if np.any(arr[:, 1:3] <= 0) or np.any(arr[:, 1:3] > 1):
+        raise ParameterError(f"{what}: mesh efficiencies must be in (0, 1], got "
+                             f"{arr[:, 1:3].tolist()}")
+    ideal = arr.shape == (1, 5) and np.array_equal(arr, [[0, 1, 1, 0, 0]])
+    return ideal, columns
+
+
+class LossyGear(_Units, PartialElementaryTwoFlangesAndSupport2):
+    """Gear with mesh efficiency and bearing friction; it can stick (``phi_a = ratio*phi_b``).
+
+    The torque loss ``tauLoss`` enters the balance ``0 = flange_b.tau + ratio*(flange_a.tau -
+    tauLoss)``. Rolling, it is ``(1 - eta_mf1)*flange_a.tau + tau_bf1`` while flange_a
+    drives forward (``tau_eta >= 0``) and ``(1 - 1/eta_mf2)*flange_a.tau + tau_bf2`` while
+    flange_b drives, with the signs mirrored rolling backward; so a driving flange_a
+    delivers ``eta_mf1*ratio*flange_a.tau`` at flange_b (less the bearing friction). At
+    ``w_a = 0`` the gear is stuck and ``tauLoss = sa`` holds it until ``sa`` leaves
+    ``[tauLossMin_m, tauLossMax_p]``, the losses evaluated at w = 0: MSL's LossyGear mode
+    machine (``mode``: -1 rolling backward, 0 stuck, 1 rolling forward, 2 free, when the
+    table is the lossless ``[[0, 1, 1, 0, 0]]``).
+
+    Parameters
+    ----------
+    ratio : float
+        Transmission ratio (flange_a.phi/flange_b.phi), nonzero.
+    loss_table : array_like, keyword-only
+        MSL ``lossTable``: rows ``[w, eta_mf1, eta_mf2, tau_bf1, tau_bf2]`` interpolated
+        linearly at ``|w_a|`` [rad/s] and extrapolated through the last two rows; see
+        Default ``[[0, 1, 1, 0, 0]]`` (ideal gear).
+    use_support : bool, keyword-only
+        Enable the support flange, which takes the reaction torque.
+
+    Variables (MSL names): ``phi_a``, ``phi_b`` [rad], ``w_a`` [rad/s], ``a_a`` [rad/s2],
+    ``sa``, ``eta_mf1``, ``eta_mf2``, the torques [N.m] ``tau_bf_a``, ``tau_eta``,
+    ``tau_bf1``, ``tau_bf2``, ``quadrant1`` .. ``quadrant4``, ``quadrant1_p``,
+    ``quadrant2_p``, ``quadrant3_m``, ``quadrant4_m``, ``tauLoss``, ``tauLossMax``,
+    ``tauLossMin``, ``tauLossMax_p``, ``tauLossMin_m``, ``tau_eta_p``, ``tau_eta_m``,
+    ``lossPower`` [W], the Booleans (0/1) ``tau_aPos``, ``tau_etaPos``, ``startForward``,
+    ``startBackward``, ``locked``, ``ideal`` and the Integer ``mode``. MSL's
+    ``interpolation_result`` matrix is not repeated: its entries are ``eta_mf1``,
+    ``eta_mf2``, ``tau_bf1``, ``tau_bf2``.
+    """
+
+    ratio = Parameter(1.0, description="Transmission ratio (flange_a.phi/flange_b.phi)")
+    phi_a = Variable(unit="rad", description="Angle between left shaft flange and support")
+    phi_b = Variable(unit="rad", description="Angle between right shaft flange and support")
+    sa = Variable(0.0, description="Path parameter for acceleration and torque loss")
+    w_a = Variable(unit="rad/s", description="Angular velocity of flange_a with respect to support")
+    a_a = Variable(unit="rad/s2", description="Angular acceleration of flange_a with respect to support")
+    eta_mf1 = Variable(description="Mesh efficiency in case that flange_a is driving")
+    eta_mf2 = Variable(description="Mesh efficiency in case that flange_b is driving")
+    tau_bf_a = Variable(unit="N.m", description="Bearing friction torque on flange_a side")
+    tau_eta = Variable(unit="N.m", description="Torque that determines the driving side (= if forwardSliding then flange_a.tau-tau_bf_a else if backwardSliding then flange_a.tau+tau_bf_a else flange_a.tau)")
+    tau_bf1 = Variable(unit="N.m", description="Absolute resultant bearing friction torque with respect to flange_a in case that flange_a is driving (= |tau_bf_a*eta_mf1 + tau_bf_b/i|)")
+    tau_bf2 = Variable(unit="N.m", description="Absolute resultant bearing friction torque with respect to flange_a in case that flange_b is driving (= |tau_bf_a/eta_mf2 + tau_bf_b/i|)")
+    quadrant1 = Variable(unit="N.m", description="Torque loss if w_a > 0 and flange_a.tau >= 0")
+    quadrant2 = Variable(unit="N.m", description="Torque loss if w_a > 0 and flange_a.tau < 0")
+    quadrant3 = Variable(unit="N.m", description="Torque loss if w_a < 0 and flange_a.tau >= 0")
+    quadrant4 = Variable(unit="N.m", description="Torque loss if w_a < 0 and flange_a.tau < 0")
+    quadrant1_p = Variable(unit="N.m", description="Torque loss at w_a = 0+ to determine driving side (flange_a.tau >= 0)")
+    quadrant2_p = Variable(unit="N.m", description="Torque loss at w_a = 0+ to determine driving side (flange_a.tau < 0)")
+    quadrant3_m = Variable(unit="N.m", description="Torque loss at w_a = 0- to determine driving side (flange_a.tau >=0)")
+    quadrant4_m = Variable(unit="N.m", description="Torque loss at w_a = 0- to determine driving side (flange_a.tau < 0)")
+    tauLoss = Variable(unit="N.m", description="Torque loss due to friction in the gear teeth and in the bearings")
+    tauLossMax = Variable(unit="N.m", description="Torque loss for positive speed")
+    tauLossMin = Variable(unit="N.m", description="Torque loss for negative speed")
+    tauLossMax_p = Variable(unit="N.m", description="Torque loss for positive speed")
+    tauLossMin_m = Variable(unit="N.m", description="Torque loss for negative speed")
+    tau_aPos = Discrete(1.0, description="Only for backwards compatibility (was previously: true, if torque of flange_a is not negative)")
+    tau_etaPos = Discrete(1.0, description="= true, if torque tau_eta is not negative")
+    startForward = Discrete(0.0, description="= true, if starting to roll forward")
+    startBackward = Discrete(0.0, description="= true, if starting to roll backward")
+    locked = Discrete(0.0, description="= true, if gear is locked")
+    ideal = Discrete(0.0, description="= true, if losses are neglected (that is lossTable = [0, 1, 1, 0, 0])")
+    mode = Discrete(float(FREE), min=-1, max=3, description="Mode of friction element (unknown, not active, forward/backward rolling, stuck)")
+    tau_eta_p = Variable(unit="N.m", description="tau_eta assuming positive omega")
+    tau_eta_m = Variable(unit="N.m", description="tau_eta assuming negative omega")
+    lossPower = Variable(unit="W", description="Loss power leaving component via heatPort")
+
+    def __init__(self, *, loss_table=((0.0, 1.0, 1.0, 0.0, 0.0),), use_support=False,
+                 **kwargs):
+        super().__init__(use_support=use_support, **kwargs)
+        if self._quantities["ratio"].value == 0:
+            raise ParameterError("LossyGear.ratio may not be zero")
+        self.is_ideal, self.loss_columns = _loss_columns(loss_table)
+
+    def _bearing_split(self, eta1, eta2, bf1, bf2):
+        """tau_bf_a from tau_bf1 = eta1*tau_bf_a + tau_bf_b/ratio and tau_bf2 = tau_bf_a/eta2
+        + tau_bf_b/ratio; with eta1 = eta2 = 1 they do not separate and MSL takes half."""
+        lossless = ca.logic_and(ca.fabs(eta1 - 1) <= _EPS, ca.fabs(eta2 - 1) <= _EPS)
+        return ca.if_else(lossless, bf1 / 2,
+                          (bf1 - bf2) / ca.if_else(lossless, 1, eta1 - 1 / eta2))
+
+    def equations(self):
+        and_, or_, not_ = ca.logic_and, ca.logic_or, ca.logic_not
+        ideal = ca.SX(float(self.is_ideal))
+        eta1_tab, eta2_tab, bf1_tab, bf2_tab = self.loss_columns
+        eta1_0, eta2_0 = interpolate(eta1_tab, 0.0), interpolate(eta2_tab, 0.0)
+        bf1_0, bf2_0 = abs(interpolate(bf1_tab, 0.0)), abs(interpolate(bf2_tab, 0.0))
+        bf_a_0 = float(ca.evalf(self._bearing_split(eta1_0, eta2_0, bf1_0, bf2_0)))
+        speed = ca.fabs(self.w_a)
+        tau_a = self.flange_a.tau
+        pm = pre(self.mode)
+        rolling_forward = or_(self.startForward, pm == FORWARD)
+        moving_forward = self.event(self.w_a > 0)
+        moving_backward = self.event(self.w_a < 0)
+        unit = self.unit_torque
+        return super().equations() + [
+            self.ideal == ideal,
+            self.eta_mf1 == (1 if self.is_ideal else interpolate(eta1_tab, speed)),
+            self.eta_mf2 == (1 if self.is_ideal else interpolate(eta2_tab, speed)),
+            self.tau_bf1 == (0 if self.is_ideal else ca.fabs(interpolate(bf1_tab, speed))),
+            self.tau_bf2 == (0 if self.is_ideal else ca.fabs(interpolate(bf2_tab, speed))),
+            self.tau_bf_a == self._bearing_split(self.eta_mf1, self.eta_mf2, self.tau_bf1,
+                                                 self.tau_bf2),
+            self.phi_a == self.flange_a.phi - self.phi_support,
+            self.phi_b == self.flange_b.phi - self.phi_support,
+            self.phi_a == self.ratio * self.phi_b,
+            0 == self.flange_b.tau + self.ratio * (tau_a - self.tauLoss),
+            self.w_a == der(self.phi_a),
+            self.a_a == der(self.w_a),
+            self.tau_eta_p == tau_a - bf_a_0,
+            self.tau_eta_m == tau_a + bf_a_0,
+            # The losses at w = 0 decide between sticking and rolling; their choice of the
+            # driving side is noEvent in MSL.
+            self.quadrant1_p == (1 - eta1_0) * tau_a + bf1_0,
+            self.quadrant2_p == (1 - 1 / eta2_0) * tau_a + bf2_0,
+            self.tauLossMax_p == ca.if_else(self.tau_eta_p > 0, self.quadrant1_p,
+                                            self.quadrant2_p),
+            self.quadrant4_m == (1 - 1 / eta2_0) * tau_a - bf2_0,
+            self.quadrant3_m == (1 - eta1_0) * tau_a - bf1_0,
+            self.tauLossMin_m == ca.if_else(self.tau_eta_m > 0, self.quadrant4_m,
+                                            self.quadrant3_m),
+            self.quadrant1 == (1 - self.eta_mf1) * tau_a + self.tau_bf1,
+            self.quadrant2 == (1 - 1 / self.eta_mf2) * tau_a + self.tau_bf2,
+            self.quadrant4 == (1 - 1 / self.eta_mf2) * tau_a - self.tau_bf2,
+            self.quadrant3 == (1 - self.eta_mf1) * tau_a - self.tau_bf1,
+            self.tau_eta == ca.if_else(or_(ideal, self.locked), tau_a, ca.if_else(
+                rolling_forward, tau_a - self.tau_bf_a, tau_a + self.tau_bf_a)),
+            self.tau_etaPos == self.event(self.tau_eta >= 0),
+            self.tau_aPos == self.tau_etaPos,
+            self.tauLossMax == ca.if_else(self.tau_etaPos, self.quadrant1, self.quadrant2),
+            self.tauLossMin == ca.if_else(self.tau_etaPos, self.quadrant4, self.quadrant3),
+            self.startForward == or_(
+                and_(pm == STUCK, self.event(self.sa > self.tauLossMax_p / unit)),
+                and_(initial, moving_forward)),
+            self.startBackward == or_(
+                and_(pm == STUCK, self.event(self.sa < self.tauLossMin_m / unit)),
+                and_(initial, moving_backward)),
+            self.locked == not_(or_(or_(ideal, or_(pm == FORWARD, self.startForward)),
+                                    or_(pm == BACKWARD, self.startBackward))),
+            self.tauLoss == ca.if_else(ideal, 0, ca.if_else(
+                self.locked, self.sa * unit, ca.if_else(
+                    rolling_forward, self.tauLossMax, self.tauLossMin))),
+            self.a_a == self.unit_angular_acceleration * ca.if_else(
+                self.locked, 0, self.sa - self.tauLoss / unit),
+            # Depends on pre(mode), not on mode: the configuration is fixed in one step.
+            self.mode == ca.if_else(ideal, FREE, ca.if_else(
+                and_(rolling_forward, moving_forward), FORWARD, ca.if_else(
+                    and_(or_(pm == BACKWARD, self.startBackward), moving_backward),
+                    BACKWARD, STUCK))),
+            self.lossPower == self.tauLoss * self.w_a,
+        ]
+
+
+class Gearbox(PartialTwoFlanges):
+    """Realistic gearbox: a :class:`LossyGear` (mesh efficiency, bearing friction, sticking)
+    in series with an :class:`ElastoBacklash` (gear elasticity, damping and backlash).
+
+    ``flange_a`` drives ``lossyGear``, whose ``flange_b`` drives ``elastoBacklash``
+    (``phi_rel0 = 0``) up to ``flange_b``. The parameters are handed to the two
+    sub-components when the gearbox is created; a run changes them as
+    ``"gearbox.lossyGear.ratio"``, ``"gearbox.elastoBacklash.c"`` etc.
+
+    Parameters
+    ----------
+    ratio : float, keyword-only
+        Transmission ratio (flange_a.phi/flange_b.phi), nonzero (``lossyGear.ratio``).
+    loss_table : array_like, keyword-only
+        Mesh efficiencies and bearing friction depending on speed, see :class:`LossyGear`.
+    c : float, keyword-only
+        Gear elasticity (spring constant) [N.m/rad], > 0 (``elastoBacklash.c``).
+    d : float, keyword-only
+        Gear damping (relative damping) [N.m.s/rad], >= 0.
+    b : float, keyword-only
+        Total backlash [rad], >= 0.
+    use_support : bool, keyword-only
+        Enable the support flange, which takes the gear's reaction torque.
+
+    Variables: ``phi_rel`` (= flange_b.phi - lossyGear.flange_b.phi) [rad], ``w_rel``
+    [rad/s], ``a_rel`` [rad/s2], preferred as states (MSL ``stateSelect=prefer``).
+    """
+
+    phi_rel = Variable(0.0, unit="rad", nominal=1e-4, state_select=StateSelect.prefer, description="Relative rotation angle over gear elasticity (= flange_b.phi - lossyGear.flange_b.phi)")
+    w_rel = Variable(0.0, unit="rad/s", state_select=StateSelect.prefer, description="Relative angular velocity over gear elasticity (= der(phi_rel))")
+    a_rel = Variable(0.0, unit="rad/s2", description="Relative angular acceleration over gear elasticity (= der(w_rel))")
+
+    def __init__(self, *, ratio=1.0, loss_table=((0.0, 1.0, 1.0, 0.0, 0.0),), c=1.0e5, d=0.0,
+                 b=0.0, use_support=False, **kwargs):
+        super().__init__(**kwargs)
+        self.use_support = bool(use_support)
+        self.lossyGear = LossyGear(ratio=ratio, loss_table=loss_table,
+                                   use_support=self.use_support)
+        self.elastoBacklash = ElastoBacklash(c=c, d=d, b=b, phi_rel0=0.0)
+        connect(self.flange_a, self.lossyGear.flange_a)
+        connect(self.lossyGear.flange_b, self.elastoBacklash.flange_a)
+        connect(self.elastoBacklash.flange_b, self.flange_b)
+        if self.use_support:
+            self.support = Support("Support/housing of component")
+            connect(self.lossyGear.support, self.support)
+
+    def equations(self):
+        return super().equations() + [
+            self.phi_rel == self.flange_b.phi - self.lossyGear.flange_b.phi,
+            self.w_rel == der(self.phi_rel),
+            self.a_rel == der(self.w_rel),
+        ]

@@ -1,5 +1,5 @@
 """Translational elements with events (MSL Translational.Components): contact with a gap,
-Coulomb friction with stick/slip, and hard stops.
+Coulomb friction with stick/slip, hard stops, and the driving resistances of a vehicle.
 
 Friction elements share :class:`PartialFriction`, MSL's mode machine: ``mode`` is -1
 (sliding backward), 0 (stuck), 1 (sliding forward), 2 (free, not active) or 3 (unknown,
@@ -9,15 +9,24 @@ before initialization); the Booleans ``startForward``, ``startBackward``, ``lock
 
 import casadi as ca
 
-from acausal import Component, Discrete, Parameter, RealInput, StateSelect, Variable, der, pre
+from acausal import (Component, Discrete, Parameter, RealInput, StateSelect, Variable, connect,
+                     der, pre)
 
 from .._friction import (FORWARD, UNKNOWN, friction_table, interpolate, mode_machine,
                          sliding_value)
-from .interfaces import (PartialCompliantWithRelativeStates,
-                         PartialElementaryTwoFlangesAndSupport2, PartialRigid)
+from .. import rotational as _rotational
+from .. import signals as _signals
+from ..conversion import IdealRollingWheel
+from .components import Mass
+from .interfaces import (Flange, PartialCompliantWithRelativeStates,
+                         PartialElementaryTwoFlangesAndSupport2, PartialForce, PartialRigid)
+from .sources import Force, QuadraticSpeedDependentForce, Speed, _check_reg, _regularized_sign
 
 __all__ = ["PartialFriction", "ElastoGap", "SupportFriction", "Brake",
-           "MassWithStopAndFriction"]
+           "MassWithStopAndFriction", "RollingResistance", "Vehicle"]
+
+#: Standard acceleration of gravity (Modelica.Constants.g_n) [m/s2].
+G_N = 9.80665
 
 
 class ElastoGap(PartialCompliantWithRelativeStates):
@@ -304,4 +313,182 @@ class MassWithStopAndFriction(PartialFriction, PartialRigid):
                                  ca.if_else(self.free, 0, sliding)),
             self.lossPower == self.f * self.v_relfric,
             self.stopped == ca.if_else(at_min, -1, ca.if_else(at_max, 1, 0)),
+        ]
+
+
+class RollingResistance(PartialForce):
+    """Rolling resistance of a wheel: ``f = Cr*fWeight*cos(atan(inclination))*sign(v)``.
+
+    ``f`` (= flange.f) opposes the velocity ``v`` of the flange with respect to the
+    support; below ``|v| < v0`` the sign is regularised (``reg``), so the force vanishes
+    at rest and the element never sticks.
+
+    Parameters
+    ----------
+    fWeight : float
+        Wheel load due to gravity [N] (the normal force on level ground).
+    CrConstant : float
+        Constant rolling resistance coefficient, >= 0 (used unless ``use_cr_input``).
+    inclinationConstant : float
+        Constant inclination = tan(angle) (used unless ``use_inclination_input``): the
+        normal force is ``fWeight*cos(atan(inclination))``.
+    v0 : float
+        Regularization below v0 [m/s], > 0.
+    reg : {"Exp", "Sine", "Linear", "CoSine"}, keyword-only
+        Type of regularization (MSL ``Modelica.Blocks.Types.Regularization``); ``"Exp"``
+        (default) is ``2/(1 + exp(-v/(0.01*v0))) - 1``, ``"Linear"`` is ``v/v0`` for
+        ``|v| < v0``.
+    use_cr_input : bool, keyword-only
+        Enable the signal input ``cr`` for the rolling resistance coefficient.
+    use_inclination_input : bool, keyword-only
+        Enable the signal input ``inclination`` (= tan(angle)), e.g. a road profile.
+    use_support : bool, keyword-only
+        Enable the support flange (otherwise grounded).
+
+    Variables: ``s`` [m], ``v`` [m/s], ``f`` [N], ``f_nominal`` [N] (the unregularised
+    force ``-Cr*fWeight*cos(atan(inclination))``).
+    """
+
+    fWeight = Parameter(0.0, unit="N", description="Wheel load due to gravity")
+    CrConstant = Parameter(0.01, min=0.0, description="Constant rolling resistance coefficient")
+    inclinationConstant = Parameter(0.0, description="Constant inclination = tan(angle)")
+    v0 = Parameter(0.1, unit="m/s", min=2.220446049250313e-16, description="Regularization below v0")
+    v = Variable(unit="m/s", description="Velocity of flange with respect to support (= der(s))")
+    f_nominal = Variable(unit="N", description="Nominal rolling resistance without regularization")
+
+    def __init__(self, *, reg="Exp", use_cr_input=False, use_inclination_input=False,
+                 use_support=False, **kwargs):
+        super().__init__(use_support=use_support, **kwargs)
+        self.reg = _check_reg(self, reg)
+        self.use_cr_input = bool(use_cr_input)
+        self.use_inclination_input = bool(use_inclination_input)
+        if self.use_cr_input:
+            self.cr = RealInput("Rolling resistance coefficient")
+        if self.use_inclination_input:
+            self.inclination = RealInput("Inclination=tan(angle)")
+
+    def equations(self):
+        cr = self.cr if self.use_cr_input else self.CrConstant
+        inclination = self.inclination if self.use_inclination_input else self.inclinationConstant
+        return super().equations() + [
+            self.v == der(self.s),
+            self.f_nominal == -cr * self.fWeight * ca.cos(ca.atan(inclination)),
+            self.f == -self.f_nominal * _regularized_sign(self.v, self.v0, self.reg),
+        ]
+
+
+class Vehicle(Component):
+    """Simple vehicle: mass, drive-train inertia and wheel, with drag, rolling and
+    inclination resistance (MSL Translational.Components.Vehicle).
+
+    ``flangeR`` (the drive shaft) turns ``inertia`` (J), which rolls ``idealRollingWheel``
+    (radius R) on ``mass`` (m); ``flangeT`` is the mass's free flange (e.g. for a trailer).
+    On the mass act ``fDrag`` (``Cd*A*rho*(v - vWind)^2/2`` against the air speed, the
+    wind from ``windSpeed``), ``fRoll`` (a :class:`RollingResistance` with
+    ``fWeight = m*g`` and linear regularization below ``vReg``) and ``fGrav`` (the
+    downhill force ``-m*g*sin(atan(inclination))``). The parameters are handed to the
+    sub-components when the vehicle is created (MSL has no defaults for m, J and R); a
+    run changes them there, e.g. ``"vehicle.mass.m"`` together with
+    ``"vehicle.fRoll.fWeight"`` and ``"vehicle.gravForceGain.k"``.
+
+    Parameters
+    ----------
+    m : float, keyword-only
+        Total mass of vehicle [kg], >= 0.
+    g : float, keyword-only
+        Constant gravity acceleration [m/s2] (default g_n = 9.80665).
+    J : float, keyword-only
+        Total rotational inertia of drive train [kg.m2], >= 0.
+    R : float, keyword-only
+        Wheel radius [m].
+    A : float, keyword-only
+        Cross section of vehicle [m2].
+    Cd : float, keyword-only
+        Drag resistance coefficient.
+    rho : float, keyword-only
+        Density of air [kg/m3].
+    use_wind_input : bool, keyword-only
+        Enable the signal input ``vWind`` [m/s]; otherwise the wind is ``vWindConstant``.
+    vWindConstant : float, keyword-only
+        Constant wind velocity [m/s].
+    use_cr_input : bool, keyword-only
+        Enable the signal input ``cr``; otherwise the coefficient is ``CrConstant``.
+    CrConstant : float, keyword-only
+        Constant rolling resistance coefficient, >= 0.
+    vReg : float, keyword-only
+        Velocity for regularization around 0 [m/s], > 0.
+    use_inclination_input : bool, keyword-only
+        Enable the signal input ``inclination`` (= tan(angle)); otherwise
+        ``inclinationConstant``.
+    inclinationConstant : float, keyword-only
+        Constant inclination = tan(angle).
+
+    Variables: ``s`` position [m], ``v`` velocity [m/s] and ``a`` acceleration [m/s2] of
+    the vehicle (those of ``mass``); ``Vehicle(v=20.0)`` starts it at 20 m/s.
+    """
+
+    s = Variable(0.0, unit="m", description="Position of vehicle")
+    v = Variable(0.0, unit="m/s", description="Velocity of vehicle")
+    a = Variable(unit="m/s2", description="Acceleration of vehicle")
+
+    #: MSL's reference velocity for air drag (protected constant vRef) [m/s].
+    V_REF = 1.0
+
+    def __init__(self, *, m=1000.0, g=G_N, J=1.0, R=0.3, A=1.0, Cd=0.5, rho=1.2,
+                 use_wind_input=False, vWindConstant=0.0, use_cr_input=False,
+                 CrConstant=0.015, vReg=1e-3, use_inclination_input=False,
+                 inclinationConstant=0.0, **kwargs):
+        super().__init__(**kwargs)
+        self.flangeT = Flange("Translational flange")
+        self.flangeR = _rotational.Flange("Rotational flange")
+        self.mass = Mass(m=m)
+        self.inertia = _rotational.Inertia(J=J)
+        self.idealRollingWheel = IdealRollingWheel(radius=R)
+        self.fDrag = QuadraticSpeedDependentForce(
+            f_nominal=-Cd * A * rho * self.V_REF ** 2 / 2, v_nominal=self.V_REF,
+            force_direction=False, use_support=True)
+        self.windSpeed = Speed()
+        self.fRoll = RollingResistance(
+            fWeight=m * g, CrConstant=CrConstant, inclinationConstant=inclinationConstant,
+            v0=vReg, reg="Linear", use_cr_input=use_cr_input,
+            use_inclination_input=use_inclination_input)
+        self.fGrav = Force()
+        self.atan = _signals.Atan()
+        self.sin = _signals.Sin()
+        self.gravForceGain = _signals.Gain(k=-m * g)
+        connect(self.flangeR, self.inertia.flange_a)
+        connect(self.inertia.flange_b, self.idealRollingWheel.flangeR)
+        connect(self.idealRollingWheel.flangeT, self.mass.flange_a)
+        connect(self.mass.flange_b, self.flangeT)
+        for force in (self.fDrag, self.fRoll, self.fGrav):
+            connect(self.mass.flange_b, force.flange)
+        connect(self.fDrag.support, self.windSpeed.flange)
+        connect(self.atan.y, self.sin.u)
+        connect(self.sin.y, self.gravForceGain.u)
+        connect(self.gravForceGain.y, self.fGrav.f)
+        self.use_wind_input = bool(use_wind_input)
+        if self.use_wind_input:
+            self.vWind = RealInput("Wind velocity", unit="m/s")
+            connect(self.vWind, self.windSpeed.v_ref)
+        else:
+            self.constWindSpeed = _signals.Constant(k=vWindConstant)
+            connect(self.constWindSpeed.y, self.windSpeed.v_ref)
+        self.use_inclination_input = bool(use_inclination_input)
+        if self.use_inclination_input:
+            self.inclination = RealInput("Inclination=tan(angle)")
+            connect(self.inclination, self.fRoll.inclination)
+            connect(self.inclination, self.atan.u)
+        else:
+            self.constInclination = _signals.Constant(k=inclinationConstant)
+            connect(self.constInclination.y, self.atan.u)
+        self.use_cr_input = bool(use_cr_input)
+        if self.use_cr_input:
+            self.cr = RealInput("Rolling resistance coefficient")
+            connect(self.cr, self.fRoll.cr)
+
+    def equations(self):
+        return super().equations() + [
+            self.s == self.mass.s,
+            self.v == self.mass.v,
+            self.a == self.mass.a,
         ]

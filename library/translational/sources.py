@@ -40,7 +40,9 @@ class _PartialOneFlangeAndSupportPosition(PartialElementaryOneFlangeAndSupport2)
 def _regularized_sign(x, x0, reg):
     """MSL's regularised sign(x) below |x| < x0 (Modelica.Blocks.Types.Regularization)."""
     if reg == "Exp":
-        return 2 / (1 + ca.exp(-x / (0.01 * x0))) - 1
+        # MSL's 2/(1 + exp(-x/(0.01*x0))) - 1, written as the identical tanh: the exp
+        # overflows for x < -7*x0 and makes the Jacobian NaN on a trial step.
+        return ca.tanh(x / (0.02 * x0))
     if reg == "Sine":
         return ca.if_else(ca.fabs(x) >= x0, ca.sign(x), ca.sin(math.pi / 2 * x / x0))
     if reg == "Linear":
