@@ -110,6 +110,26 @@ def test_lossy_gear_delivers_eta_times_ratio_times_input_torque():
     assert res["gear.eta_mf1"][-1] == eta and res["gear.ideal"][-1] == 0
 
 
+def test_lossy_gear_driven_from_flange_b_uses_eta_mf2():
+    # The torque T drives flange_b, the inertia J sits on flange_a: flange_a.tau < 0
+    # (quadrant 2), tauLoss = (1 - 1/eta_mf2)*flange_a.tau and flange_a receives
+    # eta_mf2*T/ratio, so w_a = eta_mf2*T*t/(ratio*J); eta_mf1 plays no part.
+    eta1, eta2, ratio, T, J = 0.9, 0.6, 2.0, 10.0, 0.5
+    m = Model("BackDrive")
+    m.gear = rot.LossyGear(ratio=ratio, loss_table=[[0, eta1, eta2, 0, 0]])
+    m.rotor = rot.Inertia(J=J, phi=0.0, w=0.0)
+    m.torque = rot.Torque()
+    m.drive = signals.Constant(k=T)
+    connect(m.drive.y, m.torque.tau)
+    connect(m.rotor.flange_b, m.gear.flange_a)
+    connect(m.gear.flange_b, m.torque.flange)
+    res = simulate(m, stop_time=1.0, interval=1e-3, rtol=1e-10, atol=1e-12)
+    assert res["rotor.w"] == pytest.approx(eta2 * T * res.time / (ratio * J), abs=1e-9)
+    rolling = res.time > 1e-3
+    assert np.all(res["gear.mode"][rolling] == 1) and np.all(res["gear.tau_etaPos"][rolling] == 0)
+    assert res["gear.flange_a.tau"][-1] == pytest.approx(-eta2 * T / ratio, rel=1e-12)
+
+
 def test_lossy_gear_sticks_under_small_torque_then_rolls():
     # Bearing friction Tf (eta = 1) and a ramp torque k*t: stuck (mode 0, w = 0, the gear
     # holds the whole torque as sa) until k*t = Tf, then rolling forward against Tf:
