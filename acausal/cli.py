@@ -1,4 +1,4 @@
-"""The ``acausal`` command: simulate, export, check, inspect and draw models from the shell.
+"""The ``acausal`` command: simulate, fit, export, check, inspect and draw models from the shell.
 
 Models are named ``FILE.py:OBJECT`` (or ``package.module:OBJECT``), where OBJECT is a
 :class:`~acausal.Model` instance or a function that takes no arguments and returns one.
@@ -9,14 +9,15 @@ import argparse
 import importlib
 import importlib.util
 import json
+import math
 import os
 import sys
 import textwrap
 
 from .errors import AcausalError
 
-__all__ = ["main", "build_parser", "load_model", "UsageError", "EXIT_OK", "EXIT_FAILED",
-           "EXIT_USAGE"]
+__all__ = ["main", "build_parser", "load_model", "read_data", "fit_summary", "model_info",
+           "UsageError", "EXIT_OK", "EXIT_FAILED", "EXIT_USAGE"]
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 
@@ -202,135 +203,132 @@ def _cmd_export(args):
     path = fmi.export_fmu(model, out, fmi_version=args.fmi)
     print(f"wrote {path} (FMI {args.fmi}, Model Exchange + Co-Simulation)")
     if args.check:
-        return _report_check(check_fmu(path, stop_time=args.stop_time))
+        return _report_check(_check(path, model=model, stop_time=args.stop_time,
+                                    tolerance=args.tolerance))
     print(f"check it with: acausal check {path}")
     return EXIT_OK
 
 
-def check_fmu(path, stop_time=None, native=None, names=None, tolerance=1e-3):
-    """Validate an FMU with fmpy and simulate it in ME and CS.
+def _report_check(check):
+    """Print an :class:`~acausal.fmi.FMUCheck`; its exit code."""
+    print(check)
+    return EXIT_OK if check.ok else EXIT_FAILED
 
-    Parameters
-    ----------
-    path : str
-    stop_time : float, optional
-        Horizon (default: the FMU's DefaultExperiment, else 1 s).
-    native : Result, optional
-        Native result to compare with; ``names`` (default: shared state names) are compared
-        and the largest deviation, relative to the signal's range, must stay below
-        ``tolerance``.
 
-    Returns
-    -------
-    dict
-        ``{"path", "model", "fmi_version", "problems": [...], "runs": {kind: {...}},
-        "ok": bool}``.
-    """
-    import numpy as np
-    from fmpy import read_model_description, simulate_fmu
-    from fmpy.validation import validate_fmu
+def _check(path, **options):
     if not os.path.isfile(path):
         raise UsageError(f"no such FMU: {path}")
-    report = {"path": path, "problems": [], "runs": {}}
-    try:
-        md = read_model_description(path)
-    except Exception as exc:  # fmpy raises bare Exceptions for unreadable archives
-        report.update(ok=False, problems=[f"cannot read modelDescription.xml: {exc}"])
-        return report
-    report["model"] = md.modelName
-    report["fmi_version"] = md.fmiVersion
-    report["problems"] = [str(p) for p in validate_fmu(path)]
-    report["counts"] = {
-        "states": len(md.derivatives),
-        "inputs": sum(v.causality == "input" for v in md.modelVariables),
-        "outputs": sum(v.causality == "output" for v in md.modelVariables),
-        "parameters": sum(v.causality == "parameter" for v in md.modelVariables),
-        "variables": len(md.modelVariables)}
-    exp = md.defaultExperiment
-    if stop_time is None:
-        stop_time = float(exp.stopTime) if exp is not None and exp.stopTime else 1.0
-    if native is not None:
-        stop_time = float(native.time[-1])
-    compare = []
-    if native is not None:
-        # fmpy records only outputs unless told otherwise: ask for the compared variables.
-        in_fmu = {v.name for v in md.modelVariables}
-        wanted = names or [n for n in native.names if not n.startswith("der(")][:50]
-        compare = [n for n in wanted if n in in_fmu and n in native]
-        report["problems"] += [f"{n} is not a variable of the FMU" for n in (names or [])
-                               if n not in in_fmu]
-    kinds = [("ModelExchange", md.modelExchange), ("CoSimulation", md.coSimulation)]
-    for kind, present in kinds:
-        if present is None:
-            continue
-        run = report["runs"][kind] = {"ok": False}
-        try:
-            opts = {"fmi_type": kind, "stop_time": stop_time}
-            if native is not None:
-                opts["output_interval"] = float(np.median(np.diff(native.time)))
-                opts["output"] = compare or None
-                # fmpy's CVode defaults (rtol 1e-5 at best) are too loose for a comparison.
-                opts["relative_tolerance"] = min(1e-6, tolerance * 1e-2)
-            rec = simulate_fmu(path, **opts)
-        except Exception as exc:  # any failure of the binary is a failed check
-            run["error"] = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-            continue
-        columns = [c for c in rec.dtype.names if c != "time"]
-        finite = all(np.all(np.isfinite(rec[c])) for c in columns)
-        run.update(points=len(rec), ok=finite, error=None if finite else "non-finite values")
-        if native is not None:
-            deviation = 0.0
-            for n in compare:
-                ref = native[n]
-                scale = max(float(np.ptp(ref)), float(np.max(np.abs(ref))), 1e-12)
-                there = np.interp(native.time, rec["time"], rec[n])
-                deviation = max(deviation, float(np.max(np.abs(there - ref))) / scale)
-            run["compared"] = compare
-            run["deviation"] = deviation
-            if not compare or deviation > tolerance:
-                run["ok"] = False
-                run["error"] = ("no common variables to compare" if not compare else
-                                f"deviates from native by {deviation:.2e} (> {tolerance:g})")
-    report["ok"] = not report["problems"] and bool(report["runs"]) and all(
-        r["ok"] for r in report["runs"].values())
-    return report
-
-
-def _report_check(report):
-    print(f"FMU {report['path']}: model {report.get('model', '?')}, FMI "
-          f"{report.get('fmi_version', '?')}")
-    counts = report.get("counts")
-    if counts:
-        print("  " + ", ".join(f"{v} {k}" for k, v in counts.items()))
-    if report["problems"]:
-        print(f"  validation: {len(report['problems'])} problem(s)")
-        for p in report["problems"]:
-            print("    - " + p)
-    else:
-        print("  validation (fmpy): ok")
-    for kind, run in report["runs"].items():
-        status = "ok" if run["ok"] else "FAILED"
-        detail = f"{run.get('points', 0)} points"
-        if "deviation" in run:
-            detail += f", max deviation from native {run['deviation']:.2e} (relative)"
-        if run.get("error"):
-            detail += f": {run['error']}"
-        print(f"  simulate {kind}: {status} ({detail})")
-    if not report["runs"] and "model" in report:
-        print("  simulate: FAILED (the FMU supports neither Model Exchange nor Co-Simulation)")
-    print("check passed" if report["ok"] else "check FAILED")
-    return EXIT_OK if report["ok"] else EXIT_FAILED
+    return _fmi().check_fmu(path, **options)
 
 
 def _cmd_check(args):
-    native = names = None
+    model = names = None
     if args.against:
-        from .simulate import simulate
         model = load_model(args.against)
-        native = simulate(model, **_experiment_options(model, args))
         names = _split_names(args.signals)
-    return _report_check(check_fmu(args.fmu, stop_time=args.stop_time, native=native,
-                                   names=names, tolerance=args.tolerance))
+    opts = _experiment_options(model, args) if model is not None else {
+        "stop_time": args.stop_time, "interval": args.interval}
+    return _report_check(_check(args.fmu, model=model, names=names,
+                                stop_time=opts["stop_time"], interval=opts["interval"],
+                                tolerance=args.tolerance))
+
+
+# -- fit ------------------------------------------------------------------------------------
+
+def read_data(path):
+    """A CSV file of measurements as ``{"time": array, name: array, ...}`` for :func:`fit`.
+
+    The header names the columns: ``time`` and model variables (``mass.s``). Values are
+    numbers; an empty cell is NaN (which :func:`~acausal.fit` refuses, naming the signal).
+    """
+    import csv
+
+    import numpy as np
+
+    from .optimize import DataError
+    if not os.path.isfile(path):
+        raise UsageError(f"--data: no such file: {path}")
+    with open(path, newline="") as fh:
+        rows = [row for row in csv.reader(fh) if row and any(c.strip() for c in row)]
+    if not rows:
+        raise DataError(f"{path} is empty")
+    header = [h.strip() for h in rows[0]]
+    if "time" not in header:
+        raise DataError(f"{path}: no 'time' column (the header is {', '.join(header)})")
+    if len(set(header)) != len(header):
+        raise DataError(f"{path}: repeated column names in the header")
+    values = np.full((len(rows) - 1, len(header)), np.nan)
+    for k, row in enumerate(rows[1:]):
+        if len(row) != len(header):
+            raise DataError(f"{path}, line {k + 2}: {len(row)} values for {len(header)} "
+                            "columns")
+        for j, cell in enumerate(row):
+            if cell.strip():
+                try:
+                    values[k, j] = float(cell)
+                except ValueError:
+                    raise DataError(f"{path}, line {k + 2}, column {header[j]}: {cell!r} is "
+                                    "not a number") from None
+    return {name: values[:, j] for j, name in enumerate(header)}
+
+
+def _parse_unknowns(items):
+    """``NAME`` or ``NAME=GUESS`` items as {name: guess or None} (None: the model's value)."""
+    unknowns = {}
+    for item in items:
+        name, eq, value = (s.strip() for s in item.partition("="))
+        try:
+            if not name or (eq and not value):
+                raise ValueError
+            unknowns[name] = float(value) if eq else None
+        except ValueError:
+            raise UsageError(f"--param {item!r}: write NAME or NAME=GUESS with a number, e.g. "
+                             "--param spring.c=3") from None
+    return unknowns
+
+
+def fit_summary(est):
+    """What ``acausal fit --json`` prints, as a dict."""
+    return {
+        "parameters": {n: {"estimate": float(est.parameters[n]),
+                           "standard_error": float(est.standard_errors[n]),
+                           "confidence_interval": [float(v) for v in
+                                                   est.confidence_intervals[n]]}
+                       for n in est.parameter_names},
+        "confidence": est.confidence, "status": est.status, "success": est.success,
+        "iterations": est.iterations, "simulations": est.simulations,
+        "cost": float(est.cost), "residuals": len(est.residuals), "method": est.method,
+        "seconds": round(est.time, 3)}
+
+
+def _cmd_fit(args):
+    from .optimize import fit
+    model = load_model(args.model)
+    data = read_data(args.data)
+    unknowns = _parse_unknowns(args.param)
+    weights = _parse_params(args.weight) if args.weight else None
+    est = fit(model, data, unknowns, weights=weights, method=args.method,
+              start_time=args.start_time)
+    if args.json:
+        print(json.dumps(fit_summary(est), indent=2))
+    else:
+        signals = [n for n in data if n != "time"]
+        print(f"fitted {', '.join(est.parameter_names)} of {_model_name(model)} to "
+              f"{args.data} ({len(data['time'])} samples of {', '.join(signals)}; "
+              f"{args.method.replace('_', ' ')}, {est.time:.2g} s)")
+        print(est.summary())
+        rms = math.sqrt(2 * est.cost / len(est.residuals))
+        print(f"rms of the {'weighted ' if weights else ''}residuals: {rms:.3g}; "
+              f"{'converged' if est.success else 'NOT converged'}")
+    if args.plot:
+        _ensure_folder(args.plot)
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        plt.close(est.plot(filename=args.plot))
+        if not args.json:
+            print(f"wrote {args.plot}")
+    return EXIT_OK if est.success else EXIT_FAILED
 
 
 # -- info / diagram -------------------------------------------------------------------------
@@ -449,7 +447,10 @@ def _cmd_demo(args):
     out = args.out
     os.makedirs(out, exist_ok=True)
     ok = True
-    with progress(total=4, desc="demo", enabled=False if args.no_progress else None) as bar:
+    if args.no_progress:
+        # Also for the bars of the simulation and export run inside the demo.
+        os.environ["ACAUSAL_PROGRESS"] = "0"
+    with progress(total=4, desc="demo") as bar:
         model = oscillator()
         res = simulate(model, stop_time=3.0, interval=1e-3, rtol=1e-8, atol=1e-10)
         t = res.time
@@ -479,10 +480,10 @@ def _cmd_demo(args):
             return EXIT_FAILED
         print(f"3. exported FMI {args.fmi} FMU (Model Exchange + Co-Simulation): {path}")
         bar.update()
-        report = check_fmu(path, native=res, names=["mass.s", "mass.v"],
-                           tolerance=args.tolerance)
+        check = _check(path, model=model, stop_time=3.0, interval=1e-2,
+                       names=["mass.s", "mass.v"], tolerance=args.tolerance)
         print("4. checked with fmpy:")
-        ok &= _report_check(report) == EXIT_OK
+        ok &= _report_check(check) == EXIT_OK
         bar.update()
     print(f"summary: {'all checks passed' if ok else 'some checks FAILED'}; "
           f"outputs in {out}/")
@@ -523,8 +524,8 @@ def build_parser():
     """The argparse parser of the ``acausal`` command."""
     parser = argparse.ArgumentParser(
         prog="acausal", formatter_class=_formatter,
-        description="Acausal (Modelica-style) modeling of 1-D mechanics: simulate models, "
-                    "export and check FMUs, inspect and draw models.",
+        description="Acausal (Modelica-style) modeling of 1-D mechanics: simulate and fit "
+                    "models, export and check FMUs, inspect and draw models.",
         epilog=textwrap.dedent("""\
             examples:
               acausal demo                                   simulate, export and check the textbook oscillator
@@ -534,8 +535,11 @@ def build_parser():
               acausal diagram model.py:make -o model.svg
               acausal export model.py:model --fmi 2.0 -o fmu_out/model.fmu
               acausal check fmu_out/model.fmu
+              acausal fit model.py:model --data measured.csv --param spring.c --param damper.d
 
             exit codes: 0 ok, 1 a check failed or the model has an error, 2 usage error.
+            Progress bars (long simulations, fits, exports) are shown on terminals only;
+            ACAUSAL_PROGRESS=0 switches them off.
             Run `acausal COMMAND --help` for the options and examples of each command."""))
     parser.add_argument("--version", action="version", version=f"acausal {_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
@@ -566,8 +570,11 @@ def build_parser():
     p.add_argument("--fmi", choices=["2.0", "3.0"], default="2.0", help="FMI version")
     p.add_argument("-o", "--output", metavar="PATH.fmu",
                    help="where to write (default fmu_out/<model name>.fmu)")
-    p.add_argument("--check", action="store_true", help="run `acausal check` on the result")
+    p.add_argument("--check", action="store_true",
+                   help="run `acausal check --against` the model on the result")
     p.add_argument("--stop-time", type=float, metavar="T", help="horizon of --check")
+    p.add_argument("--tolerance", type=float, default=1e-3,
+                   help="largest deviation --check allows, relative to each signal's range")
     p.set_defaults(func=_cmd_export)
 
     p = _sub(sub, "check", "validate an FMU with fmpy and simulate it (ME and CS)", """
@@ -584,6 +591,31 @@ def build_parser():
     p.add_argument("--tolerance", type=float, default=1e-3,
                    help="largest deviation allowed, relative to each signal's range")
     p.set_defaults(func=_cmd_check)
+
+    p = _sub(sub, "fit", "estimate parameters from measured data (IPOPT, exact sensitivities)", """
+        Fit parameters (and fixed start values such as mass.s) to measurements by least
+        squares and print the estimates with standard errors and confidence intervals.
+        The CSV has a header: a `time` column and columns named as model variables
+        (mass.s, inertia.w, ...). Data that cannot determine the parameters (e.g. m, c and
+        d from a free response) are reported as not identifiable.""", """
+        acausal fit osc.py:model --data measured.csv --param spring.c --param damper.d
+        acausal fit osc.py:make --data measured.csv --param spring.c=3 --plot fit.png
+        acausal fit osc.py:model --data measured.csv --param damper.d --json""")
+    p.add_argument("model", help=MODEL_HELP)
+    p.add_argument("--data", required=True, metavar="DATA.csv",
+                   help="measurements: a time column and model variables")
+    p.add_argument("--param", action="append", required=True, metavar="NAME[=GUESS]",
+                   help="parameter or fixed start value to estimate, with an initial guess "
+                        "(default: the model's value); repeatable")
+    p.add_argument("--weight", action="append", metavar="NAME=W",
+                   help="residual weight of a signal, 1/sigma of its noise (default 1)")
+    p.add_argument("--method", choices=["single_shooting", "multiple_shooting"],
+                   default="single_shooting", help="how the model is integrated")
+    p.add_argument("--start-time", type=float, default=0.0, metavar="T",
+                   help="start of the experiment [s] (default 0)")
+    p.add_argument("--plot", metavar="OUT.png", help="plot data against the fitted model")
+    p.add_argument("--json", action="store_true", help="print the estimates as JSON")
+    p.set_defaults(func=_cmd_fit)
 
     p = _sub(sub, "info", "show components, equations, chosen states and the BLT structure", """
         Flatten and reduce a model and describe it: component tree with equation counts,
@@ -619,9 +651,6 @@ def build_parser():
                    help="largest FMU deviation from native, relative to the signal's range")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_demo)
-
-    # Further commands (e.g. `acausal fit`) register here: add a parser with _sub() and
-    # set_defaults(func=...) to a function that takes the parsed args and returns an exit code.
     return parser
 
 

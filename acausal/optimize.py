@@ -48,6 +48,7 @@ import casadi as ca
 import numpy as np
 
 from .errors import AcausalError, ModelError, ParameterError, SimulationError
+from .progress import DELAY, progress
 from .result import Result
 from .simulate import reduced_model
 
@@ -553,6 +554,45 @@ def _check_choice(name, value, choices):
         raise ParameterError(f"{name}={value!r} is not one of {', '.join(map(repr, choices))}")
 
 
+class _IterationBar(ca.Callback):
+    """IPOPT iteration callback that advances a progress bar and shows the objective."""
+
+    def __init__(self, bar, nx, ng):
+        ca.Callback.__init__(self)
+        self._bar = bar
+        self._sizes = {"x": nx, "f": 1, "g": ng, "lam_x": nx, "lam_g": ng, "lam_p": 0}
+        self.construct("progress", {})
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "ret"
+
+    def get_sparsity_in(self, i):
+        return ca.Sparsity.dense(self._sizes[ca.nlpsol_out(i)], 1)
+
+    def eval(self, arg):
+        self._bar.update()
+        self._bar.set_postfix_str(f"objective {float(arg[1]):.6g}")
+        return [0]   # non-zero would stop IPOPT
+
+
+def _run_ipopt(name, nlp, opts, args, what, max_iter):
+    """Create and run the IPOPT solver, with a progress bar of its iterations on terminals."""
+    with progress(total=int(max_iter), desc=name, unit="iteration", delay=DELAY) as bar:
+        if bar.shown:   # the callback costs a Python call per iteration: only for a bar
+            callback = _IterationBar(bar, nlp["x"].numel(), nlp["g"].numel())
+            opts = dict(opts, iteration_callback=callback)
+        return _solve(ca.nlpsol(name, "ipopt", nlp, opts), args, what)
+
+
 def _solve(solver, args, what):
     try:
         sol = solver(**args)
@@ -923,9 +963,9 @@ def fit(model, data, parameters, *, inputs=None, overrides=None, weights=None, b
             nlp_opts["hess_lag"] = ca.Function(
                 "nlp_hess_l", [wvec, pp, lam_f, lam_g], [ca.triu(lam_f * (J.T @ J))],
                 ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
-    solver = ca.nlpsol("fit", "ipopt", nlp, nlp_opts)
-    sol, stats = _solve(solver, {"x0": w0, "lbx": lbw, "ubx": ubw, "lbg": 0, "ubg": 0},
-                        f"fit of {', '.join(unknowns.names)}")
+    sol, stats = _run_ipopt("fit", nlp, nlp_opts,
+                            {"x0": w0, "lbx": lbw, "ubx": ubw, "lbg": 0, "ubg": 0},
+                            f"fit of {', '.join(unknowns.names)}", max_iter)
     # Model evaluations: objective and constraint calls, sensitivity runs, the rank checks
     # and the fitted results.
     simulations = (int(stats.get("n_call_nlp_f", 0)) + int(stats.get("n_call_nlp_g", 0))
@@ -1155,14 +1195,14 @@ def optimize(model, objective, parameters, constraints=(), *, stop_time, start_t
         lbg.append(np.full(e.numel(), c.lower)); ubg.append(np.full(e.numel(), c.upper))
     g = ca.vertcat(*g_parts) if g_parts else ca.MX(0, 1)
     nlp = {"x": wvec, "f": f, "g": g}
-    solver = ca.nlpsol("optimize", "ipopt", nlp,
-                       _ipopt_options(tol, max_iter, verbose, hessian, ipopt_options))
     lbw = np.concatenate([unknowns.lower / unknowns.scale, np.full(len(w0) - len(x0s), -np.inf)])
     ubw = np.concatenate([unknowns.upper / unknowns.scale, np.full(len(w0) - len(x0s), np.inf)])
-    sol, stats = _solve(solver, {"x0": w0, "lbx": lbw, "ubx": ubw,
-                                 "lbg": np.concatenate(lbg) if lbg else 0,
-                                 "ubg": np.concatenate(ubg) if ubg else 0},
-                        f"optimization of {', '.join(unknowns.names)}")
+    sol, stats = _run_ipopt("optimize", nlp,
+                            _ipopt_options(tol, max_iter, verbose, hessian, ipopt_options),
+                            {"x0": w0, "lbx": lbw, "ubx": ubw,
+                             "lbg": np.concatenate(lbg) if lbg else 0,
+                             "ubg": np.concatenate(ubg) if ubg else 0},
+                            f"optimization of {', '.join(unknowns.names)}", max_iter)
     ws = np.array(sol["x"]).ravel()
     est = ws[:len(unknowns)] * unknowns.scale
     values = unknowns.overrides(est)

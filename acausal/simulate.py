@@ -5,6 +5,7 @@ import numpy as np
 
 from .component import Component
 from .errors import ModelError, ParameterError, SimulationError
+from .progress import DELAY, progress
 from .reduced import ReducedModel, build
 from .result import Result
 
@@ -107,10 +108,12 @@ def simulate(model, stop_time=1.0, interval=None, rtol=1e-6, atol=1e-8, paramete
     if grid[-1] < stop_time - 1e-12 * max(1.0, abs(stop_time)):
         grid = np.append(grid, stop_time)
     grid[-1] = stop_time
-    if rm.is_hybrid:
-        t, X, Z, D = run.hybrid(grid, interval)
-    else:
-        t, X, Z, D = run.continuous(grid)
+    with progress(total=len(grid) - 1, desc=f"simulate {rm.name}", unit="interval",
+                  delay=DELAY) as run.bar:
+        if rm.is_hybrid:
+            t, X, Z, D = run.hybrid(grid, interval)
+        else:
+            t, X, Z, D = run.continuous(grid)
     if not np.all(np.isfinite(X)):
         raise SimulationError(f"{rm.name}: the solution became non-finite")
     params = dict(zip(rm.parameter_names, p))
@@ -130,6 +133,8 @@ class _Run:
         if self.plugin in ("cvodes", "idas"):
             self.opts["max_num_steps"] = max_steps
         self.events = []
+        # Progress: the bar of simulate() and how many output intervals it shows as done.
+        self.bar, self.shown = progress(enabled=False), 0
         sub = lambda e: ca.substitute(e, rm.u, u_expr)  # noqa: E731
         self.ode, self.alg = sub(rm.ode), sub(rm.alg)
         self.u_fun = ca.Function("u", [rm.t], [u_expr])
@@ -169,6 +174,12 @@ class _Run:
             dae.update(z=rm.z, alg=self.alg)
         return ca.integrator(name, self.plugin, dae, float(t0), list(grid), self.opts)
 
+    def _report(self, grid, t):
+        """Advance the progress bar to the output intervals completed at time ``t``."""
+        done = int(np.searchsorted(grid, t, side="right")) - 1
+        self.bar.update(done - self.shown)
+        self.shown = done
+
     def _fail(self, ta, tb, exc):
         raise SimulationError(
             f"integration of {self.rm.name} failed between t={ta:g} and t={tb:g} "
@@ -199,6 +210,7 @@ class _Run:
             xs.append(X)
             zs.append(Z)
             x, z = X[:, -1], Z[:, -1]
+            self._report(grid, tb)
         self.events = events
         t = np.concatenate(times)
         return (t, np.concatenate(xs, axis=1), np.concatenate(zs, axis=1),
@@ -228,6 +240,7 @@ class _Run:
         k = 0   # index into stops of the current time t
         t = t0
         while k < len(stops) - 1:
+            self._report(grid, t)
             n = self._window_length(stops, k, t, grid_index)
             if n > 1:
                 window = stops[k + 1:k + 1 + n]

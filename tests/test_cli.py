@@ -80,7 +80,7 @@ needs_export = pytest.mark.skipif(not _has_export(), reason="acausal.fmi.export_
 def test_help_teaches(tmp_path):
     r = run("--help", cwd=tmp_path)
     assert r.returncode == 0
-    for word in ("simulate", "export", "check", "info", "diagram", "demo", "examples:",
+    for word in ("simulate", "fit", "export", "check", "info", "diagram", "demo", "examples:",
                  "exit codes"):
         assert word in r.stdout
     r = run("simulate", "--help", cwd=tmp_path)
@@ -212,3 +212,67 @@ def test_demo_without_export_still_simulates(tmp_path):
     assert r.returncode == 1
     assert "max |x - x0 e^(-2t)" in r.stdout and " ok" in r.stdout
     assert (tmp_path / "fmu_out" / "oscillator.png").is_file()
+
+
+def _write_measurements(path, sigma=1e-3, n=200):
+    """200 samples of the oscillator's free response over 3 s with Gaussian noise."""
+    import numpy as np
+
+    from acausal import simulate
+    from acausal.cli import oscillator
+    t = np.linspace(0.0, 3.0, n)
+    truth = simulate(oscillator(), stop_time=3.0, interval=1e-4, rtol=1e-11, atol=1e-13)
+    y = np.interp(t, truth.time, truth["mass.s"])
+    y = y + sigma * np.random.default_rng(7).standard_normal(n)
+    with open(path, "w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(["time", "mass.s"])
+        writer.writerows(zip(t, y))
+
+
+def test_fit_recovers_spring_and_damper(osc, tmp_path):
+    _write_measurements(tmp_path / "measured.csv")
+    r = run("fit", f"{osc}:make", "--data", "measured.csv", "--param", "spring.c=3",
+            "--param", "damper.d=0.3", "--plot", "out/fit.png", cwd=tmp_path)
+    assert r.returncode == 0, r.stdout + r.stderr
+    rows = {line.split()[0]: line.split() for line in r.stdout.splitlines()
+            if line.startswith(("spring.c", "damper.d"))}
+    for name, truth in {"spring.c": 4.0, "damper.d": 0.4}.items():
+        estimate, error = float(rows[name][1]), float(rows[name][2])
+        assert abs(estimate / truth - 1) < 0.01, r.stdout
+        lo, hi = (float(v) for v in " ".join(rows[name][3:]).strip("[]").split(","))
+        assert lo < truth < hi and 0 < error < 0.01 * truth
+    assert "Solve_Succeeded" in r.stdout and "converged" in r.stdout
+    assert (tmp_path / "out" / "fit.png").read_bytes().startswith(b"\x89PNG")
+
+    r = run("fit", f"{osc}:make", "--data", "measured.csv", "--param", "damper.d",
+            "--method", "multiple_shooting", "--json", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    import json
+    out = json.loads(r.stdout)
+    assert abs(out["parameters"]["damper.d"]["estimate"] / 0.4 - 1) < 0.01
+    assert out["success"] and out["method"] == "multiple_shooting"
+
+
+def test_fit_errors(osc, tmp_path):
+    _write_measurements(tmp_path / "measured.csv", n=50)
+    r = run("fit", f"{osc}:make", "--data", "missing.csv", "--param", "spring.c",
+            cwd=tmp_path)
+    assert r.returncode == 2 and "no such file: missing.csv" in r.stderr
+    r = run("fit", f"{osc}:make", "--data", "measured.csv", "--param", "spring.c=x",
+            cwd=tmp_path)
+    assert r.returncode == 2 and "NAME=GUESS" in r.stderr
+    # Project errors: one clean line with the error's kind.
+    r = run("fit", f"{osc}:make", "--data", "measured.csv", "--param", "spring.k",
+            cwd=tmp_path)
+    assert r.returncode == 1 and "ParameterError" in r.stderr and "spring.k" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+    r = run("fit", f"{osc}:make", "--data", "measured.csv", "--param", "spring.c",
+            "--param", "damper.d", "--param", "mass.m", cwd=tmp_path)
+    assert r.returncode == 1 and "IdentifiabilityError" in r.stderr and "mass.m" in r.stderr
+    (tmp_path / "bad.csv").write_text("time,mass.q\n0,1\n1,2\n")
+    r = run("fit", f"{osc}:make", "--data", "bad.csv", "--param", "spring.c", cwd=tmp_path)
+    assert r.returncode == 1 and "DataError" in r.stderr and "mass.q" in r.stderr
+    (tmp_path / "bad.csv").write_text("t,mass.s\n0,1\n")
+    r = run("fit", f"{osc}:make", "--data", "bad.csv", "--param", "spring.c", cwd=tmp_path)
+    assert r.returncode == 1 and "no 'time' column" in r.stderr

@@ -150,6 +150,26 @@ def test_cosimulation_of_hand_written_fmu(fmus):
         assert "sd.body.v" in res.names
 
 
+def test_reexport_is_refused_up_front(fmus, tmp_path, monkeypatch):
+    """An imported FMU cannot be compiled into a new FMU: FMUError naming it, before gcc."""
+    from acausal import export_fmu
+    from acausal.fmi import build as fmi_build
+    from acausal.fmi import export as fmi_export
+
+    def no_compiler(*args, **kwargs):
+        raise AssertionError("export_fmu reached the compiler")
+
+    monkeypatch.setattr(fmi_build, "compile_shared_library", no_compiler)
+    monkeypatch.setattr(fmi_export, "compile_shared_library", no_compiler)
+    model = model_with(fmus["dd"])
+    for target in (model, build(model)):
+        with pytest.raises(FMUError, match="re-export is not supported") as info:
+            export_fmu(target, tmp_path / "again.fmu")
+        if target is model:
+            assert "sd (imported from" in str(info.value)
+    assert not (tmp_path / "again.fmu").exists()
+
+
 # -- hostile and malformed FMUs ----------------------------------------------------------------
 
 def _listing(path):

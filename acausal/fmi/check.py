@@ -1,4 +1,8 @@
-"""``check_fmu``: validate an FMU with fmpy and compare its ME and CS runs with ``simulate()``."""
+"""``check_fmu``: validate an FMU with fmpy, run it in ME and CS, compare with ``simulate()``.
+
+Used by ``acausal check``, ``acausal export --check`` and ``acausal demo``; ``str()`` of the
+:class:`FMUCheck` is the report they print.
+"""
 
 import os
 import tempfile
@@ -11,6 +15,8 @@ from ..errors import FMUError
 
 __all__ = ["FMUCheck", "check_fmu", "compare_signals"]
 
+_INTERFACES = ("ModelExchange", "CoSimulation")
+
 
 @dataclass
 class FMUCheck:
@@ -18,18 +24,31 @@ class FMUCheck:
 
     Attributes
     ----------
+    path : str
+    model, fmi_version : str
+        From the model description (``None`` when it cannot be read).
+    counts : dict
+        Number of states, inputs, outputs, parameters and variables of the FMU.
     problems : list of str
-        From ``fmpy.validation.validate_fmu`` and the binary checks (``ldd -r``, ``nm -D``).
+        From ``fmpy.validation.validate_fmu``, the binary checks (``ldd -r``, ``nm -D``), an
+        unreadable archive and compared names the FMU does not have.
+    runs : dict
+        Per interface simulated with fmpy: ``{"points": int, "error": str or None}``; an
+        error is a failed run or non-finite values.
     errors : dict
         ``{"ModelExchange": {name: error}, "CoSimulation": {...}}``: the largest deviation
         from the native simulation divided by the signal's range (by ``max(1, |x|)`` for a
-        constant signal).
+        constant signal); empty without a model.
     tolerance : float
         The bound the errors are checked against.
     """
 
     path: str
+    model: str = None
+    fmi_version: str = None
+    counts: dict = field(default_factory=dict)
     problems: list = field(default_factory=list)
+    runs: dict = field(default_factory=dict)
     errors: dict = field(default_factory=dict)
     tolerance: float = 1e-5
 
@@ -41,17 +60,40 @@ class FMUCheck:
         name = max(errs, key=errs.get)
         return name, errs[name]
 
+    def interface_ok(self, interface):
+        """Whether one interface ran, stayed finite and (if compared) within tolerance."""
+        run = self.runs.get(interface, {})
+        return (not run.get("error") and
+                all(e <= self.tolerance for e in self.errors.get(interface, {}).values()))
+
     @property
     def ok(self):
-        return not self.problems and all(
-            e <= self.tolerance for errs in self.errors.values() for e in errs.values())
+        return (not self.problems and self.model is not None and bool(self.runs)
+                and all(self.interface_ok(i) for i in self.runs))
 
     def __str__(self):
-        lines = [f"{self.path}: {'OK' if self.ok else 'FAILED'}"]
-        lines += [f"  problem: {p}" for p in self.problems]
-        for interface in self.errors:
-            name, err = self.worst(interface)
-            lines.append(f"  {interface}: largest error {err:.2e} of range ({name})")
+        lines = [f"FMU {self.path}: model {self.model or '?'}, FMI {self.fmi_version or '?'}"]
+        if self.counts:
+            lines.append("  " + ", ".join(f"{v} {k}" for k, v in self.counts.items()))
+        if self.problems:
+            lines.append(f"  validation: {len(self.problems)} problem(s)")
+            lines += [f"    - {p}" for p in self.problems]
+        else:
+            lines.append("  validation (fmpy): ok")
+        for interface, run in self.runs.items():
+            detail = f"{run.get('points', 0)} points"
+            if self.errors.get(interface):
+                name, err = self.worst(interface)
+                detail += (f", largest deviation from native {err:.2e} of range ({name})"
+                           + (f" > {self.tolerance:g}" if err > self.tolerance else ""))
+            if run.get("error"):
+                detail += f": {run['error']}"
+            status = "ok" if self.interface_ok(interface) else "FAILED"
+            lines.append(f"  simulate {interface}: {status} ({detail})")
+        if not self.runs and self.model is not None:
+            lines.append("  simulate: FAILED (the FMU supports neither Model Exchange nor "
+                         "Co-Simulation)")
+        lines.append("check passed" if self.ok else "check FAILED")
         return "\n".join(lines)
 
 
@@ -89,20 +131,22 @@ def compare_signals(time, values, ref_time, ref_values, event_window=0.0):
     return float(np.max(np.abs(val - ref), initial=0.0)) / scale
 
 
-def check_fmu(path, model=None, stop_time=1.0, interval=None, parameters=None,
-              names=None, rtol=1e-9, tolerance=1e-5, interfaces=("ModelExchange",
-                                                                 "CoSimulation"),
+def check_fmu(path, model=None, stop_time=None, interval=None, parameters=None,
+              names=None, rtol=1e-9, tolerance=1e-5, interfaces=_INTERFACES,
               event_window=None):
-    """Validate an FMU and, given its model, compare it with the native simulation.
+    """Validate an FMU, simulate it with fmpy and, given its model, compare with ``simulate()``.
 
     Parameters
     ----------
     path : str
         The ``.fmu``.
     model : Model or ReducedModel, optional
-        The model it was exported from; without it only the static checks run.
-    stop_time, interval : float
-        Horizon and output (= communication) interval [s] (default 500 intervals).
+        The model it was exported from; without it each interface is only run and checked
+        for finite values.
+    stop_time : float, optional
+        Horizon [s] (default: the FMU's DefaultExperiment, else 1 s).
+    interval : float, optional
+        Output (= communication) interval [s] (default 500 intervals).
     parameters : dict, optional
         Parameter and start values applied to both the FMU and the native run.
     names : list of str, optional
@@ -113,6 +157,8 @@ def check_fmu(path, model=None, stop_time=1.0, interval=None, parameters=None,
         of the native run.
     tolerance : float
         Bound for the errors (relative to each signal's range).
+    interfaces : sequence of str
+        Which of ``"ModelExchange"``, ``"CoSimulation"`` to run (those the FMU has).
     event_window : float, optional
         For hybrid models: how far apart [s] the FMU and the native run may place an event
         (see :func:`compare_signals`; default ``1e-6 * stop_time``, 0 for continuous models).
@@ -120,39 +166,77 @@ def check_fmu(path, model=None, stop_time=1.0, interval=None, parameters=None,
     Returns
     -------
     FMUCheck
+        A failed run or an unreadable archive is reported in it, not raised.
+
+    Raises
+    ------
+    FMUError
+        When ``path`` does not exist.
     """
     from fmpy import read_model_description, simulate_fmu
     from fmpy.validation import validate_fmu
 
-    from ..simulate import reduced_model, simulate
     from .build import binary_problems
 
     path = os.fspath(path)
     if not os.path.isfile(path):
         raise FMUError(f"{path} does not exist")
     check = FMUCheck(path=path, tolerance=tolerance)
-    check.problems += validate_fmu(path)
-    md = read_model_description(path)
-    check.problems += _binary_problems(path, md, binary_problems)
-    if model is None:
+    try:
+        md = read_model_description(path)
+    except Exception as exc:  # fmpy raises bare Exceptions (and zipfile's) for bad archives
+        check.problems.append(f"cannot read modelDescription.xml: {exc}")
         return check
-    rm = reduced_model(model)
+    check.model, check.fmi_version = md.modelName, md.fmiVersion
+    variables = md.modelVariables
+    check.counts = {
+        "states": len(md.derivatives),
+        "inputs": sum(v.causality == "input" for v in variables),
+        "outputs": sum(v.causality == "output" for v in variables),
+        "parameters": sum(v.causality == "parameter" for v in variables),
+        "variables": len(variables)}
+    check.problems += [str(p) for p in validate_fmu(path)]
+    check.problems += _binary_problems(path, md, binary_problems)
+    exp = md.defaultExperiment
+    if stop_time is None:
+        stop_time = float(exp.stopTime) if exp is not None and exp.stopTime else 1.0
     interval = interval or stop_time / 500
-    if names is None:
-        names = list(rm.names) if len(rm.names) <= 200 else list(
-            dict.fromkeys(rm.state_names + rm.output_names))
-    window = event_window if event_window is not None else (
-        1e-6 * stop_time if rm.is_hybrid else 0.0)
-    native = simulate(rm, stop_time=stop_time, interval=interval, rtol=rtol,
-                      atol=rtol * 1e-2, parameters=parameters)
+    native, window = None, 0.0
+    if model is not None:
+        from ..simulate import reduced_model, simulate
+        rm = reduced_model(model)
+        in_fmu = {v.name for v in variables}
+        if names is None:
+            names = list(rm.names) if len(rm.names) <= 200 else list(
+                dict.fromkeys(rm.state_names + rm.output_names))
+        check.problems += [f"{n} is not a variable of the FMU" for n in names
+                           if n not in in_fmu]
+        names = [n for n in names if n in in_fmu]
+        window = event_window if event_window is not None else (
+            1e-6 * stop_time if rm.is_hybrid else 0.0)
+        native = simulate(rm, stop_time=stop_time, interval=interval, rtol=rtol,
+                          atol=rtol * 1e-2, parameters=parameters)
+    present = {"ModelExchange": md.modelExchange, "CoSimulation": md.coSimulation}
     for interface in interfaces:
-        result = simulate_fmu(path, fmi_type=interface, stop_time=stop_time,
-                              output_interval=interval, relative_tolerance=rtol,
-                              start_values=dict(parameters or {}), output=names)
-        check.errors[interface] = {
-            n: compare_signals(result["time"], result[n], native.time, native[n],
-                               event_window=window)
-            for n in names}
+        if present.get(interface) is None:
+            continue
+        run = check.runs[interface] = {"points": 0, "error": None}
+        try:
+            result = simulate_fmu(path, fmi_type=interface, stop_time=stop_time,
+                                  output_interval=interval, relative_tolerance=rtol,
+                                  start_values=dict(parameters or {}), output=names)
+        except Exception as exc:  # any failure of the binary is a failed check
+            run["error"] = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            continue
+        run["points"] = len(result)
+        columns = [c for c in result.dtype.names if c != "time"]
+        if not all(np.all(np.isfinite(result[c])) for c in columns):
+            run["error"] = "non-finite values"
+        if native is not None:
+            check.errors[interface] = {
+                n: compare_signals(result["time"], result[n], native.time, native[n],
+                                   event_window=window)
+                for n in names}
     return check
 
 

@@ -22,6 +22,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import maximum_bipartite_matching, reverse_cuthill_mckee
 
 from ..errors import FMUError
+from ..progress import DELAY, progress
 from .build import compile_shared_library, find_compiler, optimization_flag, platform_dirs
 from .model_description import build_description_xml, fmu_layout, model_description_xml
 
@@ -59,8 +60,9 @@ def export_fmu(model, path=None, fmi_version="2.0", timings=None):
     Raises
     ------
     FMUError
-        When the model has implicit algebraic variables, no C compiler is available or
-        compiling fails (the message carries the compiler's output). No file is left behind.
+        When the model contains an imported FMU (re-export is not supported), has implicit
+        algebraic variables, no C compiler is available or compiling fails (the message
+        carries the compiler's output). No file is left behind.
     """
     from ..simulate import reduced_model
 
@@ -68,7 +70,9 @@ def export_fmu(model, path=None, fmi_version="2.0", timings=None):
     if fmi_version not in _WRAPPER:
         raise FMUError(f"fmi_version must be '2.0' or '3.0', got {fmi_version!r}")
     t_start = time.perf_counter()
+    _refuse_imported_fmus(model)
     rm = reduced_model(model)
+    _refuse_calls(rm)
     t_reduced = time.perf_counter()
     if rm.nz:
         raise FMUError(
@@ -83,7 +87,9 @@ def export_fmu(model, path=None, fmi_version="2.0", timings=None):
     layout = fmu_layout(rm)
     t_layout = time.perf_counter()
 
-    with tempfile.TemporaryDirectory(prefix="acausal_fmu_") as work:
+    phase = f"export {rm.name}: "
+    with tempfile.TemporaryDirectory(prefix="acausal_fmu_") as work, progress(
+            total=3, desc=phase + "code generation", unit="phase", delay=DELAY) as bar:
         src = os.path.join(work, "sources")
         os.makedirs(src)
         t0 = time.perf_counter()
@@ -95,6 +101,8 @@ def export_fmu(model, path=None, fmi_version="2.0", timings=None):
                     shutil.copyfileobj(f, out)
         c_files = sorted(n for n in os.listdir(src) if n.endswith(".c"))
         t_codegen = time.perf_counter()
+        bar.update()
+        bar.set_description(phase + "compile")
 
         binary_dir = os.path.join(work, "binaries",
                                   fmi2_platform if fmi_version == "2.0" else fmi3_platform)
@@ -111,6 +119,8 @@ def export_fmu(model, path=None, fmi_version="2.0", timings=None):
                             optimization_flag(name, size, name in generated)))
         file_times = compile_shared_library(sources, library, include_dir=src)
         t_compiled = time.perf_counter()
+        bar.update()
+        bar.set_description(phase + "package")
 
         with open(os.path.join(work, "modelDescription.xml"), "wb") as f:
             f.write(model_description_xml(layout, fmi_version, sources=c_files))
@@ -118,6 +128,7 @@ def export_fmu(model, path=None, fmi_version="2.0", timings=None):
             with open(os.path.join(src, "buildDescription.xml"), "wb") as f:
                 f.write(build_description_xml(layout.model_identifier, c_files))
         _zip_atomically(work, ["modelDescription.xml", "binaries", "sources"], destination)
+        bar.update()
     t_end = time.perf_counter()
     if timings is not None:
         timings.update(reduce=t_reduced - t_start, layout=t_layout - t_reduced,
@@ -125,6 +136,36 @@ def export_fmu(model, path=None, fmi_version="2.0", timings=None):
                        compile=t_compiled - t_codegen, compile_files=file_times,
                        package=t_end - t_compiled, total=t_end - t_start)
     return path
+
+
+def _refuse_imported_fmus(model):
+    """An imported FMU is a call into a binary loaded in this process, which generated C code
+    cannot contain: refuse before reducing and compiling, naming the components."""
+    from ..component import Component
+    from .import_ import FMUComponent
+    if not isinstance(model, Component):
+        return
+    found, stack = [], [model]
+    while stack:
+        c = stack.pop()
+        if isinstance(c, FMUComponent):
+            found.append(f"{c.path or type(c).__name__} (imported from {c.fmu.path})")
+        stack.extend(c.components())
+    if found:
+        name = getattr(model, "model_name", None) or type(model).__name__
+        raise FMUError(f"re-export is not supported: {name} contains the imported "
+                       f"FMU{'s' if len(found) > 1 else ''} {', '.join(sorted(found))}; "
+                       "export the native parts and couple the FMUs with "
+                       "acausal.fmi.cosim.cosimulate")
+
+
+def _refuse_calls(rm):
+    """The same for a ReducedModel given directly, whose components are no longer known."""
+    from ..reduced import _has_calls
+    if _has_calls([rm.ode, rm.vars]):
+        raise FMUError(f"re-export is not supported: {rm.name} calls external functions "
+                       "(an imported FMU); export the native parts and couple the FMUs with "
+                       "acausal.fmi.cosim.cosimulate")
 
 
 def _model_functions(rm):
