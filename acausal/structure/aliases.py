@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+from scipy.sparse import csr_matrix
 
 from ..variable import initial as initial_flag, time
 
@@ -51,15 +52,18 @@ def _priority(q):
     return (q._der is not None, int(q.decl.state_select), q.fixed, -len(q.path))
 
 
-def _affine_rows(g, u, not_constant):
+def _affine_rows(g, ids, u, not_constant, pairs):
     """Rows of g of the form a*x + b*y + c with a, b in {-1, +1}, c a parameter expression.
 
     Also finds pairs of rows a*x + b*y + c*z + e = 0 and a*x + b*y + c'*z' + e = 0 (the
     same combination of two unknowns defines two variables, e.g. the s_rel of a spring and
     of a damper between the same flanges): their difference c*z - c'*z' = 0 is an alias,
-    returned as that two-term row in place of the second row.
+    returned as that two-term row in place of the second row. ``ids`` name the rows of g
+    (their indices in the flat model); ``pairs`` (a :class:`_Pairs`) holds the three-term
+    rows seen so far, also those of earlier rounds.
 
-    Returns a list of (row, [(col, coeff), ...], offset).
+    The filtering runs on whole vectors (numpy, one casadi call per step); only the rows that
+    pass it are visited in Python. Returns a list of (row, [(col, coeff), ...], offset).
     """
     if g.numel() == 0:
         return []
@@ -71,42 +75,74 @@ def _affine_rows(g, u, not_constant):
         return []
     gc = g[rows.tolist()]
     jac = ca.jacobian(gc, u)
-    offsets = ca.vertsplit(ca.substitute(gc, u, ca.DM.zeros(u.shape)))
+    offsets = ca.substitute(gc, u, ca.DM.zeros(u.shape))
+    ok = np.ones(len(rows), dtype=bool)
     if not_constant.numel():
-        varying = np.diff(np.asarray(
-            ca.jacobian_sparsity(ca.vertcat(*offsets), not_constant).get_crs()[0])) > 0
-    else:
-        varying = np.zeros(len(rows), dtype=bool)
+        ok &= np.diff(np.asarray(
+            ca.jacobian_sparsity(offsets, not_constant).get_crs()[0])) == 0
     unit = _unit_coefficients(jac)
-    jrow, jcol = (np.asarray(a) for a in jac.sparsity().get_triplet())
-    entries = {}
-    for r, c, value in zip(jrow.tolist(), jcol.tolist(), unit.tolist()):
-        entries.setdefault(r, []).append((c, value))
+    jrow, jcol = (np.asarray(a, dtype=np.int64) for a in jac.sparsity().get_triplet())
+    ok &= np.bincount(jrow, minlength=len(rows)) == counts[rows]
+    ok &= np.bincount(jrow, weights=unit == 0.0, minlength=len(rows)) == 0
+    numeric, symbolic = _offset_values(offsets)
+    # Terms of each row by increasing column (triplets come column by column).
+    order = np.lexsort((jcol, jrow))
+    jrow, jcol, unit = jrow[order], jcol[order], unit[order]
+    start = np.searchsorted(jrow, np.arange(len(rows) + 1))
+    jcol, unit = jcol.tolist(), unit.tolist()
     out = []
-    seen = {}   # (pair of unknowns with normalised coefficients, offset) -> (row, third)
-    for k, row in enumerate(rows.tolist()):
-        terms = entries.get(k, ())
-        if varying[k] or len(terms) != counts[row] or any(v == 0.0 for _, v in terms):
-            continue
-        off = offsets[k]
-        off = float(off) if off.is_constant() else off
+    for k in np.nonzero(ok)[0].tolist():
+        terms = [(jcol[i], unit[i]) for i in range(start[k], start[k + 1])]
+        row = int(rows[k])
+        off = offsets[k] if symbolic[k] else numeric[k]
         if len(terms) <= 2:
             out.append((row, terms, off))
-            continue
+        else:
+            alias = pairs.match(ids[row], terms, off)
+            if alias is not None:
+                out.append((row, alias, 0.0))
+    return out
+
+
+def _offset_values(offsets):
+    """(values, symbolic): the number of each constant offset, and which depend on symbols."""
+    free = ca.symvar(offsets)
+    if not free:
+        return np.array(ca.evalf(offsets)).ravel().tolist(), np.zeros(offsets.numel(), bool)
+    p = ca.vertcat(*free)
+    symbolic = np.diff(np.asarray(ca.jacobian_sparsity(offsets, p).get_crs()[0])) > 0
+    f = ca.Function("alias_offsets", [p], [offsets])
+    return np.array(f(np.zeros(p.numel()))).ravel().tolist(), symbolic
+
+
+class _Pairs:
+    """Three-term rows by (pair of unknowns with normalised coefficients, offset)."""
+
+    def __init__(self):
+        self.seen = {}    # key -> (row, third unknown, its normalised coefficient)
+        self.keys = {}    # row -> its keys in `seen`
+
+    def forget(self, row):
+        """Drop what was recorded for ``row`` (its substituted form has changed)."""
+        for key in self.keys.pop(row, ()):
+            if self.seen.get(key, (None,))[0] == row:
+                del self.seen[key]
+
+    def match(self, row, terms, off):
+        """The two-term alias c*z - c'*z' = 0 of ``row`` with an earlier row, or None."""
         for third in range(3):
             pair = [t for i, t in enumerate(terms) if i != third]
             sign = pair[0][1]   # normalise so the first coefficient of the pair is +1
             key = (pair[0][0], pair[1][0], pair[1][1] * sign,
                    off * sign if isinstance(off, float) else (sign, str(off)))
-            other = seen.get(key)
+            other = self.seen.get(key)
             if other is None:
-                seen[key] = (row, terms[third][0], terms[third][1] * sign)
+                self.seen[key] = (row, terms[third][0], terms[third][1] * sign)
+                self.keys.setdefault(row, []).append(key)
             elif other[1] != terms[third][0]:
                 # (row) - (other row), both normalised: c*z - c'*z' = 0.
-                out.append((row, [(terms[third][0], terms[third][1] * sign),
-                                  (other[1], -other[2])], 0.0))
-                break
-    return out
+                return [(terms[third][0], terms[third][1] * sign), (other[1], -other[2])]
+        return None
 
 
 def _unit_coefficients(jac):
@@ -261,14 +297,23 @@ def eliminate_aliases(flat):
     uf = _SignedUnionFind(n)
     atoms = []   # symbolic offsets (parameter expressions) met in alias equations
     consumed = np.zeros(g0.numel(), dtype=bool)
+    pairs = _Pairs()
+    # Which rows contain each variable: after the first round only the rows containing a
+    # variable whose class changed can take a new form.
+    ri, ci = ((np.asarray(a, dtype=np.int64) for a in
+               ca.jacobian_sparsity(g0, xs).get_triplet()) if n and g0.numel() else ([], []))
+    rows_of = csr_matrix((np.ones(len(ri), dtype=bool), (ci, ri)), shape=(n, g0.numel()))
+    roots = np.arange(n)
+    live = np.arange(g0.numel())
     # Substituting aliases exposes new ones (s_rel = flange_b.s - flange_a.s has three
     # unknowns until flange_a.s is known to be constant): repeat until nothing changes.
     for _ in range(_MAX_ROUNDS):
-        live = np.nonzero(~consumed)[0].tolist()
+        live = live[~consumed[live]].tolist()
+        for row in live:
+            pairs.forget(row)
         old, new = _current_map(uf, xs, atoms)
         current = ca.substitute(g0[live], old, new) if old.numel() else g0[live]
-        found = False
-        for row, terms, off in _affine_rows(current, xs, not_constant):
+        for row, terms, off in _affine_rows(current, live, xs, not_constant, pairs):
             if not isinstance(off, float):
                 atoms.append(off)
                 off = _Offset(0.0, {len(atoms) - 1: 1.0})
@@ -280,9 +325,11 @@ def eliminate_aliases(flat):
                 ok = uf.union(c1, c2, -a2 * a1, -off * a1)
             if ok:
                 consumed[live[row]] = True
-                found = True
-        if not found:
+        before, roots = roots, np.array([uf.find(i)[0] for i in range(n)])
+        changed = np.nonzero(roots != before)[0]
+        if len(changed) == 0:
             break
+        live = np.unique(rows_of[changed].indices)
 
     # Group classes and re-root each at its best member.
     classes = {}
