@@ -99,8 +99,7 @@ def flatten(model):
             sets.union((a, a.owner is comp), (b, b.owner is comp))
 
     groups = sets.groups()
-    for group in groups:
-        _connection_equations(group, equations, origins)
+    _connection_equations(groups, equations, origins)
     _propagate_input_rates(groups, model)
 
     for conn in all_connectors:
@@ -123,24 +122,41 @@ def flatten(model):
         time_events=sorted(events), conditions=conditions, whens=whens)
 
 
-def _connection_equations(group, equations, origins):
-    """Potentials equal, flows (inside +, outside -) sum to zero."""
-    first = group[0][0]
-    where = "connect(" + ", ".join(c.path for c, _ in group) + ")"
-    for name, q0 in first._quantities.items():
-        if q0.kind == "flow":
-            total = 0
-            for conn, outside in group:
-                sym = conn._quantities[name].sym
-                total = total - sym if outside else total + sym
-            equations.append(total)
-            origins.append(Origin(where, f"0 = sum of {name}"))
-        else:
-            for conn, _ in group[1:]:
-                q = conn._quantities[name]
-                equations.append(q.sym - q0.sym)
-                origins.append(Origin(where, f"{q.path} = {q0.path}"))
-    _check_signal_set(group, where)
+def _connection_equations(groups, equations, origins):
+    """Potentials equal, flows (inside +, outside -) sum to zero.
+
+    Every connection equation is a row of one sparse matrix of +-1 times the vector of the
+    connected quantities: a single casadi product instead of scalar arithmetic per equation
+    (large models have tens of thousands of connection sets).
+    """
+    syms, rows, cols, signs, found = [], [], [], [], []
+    for group in groups:
+        first = group[0][0]
+        names = list(first._quantities)
+        where = "connect(" + ", ".join(c.path for c, _ in group) + ")"
+        base = len(syms)
+        for conn, _ in group:
+            syms.extend(conn._quantities[name].sym for name in names)
+        width = len(names)
+        for j, name in enumerate(names):
+            if first._quantities[name].kind == "flow":
+                for m, (_, outside) in enumerate(group):
+                    rows.append(len(found))
+                    cols.append(base + m * width + j)
+                    signs.append(-1.0 if outside else 1.0)
+                found.append(Origin(where, f"0 = sum of {name}"))
+            else:
+                q0 = first._quantities[name]
+                for m, (conn, _) in enumerate(group[1:], 1):
+                    rows.extend((len(found), len(found)))
+                    cols.extend((base + m * width + j, base + j))
+                    signs.extend((1.0, -1.0))
+                    found.append(Origin(where, f"{conn._quantities[name].path} = {q0.path}"))
+        _check_signal_set(group, where)
+    if found:
+        incidence = ca.DM.triplet(rows, cols, ca.DM(signs), len(found), len(syms))
+        equations.extend(ca.vertsplit(ca.mtimes(incidence, ca.vertcat(*syms))))
+        origins.extend(found)
 
 
 def _propagate_input_rates(groups, model):
