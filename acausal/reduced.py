@@ -22,6 +22,7 @@ model) and ``s`` the start values of the variables whose start is fixed (initial
 conditions). The initial state solves ``init = 0`` together with ``alg = 0``.
 """
 
+import gc
 import time as time_module
 from dataclasses import dataclass, field
 
@@ -342,6 +343,19 @@ def _column(items):
 
 def build(model):
     """Flatten and reduce a model into a :class:`ReducedModel`."""
+    # A large model allocates hundreds of thousands of casadi proxies, none of them in
+    # reference cycles; the cyclic collector would rescan all of them at each of its full
+    # collections (measured: ~10 % of a 10,000-mass build).
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        return _build(model)
+    finally:
+        if enabled:
+            gc.enable()
+
+
+def _build(model):
     clock = _PhaseClock()
     flat = flatten(model)
     clock("flatten")
