@@ -94,7 +94,7 @@ def _model_name(model):
     return getattr(model, "model_name", None) or type(model).__name__
 
 
-def _parse_params(items):
+def _parse_params(items, option="--param", example="spring.c=4"):
     params = {}
     for item in items or []:
         name, eq, value = item.partition("=")
@@ -103,8 +103,8 @@ def _parse_params(items):
                 raise ValueError
             params[name.strip()] = float(value)
         except ValueError:
-            raise UsageError(f"--param {item!r}: write name=value with a number, e.g. "
-                             "--param spring.c=4") from None
+            raise UsageError(f"{option} {item!r}: write name=value with a number, e.g. "
+                             f"{option} {example}") from None
     return params
 
 
@@ -306,7 +306,7 @@ def _cmd_fit(args):
     model = load_model(args.model)
     data = read_data(args.data)
     unknowns = _parse_unknowns(args.param)
-    weights = _parse_params(args.weight) if args.weight else None
+    weights = _parse_params(args.weight, "--weight", "mass.s=1000") if args.weight else None
     est = fit(model, data, unknowns, weights=weights, method=args.method,
               start_time=args.start_time)
     if args.json:
