@@ -16,7 +16,6 @@ from .._friction import (FORWARD, UNKNOWN, friction_table, interpolate, mode_mac
                          sliding_value)
 from .. import rotational as _rotational
 from .. import signals as _signals
-from ..conversion import IdealRollingWheel
 from .components import Mass
 from .interfaces import (Flange, PartialCompliantWithRelativeStates,
                          PartialElementaryTwoFlangesAndSupport2, PartialForce, PartialRigid)
@@ -443,6 +442,9 @@ class Vehicle(Component):
         self.flangeR = _rotational.Flange("Rotational flange")
         self.mass = Mass(m=m)
         self.inertia = _rotational.Inertia(J=J)
+        # Imported here: library.conversion imports this package's interfaces, so a
+        # module-level import would be circular when conversion is imported first.
+        from ..conversion import IdealRollingWheel
         self.idealRollingWheel = IdealRollingWheel(radius=R)
         self.fDrag = QuadraticSpeedDependentForce(
             f_nominal=-Cd * A * rho * self.V_REF ** 2 / 2, v_nominal=self.V_REF,
