@@ -435,7 +435,7 @@ def _build(model):
                                              al, flat)
     init_system = _column(idx.equations + [sparse_conditions[k] for k in selected])
 
-    info = _variable_info(flat, reported, idx, blt, state_set)
+    info = _variable_info(flat, reported, idx, state_set)
     s_vec = _column(s_syms)
     init = _column([conditions[k] for k in selected])
     stats = {
@@ -474,7 +474,8 @@ def _build(model):
         out=_column([var_exprs[names.index(q.path)] for q in flat.outputs]),
         init=init, w=w, init_system=init_system,
         w_guess=np.array([_guess(q) for q in idx.unknowns], dtype=float),
-        z_in_w=[idx.unknowns.index(q) for q in blt.implicit], names=names, output_names=[q.path for q in flat.outputs], info=info,
+        z_in_w=[idx.unknowns.index(q) for q in blt.implicit], names=names,
+        output_names=[q.path for q in flat.outputs], info=info,
         redundant_starts=red_starts, start_residuals=_column(list(start_exprs)),
         time_events=list(flat.time_events), statistics=stats,
         d=_column(d_syms), d_start=np.array(d_start, dtype=float),
@@ -592,9 +593,8 @@ def _related_names(states, al):
     return names
 
 
-def _variable_info(flat, reported, idx, blt, state_set):
+def _variable_info(flat, reported, idx, state_set):
     info = {}
-    implicit = {q.sym.element_hash() for q in blt.implicit}
     outputs = {q.sym.element_hash() for q in flat.outputs}
     for q in reported:
         h = q.sym.element_hash()
@@ -603,7 +603,6 @@ def _variable_info(flat, reported, idx, blt, state_set):
         unit = getattr(q.owner, "unit", d.unit) if q.kind == "signal" else d.unit
         info[q.path] = VariableInfo(q.path, unit, d.description or getattr(
             q.owner, "description", ""), kind, q.value, q.fixed, d.min, d.max, d.nominal)
-        _ = implicit
     for q in idx.states:
         base = info.get(q.path)
         unit = base.unit if base else "1"
