@@ -85,6 +85,10 @@ class Component:
             raise ModelError(f"{name!r} is not a valid component name")
         if name in self._children or name in self._connectors or name in self._quantities:
             raise ModelError(f"{self.path or type(self).__name__} already has a member {name!r}")
+        if hasattr(type(self), name):
+            # e.g. `model.add = signals.Add()` would hide Component.add
+            raise ModelError(f"{name!r} is the name of a {type(self).__name__} method or "
+                             "attribute; choose another name for the component")
         holder = child._owner if isinstance(child, Connector) else child._parent
         if holder is not None:
             raise ModelError(f"{child!r} is already part of {holder!r}")

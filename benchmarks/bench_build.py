@@ -45,9 +45,13 @@ def main(argv):
           + " | ".join(PHASES) + " | peak RSS [MB] |")
     print("|" + "---|" * (6 + len(PHASES)))
     for spec in specs:
-        out = subprocess.run([sys.executable, __file__, "--one", spec], capture_output=True,
-                             text=True, check=True).stdout.strip().splitlines()[-1]
-        r = json.loads(out)
+        proc = subprocess.run([sys.executable, __file__, "--one", spec], capture_output=True,
+                              text=True)
+        if proc.returncode:
+            error = proc.stderr.strip().splitlines()[-1][:160]
+            print(f"| {spec} | failed: {error} |", flush=True)
+            continue
+        r = json.loads(proc.stdout.strip().splitlines()[-1])
         phases = " | ".join(f"{r['phases'].get(p, 0.0):.2f}" for p in PHASES)
         print(f"| {r['model']} | {r['equations']} | {r['states']} | {r['construct']:.2f} | "
               f"{r['build']:.2f} | {phases} | {r['peak_mb']:.0f} |", flush=True)

@@ -394,8 +394,14 @@ def _select_dummies(g, known):
         picked = sorted(match) if len(match) == len(rows) else None
         if picked is None or not _regular(jac[:, picked]):
             levels = [_base_priority(g, j) for j in cols]
-            picked = (_dense_selection(jac, levels, len(rows))
-                      if len(rows) <= MAX_DENSE_SELECTION else None)
+            if len(rows) > MAX_DENSE_SELECTION:
+                raise StructureError(
+                    f"state selection: {len(rows)} differentiated constraints (closed loops "
+                    "of rigidly related positions, e.g. a large lattice) have no numerically "
+                    "regular structural choice of dummy derivatives, and the dense fallback "
+                    f"is limited to {MAX_DENSE_SELECTION} constraints; first of them: "
+                    f"{_describe(g.eqs, g.origins, rows[:3])}")
+            picked = _dense_selection(jac, levels, len(rows))
         if picked is None:
             raise StructureError(
                 "structurally singular: the constraints "
