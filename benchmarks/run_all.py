@@ -75,7 +75,7 @@ def main(argv):
         print(f"running {' '.join(args)} ...", flush=True)
         proc = subprocess.run([sys.executable, str(HERE / args[0]), *args[1:]],
                               capture_output=True, text=True, cwd=HERE.parent)
-        out = proc.stdout.strip()
+        out = proc.stdout.strip("\n").rstrip()
         if proc.returncode:
             out += f"\n(exit status {proc.returncode}: {proc.stderr.strip().splitlines()[-1]})"
         block = out if out.lstrip().startswith("|") else f"```\n{out}\n```"
