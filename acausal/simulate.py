@@ -65,8 +65,23 @@ def _input_expressions(rm, inputs):
             if len(tt) != len(vv) or len(tt) < 2 or np.any(np.diff(tt) < 0):
                 raise ParameterError(f"input {name!r}: give (times, values) of equal length "
                                      ">= 2 with non-decreasing times")
-            exprs.append(ca.pw_lin(rm.t, ca.DM(tt), ca.DM(vv)))
+            exprs.append(_table(name, rm.t, tt, vv))
     return ca.vertcat(*exprs) if exprs else ca.SX(0, 1)
+
+
+def _table(name, t, tt, vv):
+    """Linear interpolation in a table, held constant outside it.
+
+    A casadi lookup table (binary search, cost independent of its length; pw_lin grows
+    with the table). A repeated time (a step) becomes a jump over 1e-12 of the horizon,
+    as the lookup table needs increasing times.
+    """
+    span = max(tt[-1] - tt[0], 1e-300)
+    tt = tt + 1e-12 * span * (np.diff(tt, prepend=-np.inf) == 0).cumsum()
+    if np.any(np.diff(tt) <= 0):
+        raise ParameterError(f"input {name!r}: times must increase (one repeat for a step)")
+    lookup = ca.interpolant(f"input_{abs(hash(name))}", "linear", [tt], vv)
+    return lookup(ca.fmin(ca.fmax(t, tt[0]), tt[-1]))
 
 
 def simulate(model, stop_time=1.0, interval=None, rtol=1e-6, atol=1e-8, parameters=None,
