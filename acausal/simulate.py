@@ -151,7 +151,14 @@ class _Run:
         # Progress: the bar of simulate() and how many output intervals it shows as done.
         self.bar, self.shown = progress(enabled=False), 0
         sub = lambda e: ca.substitute(e, rm.u, u_expr)  # noqa: E731
-        self.ode, self.alg = sub(rm.ode), sub(rm.alg)
+        # The solver integrates x / nominal, so that its absolute tolerance is relative to
+        # each state's nominal size (a 1e-4 rad twist next to a 380 rad shaft angle).
+        self.nominal = np.array([rm.info[n].nominal or 1.0 for n in rm.state_names])
+        self.xi = ca.SX.sym("xi", rm.nx)
+        nominal = ca.DM(self.nominal)
+        scaled = lambda e: ca.substitute(sub(e), rm.x, nominal * self.xi)  # noqa: E731
+        self.ode = scaled(rm.ode) / nominal
+        self.alg = scaled(rm.alg)
         self.u_fun = ca.Function("u", [rm.t], [u_expr])
         args = [rm.t, rm.x, rm.z, rm.p, rm.d]
         self.vars_fun = ca.Function("vars", args, [sub(rm.vars)])
@@ -184,7 +191,7 @@ class _Run:
     def _integrator(self, name, t0, grid, extra_p=None):
         rm = self.rm
         pars = rm.p if extra_p is None else ca.vertcat(rm.p, extra_p)
-        dae = {"x": rm.x, "p": pars, "t": rm.t, "ode": self.ode}
+        dae = {"x": self.xi, "p": pars, "t": rm.t, "ode": self.ode}
         if rm.nz:
             dae.update(z=rm.z, alg=self.alg)
         return ca.integrator(name, self.plugin, dae, float(t0), list(grid), self.opts)
@@ -215,10 +222,11 @@ class _Run:
                 X, Z = np.zeros((0, len(out))), np.tile(z[:, None], len(out))
             else:
                 try:
-                    sol = self._integrator("F", ta, out)(x0=x, z0=z, p=self.p)
+                    sol = self._integrator("F", ta, out)(x0=x / self.nominal, z0=z,
+                                                         p=self.p)
                 except RuntimeError as exc:
                     self._fail(ta, tb, exc)
-                X = np.array(sol["xf"]).reshape(rm.nx, len(out))
+                X = np.array(sol["xf"]).reshape(rm.nx, len(out)) * self.nominal[:, None]
                 Z = (np.array(sol["zf"]).reshape(rm.nz, len(out)) if rm.nz
                      else np.zeros((0, len(out))))
             times.append(out)
@@ -332,7 +340,7 @@ class _Run:
         tau, ta, h = ca.SX.sym("tau"), ca.SX.sym("t_a"), ca.SX.sym("h")
         ode = h * ca.substitute(self.ode, rm.t, ta + tau * h)
         alg = ca.substitute(self.alg, rm.t, ta + tau * h)
-        dae = {"x": rm.x, "p": ca.vertcat(rm.p, rm.d, ta, h), "t": tau, "ode": ode}
+        dae = {"x": self.xi, "p": ca.vertcat(rm.p, rm.d, ta, h), "t": tau, "ode": ode}
         if rm.nz:
             dae.update(z=rm.z, alg=alg)
         self.stepper = (ca.integrator("segment", self.plugin, dae, 0.0, [1.0], self.opts)
@@ -350,10 +358,11 @@ class _Run:
             self.windows[n] = ca.integrator(f"window{n}", self.plugin, self.dae, 0.0, taus,
                                             self.opts)
         try:
-            sol = self.windows[n](x0=x, z0=z, p=np.concatenate([self.p, d, [ta, h]]))
+            sol = self.windows[n](x0=x / self.nominal, z0=z,
+                                  p=np.concatenate([self.p, d, [ta, h]]))
         except RuntimeError as exc:
             self._fail(ta, ta + h, exc)
-        X = np.array(sol["xf"]).reshape(rm.nx, n)
+        X = np.array(sol["xf"]).reshape(rm.nx, n) * self.nominal[:, None]
         Z = np.array(sol["zf"]).reshape(rm.nz, n) if rm.nz else np.zeros((0, n))
         return X, Z
 
@@ -361,10 +370,11 @@ class _Run:
         if self.stepper is None or tb <= ta:
             return x, z
         try:
-            sol = self.stepper(x0=x, z0=z, p=np.concatenate([self.p, d, [ta, tb - ta]]))
+            sol = self.stepper(x0=x / self.nominal, z0=z,
+                               p=np.concatenate([self.p, d, [ta, tb - ta]]))
         except RuntimeError as exc:
             self._fail(ta, tb, exc)
-        return (np.array(sol["xf"]).ravel(),
+        return (np.array(sol["xf"]).ravel() * self.nominal,
                 np.array(sol["zf"]).ravel() if self.rm.nz else z)
 
     def _relations(self, t, x, z, d):

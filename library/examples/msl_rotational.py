@@ -74,9 +74,11 @@ def elastic_bearing():
     The bearing's relative states are tiny (|phi_rel| < 2e-3 rad, |w_rel| < 7e-4 rad/s), so
     MSL gives them ``nominal = 1e-4`` (``phi_nominal`` of the element, and
     ``w_rel(nominal=1e-4)`` in the example), which scales the reference's absolute
-    tolerance to 1e-6 * 1e-4 for them. ``simulate()`` takes one absolute tolerance for all
-    states, so the experiment sets it to that value (``atol_factor=1e-4``); with the
-    unscaled 1e-8, ``springDamper.w_rel`` misses the reference by 3e-3 of its range.
+    tolerance to 1e-6 * 1e-4 for them. ``simulate()`` scales the absolute tolerance by the
+    declared nominal (``phi_rel`` declares 1e-4), but a per-instance nominal such as the
+    example's ``w_rel`` cannot be given to a constructor, so the experiment sets the
+    absolute tolerance to that value (``atol_factor=1e-4``); with the unscaled 1e-8,
+    ``springDamper.w_rel`` misses the reference by 3e-3 of its range.
     """
     m = Model("ElasticBearing")
     m.shaft = rot.Inertia(phi=0.0, J=1, w=0.0)
