@@ -268,7 +268,8 @@ class _SpeedDependentForce(PartialForce):
 
 
 class LinearSpeedDependentForce(_SpeedDependentForce):
-    """Force linear in speed: ``f = f_nominal*|v/v_nominal|`` (or ``f_nominal*v/v_nominal``).
+    """Force linear in speed: accelerating force ``f_nominal*|v/v_nominal|`` (or
+    ``f_nominal*v/v_nominal``); as in MSL, the variable ``f = flange.f`` is its negative.
 
     Parameters
     ----------
@@ -290,8 +291,9 @@ class LinearSpeedDependentForce(_SpeedDependentForce):
 
 
 class QuadraticSpeedDependentForce(_SpeedDependentForce):
-    """Force quadratic in speed: ``f = f_nominal*(v/v_nominal)^2``, or with ``force_direction=False``
-    ``f = f_nominal*sign(v)*(v/v_nominal)^2`` (square-law drag when ``f_nominal < 0``).
+    """Force quadratic in speed: accelerating force ``f_nominal*(v/v_nominal)^2``, or with
+    ``force_direction=False`` ``f_nominal*sign(v)*(v/v_nominal)^2`` (square-law drag when
+    ``f_nominal < 0``); as in MSL, the variable ``f = flange.f`` is its negative.
 
     Parameters
     ----------
@@ -334,7 +336,8 @@ class ConstantSpeed(PartialForce):
 
 
 class SignForce(PartialForce):
-    """Constant force changing sign with speed: ``f = f_nominal*sign(v)``, regularised.
+    """Constant force changing sign with speed: accelerating force ``f_nominal*sign(v)``,
+    regularised; as in MSL, the variable ``f = flange.f`` is its negative.
 
     Parameters
     ----------
