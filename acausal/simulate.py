@@ -160,8 +160,6 @@ class _Run:
         self.ode = scaled(rm.ode) / nominal
         self.alg = scaled(rm.alg)
         self.u_fun = ca.Function("u", [rm.t], [u_expr])
-        args = [rm.t, rm.x, rm.z, rm.p, rm.d]
-        self.vars_fun = ca.Function("vars", args, [sub(rm.vars)])
 
     def variables(self, t, X, Z, D):
         """Every reported variable at every output point: array (len(t), len(names)).
@@ -171,7 +169,10 @@ class _Run:
         converting its DM output to numpy more again).
         """
         rm = self.rm
-        buf, evaluate = self.vars_fun.buffer()
+        # Built here, on first access to the Result: a run that reads nothing pays nothing.
+        vars_fun = ca.Function("vars", [rm.t, rm.x, rm.z, rm.p, rm.d],
+                               [ca.substitute(rm.vars, rm.u, self.u_expr)])
+        buf, evaluate = vars_fun.buffer()
         inputs = [np.zeros(1), np.zeros(rm.nx), np.zeros(rm.nz), np.array(self.p, dtype=float),
                   np.zeros(rm.d.numel())]
         for k, a in enumerate(inputs):
@@ -221,14 +222,8 @@ class _Run:
             if rm.nx == 0:
                 X, Z = np.zeros((0, len(out))), np.tile(z[:, None], len(out))
             else:
-                try:
-                    sol = self._integrator("F", ta, out)(x0=x / self.nominal, z0=z,
-                                                         p=self.p)
-                except RuntimeError as exc:
-                    self._fail(ta, tb, exc)
-                X = np.array(sol["xf"]).reshape(rm.nx, len(out)) * self.nominal[:, None]
-                Z = (np.array(sol["zf"]).reshape(rm.nz, len(out)) if rm.nz
-                     else np.zeros((0, len(out))))
+                X, Z = self._solve(self._integrator("F", ta, out), x, z, self.p, len(out),
+                                   ta, tb)
             times.append(out)
             xs.append(X)
             zs.append(Z)
@@ -357,25 +352,36 @@ class _Run:
             taus = [(j + 1) / n for j in range(n)]
             self.windows[n] = ca.integrator(f"window{n}", self.plugin, self.dae, 0.0, taus,
                                             self.opts)
-        try:
-            sol = self.windows[n](x0=x / self.nominal, z0=z,
-                                  p=np.concatenate([self.p, d, [ta, h]]))
-        except RuntimeError as exc:
-            self._fail(ta, ta + h, exc)
-        X = np.array(sol["xf"]).reshape(rm.nx, n) * self.nominal[:, None]
-        Z = np.array(sol["zf"]).reshape(rm.nz, n) if rm.nz else np.zeros((0, n))
-        return X, Z
+        return self._solve(self.windows[n], x, z, np.concatenate([self.p, d, [ta, h]]), n,
+                           ta, ta + h)
 
     def _step(self, ta, tb, x, z, d):
         if self.stepper is None or tb <= ta:
             return x, z
+        X, Z = self._solve(self.stepper, x, z, np.concatenate([self.p, d, [ta, tb - ta]]), 1,
+                           ta, tb)
+        return X[:, 0], (Z[:, 0] if self.rm.nz else z)
+
+    def _solve(self, integrator, x, z, p, n, ta, tb):
+        """Run an integrator with n output points: (X, Z) arrays of shape (nx, n), (nz, n).
+
+        Through a function buffer writing into numpy memory: converting the DM outputs
+        costs far more than integrating a mid-size model.
+        """
+        rm = self.rm
+        buf, evaluate = integrator.buffer()
+        args = [x / self.nominal, np.array(z, dtype=float), np.array(p, dtype=float)]
+        for k, a in enumerate(args):
+            buf.set_arg(k, memoryview(a))
+        xf, zf = np.zeros((n, rm.nx)), np.zeros((n, rm.nz))
+        buf.set_res(0, memoryview(xf))
+        if rm.nz:
+            buf.set_res(1, memoryview(zf))
         try:
-            sol = self.stepper(x0=x / self.nominal, z0=z,
-                               p=np.concatenate([self.p, d, [ta, tb - ta]]))
+            evaluate()
         except RuntimeError as exc:
             self._fail(ta, tb, exc)
-        return (np.array(sol["xf"]).ravel() * self.nominal,
-                np.array(sol["zf"]).ravel() if self.rm.nz else z)
+        return xf.T * self.nominal[:, None], zf.T
 
     def _relations(self, t, x, z, d):
         return np.array(self.rel_fun(t, x, z, self.p, d)).ravel()
