@@ -3,9 +3,10 @@
 import casadi as ca
 
 from .component import Component, as_equation
+from .connector import Connector
 from .errors import ConnectError, ModelError
 from .flat import FlatModel, Origin
-from .variable import quantity_of
+from .variable import initial, quantity_of, time
 
 __all__ = ["flatten"]
 
@@ -70,6 +71,7 @@ def flatten(model):
     conditions, whens = [], []
     sets = _ConnectionSets()
     all_connectors = []
+    templates = _Templates()
 
     for comp in _walk(model):
         where = comp.path or getattr(comp, "model_name", type(comp).__name__)
@@ -86,9 +88,9 @@ def flatten(model):
                     outputs.append(q)
         comp._conditions.clear()
         comp._whens.clear()
-        for k, eq in enumerate(comp.equations()):
-            equations.append(as_equation(eq, f"{where}, equation {k + 1}"))
-            origins.append(Origin(where))
+        own = templates.equations(comp, where)
+        equations.extend(own)
+        origins.extend([Origin(where)] * len(own))
         for k, eq in enumerate(comp.initial_equations()):
             init_eqs.append(as_equation(eq, f"{where}, initial equation {k + 1}"))
             init_origins.append(Origin(where))
@@ -120,6 +122,97 @@ def flatten(model):
         equations=equations, origins=origins,
         initial_equations=init_eqs, initial_origins=init_origins,
         time_events=sorted(events), conditions=conditions, whens=whens)
+
+
+def _direct_equations(comp, where):
+    return [as_equation(eq, f"{where}, equation {k + 1}")
+            for k, eq in enumerate(comp.equations())]
+
+
+class _Templates:
+    """Equations of many alike components from one casadi function.
+
+    Building equations in Python costs a few casadi calls per operator; a model generated
+    in a loop has thousands of components of one class with the same options and values.
+    The first of them is built as written and turned into a function of its own symbols;
+    the others evaluate that function on theirs (one call each). A component is alike when
+    its class, connectors, plain attributes (options such as ``use_support``) and the
+    values and start values of its quantities are equal, so numbers an ``equations()``
+    reads in Python cannot differ; the second one is also built as written and compared,
+    and a class whose equations do anything else (events, symbols of other components)
+    is built as written every time.
+    """
+
+    def __init__(self):
+        self.cache = {}
+
+    def equations(self, comp, where):
+        key = _template_key(comp)
+        entry = self.cache.get(key) if key is not None else False
+        if entry is False:
+            return _direct_equations(comp, where)
+        if entry is None:
+            eqs = _direct_equations(comp, where)
+            self.cache[key] = _make_template(comp, eqs)
+            return eqs
+        function, der_mask, verified = entry
+        eqs = ca.vertsplit(function(_instance_symbols(comp, der_mask), time, initial))
+        if not verified:
+            direct = _direct_equations(comp, where)
+            same = len(direct) == len(eqs) and all(
+                ca.is_equal(a, b, 64) for a, b in zip(direct, eqs))
+            self.cache[key] = (function, der_mask, True) if same else False
+            return direct
+        return eqs
+
+
+def _plain(value):
+    if value is None or isinstance(value, (bool, int, float, str)):
+        return True
+    return isinstance(value, tuple) and all(_plain(v) for v in value)
+
+
+def _template_key(comp):
+    attrs = []
+    for name, value in vars(comp).items():
+        if name.startswith("_") or isinstance(value, (ca.SX, Component, Connector)):
+            continue
+        if not _plain(value):
+            return None
+        attrs.append((name, value))
+    values = tuple((q.name, q.value, q.fixed) for q in comp.quantities())
+    return (type(comp), tuple(comp._connectors), tuple(sorted(attrs)), values)
+
+
+def _own_quantities(comp):
+    own = list(comp.quantities())
+    for conn in comp.connectors():
+        own.extend(conn.quantities())
+    return own
+
+
+def _make_template(comp, eqs):
+    """(function of the component's symbols, which have derivatives, False) or False."""
+    if comp._conditions or comp._whens or not eqs:
+        return False
+    own = _own_quantities(comp)
+    der_mask = [q._der is not None for q in own]
+    syms = [q.sym for q in own] + [q._der.sym for q in own if q._der is not None]
+    if any(q._der is not None and q._der._der is not None for q in own):
+        return False   # higher derivatives: built as written
+    known = {s.element_hash() for s in syms} | {time.element_hash(), initial.element_hash()}
+    residuals = ca.vertcat(*eqs)
+    if any(s.element_hash() not in known for s in ca.symvar(residuals)):
+        return False   # equations that use symbols of other components
+    function = ca.Function("component_equations", [ca.vertcat(*syms), time, initial],
+                           [residuals])
+    return function, der_mask, False
+
+
+def _instance_symbols(comp, der_mask):
+    own = _own_quantities(comp)
+    return ca.vertcat(*[q.sym for q in own],
+                      *[q.derivative().sym for q, has in zip(own, der_mask) if has])
 
 
 def _connection_equations(groups, equations, origins):
