@@ -43,6 +43,10 @@ class FlatModel:
         Event-generating relations (held between events, monitored for zero crossings).
     whens : list of (str, casadi.SX, list of (casadi.SX, casadi.SX))
         ``(component, condition, [(variable, value), ...])``: reinit actions.
+    template_copies : set of int
+        Equations evaluated from another component's template (the same equations in
+        other symbols of the same units): passes that check each equation once per kind,
+        like the unit check, skip them.
     """
 
     name: str
@@ -57,6 +61,7 @@ class FlatModel:
     time_events: list = field(default_factory=list)
     conditions: list = field(default_factory=list)
     whens: list = field(default_factory=list)
+    template_copies: set = field(default_factory=set)
 
     def discretes(self):
         """Discrete (piecewise-constant) variables."""

@@ -72,6 +72,7 @@ def flatten(model):
     sets = _ConnectionSets()
     all_connectors = []
     templates = _Templates()
+    template_copies = set()
 
     for comp in _walk(model):
         where = comp.path or getattr(comp, "model_name", type(comp).__name__)
@@ -88,7 +89,9 @@ def flatten(model):
                     outputs.append(q)
         comp._conditions.clear()
         comp._whens.clear()
-        own = templates.equations(comp, where)
+        own, copied = templates.equations(comp, where)
+        if copied:
+            template_copies.update(range(len(equations), len(equations) + len(own)))
         equations.extend(own)
         origins.extend([Origin(where)] * len(own))
         for k, eq in enumerate(comp.initial_equations()):
@@ -121,7 +124,8 @@ def flatten(model):
         variables=variables, parameters=parameters, inputs=inputs, outputs=outputs,
         equations=equations, origins=origins,
         initial_equations=init_eqs, initial_origins=init_origins,
-        time_events=sorted(events), conditions=conditions, whens=whens)
+        time_events=sorted(events), conditions=conditions, whens=whens,
+        template_copies=template_copies)
 
 
 def _direct_equations(comp, where):
@@ -147,14 +151,15 @@ class _Templates:
         self.cache = {}
 
     def equations(self, comp, where):
+        """(equations, True when they are a copy of an already written template)."""
         key = _template_key(comp)
         entry = self.cache.get(key) if key is not None else False
         if entry is False:
-            return _direct_equations(comp, where)
+            return _direct_equations(comp, where), False
         if entry is None:
             eqs = _direct_equations(comp, where)
             self.cache[key] = _make_template(comp, eqs)
-            return eqs
+            return eqs, False
         function, der_mask, verified = entry
         eqs = ca.vertsplit(function(_instance_symbols(comp, der_mask), time, initial))
         if not verified:
@@ -162,8 +167,8 @@ class _Templates:
             same = len(direct) == len(eqs) and all(
                 ca.is_equal(a, b, 64) for a, b in zip(direct, eqs))
             self.cache[key] = (function, der_mask, True) if same else False
-            return direct
-        return eqs
+            return direct, False
+        return eqs, True
 
 
 def _plain(value):

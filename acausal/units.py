@@ -464,7 +464,9 @@ def check_units(flat):
 
     known = [(time, _T)] + [(q.sym, _or_unknown(q)) for q in (
         flat.variables + flat.parameters + flat.inputs + flat.derivatives())]
-    groups = ((flat.equations, flat.origins, "equation"),
+    # Copies of a template have the template's units: the written one is checked.
+    rows = [k for k in range(len(flat.equations)) if k not in flat.template_copies]
+    groups = (([flat.equations[k] for k in rows], [flat.origins[k] for k in rows], "equation"),
               (flat.initial_equations, flat.initial_origins, "initial equation"))
     for equations, origins, label in groups:
         offset = 0
