@@ -116,6 +116,8 @@ def simulate(model, stop_time=1.0, interval=None, rtol=1e-6, atol=1e-8, paramete
         interval = (stop_time - start_time) / 500
     if not interval > 0:
         raise ParameterError(f"interval must be positive, got {interval}")
+    if not (rtol > 0 and atol > 0):
+        raise ParameterError(f"rtol and atol must be positive, got rtol={rtol}, atol={atol}")
     p, s = rm.parameter_vector(parameters)
     run = _Run(rm, p, s, _input_expressions(rm, inputs), integrator, rtol, atol, max_steps)
     n = int(round((stop_time - start_time) / interval))
@@ -189,13 +191,21 @@ class _Run:
             values[k] = out
         return values
 
-    def _integrator(self, name, t0, grid, extra_p=None):
+    def _integrator(self, name, t0, grid):
         rm = self.rm
-        pars = rm.p if extra_p is None else ca.vertcat(rm.p, extra_p)
-        dae = {"x": self.xi, "p": pars, "t": rm.t, "ode": self.ode}
+        dae = {"x": self.xi, "p": rm.p, "t": rm.t, "ode": self.ode}
         if rm.nz:
             dae.update(z=rm.z, alg=self.alg)
-        return ca.integrator(name, self.plugin, dae, float(t0), list(grid), self.opts)
+        return self._new_integrator(name, dae, t0, grid)
+
+    def _new_integrator(self, name, dae, t0, grid):
+        try:
+            return ca.integrator(name, self.plugin, dae, float(t0), list(grid), self.opts)
+        except RuntimeError as exc:
+            lines = [line for line in str(exc).splitlines() if line.strip()]
+            raise SimulationError(
+                f"cannot set up the integrator {self.plugin!r} for {self.rm.name}: "
+                f"{lines[-1] if lines else exc}") from None
 
     def _report(self, grid, t):
         """Advance the progress bar to the output intervals completed at time ``t``."""
@@ -338,8 +348,7 @@ class _Run:
         dae = {"x": self.xi, "p": ca.vertcat(rm.p, rm.d, ta, h), "t": tau, "ode": ode}
         if rm.nz:
             dae.update(z=rm.z, alg=alg)
-        self.stepper = (ca.integrator("segment", self.plugin, dae, 0.0, [1.0], self.opts)
-                        if rm.nx else None)
+        self.stepper = self._new_integrator("segment", dae, 0.0, [1.0]) if rm.nx else None
         self.dae = dae
         self.windows = {}
 
@@ -350,8 +359,7 @@ class _Run:
             return np.zeros((0, n)), np.tile(z[:, None], n)
         if n not in self.windows:
             taus = [(j + 1) / n for j in range(n)]
-            self.windows[n] = ca.integrator(f"window{n}", self.plugin, self.dae, 0.0, taus,
-                                            self.opts)
+            self.windows[n] = self._new_integrator(f"window{n}", self.dae, 0.0, taus)
         return self._solve(self.windows[n], x, z, np.concatenate([self.p, d, [ta, h]]), n,
                            ta, ta + h)
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from acausal import Model, ParameterError, RealInput, connect, simulate
+from acausal import Model, ParameterError, RealInput, SimulationError, connect, simulate
 from library import translational as tr
 
 
@@ -42,3 +42,10 @@ def test_bad_tables_and_unknown_inputs_are_named():
         simulate(forced_mass(), inputs={"u": ([0.0, 1.0, 0.5], [0.0, 1.0, 2.0])})
     with pytest.raises(ParameterError, match="not inputs"):
         simulate(forced_mass(), inputs={"w": 1.0})
+
+
+def test_bad_solver_settings_are_project_errors():
+    with pytest.raises(ParameterError, match="rtol and atol"):
+        simulate(forced_mass(), stop_time=0.1, rtol=-1.0)
+    with pytest.raises(SimulationError, match="'nosuch'"):
+        simulate(forced_mass(), stop_time=0.1, integrator="nosuch")
