@@ -64,7 +64,12 @@ class Component:
             if q.is_parameter:
                 q.set_value(value)
             elif isinstance(value, Start):
-                q.set_value(value.value, fixed=value.fixed)
+                if value.value is None:
+                    q.fixed = bool(value.fixed)
+                else:
+                    q.set_value(value.value, fixed=value.fixed)
+                if value.nominal is not None:
+                    q.set_nominal(value.nominal)
             else:
                 q.set_value(value, fixed=True)
 

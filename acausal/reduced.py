@@ -602,7 +602,7 @@ def _variable_info(flat, reported, idx, state_set):
         d = q.decl
         unit = getattr(q.owner, "unit", d.unit) if q.kind == "signal" else d.unit
         info[q.path] = VariableInfo(q.path, unit, d.description or getattr(
-            q.owner, "description", ""), kind, q.value, q.fixed, d.min, d.max, d.nominal)
+            q.owner, "description", ""), kind, q.value, q.fixed, d.min, d.max, q.nominal)
     for q in idx.states:
         base = info.get(q.path)
         unit = base.unit if base else "1"

@@ -71,20 +71,33 @@ def _check_real(value, what):
 class Start:
     """A start value given at instantiation; see :func:`start`."""
 
-    __slots__ = ("value", "fixed")
+    __slots__ = ("value", "fixed", "nominal")
 
-    def __init__(self, value, fixed):
+    def __init__(self, value, fixed, nominal=None):
         self.value = value
         self.fixed = fixed
+        self.nominal = nominal
 
 
-def start(value):
-    """Give a variable a start value that is only a guess (``fixed=False``).
+def start(value=None, *, fixed=False, nominal=None):
+    """Modify a variable of one instance: its start value, whether it is fixed, its nominal.
 
     ``tr.Mass(s=start(0.5))`` starts the iteration for ``s`` at 0.5 without making it an
     initial condition; ``tr.Mass(s=0.5)`` makes ``s(0) = 0.5`` an initial condition.
+    ``rot.SpringDamper(w_rel=start(0.0, fixed=True, nominal=1e-4))`` is Modelica's
+    ``w_rel(start=0, fixed=true, nominal=1e-4)``: the nominal scales the variable when it
+    is a state (the integrator's absolute tolerance for it is ``atol * nominal``).
+
+    Parameters
+    ----------
+    value : float, optional
+        Start value; None keeps the declared one.
+    fixed : bool
+        The start value is an initial condition.
+    nominal : float, optional
+        Typical magnitude (> 0) of the variable; None keeps the declared one.
     """
-    return Start(value, fixed=False)
+    return Start(value, fixed=fixed, nominal=nominal)
 
 
 class Declaration:
@@ -179,7 +192,7 @@ class Quantity:
         when the signal is an input of the top-level model (see :func:`input_derivative`).
     """
 
-    __slots__ = ("owner", "name", "decl", "sym", "kind", "value", "fixed", "base",
+    __slots__ = ("owner", "name", "decl", "sym", "kind", "value", "fixed", "nominal", "base",
                  "_der", "_pre", "rate", "__weakref__")
 
     def __init__(self, owner, name, decl, kind=None, base=None):
@@ -194,6 +207,7 @@ class Quantity:
         self.value = None if decl.start is None else _check_real(
             decl.start, f"default of {type(owner).__name__}.{name}")
         self.fixed = bool(decl.fixed)
+        self.nominal = decl.nominal
         self.sym = ca.SX.sym(name)
         _QUANTITY_OF[self.sym.element_hash()] = self
 
@@ -238,6 +252,14 @@ class Quantity:
         self.value = value
         if fixed is not None:
             self.fixed = bool(fixed)
+
+    def set_nominal(self, nominal):
+        """Set the nominal (typical magnitude, > 0) of this instance's variable."""
+        what = self.path if self.owner.path else f"{type(self.owner).__name__}.{self.name}"
+        nominal = _check_real(nominal, f"nominal of {what}")
+        if nominal <= 0:
+            raise ParameterError(f"nominal of {what} must be positive, got {nominal:g}")
+        self.nominal = nominal
 
     def __repr__(self):
         return f"<{self.kind} {self.path}>"

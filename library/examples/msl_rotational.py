@@ -7,7 +7,7 @@ Top-level parameters of the MSL model (e.g. First's ``Jmotor``) are keyword argu
 the builder with MSL's defaults.
 """
 
-from acausal import Model, connect
+from acausal import Model, connect, start
 from library import rotational as rot
 from library import signals
 
@@ -73,19 +73,18 @@ def elastic_bearing():
 
     The bearing's relative states are tiny (|phi_rel| < 2e-3 rad, |w_rel| < 7e-4 rad/s), so
     MSL gives them ``nominal = 1e-4`` (``phi_nominal`` of the element, and
-    ``w_rel(nominal=1e-4)`` in the example), which scales the reference's absolute
-    tolerance to 1e-6 * 1e-4 for them. ``simulate()`` scales the absolute tolerance by the
-    declared nominal (``phi_rel`` declares 1e-4), but a per-instance nominal such as the
-    example's ``w_rel`` cannot be given to a constructor, so the experiment sets the
-    absolute tolerance to that value (``atol_factor=1e-4``); with the unscaled 1e-8,
-    ``springDamper.w_rel`` misses the reference by 3e-3 of its range.
+    ``w_rel(nominal=1e-4)`` in the example), which scales the absolute tolerance of these
+    states to ``atol * 1e-4``; here the same modifier is
+    ``w_rel=start(0.0, fixed=True, nominal=1e-4)``. Without it, ``springDamper.w_rel``
+    misses the reference by 3e-3 of its range.
     """
     m = Model("ElasticBearing")
     m.shaft = rot.Inertia(phi=0.0, J=1, w=0.0)
     m.load = rot.Inertia(J=50, w=0.0)
     m.spring = rot.Spring(c=1e3, phi_rel=0.0)
     m.fixed = rot.Fixed()
-    m.springDamper = rot.SpringDamper(c=1e5, d=5, phi_rel=0.0, w_rel=0.0)
+    m.springDamper = rot.SpringDamper(c=1e5, d=5, phi_rel=0.0,
+                                      w_rel=start(0.0, fixed=True, nominal=1e-4))
     m.torque = rot.Torque(use_support=True)
     m.ramp = signals.Ramp(duration=5, height=100)
     m.idealGear = rot.IdealGear(ratio=3, use_support=True)
@@ -101,4 +100,4 @@ def elastic_bearing():
     connect(m.fixed.flange, m.torque.support)
     connect(m.housing.flange_a, m.multiSensor.flange_b)
     connect(m.multiSensor.flange_a, m.springDamper.flange_b)
-    return with_experiment(m, stop_time=10.0, interval=5e-3, atol_factor=1e-4)
+    return with_experiment(m, stop_time=10.0, interval=5e-3)
