@@ -133,7 +133,7 @@ def compare_signals(time, values, ref_time, ref_values, event_window=0.0):
 
 def check_fmu(path, model=None, stop_time=None, interval=None, parameters=None,
               names=None, rtol=1e-9, tolerance=1e-5, interfaces=_INTERFACES,
-              event_window=None):
+              event_window=None, reference_rtol=None):
     """Validate an FMU, simulate it with fmpy and, given its model, compare with ``simulate()``.
 
     Parameters
@@ -153,8 +153,7 @@ def check_fmu(path, model=None, stop_time=None, interval=None, parameters=None,
         Variables to compare (default: every variable, at most 200: then states and
         outputs).
     rtol : float
-        Relative tolerance of the FMU runs (fmpy's CVode and the FMU's own integrator) and
-        of the native run.
+        Relative tolerance of the FMU runs (fmpy's CVode and the FMU's own integrator).
     tolerance : float
         Bound for the errors (relative to each signal's range).
     interfaces : sequence of str
@@ -162,6 +161,11 @@ def check_fmu(path, model=None, stop_time=None, interval=None, parameters=None,
     event_window : float, optional
         For hybrid models: how far apart [s] the FMU and the native run may place an event
         (see :func:`compare_signals`; default ``1e-6 * stop_time``, 0 for continuous models).
+    reference_rtol : float, optional
+        Relative tolerance of the native run (absolute: 1e-2 of it, times each state's
+        nominal). Default ``rtol / 100`` (not below 1e-12): the reference is more accurate
+        than what it judges, so the errors are the FMU's own. fmpy's CVode sets its absolute
+        tolerance to ``rtol * nominal``, 100 times looser than ``simulate()``'s default.
 
     Returns
     -------
@@ -214,8 +218,9 @@ def check_fmu(path, model=None, stop_time=None, interval=None, parameters=None,
         names = [n for n in names if n in in_fmu]
         window = event_window if event_window is not None else (
             1e-6 * stop_time if rm.is_hybrid else 0.0)
-        native = simulate(rm, stop_time=stop_time, interval=interval, rtol=rtol,
-                          atol=rtol * 1e-2, parameters=parameters)
+        ref_rtol = reference_rtol or max(rtol * 1e-2, 1e-12)
+        native = simulate(rm, stop_time=stop_time, interval=interval, rtol=ref_rtol,
+                          atol=ref_rtol * 1e-2, parameters=parameters)
     present = {"ModelExchange": md.modelExchange, "CoSimulation": md.coSimulation}
     for interface in interfaces:
         if present.get(interface) is None:
