@@ -1,10 +1,12 @@
 """Simulation speed of acausal against a hand-written casadi ODE of the same system.
 
-Usage: python benchmarks/bench_simulate.py [N ...]   (default 10 100 1000)
+Usage: python benchmarks/bench_simulate.py [CASE ...]
+(default 10 100 1000 lattice10x10 lattice30x30; a number N is the chain of N masses)
 
-Both sides integrate the chain of benchmarks/models.py (n masses, each tied to its left
-neighbour by a spring and a damper) with cvodes at the same tolerances on the same output
-grid, in this process. "acausal" is ``simulate()`` on an already built model (the build is
+Both sides integrate a model of benchmarks/models.py (the chain: n masses, each tied to its
+left neighbour by a spring and a damper; the lattice: every mass tied to its left and lower
+neighbour by a spring-damper, the left column to a wall) with cvodes at the same tolerances
+on the same output grid, in this process. "acausal" is ``simulate()`` on an already built model (the build is
 timed by bench_build.py): initialization and integration; the Result computes its variables
 on first access, timed separately in "+ all vars" (every reported variable of the model on
 every output point). The baseline builds its integrator and integrates positions and
@@ -21,7 +23,7 @@ from acausal import simulate
 from acausal.simulate import reduced_model
 
 sys.path.insert(0, __file__.rsplit("/", 1)[0])
-from models import chain  # noqa: E402
+from models import chain, lattice  # noqa: E402
 
 C, D, M = 1e3, 1.0, 1.0
 STOP, INTERVAL, RTOL, ATOL = 1.0, 1e-3, 1e-6, 1e-8
@@ -35,16 +37,49 @@ def hand_written(n):
     f = C * (s - left_s) + D * (v - left_v)          # force in each link
     f_right = ca.vertcat(f[1:], 0)
     a = (f_right - f) / M
+    return _integrator(s, v, a)
+
+
+def hand_written_lattice(nx, ny):
+    """The lattice as a hand-written casadi ODE: (integrator, x0). Masses are numbered
+    ``i * ny + j`` as in benchmarks/models.py; each link pulls its two ends together."""
+    n = nx * ny
+    s, v = ca.SX.sym("s", n), ca.SX.sym("v", n)
+    ends = [(i * ny + j, (i - 1) * ny + j if i > 0 else -1)
+            for i in range(nx) for j in range(ny)]
+    ends += [(i * ny + j, i * ny + j - 1) for i in range(nx) for j in range(1, ny)]
+    rows, cols, vals = [], [], []
+    for k, (b, a) in enumerate(ends):
+        rows.append(b), cols.append(k), vals.append(1.0)
+        if a >= 0:
+            rows.append(a), cols.append(k), vals.append(-1.0)
+    # Signed incidence: (mass, link) = +1 at the link's end b, -1 at its end a (or the wall).
+    incidence = ca.DM(ca.Sparsity.triplet(n, len(ends), rows, cols), vals)
+    f = C * ca.mtimes(incidence.T, s) + D * ca.mtimes(incidence.T, v)
+    return _integrator(s, v, -ca.mtimes(incidence, f) / M)
+
+
+def _integrator(s, v, a):
     grid = np.arange(1, int(round(STOP / INTERVAL)) + 1) * INTERVAL
     F = ca.integrator("baseline", "cvodes", {"x": ca.vertcat(s, v), "ode": ca.vertcat(v, a)},
                       0.0, grid, {"abstol": ATOL, "reltol": RTOL})
-    x0 = np.zeros(2 * n)
+    x0 = np.zeros(2 * s.numel())
     x0[0] = 0.01
     return F, x0
 
 
-def _run_baseline(n):
-    F, x0 = hand_written(n)
+def case(name):
+    """(model, baseline factory, name of the first mass's position) of a case name."""
+    if name.startswith("lattice"):
+        nx, ny = (int(k) for k in name[len("lattice"):].split("x"))
+        return lattice(nx, ny, c=C, d=D, m=M), lambda: hand_written_lattice(nx, ny), \
+            "mass_0_0.s"
+    n = int(name)
+    return chain(n, c=C, d=D, m=M), lambda: hand_written(n), "mass0.s"
+
+
+def _run_baseline(make):
+    F, x0 = make()
     return F(x0=x0), x0
 
 
@@ -58,21 +93,21 @@ def best_of(fn, repeat=3):
 
 
 def main(argv):
-    sizes = [int(a) for a in argv] or [10, 100, 1000]
-    print(f"{'N':>6} {'baseline [s]':>13} {'acausal [s]':>12} {'ratio':>7} "
+    names = argv or ["10", "100", "1000", "lattice10x10", "lattice30x30"]
+    print(f"{'case':>12} {'baseline [s]':>13} {'acausal [s]':>12} {'ratio':>7} "
           f"{'+ all vars [s]':>15} {'rel. diff':>9}")
-    for n in sizes:
+    for name in names:
+        model, make, first_s = case(name)
         # The baseline is timed as a casadi user would run it: build the integrator, call it.
-        t_base, (sol, x0) = best_of(lambda: _run_baseline(n))
-        model = chain(n, c=C, d=D, m=M)
+        t_base, (sol, x0) = best_of(lambda: _run_baseline(make))
         reduced_model(model)   # build once, outside the timing
         run = lambda: simulate(model, stop_time=STOP, interval=INTERVAL,  # noqa: E731
                                rtol=RTOL, atol=ATOL)
         t_ours, res = best_of(run)
         t_all, _ = best_of(lambda: run().values)
         first = np.array(sol["xf"])[0, :]
-        err = np.max(np.abs(res["mass0.s"][1:] - first)) / np.ptp(first)
-        print(f"{n:>6} {t_base:13.4f} {t_ours:12.4f} {t_ours / t_base:7.2f} {t_all:15.4f} "
+        err = np.max(np.abs(res[first_s][1:] - first)) / np.ptp(first)
+        print(f"{name:>12} {t_base:13.4f} {t_ours:12.4f} {t_ours / t_base:7.2f} {t_all:15.4f} "
               f"{err:9.1e}", flush=True)
 
 
