@@ -1,0 +1,48 @@
+"""start(value, fixed=, nominal=): the per-instance modifier of a variable."""
+
+import numpy as np
+import pytest
+
+from acausal import Model, ParameterError, connect, simulate, start
+from acausal.simulate import reduced_model
+from library import translational as tr
+
+AMPLITUDE = 1e-7    # m: far below the absolute tolerance's unit scale
+
+
+def tiny_oscillator(nominal=None):
+    m = Model("tiny")
+    m.fixed = tr.Fixed()
+    m.spring = tr.Spring(c=4.0)
+    m.mass = tr.Mass(m=1.0, s=start(AMPLITUDE, fixed=True, nominal=nominal),
+                     v=start(0.0, fixed=True, nominal=nominal and 2 * nominal))
+    connect(m.fixed.flange, m.spring.flange_a)
+    connect(m.spring.flange_b, m.mass.flange_a)
+    return m
+
+
+def _error(model):
+    res = simulate(model, stop_time=5.0, interval=0.01, rtol=1e-8, atol=1e-8)
+    exact = AMPLITUDE * np.cos(2.0 * res.time)      # omega = sqrt(c/m) = 2
+    return np.max(np.abs(res["mass.s"] - exact)) / AMPLITUDE
+
+
+def test_nominal_scales_the_state_tolerance():
+    rm = reduced_model(tiny_oscillator(nominal=1e-7))
+    assert rm.info["mass.s"].nominal == pytest.approx(1e-7)
+    scaled, unscaled = _error(tiny_oscillator(1e-7)), _error(tiny_oscillator())
+    # atol 1e-8 on a 1e-7 m motion resolves it to ~10 %; scaled by the nominal to ~rtol.
+    assert scaled < 1e-5
+    assert unscaled > 100 * scaled
+
+
+def test_modifier_keeps_the_declared_start_when_only_nominal_is_given():
+    sd = tr.SpringDamper(c=1.0, d=1.0, v_rel=start(nominal=1e-3))
+    q = sd._quantities["v_rel"]
+    assert (q.value, q.fixed, q.nominal) == (0.0, False, 1e-3)
+
+
+@pytest.mark.parametrize("bad", [0.0, -1.0, float("nan")])
+def test_invalid_nominal_is_named(bad):
+    with pytest.raises(ParameterError, match="nominal of SpringDamper.v_rel"):
+        tr.SpringDamper(c=1.0, d=1.0, v_rel=start(nominal=bad))
