@@ -11,6 +11,7 @@ variables have the lowest state priority (``StateSelect``). For the linear mecha
 library that choice is static and made once at build time.
 """
 
+import heapq
 from dataclasses import dataclass
 
 import casadi as ca
@@ -25,8 +26,6 @@ from ..variable import quantity_of, time
 __all__ = ["IndexResult", "reduce_index", "structural_check"]
 
 _MAX_LIST = 12
-#: Largest differentiated-constraint set for the dense (QR) fallback of dummy selection.
-MAX_DENSE_SELECTION = 4000
 
 
 @dataclass
@@ -90,7 +89,7 @@ def _matching(rowind, cols, nrows, ncols, col_mask=None):
     return np.asarray(maximum_bipartite_matching(graph, perm_type="column"))
 
 
-def structural_check(equations, origins, variables):
+def structural_check(equations, origins, variables, incidence=None):
     """Raise StructureError when the system is structurally singular as a whole.
 
     ``variables`` are all unknowns including derivatives. An equation that cannot be matched
@@ -98,9 +97,10 @@ def structural_check(equations, origins, variables):
     variables that are then left without an equation are named too (the under-determined
     part). When the superfluous equations are the zero cut forces of unconnected connectors,
     the model is reported as under-determined: those connectors are what is missing.
+    ``incidence`` is the CSR incidence ``(rowind, cols)`` when already known.
     """
     n_eq, n_var = len(equations), len(variables)
-    rowind, cols = _incidence(equations, [q.sym for q in variables])
+    rowind, cols = incidence or _incidence(equations, [q.sym for q in variables])
     empty = [r for r in range(n_eq) if rowind[r + 1] == rowind[r]]
     if empty:
         _raise_singular(equations, origins, variables, rowind, cols, empty,
@@ -145,7 +145,12 @@ def _raise_singular(equations, origins, variables, rowind, cols, rows, what):
 
 
 class _Graph:
-    """Variables (with derivative links) and equations (with differentiation links)."""
+    """Variables (with derivative links) and equations (with differentiation links).
+
+    During Pantelides an equation to differentiate gets its structure only (``eqs`` holds
+    None); :meth:`form_derivatives` then forms all of them symbolically, one casadi call
+    per differentiation depth.
+    """
 
     def __init__(self, quantities, equations, origins):
         self.q = list(quantities)
@@ -158,8 +163,10 @@ class _Graph:
                 self.der[i], self.base[j] = j, i
         self.eqs = list(equations)
         self.origins = list(origins)
-        rowind, cols = _incidence(self.eqs, [q.sym for q in self.q])
-        self.inc = [cols[rowind[r]:rowind[r + 1]].tolist() for r in range(len(self.eqs))]
+        self.rowind, self.cols = _incidence(self.eqs, [q.sym for q in self.q])
+        bounds = self.rowind.tolist()
+        cols = self.cols.tolist()
+        self.inc = [cols[bounds[r]:bounds[r + 1]] for r in range(len(self.eqs))]
         self.diffed = [-1] * len(self.eqs)
         self.diff_of = [-1] * len(self.eqs)
 
@@ -174,45 +181,55 @@ class _Graph:
         return j
 
     def differentiate(self, r):
-        e = self.eqs[r]
+        """Add d/dt of equation r structurally: every variable of r with its derivative
+        (Pantelides gives each of them one before the equation is used again)."""
         vs = self.inc[r]
-        syms = ca.vertcat(*[self.q[i].sym for i in vs])
-        rates = ca.vertcat(*[self.q[self.der[i]].sym for i in vs])
-        de = ca.jtimes(e, syms, rates) + ca.jacobian(e, time) + _known_rates(e, self.index)
         k = len(self.eqs)
-        self.eqs.append(de)
-        base = self.origins[r]
-        self.origins.append(Origin(base.where, f"d/dt of ({base.describe(e)})"))
-        cand = sorted(set(vs) | {self.der[i] for i in vs})
-        sp = ca.jacobian_sparsity(de, ca.vertcat(*[self.q[i].sym for i in cand]))
-        self.inc.append([cand[c] for c in sp.get_triplet()[1]])
+        self.eqs.append(None)
+        self.origins.append(None)
+        self.inc.append(sorted(set(vs) | {self.der[i] for i in vs}))
         self.diffed.append(-1)
         self.diff_of.append(r)
         self.diffed[r] = k
         return k
 
+    def form_derivatives(self):
+        """Form the pending differentiated equations and their exact incidence."""
+        pending = [k for k, e in enumerate(self.eqs) if e is None]
+        while pending:
+            ready = [k for k in pending if self.eqs[self.diff_of[k]] is not None]
+            self._form(ready)
+            done = set(ready)
+            pending = [k for k in pending if k not in done]
 
-def _known_rates(e, unknown_index):
-    """Contribution of knowns with a declared derivative (top-level inputs, see
-    :func:`acausal.variable.input_derivative`) to the time derivative of ``e``."""
-    total = ca.SX(0)
-    for s in ca.symvar(e):
-        if s.element_hash() in unknown_index:
-            continue
-        q = quantity_of(s)
-        if q is not None and q.rate is not None:
-            total = total + ca.jacobian(e, s) * q.rate
-    return total
+    def _form(self, rows):
+        bases = [self.diff_of[k] for k in rows]
+        eqs = ca.vertcat(*[self.eqs[r] for r in bases])
+        used = sorted({i for r in bases for i in self.inc[r]})
+        syms = [self.q[i].sym for i in used] + [time]
+        rates = [self.q[self.der[i]].sym for i in used] + [ca.SX(1)]
+        for s in ca.symvar(eqs):   # knowns with a declared derivative (top-level inputs)
+            if s.element_hash() not in self.index:
+                q = quantity_of(s)
+                if q is not None and q.rate is not None:
+                    syms.append(s)
+                    rates.append(q.rate)
+        deqs = ca.jtimes(eqs, ca.vertcat(*syms), ca.vertcat(*rates))
+        cand = sorted(set(used) | {self.der[i] for i in used})
+        sp = ca.jacobian_sparsity(deqs, ca.vertcat(*[self.q[i].sym for i in cand]))
+        rowind, cols = sp.get_crs()
+        for n, (k, r, de) in enumerate(zip(rows, bases, ca.vertsplit(deqs))):
+            self.eqs[k] = de
+            base = self.origins[r]
+            self.origins[k] = Origin(base.where, f"d/dt of ({base.describe(self.eqs[r])})")
+            self.inc[k] = [cand[c] for c in cols[rowind[n]:rowind[n + 1]]]
 
 
 def _pantelides(g, max_rounds):
     n_eq0 = len(g.eqs)
     assign = {}   # var -> eq
     highest = np.array([d < 0 for d in g.der])
-    rowind = np.zeros(n_eq0 + 1, dtype=np.int64)
-    rowind[1:] = np.cumsum([len(x) for x in g.inc])
-    cols = np.array([c for row in g.inc for c in row], dtype=np.int64)
-    match = _matching(rowind, cols, n_eq0, len(g.q), highest)
+    match = _matching(g.rowind, g.cols, n_eq0, len(g.q), highest)
     for r, c in enumerate(match):
         if c >= 0:
             assign[int(c)] = r
@@ -237,6 +254,7 @@ def _pantelides(g, max_rounds):
             raise StructureError(
                 "structurally singular: index reduction did not terminate for "
                 f"{g.origins[k].describe(g.eqs[k])}")
+    g.form_derivatives()
     return differentiated
 
 
@@ -290,18 +308,25 @@ def _numeric_jacobian(g, rows, cols, known):
     """Sparse d eqs[rows] / d q[cols] at the known values and the variables' start values.
 
     Variables without a start value get small distinct values, so that a nonlinear
-    constraint is not evaluated at a degenerate point such as 0.
+    constraint is not evaluated at a degenerate point such as 0. Only the symbols that the
+    Jacobian contains are inputs of its function (often none: linear constraints).
     """
-    ksyms, kvals = known
-    syms = [q.sym for q in g.q] + list(ksyms)
-    vals = [q.value if q.value is not None else 1e-3 * (1 + k % 7)
-            for k, q in enumerate(g.q)] + list(kvals)
     jac = ca.jacobian(ca.vertcat(*[g.eqs[r] for r in rows]),
                       ca.vertcat(*[g.q[j].sym for j in cols]))
-    f = ca.Function("dummy_jacobian", [ca.vertcat(*syms)], [jac], {"allow_free": True})
-    value = f(vals)
-    sp = value.sparsity()
-    ri, ci = sp.get_triplet()
+    used = ca.symvar(jac)
+    given = dict(zip((s.element_hash() for s in known[0]), known[1]))
+    vals = []
+    for s in used:
+        h = s.element_hash()
+        k = g.index.get(h)
+        if k is None:
+            vals.append(given.get(h, 0.0))
+        else:
+            v = g.q[k].value
+            vals.append(v if v is not None else 1e-3 * (1 + k % 7))
+    arg = ca.vertcat(*used) if used else ca.SX(0, 1)
+    value = ca.Function("dummy_jacobian", [arg], [jac])(vals)
+    ri, ci = value.sparsity().get_triplet()
     m = csr_matrix((np.array(value.nonzeros()), (ri, ci)), shape=(len(rows), len(cols)))
     m.eliminate_zeros()
     return m
@@ -315,14 +340,18 @@ def priority_matching(jac, order, initial=None):
     Returns ``{column: row}``; every row is matched when the structure allows it.
     """
     csc = jac.tocsc()
+    indices, indptr = csc.indices.tolist(), csc.indptr.tolist()
     match_col = dict(initial or {})
     match_row = {r: c for c, r in match_col.items()}
+    # Rows reached by a failed search are matched within a closed set that no later
+    # augmenting path can leave; they are never searched again (linear total cost).
+    dead = set()
     for c in order:
         parent, seen, stack, free = {}, set(), [c], None
         while stack and free is None:
             col = stack.pop()
-            for r in csc.indices[csc.indptr[col]:csc.indptr[col + 1]]:
-                if r in seen:
+            for r in indices[indptr[col]:indptr[col + 1]]:
+                if r in seen or r in dead:
                     continue
                 seen.add(r)
                 parent[r] = col
@@ -330,6 +359,8 @@ def priority_matching(jac, order, initial=None):
                     free = r
                     break
                 stack.append(match_row[r])
+        if free is None:
+            dead |= seen
         r = free
         while r is not None:   # flip the alternating path
             col = parent[r]
@@ -351,22 +382,67 @@ def _regular(square):
     return d.size == 0 or d.min() > 1e-10 * max(1.0, d.max())
 
 
-def _dense_selection(jac, levels, nrows):
-    """Fallback when the structural choice is numerically singular (cancellations, e.g.
-    dummies chosen along a closed loop of a lattice): QR with column pivoting on columns
-    scaled by state priority, so that low-priority derivatives are pivoted first and the
-    choice is numerically sound.
-    """
-    from scipy.linalg import qr
+def _sparse_selection(jac, levels, rank):
+    """Columns of ``jac`` forming a regular square block, by sparse Gaussian elimination.
 
-    levels = np.asarray(levels, dtype=float)
-    scale = 10.0 ** (3.0 * (levels.max() - levels))
-    _, r, piv = qr(jac.toarray() * scale, mode="economic", pivoting=True)
-    diag = np.abs(np.diag(r))
-    if diag.size < nrows or diag[nrows - 1] <= 1e-9 * max(diag[0], 1e-300):
-        return None
-    picked = sorted(int(c) for c in piv[:nrows])
-    return picked if _regular(jac[:, picked]) else None
+    The greedy choice on the linear matroid of the columns, level by level: the columns of
+    the lowest ``levels`` value are pivoted first (as far as they are independent), then
+    those of the next level against the rows still unpivoted, and so on. Within a level the
+    pivot column is one of fewest remaining entries (ties broken by ``rank``), the pivot row
+    the shortest among those within a threshold of the column's largest entry; entries that
+    cancel (closed loops of rigidly related positions) are dropped, so a column without
+    entries left depends on the pivots before it. Returns the sorted column indices, or
+    None when fewer independent columns than rows exist.
+    """
+    m = jac.shape[0]
+    csr = jac.tocsr()
+    data, indices, indptr = csr.data.tolist(), csr.indices.tolist(), csr.indptr.tolist()
+    rows = [dict(zip(indices[indptr[r]:indptr[r + 1]], data[indptr[r]:indptr[r + 1]]))
+            for r in range(m)]
+    at = [set() for _ in range(jac.shape[1])]   # column -> unpivoted rows containing it
+    for r, row in enumerate(rows):
+        for c in row:
+            at[c].add(r)
+    tol = 1e-10 * max(1.0, float(np.abs(csr.data).max(initial=0.0)))
+    by_level = {}
+    for c, level in enumerate(levels):
+        by_level.setdefault(level, []).append(c)
+    picked = []
+    for level in sorted(by_level):
+        heap = [(len(at[c]), rank[c], c) for c in by_level[level]]
+        heapq.heapify(heap)
+        while heap and len(picked) < m:
+            count, _, c = heapq.heappop(heap)
+            if count != len(at[c]):   # stale: fill or pivots changed the count
+                heapq.heappush(heap, (len(at[c]), rank[c], c))
+                continue
+            if not count:
+                continue
+            big = max(abs(rows[r][c]) for r in at[c])
+            pivot = min((r for r in at[c] if abs(rows[r][c]) >= 0.1 * big),
+                        key=lambda r: (len(rows[r]), r))
+            prow = rows[pivot]
+            for k in prow:
+                at[k].discard(pivot)
+            a = prow[c]
+            for r in list(at[c]):
+                row = rows[r]
+                f = row.pop(c) / a
+                at[c].discard(r)
+                for k, v in prow.items():
+                    if k == c:
+                        continue
+                    new = row.get(k, 0.0) - f * v
+                    if abs(new) > tol:
+                        if k not in row:
+                            at[k].add(r)
+                        row[k] = new
+                    elif k in row:
+                        del row[k]
+                        at[k].discard(r)
+            rows[pivot] = None
+            picked.append(c)
+    return sorted(picked) if len(picked) == m else None
 
 
 def _select_dummies(g, known):
@@ -393,15 +469,12 @@ def _select_dummies(g, known):
         match = priority_matching(jac, order)
         picked = sorted(match) if len(match) == len(rows) else None
         if picked is None or not _regular(jac[:, picked]):
-            levels = [_base_priority(g, j) for j in cols]
-            if len(rows) > MAX_DENSE_SELECTION:
-                raise StructureError(
-                    f"state selection: {len(rows)} differentiated constraints (closed loops "
-                    "of rigidly related positions, e.g. a large lattice) have no numerically "
-                    "regular structural choice of dummy derivatives, and the dense fallback "
-                    f"is limited to {MAX_DENSE_SELECTION} constraints; first of them: "
-                    f"{_describe(g.eqs, g.origins, rows[:3])}")
-            picked = _dense_selection(jac, levels, len(rows))
+            rank = np.empty(len(cols), dtype=np.int64)
+            rank[order] = np.arange(len(cols))
+            picked = _sparse_selection(jac, [_base_priority(g, j) for j in cols],
+                                       rank.tolist())
+            if picked is not None and not _regular(jac[:, picked]):
+                picked = None
         if picked is None:
             raise StructureError(
                 "structurally singular: the constraints "
@@ -434,7 +507,7 @@ def reduce_index(equations, origins, variables, known, max_rounds=8):
             quantities.append(d)
             d = d._der
     g = _Graph(quantities, equations, origins)
-    structural_check(g.eqs, g.origins, g.q)
+    structural_check(g.eqs, g.origins, g.q, (g.rowind, g.cols))
     n_unknown = sum(1 for d in g.der if d < 0)
     if len(g.eqs) != n_unknown:
         _count_error(g, n_unknown)
