@@ -59,10 +59,14 @@ def platform_dirs():
     raise FMUError(f"FMU export on {system} is not supported yet (Linux and macOS are)")
 
 
-def optimization_flag(name, size, generated):
-    """The -O flag for one C file of ``size`` bytes (``generated``: by casadi)."""
+def optimization_flag(name, size, generated, compact=False):
+    """The -O flag for one C file of ``size`` bytes (``generated``: by casadi; ``compact``:
+    from :func:`~acausal.fmi.compact.compact_function`, whose size is mostly index arrays
+    and whose functions are small, so -O1 stays linear in it)."""
     if not generated:
         return "-O2"
+    if compact:
+        return "-O1"
     return "-O1" if size <= (HOT_O1_LIMIT if name in HOT_FUNCTIONS else COLD_O1_LIMIT) else "-O0"
 
 

@@ -24,6 +24,7 @@ from scipy.sparse.csgraph import maximum_bipartite_matching, reverse_cuthill_mck
 from ..errors import FMUError
 from ..progress import DELAY, progress
 from .build import compile_shared_library, find_compiler, optimization_flag, platform_dirs
+from .compact import compact_function
 from .model_description import build_description_xml, fmu_layout, model_description_xml
 
 __all__ = ["export_fmu"]
@@ -49,7 +50,8 @@ def export_fmu(model, path=None, fmi_version="2.0", timings=None):
     fmi_version : {"2.0", "3.0"}
     timings : dict, optional
         When given, filled with seconds spent in ``"reduce"``, ``"layout"`` (interface and
-        dependencies), ``"codegen"``, ``"compile"``
+        dependencies), ``"codegen"`` (including ``"compact"``, the rewrite of large
+        functions into shared functions called in loops), ``"compile"``
         (and per file under ``"compile_files"``), ``"package"`` and ``"total"``.
 
     Returns
@@ -93,7 +95,8 @@ def export_fmu(model, path=None, fmi_version="2.0", timings=None):
         src = os.path.join(work, "sources")
         os.makedirs(src)
         t0 = time.perf_counter()
-        generated = _generate_model_code(rm, src)
+        phases = {}
+        generated = _generate_model_code(rm, src, phases)
         _write_model_data(rm, layout, os.path.join(src, "acausal_model_data.c"))
         for name in _RUNTIME + [_WRAPPER[fmi_version]]:
             with resources.files("acausal.fmi").joinpath("templates", name).open("rb") as f:
@@ -116,7 +119,8 @@ def export_fmu(model, path=None, fmi_version="2.0", timings=None):
             shutil.copy(os.path.join(src, name), os.path.join(objects_dir, name))
             size = os.path.getsize(os.path.join(src, name))
             sources.append((os.path.join(objects_dir, name),
-                            optimization_flag(name, size, name in generated)))
+                            optimization_flag(name, size, name in generated,
+                                              generated.get(name, False))))
         file_times = compile_shared_library(sources, library, include_dir=src)
         t_compiled = time.perf_counter()
         bar.update()
@@ -132,7 +136,7 @@ def export_fmu(model, path=None, fmi_version="2.0", timings=None):
     t_end = time.perf_counter()
     if timings is not None:
         timings.update(reduce=t_reduced - t_start, layout=t_layout - t_reduced,
-                       codegen=t_codegen - t0,
+                       compact=phases.get("compact", 0.0), codegen=t_codegen - t0,
                        compile=t_compiled - t_codegen, compile_files=file_times,
                        package=t_end - t_compiled, total=t_end - t_start)
     return path
@@ -216,15 +220,27 @@ def _model_functions(rm):
     ]
 
 
-def _generate_model_code(rm, directory):
-    """Write one C file (with header) per model function; returns the file names."""
-    names = []
+def _generate_model_code(rm, directory, timings):
+    """Write one C file (with header) per model function.
+
+    Large functions are first rewritten by :func:`~acausal.fmi.compact.compact_function`
+    (alike elements through one shared function in a loop). Returns a dict: file name ->
+    True when the function was compacted; adds the seconds spent rewriting to
+    ``timings["compact"]``.
+    """
+    files = {}
     for fun in _model_functions(rm):
-        cg = ca.CodeGenerator(f"{fun.name()}.c", _CODEGEN_OPTIONS)
-        cg.add(fun)
+        t0 = time.perf_counter()
+        compact = compact_function(fun)
+        timings["compact"] = timings.get("compact", 0.0) + time.perf_counter() - t0
+        # Without comments: casadi would repeat every index array of a compact function in
+        # one.
+        options = dict(_CODEGEN_OPTIONS, verbose=compact is fun)
+        cg = ca.CodeGenerator(f"{fun.name()}.c", options)
+        cg.add(compact)
         cg.generate(directory + os.sep)
-        names.append(f"{fun.name()}.c")
-    return set(names)
+        files[f"{fun.name()}.c"] = compact is not fun
+    return files
 
 
 # ------------------------------------------------------------------ matrix orderings
