@@ -74,3 +74,81 @@ def test_lattice_with_loops_matches_matrix_exponential():
         x = expm(a * t) @ x0
         worst = max(worst, max(abs(res[f"mass_{i}_{j}.s"][k] - x[idx[i, j]]) for i, j in cells))
     assert worst < 1e-9   # 1e-7 of the 0.01 m initial displacement
+
+
+def _lattice_links(nx, ny):
+    """(flange_a mass or None for the wall, flange_b mass) of each link, as models.lattice
+    numbers them."""
+    links = []
+    for i in range(nx):
+        for j in range(ny):
+            links.append(((i - 1, j) if i > 0 else None, (i, j)))
+            if j > 0:
+                links.append(((i, j - 1), (i, j)))
+    return links
+
+
+@pytest.mark.parametrize("nx, ny", [(4, 3), (40, 25)])
+def test_lattice_reduces_the_same_way_at_any_size(nx, ny):
+    """Every mass keeps its velocity; the relative positions kept as states are one per
+    mass and form a spanning tree of the links (wall included): a closed loop of links as
+    states would leave the constraints singular."""
+    rm = build(lattice(nx, ny))
+    n, links = nx * ny, _lattice_links(nx, ny)
+    kinds = sorted({name.split(".", 1)[1] for name in rm.state_names})
+    assert kinds == ["s_rel", "v"] and rm.nx == 2 * n
+    # Each link not to the wall is a constraint s_rel = s_b - s_a, differentiated once.
+    assert rm.statistics["differentiated"] == len(rm.statistics["dummies"]) == len(links) - ny
+    root = {cell: cell for cell in [None] + [(i, j) for i in range(nx) for j in range(ny)]}
+
+    def find(cell):
+        while root[cell] != cell:
+            cell = root[cell]
+        return cell
+
+    tree = [links[int(name[4:].split(".")[0])] for name in rm.state_names
+            if name.endswith(".s_rel")]
+    for a, b in tree:
+        assert find(a) != find(b)
+        root[find(a)] = find(b)
+    assert len(tree) == n
+    assert rm.is_ode and all(kind == "explicit" for _, kind in rm.statistics["blocks"])
+
+
+def test_lattice_ode_is_the_hand_built_linear_system():
+    """The reduced 15x12 lattice (180 masses, 165 closed loops of links) is M x'' = -K x - D x' in
+    its own states: for state vectors T x of positions and velocities x, the ODE's change
+    equals T A times the change of x (T: velocities, and s_b - s_a for each kept link)."""
+    nx, ny, c, d, m = 15, 12, 1e3, 1.0, 1.0
+    rm = build(lattice(nx, ny, c=c, d=d, m=m))
+    cells = [(i, j) for i in range(nx) for j in range(ny)]
+    idx = {cell: k for k, cell in enumerate(cells)}
+    links, n = _lattice_links(nx, ny), len(cells)
+    stiffness = np.zeros((n, n))
+    for a, b in links:
+        kb = idx[b]
+        stiffness[kb, kb] += 1.0
+        if a is not None:
+            ka = idx[a]
+            stiffness[ka, ka] += 1.0
+            stiffness[ka, kb] -= 1.0
+            stiffness[kb, ka] -= 1.0
+    a_hand = np.block([[np.zeros((n, n)), np.eye(n)],
+                       [-c * stiffness / m, -d * stiffness / m]])
+    t_map = np.zeros((rm.nx, 2 * n))
+    for row, name in enumerate(rm.state_names):
+        comp, var = name.split(".")
+        if var == "v":
+            i, j = (int(k) for k in comp.split("_")[1:])
+            t_map[row, n + idx[i, j]] = 1.0
+        else:
+            a, b = links[int(comp[4:])]
+            t_map[row, idx[b]] += 1.0
+            if a is not None:
+                t_map[row, idx[a]] -= 1.0
+    ode = rm.function("ode")
+    p, _ = rm.parameter_vector()
+    rng = np.random.default_rng(0)
+    x1, x2 = rng.normal(size=2 * n), rng.normal(size=2 * n)
+    rate = [np.asarray(ode(0.0, t_map @ x, [], [], p, rm.d_start)).ravel() for x in (x1, x2)]
+    assert np.allclose(rate[0] - rate[1], t_map @ a_hand @ (x1 - x2), rtol=1e-10, atol=1e-8)
