@@ -4,11 +4,18 @@ Works on the equations left after alias elimination. Unknowns are the variables 
 derivatives that appear; a variable whose derivative appears is a state candidate. The
 Pantelides algorithm (1988) finds which equations must be differentiated so that every
 equation can be matched to a highest derivative or algebraic variable; the differentiated
-equations are formed symbolically with casadi. Mattsson and Söderlind's dummy derivatives
-(1993) then demote as many derivatives to algebraic variables as there are differentiated
-equations, choosing, among the candidates that keep the Jacobian regular, those whose
-variables have the lowest state priority (``StateSelect``). For the linear mechanics of this
-library that choice is static and made once at build time.
+equations are formed symbolically with casadi afterwards, one call per differentiation
+depth. Mattsson and Söderlind's dummy derivatives (1993) then demote as many derivatives to
+algebraic variables as there are differentiated equations, choosing, among the candidates
+that keep the Jacobian regular, those whose variables have the lowest state priority
+(``StateSelect``). For the linear mechanics of this library that choice is static and made
+once at build time.
+
+Relative states make the structural choice fail in meshed networks: the links of a 2-D
+lattice prefer their elongations ``s_rel`` as states, but only a spanning tree of them is
+independent; keeping the elongations around a closed loop leaves the loop's constraints
+(their sum is zero) singular. The choice is then made by sparse elimination on the
+constraint Jacobian, level by level of state priority, which finds such a tree.
 """
 
 import heapq
@@ -154,12 +161,13 @@ class _Graph:
 
     def __init__(self, quantities, equations, origins):
         self.q = list(quantities)
-        self.index = {q.sym.element_hash(): i for i, q in enumerate(self.q)}
+        # Quantities by identity: cheaper than casadi's element hashes of their symbols.
+        self.pos = {id(q): i for i, q in enumerate(self.q)}
         self.der = [-1] * len(self.q)
         self.base = [-1] * len(self.q)
         for i, q in enumerate(self.q):
-            if q._der is not None and q._der.sym.element_hash() in self.index:
-                j = self.index[q._der.sym.element_hash()]
+            if q._der is not None and id(q._der) in self.pos:
+                j = self.pos[id(q._der)]
                 self.der[i], self.base[j] = j, i
         self.eqs = list(equations)
         self.origins = list(origins)
@@ -174,7 +182,7 @@ class _Graph:
         d = self.q[i].derivative()
         j = len(self.q)
         self.q.append(d)
-        self.index[d.sym.element_hash()] = j
+        self.pos[id(d)] = j
         self.der.append(-1)
         self.base.append(i)
         self.der[i] = j
@@ -209,11 +217,10 @@ class _Graph:
         syms = [self.q[i].sym for i in used] + [time]
         rates = [self.q[self.der[i]].sym for i in used] + [ca.SX(1)]
         for s in ca.symvar(eqs):   # knowns with a declared derivative (top-level inputs)
-            if s.element_hash() not in self.index:
-                q = quantity_of(s)
-                if q is not None and q.rate is not None:
-                    syms.append(s)
-                    rates.append(q.rate)
+            q = quantity_of(s)
+            if q is not None and q.rate is not None and id(q) not in self.pos:
+                syms.append(s)
+                rates.append(q.rate)
         deqs = ca.jtimes(eqs, ca.vertcat(*syms), ca.vertcat(*rates))
         cand = sorted(set(used) | {self.der[i] for i in used})
         sp = ca.jacobian_sparsity(deqs, ca.vertcat(*[self.q[i].sym for i in cand]))
@@ -314,13 +321,15 @@ def _numeric_jacobian(g, rows, cols, known):
     jac = ca.jacobian(ca.vertcat(*[g.eqs[r] for r in rows]),
                       ca.vertcat(*[g.q[j].sym for j in cols]))
     used = ca.symvar(jac)
-    given = dict(zip((s.element_hash() for s in known[0]), known[1]))
+    given = None
     vals = []
     for s in used:
-        h = s.element_hash()
-        k = g.index.get(h)
+        q = quantity_of(s)
+        k = g.pos.get(id(q)) if q is not None else None
         if k is None:
-            vals.append(given.get(h, 0.0))
+            if given is None:
+                given = dict(zip((s.element_hash() for s in known[0]), known[1]))
+            vals.append(given.get(s.element_hash(), 0.0))
         else:
             v = g.q[k].value
             vals.append(v if v is not None else 1e-3 * (1 + k % 7))
@@ -450,7 +459,9 @@ def _select_dummies(g, known):
 
     At each differentiation level, among the candidate derivatives choose as many dummies as
     there are differentiated equations so that their Jacobian block is regular, preferring
-    derivatives of variables with the lowest state priority.
+    derivatives of variables with the lowest state priority. The structural choice (priority
+    matching) is kept when its block is numerically regular: it is then also the best basis
+    of the Jacobian's columns. Otherwise :func:`_sparse_selection` finds that basis.
     """
     dummies = set()
     rows = [r for r in range(len(g.eqs)) if g.diff_of[r] >= 0 and g.diffed[r] < 0]
