@@ -2,19 +2,85 @@
 
 from dataclasses import dataclass, field
 
-__all__ = ["FlatModel", "Origin"]
+import casadi as ca
+import numpy as np
+
+__all__ = ["FlatModel", "Origin", "TemplateBlock", "LinearRows"]
 
 
-@dataclass(frozen=True)
 class Origin:
-    """Where an equation comes from, for error messages."""
+    """Where an equation comes from, for error messages.
 
-    where: str      # component path, or "connect(...)"
-    text: str = ""  # the equation as written, filled lazily by describe()
+    Attributes
+    ----------
+    where : str
+        Component path, or ``"connect(...)"``.
+    text : str
+        The equation as written ("" when :meth:`describe` prints the residual).
+    """
+
+    __slots__ = ("_where", "_text")
+
+    def __init__(self, where, text=""):
+        self._where = where
+        self._text = text
+
+    @property
+    def where(self):
+        return self._where
+
+    @property
+    def text(self):
+        return self._text
 
     def describe(self, residual=None):
         text = self.text or (f"0 = {residual}" if residual is not None else "")
         return f"{self.where}: {text}" if text else self.where
+
+    def __repr__(self):
+        return f"Origin({self.where!r}, {self.text!r})"
+
+
+@dataclass
+class TemplateBlock:
+    """Equations of alike components evaluated through one template function.
+
+    Attributes
+    ----------
+    function : casadi.Function
+        ``(symbols, time, initial) -> residuals`` of the written template component.
+    symbols : casadi.SX
+        One column of function inputs per copy (its quantities, then its derivatives).
+    rows : numpy.ndarray
+        ``rows[j, k]``: index in the flat model of residual ``k`` of copy ``j``.
+    variables : numpy.ndarray
+        ``variables[j, i]``: index in ``FlatModel.variables`` of input ``i`` of copy ``j``,
+        -1 for parameters and derivatives.
+    """
+
+    function: ca.Function
+    symbols: ca.SX
+    rows: np.ndarray
+    variables: np.ndarray
+
+
+@dataclass
+class LinearRows:
+    """Flat equations known to be ``sum coefs * variables = 0`` (connection equations).
+
+    Attributes
+    ----------
+    rows : numpy.ndarray
+        Their indices in the flat model.
+    indptr, cols, coefs : numpy.ndarray
+        Compressed rows: the terms of row ``k`` are ``cols[indptr[k]:indptr[k + 1]]``
+        (indices into ``FlatModel.variables``) with the coefficients ``coefs[...]``.
+    """
+
+    rows: np.ndarray
+    indptr: np.ndarray
+    cols: np.ndarray
+    coefs: np.ndarray
 
 
 @dataclass
@@ -31,8 +97,8 @@ class FlatModel:
         Parameters with their current values.
     inputs, outputs : list of Quantity
         Top-level ``RealInput`` / ``RealOutput`` signals.
-    equations : list of casadi.SX
-        Scalar residuals ``0 = g``.
+    residuals : casadi.SX
+        Column of the scalar residuals ``0 = g`` (:attr:`equations` as a list).
     origins : list of Origin
         One per equation.
     initial_equations, initial_origins : list
@@ -43,10 +109,16 @@ class FlatModel:
         Event-generating relations (held between events, monitored for zero crossings).
     whens : list of (str, casadi.SX, list of (casadi.SX, casadi.SX))
         ``(component, condition, [(variable, value), ...])``: reinit actions.
-    template_copies : set of int
+    variable_paths, parameter_paths : list of str
+        Hierarchical names of the variables and parameters (computed once while
+        flattening; ``Quantity.path`` walks the tree at every call).
+    templates : list of TemplateBlock
         Equations evaluated from another component's template (the same equations in
-        other symbols of the same units): passes that check each equation once per kind,
-        like the unit check, skip them.
+        other symbols of the same units). Passes that check each equation once per kind,
+        like the unit check, skip them; alias elimination reads their structure from the
+        template.
+    connections : LinearRows or None
+        The connection equations between variables, with their coefficients.
     """
 
     name: str
@@ -54,14 +126,32 @@ class FlatModel:
     parameters: list
     inputs: list
     outputs: list
-    equations: list
+    residuals: ca.SX
     origins: list
     initial_equations: list = field(default_factory=list)
     initial_origins: list = field(default_factory=list)
     time_events: list = field(default_factory=list)
     conditions: list = field(default_factory=list)
     whens: list = field(default_factory=list)
-    template_copies: set = field(default_factory=set)
+    variable_paths: list = field(default_factory=list)
+    parameter_paths: list = field(default_factory=list)
+    templates: list = field(default_factory=list)
+    connections: LinearRows = None
+    _equations: list = field(default=None, repr=False)
+
+    @property
+    def equations(self):
+        """The residuals as a list of scalar SX (built on first use)."""
+        if self._equations is None:
+            self._equations = ca.vertsplit(self.residuals) if self.residuals.numel() else []
+        return self._equations
+
+    def template_copies(self):
+        """Boolean mask over the equations: True for those evaluated from a template."""
+        mask = np.zeros(self.residuals.numel(), dtype=bool)
+        for block in self.templates:
+            mask[block.rows.ravel()] = True
+        return mask
 
     def discretes(self):
         """Discrete (piecewise-constant) variables."""
@@ -77,4 +167,4 @@ class FlatModel:
 
     def __repr__(self):
         return (f"<FlatModel {self.name}: {len(self.variables)} variables, "
-                f"{len(self.equations)} equations, {len(self.parameters)} parameters>")
+                f"{self.residuals.numel()} equations, {len(self.parameters)} parameters>")

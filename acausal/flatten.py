@@ -1,11 +1,12 @@
 """Instance tree -> FlatModel: collect quantities and equations, resolve connection sets."""
 
 import casadi as ca
+import numpy as np
 
 from .component import Component, as_equation
 from .connector import Connector
 from .errors import ConnectError, ModelError
-from .flat import FlatModel, Origin
+from .flat import FlatModel, LinearRows, Origin, TemplateBlock
 from .variable import initial, quantity_of, time
 
 __all__ = ["flatten"]
@@ -13,11 +14,21 @@ __all__ = ["flatten"]
 
 def _walk(component):
     """Components of the tree, depth first, parents before children."""
-    stack = [component]
+    for comp, _ in _walk_paths(component):
+        yield comp
+
+
+def _walk_paths(component):
+    """(component, path) depth first, parents before children.
+
+    Paths are built on the way down; ``Component.path`` walks up the tree at every call.
+    """
+    stack = [(component, component.path)]
     while stack:
-        c = stack.pop()
-        yield c
-        stack.extend(reversed(c.components()))
+        c, path = stack.pop()
+        yield c, path
+        prefix = f"{path}." if path else ""
+        stack.extend((child, prefix + child._name) for child in reversed(c.components()))
 
 
 class _ConnectionSets:
@@ -57,6 +68,46 @@ class _ConnectionSets:
         return (id(connector), False) in self.parent
 
 
+class _Collected:
+    """Quantities in flattening order, with their paths and variable indices."""
+
+    def __init__(self):
+        self.variables, self.variable_paths = [], []
+        self.parameters, self.parameter_paths = [], []
+        self.inputs, self.outputs = [], []
+        self.index = {}   # id(variable) -> its index in `variables`
+        self.paths = {}   # id(connector quantity) -> its path
+
+    def component(self, comp, path, model):
+        """Collect one component's quantities; returns them in template order."""
+        own = comp.quantities()
+        for q in own:
+            qpath = f"{path}.{q.name}"
+            if q.is_parameter:
+                self.parameters.append(q)
+                self.parameter_paths.append(qpath)
+            else:
+                self._variable(q, qpath)
+        for conn in comp.connectors():
+            cpath = f"{path}.{conn._name}" if path else conn._name
+            for q in conn.quantities():
+                own.append(q)
+                qpath = cpath if q.kind == "signal" else f"{cpath}.{q.name}"
+                self.paths[id(q)] = qpath
+                if comp is model and conn.causality == "input":
+                    self.inputs.append(q)
+                    continue
+                self._variable(q, qpath)
+                if comp is model and conn.causality == "output":
+                    self.outputs.append(q)
+        return own
+
+    def _variable(self, q, path):
+        self.index[id(q)] = len(self.variables)
+        self.variables.append(q)
+        self.variable_paths.append(path)
+
+
 def flatten(model):
     """Flatten a model (or any top-level component) into a :class:`FlatModel`."""
     if not isinstance(model, Component):
@@ -64,36 +115,31 @@ def flatten(model):
     if model.parent is not None:
         raise ModelError(f"{model!r} is part of {model.root()!r}: flatten the top-level model")
 
-    variables, parameters, inputs, outputs = [], [], [], []
-    equations, origins = [], []
+    found = _Collected()
+    direct, origins = [], []
+    # Where each component's equations come from, in flat order: (source, start, count);
+    # source 0 is `direct`, source t + 1 the outputs of template t, copy after copy.
+    layout = []
     init_eqs, init_origins = [], []
     events = set()
     conditions, whens = [], []
     sets = _ConnectionSets()
     all_connectors = []
     templates = _Templates()
-    template_copies = set()
 
-    for comp in _walk(model):
-        where = comp.path or getattr(comp, "model_name", type(comp).__name__)
-        for q in comp.quantities():
-            (parameters if q.is_parameter else variables).append(q)
-        for conn in comp.connectors():
-            all_connectors.append(conn)
-            for q in conn.quantities():
-                if comp is model and conn.causality == "input":
-                    inputs.append(q)
-                    continue
-                variables.append(q)
-                if comp is model and conn.causality == "output":
-                    outputs.append(q)
+    for comp, path in _walk_paths(model):
+        where = path or getattr(comp, "model_name", type(comp).__name__)
+        own = found.component(comp, path, model)
+        all_connectors.extend(comp.connectors())
         comp._conditions.clear()
         comp._whens.clear()
-        own, copied = templates.equations(comp, where)
-        if copied:
-            template_copies.update(range(len(equations), len(equations) + len(own)))
-        equations.extend(own)
-        origins.extend([Origin(where)] * len(own))
+        eqs = templates.equations(comp, where, own, found.index)
+        if isinstance(eqs, tuple):   # a copy, evaluated with the others after the walk
+            layout.append(eqs)
+        else:
+            layout.append((0, len(direct), len(eqs)))
+            direct.extend(eqs)
+        origins.extend([Origin(where)] * layout[-1][2])
         for k, eq in enumerate(comp.initial_equations()):
             init_eqs.append(as_equation(eq, f"{where}, initial equation {k + 1}"))
             init_origins.append(Origin(where))
@@ -104,9 +150,12 @@ def flatten(model):
             sets.union((a, a.owner is comp), (b, b.owner is comp))
 
     groups = sets.groups()
-    _connection_equations(groups, equations, origins)
+    connection = _Connections(groups, found.index)
+    layout.append((len(templates.blocks) + 1, 0, len(connection.origins)))
+    origins.extend(connection.origins)
     _propagate_input_rates(groups, model)
 
+    loose = []
     for conn in all_connectors:
         if sets.has_inside(conn):
             continue
@@ -116,21 +165,95 @@ def flatten(model):
                 "(e.g. signals.Constant) or make it an input of the top-level model")
         for q in conn.quantities():
             if q.kind == "flow":
-                equations.append(q.sym - 0)
-                origins.append(Origin(f"{conn.path} (unconnected)", f"{q.path} = 0"))
+                loose.append(q)
+                path = found.paths[id(q)]
+                origins.append(Origin(f"{path.rsplit('.', 1)[0]} (unconnected)",
+                                      f"{path} = 0"))
+    layout.append((0, len(direct), len(loose)))
+    direct.extend(q.sym - 0 for q in loose)
 
+    sources = ([_column(direct)] + [t.evaluate() for t in templates.blocks]
+               + [connection.residuals()])
+    residuals, position = _assemble(sources, layout)
+    blocks = [t.block(position[k + 1]) for k, t in enumerate(templates.blocks)]
     return FlatModel(
         name=getattr(model, "model_name", type(model).__name__),
-        variables=variables, parameters=parameters, inputs=inputs, outputs=outputs,
-        equations=equations, origins=origins,
+        variables=found.variables, parameters=found.parameters, inputs=found.inputs,
+        outputs=found.outputs, residuals=residuals, origins=origins,
         initial_equations=init_eqs, initial_origins=init_origins,
         time_events=sorted(events), conditions=conditions, whens=whens,
-        template_copies=template_copies)
+        variable_paths=found.variable_paths, parameter_paths=found.parameter_paths,
+        templates=blocks,
+        connections=connection.linear(position[-1], position[0][-len(loose):] if loose
+                                      else position[0][:0],
+                                      [found.index[id(q)] for q in loose]))
+
+
+def _column(items):
+    return ca.vertcat(*items) if items else ca.SX(0, 1)
+
+
+def _assemble(sources, layout):
+    """The flat residual column, and for each source the flat index of each of its rows.
+
+    ``sources`` are SX columns; ``layout`` lists ``(source, start, count)`` in flat order.
+    One concatenation and one gather put the rows in order instead of a casadi call per
+    component.
+    """
+    sizes = np.array([s.numel() for s in sources], dtype=np.int64)
+    base = np.concatenate([[0], np.cumsum(sizes)])
+    src, start, count = (np.array(a, dtype=np.int64) for a in zip(*layout))
+    ends = np.cumsum(count)
+    total = int(ends[-1])
+    gather = np.repeat(base[src] + start - (ends - count), count) + np.arange(total)
+    position = np.empty(total, dtype=np.int64)
+    position[gather] = np.arange(total)
+    parts = [position[base[k]:base[k + 1]] for k in range(len(sources))]
+    if total == 0:
+        return ca.SX(0, 1), parts
+    whole = ca.vertcat(*sources)
+    if np.array_equal(gather, np.arange(total)):
+        return whole, parts
+    return whole[gather.tolist()], parts
 
 
 def _direct_equations(comp, where):
     return [as_equation(eq, f"{where}, equation {k + 1}")
             for k, eq in enumerate(comp.equations())]
+
+
+class _Template:
+    """One template function and the copies that use it."""
+
+    def __init__(self, function, der_mask, size):
+        self.function = function
+        self.der_mask = der_mask
+        self.size = size          # equations per copy
+        self.verified = False
+        self.symbols = []         # inputs of all copies, copy after copy
+        self.variables = []       # variable index of each input (-1: none)
+        self.copies = 0
+        self.number = None        # its source number in the flat layout
+
+    def add(self, own, index):
+        """Record a copy; returns its layout entry's start and count."""
+        self.symbols.extend(q.sym for q in own)
+        self.symbols.extend(q.derivative().sym for q, has in zip(own, self.der_mask) if has)
+        self.variables.extend(index.get(id(q), -1) for q in own)
+        self.variables.extend(-1 for has in self.der_mask if has)
+        self.copies += 1
+        return (self.copies - 1) * self.size, self.size
+
+    def evaluate(self):
+        """The residuals of all copies (one column), from one mapped call."""
+        inputs = ca.reshape(ca.vertcat(*self.symbols), len(self.symbols) // self.copies,
+                            self.copies)
+        self.symbols = inputs
+        return ca.vec(self.function.map(self.copies)(inputs, time, initial))
+
+    def block(self, rows):
+        return TemplateBlock(self.function, self.symbols, rows.reshape(self.copies, self.size),
+                             np.array(self.variables, dtype=np.int64).reshape(self.copies, -1))
 
 
 class _Templates:
@@ -139,36 +262,42 @@ class _Templates:
     Building equations in Python costs a few casadi calls per operator; a model generated
     in a loop has thousands of components of one class with the same options and values.
     The first of them is built as written and turned into a function of its own symbols;
-    the others evaluate that function on theirs (one call each). A component is alike when
-    its class, connectors, plain attributes (options such as ``use_support``) and the
-    values and start values of its quantities are equal, so numbers an ``equations()``
-    reads in Python cannot differ; the second one is also built as written and compared,
-    and a class whose equations do anything else (events, symbols of other components)
-    is built as written every time.
+    the others evaluate that function on theirs, all in one mapped call after the walk. A
+    component is alike when its class, connectors, plain attributes (options such as
+    ``use_support``) and the values and start values of its quantities are equal, so
+    numbers an ``equations()`` reads in Python cannot differ; the second one is also built
+    as written and compared, and a class whose equations do anything else (events, symbols
+    of other components) is built as written every time.
     """
 
     def __init__(self):
         self.cache = {}
+        self.blocks = []   # templates with copies, by first copy
 
-    def equations(self, comp, where):
-        """(equations, True when they are a copy of an already written template)."""
+    def equations(self, comp, where, own, index):
+        """The equations as written (a list), or for a copy of a verified template its
+        layout entry ``(source, start, count)``."""
         key = _template_key(comp)
         entry = self.cache.get(key) if key is not None else False
         if entry is False:
-            return _direct_equations(comp, where), False
+            return _direct_equations(comp, where)
         if entry is None:
             eqs = _direct_equations(comp, where)
-            self.cache[key] = _make_template(comp, eqs)
-            return eqs, False
-        function, der_mask, verified = entry
-        eqs = ca.vertsplit(function(_instance_symbols(comp, der_mask), time, initial))
-        if not verified:
-            direct = _direct_equations(comp, where)
-            same = len(direct) == len(eqs) and all(
-                ca.is_equal(a, b, 64) for a, b in zip(direct, eqs))
-            self.cache[key] = (function, der_mask, True) if same else False
-            return direct, False
-        return eqs, True
+            self.cache[key] = _make_template(comp, eqs, own)
+            return eqs
+        if entry.verified:
+            if entry.copies == 0:
+                self.blocks.append(entry)
+                entry.number = len(self.blocks)
+            return (entry.number,) + entry.add(own, index)
+        eqs = ca.vertsplit(entry.function(_instance_symbols(own, entry.der_mask), time,
+                                          initial))
+        direct = _direct_equations(comp, where)
+        if len(direct) == len(eqs) and all(ca.is_equal(a, b, 64) for a, b in zip(direct, eqs)):
+            entry.verified = True
+        else:
+            self.cache[key] = False
+        return direct
 
 
 def _plain(value):
@@ -189,18 +318,10 @@ def _template_key(comp):
     return (type(comp), tuple(comp._connectors), tuple(sorted(attrs)), values)
 
 
-def _own_quantities(comp):
-    own = list(comp.quantities())
-    for conn in comp.connectors():
-        own.extend(conn.quantities())
-    return own
-
-
-def _make_template(comp, eqs):
-    """(function of the component's symbols, which have derivatives, False) or False."""
+def _make_template(comp, eqs, own):
+    """A :class:`_Template` of the component's equations, or False."""
     if comp._conditions or comp._whens or not eqs:
         return False
-    own = _own_quantities(comp)
     der_mask = [q._der is not None for q in own]
     syms = [q.sym for q in own] + [q._der.sym for q in own if q._der is not None]
     if any(q._der is not None and q._der._der is not None for q in own):
@@ -211,50 +332,117 @@ def _make_template(comp, eqs):
         return False   # equations that use symbols of other components
     function = ca.Function("component_equations", [ca.vertcat(*syms), time, initial],
                            [residuals])
-    return function, der_mask, False
+    return _Template(function, der_mask, len(eqs))
 
 
-def _instance_symbols(comp, der_mask):
-    own = _own_quantities(comp)
+def _instance_symbols(own, der_mask):
     return ca.vertcat(*[q.sym for q in own],
                       *[q.derivative().sym for q, has in zip(own, der_mask) if has])
 
 
-def _connection_equations(groups, equations, origins):
+class _SetLabel:
+    """The ``connect(...)`` label of a connection set, built when first needed."""
+
+    __slots__ = ("group", "_where")
+
+    def __init__(self, group):
+        self.group = group
+        self._where = None
+
+    def where(self):
+        if self._where is None:
+            self._where = "connect(" + ", ".join(c.path for c, _ in self.group) + ")"
+        return self._where
+
+
+class _ConnectionOrigin(Origin):
+    """Origin of a connection equation; its text is built when first needed (large models
+    have tens of thousands of them, and they are read only to report an error)."""
+
+    __slots__ = ("_set", "_name", "_member")
+
+    def __init__(self, label, name, member=None):
+        super().__init__(None)
+        self._set, self._name, self._member = label, name, member
+
+    @property
+    def where(self):
+        return self._set.where()
+
+    @property
+    def text(self):
+        if self._member is None:
+            return f"0 = sum of {self._name}"
+        group = self._set.group
+        return (f"{group[self._member][0]._quantities[self._name].path} = "
+                f"{group[0][0]._quantities[self._name].path}")
+
+
+class _Connections:
     """Potentials equal, flows (inside +, outside -) sum to zero.
 
     Every connection equation is a row of one sparse matrix of +-1 times the vector of the
     connected quantities: a single casadi product instead of scalar arithmetic per equation
     (large models have tens of thousands of connection sets).
     """
-    syms, rows, cols, signs, found = [], [], [], [], []
-    for group in groups:
-        first = group[0][0]
-        names = list(first._quantities)
-        where = "connect(" + ", ".join(c.path for c, _ in group) + ")"
-        base = len(syms)
-        for conn, _ in group:
-            syms.extend(conn._quantities[name].sym for name in names)
-        width = len(names)
-        for j, name in enumerate(names):
-            if first._quantities[name].kind == "flow":
-                for m, (_, outside) in enumerate(group):
-                    rows.append(len(found))
-                    cols.append(base + m * width + j)
-                    signs.append(-1.0 if outside else 1.0)
-                found.append(Origin(where, f"0 = sum of {name}"))
-            else:
-                q0 = first._quantities[name]
-                for m, (conn, _) in enumerate(group[1:], 1):
-                    rows.extend((len(found), len(found)))
-                    cols.extend((base + m * width + j, base + j))
-                    signs.extend((1.0, -1.0))
-                    found.append(Origin(where, f"{conn._quantities[name].path} = {q0.path}"))
-        _check_signal_set(group, where)
-    if found:
-        incidence = ca.DM.triplet(rows, cols, ca.DM(signs), len(found), len(syms))
-        equations.extend(ca.vertsplit(ca.mtimes(incidence, ca.vertcat(*syms))))
-        origins.extend(found)
+
+    def __init__(self, groups, index):
+        syms, variables, rows, cols, signs, origins = [], [], [], [], [], []
+        for group in groups:
+            first = group[0][0]
+            names = list(first._quantities)
+            label = _SetLabel(group)
+            base = len(syms)
+            for conn, _ in group:
+                for name in names:
+                    q = conn._quantities[name]
+                    syms.append(q.sym)
+                    variables.append(index.get(id(q), -1))
+            width = len(names)
+            for j, name in enumerate(names):
+                if first._quantities[name].kind == "flow":
+                    for m, (_, outside) in enumerate(group):
+                        rows.append(len(origins))
+                        cols.append(base + m * width + j)
+                        signs.append(-1.0 if outside else 1.0)
+                    origins.append(_ConnectionOrigin(label, name))
+                else:
+                    for m in range(1, len(group)):
+                        rows.extend((len(origins), len(origins)))
+                        cols.extend((base + m * width + j, base + j))
+                        signs.extend((1.0, -1.0))
+                        origins.append(_ConnectionOrigin(label, name, m))
+            _check_signal_set(group, label)
+        self.syms, self.origins = syms, origins
+        self.rows = np.array(rows, dtype=np.int64)
+        self.cols = np.array(cols, dtype=np.int64)
+        self.signs = np.array(signs, dtype=float)
+        self.variables = np.array(variables, dtype=np.int64)
+
+    def residuals(self):
+        if not self.origins:
+            return ca.SX(0, 1)
+        incidence = ca.DM.triplet(self.rows.tolist(), self.cols.tolist(),
+                                  ca.DM(self.signs), len(self.origins), len(self.syms))
+        return ca.mtimes(incidence, ca.vertcat(*self.syms))
+
+    def linear(self, positions, loose_positions, loose_variables):
+        """:class:`LinearRows` of the equations between variables only (a top-level input
+        in a set makes its rows depend on that input), and of the zero flows of
+        unconnected connectors."""
+        n = len(self.origins)
+        variable = self.variables[self.cols] if len(self.cols) else self.cols
+        ok = np.ones(n, dtype=bool)
+        ok[self.rows[variable < 0]] = False
+        keep = ok[self.rows]
+        counts = np.bincount(self.rows[keep], minlength=n)[ok]
+        loose = np.asarray(loose_variables, dtype=np.int64)
+        counts = np.concatenate([counts, np.ones(len(loose), dtype=np.int64)])
+        return LinearRows(
+            rows=np.concatenate([positions[ok], loose_positions]).astype(np.int64),
+            indptr=np.concatenate([[0], np.cumsum(counts)]).astype(np.int64),
+            cols=np.concatenate([variable[keep], loose]).astype(np.int64),
+            coefs=np.concatenate([self.signs[keep], np.ones(len(loose))]))
 
 
 def _propagate_input_rates(groups, model):
@@ -290,7 +478,7 @@ def _propagate_input_rates(groups, model):
             driver.rate = rate
 
 
-def _check_signal_set(group, where):
+def _check_signal_set(group, label):
     if group[0][0].causality is None:
         return
     # An output seen from inside its block, or an input seen from outside its composite,
@@ -298,6 +486,6 @@ def _check_signal_set(group, where):
     drivers = [c for c, outside in group
                if (c.causality == "output") != outside]
     if len(drivers) > 1:
-        raise ConnectError(f"{where}: more than one signal drives this connection set "
+        raise ConnectError(f"{label.where()}: more than one signal drives this connection set "
                            f"({', '.join(c.path for c in drivers)})")
 

@@ -439,7 +439,7 @@ def _build(model):
     s_vec = _column(s_syms)
     init = _column([conditions[k] for k in selected])
     stats = {
-        "variables": len(flat.variables), "equations": len(flat.equations),
+        "variables": len(flat.variables), "equations": flat.residuals.numel(),
         "aliases": len(al.aliases), "after_aliases": len(al.equations),
         "differentiated": idx.differentiated, "dummies": [q.path for q in idx.dummies],
         "states": nx, "implicit": len(blt.implicit),

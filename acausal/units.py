@@ -16,6 +16,7 @@ import re
 from fractions import Fraction
 
 import casadi as ca
+import numpy as np
 
 from .errors import UnitError
 from .variable import quantity_of, time
@@ -351,7 +352,7 @@ def _combine(op, args, exponent, node):
     return UNKNOWN  # operations without a dimensional rule are not checked
 
 
-def _first_failure(equations, known, dims):
+def _first_failure(equations, dims):
     """Index of the first equation that may be inconsistent, or None.
 
     One casadi Function over all equations is scanned instruction by instruction: shared
@@ -362,13 +363,9 @@ def _first_failure(equations, known, dims):
     if not equations:
         return None
     g = ca.vertcat(*equations)
-    try:
-        f = ca.Function("units", [ca.vertcat(*[q_sym for q_sym, _ in known])], [g])
-        inputs = [d for _, d in known]
-    except RuntimeError:  # a symbol outside the model; symvar finds every one (slower)
-        syms = ca.symvar(g)
-        f = ca.Function("units", [ca.vertcat(*syms)] if syms else [], [g])
-        inputs = [dims(s) for s in syms]
+    syms = ca.symvar(g)
+    f = ca.Function("units", [ca.vertcat(*syms)] if syms else [], [g])
+    inputs = [dims(s) for s in syms]
     work, value = {}, {}
     first = None
     for k in range(f.n_instructions()):
@@ -436,6 +433,41 @@ def _or_unknown(q):
     return UNKNOWN if d is None else d
 
 
+def _check_declared(quantities):
+    """Raise UnitError for a quantity whose unit string cannot be read.
+
+    Quantities of one declaration share their unit: each kind of quantity is read once.
+    """
+    seen = set()
+    for q in quantities:
+        base = q.base if q.base is not None else q
+        key = (q.kind, q.decl, type(q.owner), base.kind, base.decl,
+               getattr(base.owner, "unit", None))
+        if key not in seen:
+            seen.add(key)
+            _or_unknown(q)
+
+
+def _checked_rows(flat):
+    """Mask of the equations to check.
+
+    Copies of a template have the template's units (the written one is checked), and the
+    equations of an acausal connection set relate quantities of one declared unit
+    (``connect`` requires equal connector signatures); signal sets carry the units of
+    their connectors and are checked.
+    """
+    mask = ~flat.template_copies()
+    rows = flat.connections
+    if rows is not None and len(rows.rows):
+        signal = np.fromiter((q.kind == "signal" for q in flat.variables), dtype=bool,
+                             count=len(flat.variables))
+        counts = np.diff(rows.indptr)
+        with_signal = np.zeros(len(rows.rows), dtype=bool)
+        with_signal[np.repeat(np.arange(len(rows.rows)), counts)[signal[rows.cols]]] = True
+        mask[rows.rows[~with_signal]] = False
+    return mask
+
+
 def check_units(flat):
     """Check every equation of a FlatModel for dimensional consistency.
 
@@ -462,25 +494,27 @@ def check_units(flat):
                 cache[h] = _or_unknown(q)
         return cache[h]
 
-    known = [(time, _T)] + [(q.sym, _or_unknown(q)) for q in (
-        flat.variables + flat.parameters + flat.inputs + flat.derivatives())]
-    # Copies of a template have the template's units: the written one is checked.
-    rows = [k for k in range(len(flat.equations)) if k not in flat.template_copies]
-    groups = (([flat.equations[k] for k in rows], [flat.origins[k] for k in rows], "equation"),
-              (flat.initial_equations, flat.initial_origins, "initial equation"))
-    for equations, origins, label in groups:
+    _check_declared(flat.variables + flat.parameters + flat.inputs + flat.derivatives())
+    rows = np.nonzero(_checked_rows(flat))[0]
+    residuals = flat.residuals
+    equations = ca.vertsplit(residuals[rows.tolist()]) if len(rows) else []
+    groups = ((equations, rows, flat.origins, "equation"),
+              (flat.initial_equations, range(len(flat.initial_equations)),
+               flat.initial_origins, "initial equation"))
+    for equations, rows, origins, label in groups:
         offset = 0
         while True:
-            bad = _first_failure(equations[offset:], known, dims)
+            bad = _first_failure(equations[offset:], dims)
             if bad is None:
                 break
             bad += offset
             try:
                 _dimension(equations[bad], dims)
             except _Mismatch as mismatch:
-                where = origins[bad].where
-                k = sum(1 for o in origins[:bad + 1] if o.where == where)
-                raise _error(equations[bad], origins[bad], f"{label} {k}", mismatch) from None
+                row = rows[bad]
+                where = origins[row].where
+                k = sum(1 for o in origins[:row + 1] if o.where == where)
+                raise _error(equations[bad], origins[row], f"{label} {k}", mismatch) from None
             offset = bad + 1  # the scan was unsure, the tree walk found no mismatch
 
 

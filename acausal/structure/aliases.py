@@ -289,7 +289,7 @@ def eliminate_aliases(flat):
     variables = flat.variables
     n = len(variables)
     xs = ca.vertcat(*[q.sym for q in variables])
-    g0 = ca.vertcat(*flat.equations) if flat.equations else ca.SX(0, 1)
+    g0 = flat.residuals
     not_constant = ca.vertcat(time, initial_flag, *[q.sym for q in flat.inputs],
                               *[d.sym for d in flat.derivatives()],
                               *[q.sym for q in flat.pres()],
