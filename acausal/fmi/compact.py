@@ -361,8 +361,12 @@ def equal_at_random_points(a, b, points=2, seed=0, rtol=1e-9):
         args = [rng.uniform(0.5, 1.5, a.nnz_in(i)) for i in range(a.n_in())]
         ra, rb = a.call(args), b.call(args)
         for x, y in zip(ra, rb):
-            x, y = np.asarray(x.nonzeros()), np.asarray(y.nonzeros())
-            if x.shape != y.shape:
+            if x.sparsity() == y.sparsity():
+                x, y = np.asarray(x.nonzeros()), np.asarray(y.nonzeros())
+            elif x.shape == y.shape and x.numel() <= 10**6:
+                # Structural and explicit zeros differ (e.g. in derivatives): compare dense.
+                x, y = np.asarray(x.full()).ravel(), np.asarray(y.full()).ravel()
+            else:
                 return False
             finite = np.isfinite(x)
             # Non-finite values must coincide (nan with nan, inf with inf of its sign).

@@ -227,9 +227,10 @@ def fmu_layout(rm):
     derivatives = [der_vr[n] for n in rm.state_names]
     out_vrs = [var_index[n] for n in rm.output_names]
     out_deps, der_deps = _runtime_dependencies(rm, states, out_vrs, derivatives, nv + np_)
+    state_vrs = set(states)
     initial_unknowns = sorted(
         v.vr for v in variables
-        if (v.causality == "output" or v.vr in set(states) or v.derivative is not None)
+        if (v.causality == "output" or v.vr in state_vrs or v.derivative is not None)
         and v.initial != "exact")
     init_deps = _initial_dependencies(rm, initial_unknowns, var_index, nv, np_)
     token = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, "acausal:" + rm.name + ":" + ",".join(
@@ -277,35 +278,91 @@ def _runtime_dependencies(rm, states, outputs, derivatives, input_vr0):
 def _initial_dependencies(rm, unknowns, var_index, nv, np_):
     """InitialUnknowns as functions of inputs, parameters and fixed start values.
 
-    The states solve ``init(t, x, u, p, s) = 0``; casadi propagates sparsity through the
-    rootfinder, so the dependencies of the implicitly defined initial states are structural.
+    The states solve the sparse initial system ``r(t, x, w, u, p, d, s) = 0`` in ``y = (x,
+    w)``. Structurally, the unknowns of one block of its block-triangular form depend on the
+    knowns in the block's rows and on everything the blocks it refers to depend on; an
+    initial unknown ``v(t, x, u, p, d)`` on its own knowns and those of the states it
+    reads. The held event values d are not knowns: every branch of a mode-dependent
+    expression counts (structural sparsity is the union over all modes). The propagation
+    stops once the lists grow past :data:`MAX_INITIAL_DEPENDENCIES` in total.
     """
     if not unknowns:
         return {}
+    nu, ns = rm.u.numel(), rm.s.numel()
     knowns = ca.vertcat(rm.u, rm.p, rm.s)
-    col_vr = ([nv + np_ + j for j in range(rm.u.numel())]
-              + [nv + j for j in range(rm.p.numel())]
+    col_vr = ([nv + np_ + j for j in range(nu)] + [nv + j for j in range(rm.p.numel())]
               + [var_index[n] for n in rm.start_names])
     if knowns.numel() == 0:
         return {vr: [] for vr in unknowns}
-    k = ca.MX.sym("k", knowns.numel())
-    t = ca.MX.sym("t")
-    # The held event values d are an input that is not a known: with d symbolic, every
-    # branch of a mode-dependent expression counts (the union over all modes).
-    d = ca.MX.sym("d", rm.d.numel())
-    vars_fun = ca.Function("vars", [rm.t, rm.x, rm.u, rm.p, rm.d], [rm.vars[unknowns]])
-    u_, p_ = k[:rm.u.numel()], k[rm.u.numel():rm.u.numel() + rm.p.numel()]
+    budget = [MAX_INITIAL_DEPENDENCIES]
+
+    def spend(deps):
+        budget[0] -= len(deps)
+        return budget[0] >= 0
+
+    state_deps = []
     if rm.nx:
-        init = ca.Function("init", [rm.x, ca.vertcat(rm.t, knowns, rm.d)], [rm.init])
-        solver = ca.rootfinder("init_solve", "newton", init)
-        x0 = solver(ca.MX.zeros(rm.nx), ca.vertcat(t, k, d))
-    else:
-        x0 = ca.MX(0, 1)
-    f = ca.Function("initial_unknowns", [k, t, d], [vars_fun(t, x0, u_, p_, d)])
-    sp = f.jac_sparsity(0, 0)
-    if sp.nnz() > MAX_INITIAL_DEPENDENCIES:
-        return {vr: None for vr in unknowns}
-    return _dependency_lists(sp, unknowns, col_vr)
+        y = ca.vertcat(rm.x, rm.w)
+        ny = y.numel()
+        jy = ca.jacobian_sparsity(rm.init_system, y)
+        row_known = _rows(ca.jacobian_sparsity(rm.init_system, knowns))
+        row_y = _rows(jy)
+        nb, rowperm, colperm, rowblock, colblock, _, _ = jy.btf()
+        block_of = [0] * ny
+        for b in range(nb):
+            for c in colperm[colblock[b]:colblock[b + 1]]:
+                block_of[c] = b
+        blocks = [None] * nb
+
+        def block_deps(b):
+            # Blocks refer to each other acyclically; resolve with an explicit stack.
+            stack = [b]
+            while stack:
+                top = stack[-1]
+                rows = rowperm[rowblock[top]:rowblock[top + 1]]
+                pending = [block_of[c] for r in rows for c in row_y[r]
+                           if block_of[c] != top and blocks[block_of[c]] is None]
+                if pending:
+                    stack.extend(pending)
+                    continue
+                stack.pop()
+                if blocks[top] is not None:
+                    continue
+                deps = set()
+                for r in rows:
+                    deps.update(row_known[r])
+                    for c in row_y[r]:
+                        if block_of[c] != top:
+                            deps |= blocks[block_of[c]]
+                blocks[top] = deps
+                if not spend(deps):
+                    return None
+            return blocks[b]
+
+        for i in range(rm.nx):
+            deps = block_deps(block_of[i])
+            if deps is None:
+                return {vr: None for vr in unknowns}
+            state_deps.append(deps)
+    rows = rm.vars[unknowns]
+    direct = _rows(ca.jacobian_sparsity(rows, ca.vertcat(rm.u, rm.p)))
+    through = _rows(ca.jacobian_sparsity(rows, rm.x)) if rm.nx else [[]] * len(unknowns)
+    budget[0] = MAX_INITIAL_DEPENDENCIES
+    result = {}
+    for k, vr in enumerate(unknowns):
+        deps = set(direct[k])
+        for i in through[k]:
+            deps |= state_deps[i]
+        if not spend(deps):
+            return {vr: None for vr in unknowns}
+        result[vr] = sorted(col_vr[c] for c in deps)
+    return result
+
+
+def _rows(sp):
+    """Column indices per row of a sparsity pattern."""
+    rowind, col = sp.get_crs()
+    return [col[rowind[i]:rowind[i + 1]] for i in range(sp.size1())]
 
 
 # ------------------------------------------------------------------------------ XML

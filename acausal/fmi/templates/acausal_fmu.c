@@ -46,9 +46,10 @@ typedef int (*CasadiWork)(casadi_int *sz_arg, casadi_int *sz_res, casadi_int *sz
 AM_DECLARE(am_ode)      /* (t, x, u, p, d) -> xdot */
 AM_DECLARE(am_vars)     /* (t, x, u, p, d) -> every reported variable */
 AM_DECLARE(am_jac)      /* (t, x, u, p, d) -> d xdot/dx (sparse), d xdot/dt */
-AM_DECLARE(am_init)     /* (t, x, u, p, d, s) -> initial-condition residual */
+AM_DECLARE(am_init)     /* (t, y, u, p, d, s) -> residual of the initial system in y = (x, w) */
+AM_DECLARE(am_init_jac) /* (t, y, u, p, d, s) -> its Jacobian d r/dy (sparse) */
 AM_DECLARE(am_vars_fwd) /* (t, x, u, p, d, dx, du, dp) -> d vars */
-AM_DECLARE(am_init_fwd) /* (t, x, u, p, d, s, dx, du, dp, ds) -> d init */
+AM_DECLARE(am_init_fwd) /* (t, y, u, p, d, s, dy, du, dp, ds) -> d r */
 AM_DECLARE(am_starts)   /* (t, x, u, p, d, s) -> residual of every fixed start value */
 AM_DECLARE(am_rel)      /* (t, x, u, p, d) -> truth (0/1) of each event relation */
 AM_DECLARE(am_cross)    /* (t, x, u, p, d) -> zero-crossing function of each relation */
@@ -57,10 +58,12 @@ AM_DECLARE(am_disc)     /* (t, x, u, p, d) -> discrete variables (pre sources), 
 
 /* Generated model data (acausal_model_data.c). */
 extern const double am_p0[], am_s0[], am_xguess[], am_xnominal[], am_tev[], am_d0[];
+extern const double am_wguess[];
+extern const int am_ny;
 extern const int am_var_state[], am_var_start[], am_red[], am_state_var[], am_start_var[];
 extern const int am_reinit_state[], am_reinit_when[];
 extern const char *const am_names[];
-extern const char *const am_init_rows[];
+extern const char *const am_init_rows[], *const am_init_cols[];
 extern const int am_jpos[], am_jkl, am_jku, am_irow[], am_icol[], am_icol_old[], am_ikl, am_iku;
 
 #define AM_MAGIC 0x61634631u /* "acF1": layout tag of snapshots and serialized states */
@@ -109,7 +112,10 @@ struct AmInstance {
     double *x, *u, *p, *s, *ig_x0, *ig_f0, *ig_x1, *ig_f1, *d;
     /* scratch, not part of the state */
     double *v, *xdot, *k[4], *ytmp, *rhs, *ft, *jnz, *atol, *r, *dx, *du, *dp, *ds, *dv;
-    double *seed, *column, *zeros;
+    double *zeros;
+    /* initial system in y = (x, w): unknowns, trial point, residual, step, scratch,
+     * Jacobian nonzeros, zero seeds */
+    double *y, *yt, *yr, *ystep, *yrhs, *ynz, *yzeros;
     /* hybrid scratch: relations, new d, discretes, whens (now, before), reinit values,
      * crossings, a re-stepped state, the initial guess */
     double *c, *dnew, *q, *wh, *wh0, *rv, *g, *xe, *xguess;
@@ -399,6 +405,7 @@ AmInstance *am_instantiate(const char *name, int co_simulation, int logging_on, 
     update_work(sz, am_vars_work);
     update_work(sz, am_jac_work);
     update_work(sz, am_init_work);
+    update_work(sz, am_init_jac_work);
     update_work(sz, am_vars_fwd_work);
     update_work(sz, am_init_fwd_work);
     update_work(sz, am_starts_work);
@@ -416,8 +423,16 @@ AmInstance *am_instantiate(const char *name, int co_simulation, int logging_on, 
     I->rhs = take(I, (size_t)am_nx, sizeof(double));
     I->ft = take(I, (size_t)am_nx, sizeof(double));
     I->jnz = take(I, (size_t)jsp[2 + jsp[1]], sizeof(double));
-    I->seed = take(I, (size_t)am_nx, sizeof(double));
-    I->column = take(I, (size_t)am_nx, sizeof(double));
+    I->y = take(I, (size_t)am_ny, sizeof(double));
+    I->yt = take(I, (size_t)am_ny, sizeof(double));
+    I->yr = take(I, (size_t)am_ny, sizeof(double));
+    I->ystep = take(I, (size_t)am_ny, sizeof(double));
+    I->yrhs = take(I, (size_t)am_ny, sizeof(double));
+    I->yzeros = take(I, (size_t)am_ny, sizeof(double));
+    {
+        const casadi_int *isp = am_init_jac_sparsity_out(0);
+        I->ynz = take(I, (size_t)isp[2 + isp[1]], sizeof(double));
+    }
     I->zeros = take(I, (size_t)imax(am_nu, imax(am_np, am_ns)), sizeof(double));
     I->atol = take(I, (size_t)am_nx, sizeof(double));
     I->r = take(I, (size_t)imax(am_nx, am_ns), sizeof(double));
@@ -439,7 +454,8 @@ AmInstance *am_instantiate(const char *name, int co_simulation, int logging_on, 
     ok = I->c && I->dnew && I->q && I->wh && I->wh0 && I->rv && I->g && I->xe &&
          I->xguess && I->fired && I->st && I->arg && I->res && I->iw && I->work && I->v && I->xdot && I->ytmp &&
          I->rhs && I->ft && I->jnz && I->atol && I->r && I->dx && I->du && I->dp && I->ds &&
-         I->dv && I->seed && I->column && I->zeros && I->k[0] && I->k[1] && I->k[2] &&
+         I->dv && I->y && I->yt && I->yr && I->ystep && I->yrhs && I->yzeros && I->ynz &&
+         I->zeros && I->k[0] && I->k[1] && I->k[2] &&
          I->k[3] && band_alloc(I, &I->w, am_nx, am_jkl, am_jku);
     if (!ok) {
         am_log(I, AM_ERROR, "out of memory while instantiating %s", I->name);
@@ -453,8 +469,8 @@ AmInstance *am_instantiate(const char *name, int co_simulation, int logging_on, 
 void am_free_instance(AmInstance *I) {
     void *blocks[] = {I->st, I->arg, I->res, I->iw, I->work, I->v, I->xdot, I->k[0],
                       I->k[1], I->k[2], I->k[3], I->ytmp, I->rhs, I->ft, I->jnz, I->atol,
-                      I->r, I->dx, I->du, I->dp, I->ds, I->dv, I->seed, I->column,
-                      I->zeros, I->w.ab, I->w.ipiv, I->ij.ab, I->ij.ipiv, I->c, I->dnew,
+                      I->r, I->dx, I->du, I->dp, I->ds, I->dv, I->y, I->yt, I->yr,
+                      I->ystep, I->yrhs, I->ynz, I->yzeros, I->zeros, I->w.ab, I->w.ipiv, I->ij.ab, I->ij.ipiv, I->c, I->dnew,
                       I->q, I->wh, I->wh0, I->rv, I->g, I->xe, I->xguess, I->fired};
     size_t i;
     if (!I) return;
@@ -498,32 +514,24 @@ static double max_abs(const double *a, int n) {
     return m;
 }
 
-static int init_residual(AmInstance *I, const double *x, double *r) {
-    const double *in[6] = {&I->st->t, x, I->u, I->p, I->d, I->s};
+static int init_residual(AmInstance *I, const double *y, double *r) {
+    const double *in[6] = {&I->st->t, y, I->u, I->p, I->d, I->s};
     double *out[1] = {r};
     return call(I, am_init, 6, in, 1, out);
 }
 
-/* Factorize d init/dx at x into I->ij, one forward derivative per column. The band is
- * allocated on first use and released after initialization: it can be dense. */
-static int init_factorize(AmInstance *I, const double *x) {
-    const double *in[10] = {&I->st->t, x, I->u, I->p, I->d, I->s, I->seed, I->zeros,
-                            I->zeros, I->zeros};
-    double *out[1] = {I->column};
-    int i, j;
-    if (!I->ij.ab && !band_alloc(I, &I->ij, am_nx, am_ikl, am_iku)) {
+/* Factorize d r/dy at y into I->ij. The band is allocated on first use and released
+ * after initialization. */
+static int init_factorize(AmInstance *I, const double *y) {
+    const double *in[6] = {&I->st->t, y, I->u, I->p, I->d, I->s};
+    double *out[1] = {I->ynz};
+    if (!I->ij.ab && !band_alloc(I, &I->ij, am_ny, am_ikl, am_iku)) {
         am_log(I, AM_ERROR, "out of memory for the Jacobian of the initial system");
         return -1;
     }
+    if (call(I, am_init_jac, 6, in, 1, out)) return -1;
     band_clear(&I->ij);
-    memset(I->seed, 0, sizeof(double) * am_nx);
-    for (j = 0; j < am_nx; j++) {
-        I->seed[j] = 1.0;
-        if (call(I, am_init_fwd, 10, in, 1, out)) return -1;
-        I->seed[j] = 0.0;
-        for (i = 0; i < am_nx; i++)
-            if (I->column[i] != 0.0) *band_at(&I->ij, am_irow[i], am_icol[j]) = I->column[i];
-    }
+    band_scatter(&I->ij, am_init_jac_sparsity_out(0), I->ynz, 1.0, am_irow, am_icol);
     return band_lu(&I->ij);
 }
 
@@ -555,47 +563,51 @@ static int check_redundant_starts(AmInstance *I) {
     return AM_OK;
 }
 
-/* Newton on init(t, x, u, p, d, s) = 0 from the current x (the guesses), dense-banded LU
- * on the generated Jacobian, halving the step while the residual grows. */
+/* Newton on r(t, y, u, p, d, s) = 0 in y = (x, w) from the current x and the generated
+ * guesses of w, banded LU on the generated sparse Jacobian, halving the step while the
+ * residual grows. */
 static int newton_initial(AmInstance *I) {
-    double *x = I->x, *r = I->r, *dx = I->dx, *xt = I->ytmp, rn, rt;
+    double *y = I->y, *r = I->yr, *dy = I->ystep, *yt = I->yt, rn, rt;
     int it, i, converged = 0;
     if (am_nx > 0) {
-        if (init_residual(I, x, r))
+        memcpy(y, I->x, sizeof(double) * am_nx);
+        memcpy(y + am_nx, am_wguess, sizeof(double) * (am_ny - am_nx));
+        if (init_residual(I, y, r))
             return fail(I, "%s: evaluation of the initial system failed at t=%g",
                         I->name, I->st->t);
-        rn = max_abs(r, am_nx);
+        rn = max_abs(r, am_ny);
         for (it = 0; it < AM_NEWTON_ITER && !converged; it++) {
             double lambda = 1.0;
-            int bad = init_factorize(I, x);
+            int bad = init_factorize(I, y);
             if (bad) {
                 am_log(I, AM_ERROR,
                        "initialization of %s failed: %s with respect to %s", I->name,
                        bad > 0 ? "the initial system is singular" : "evaluation failed",
-                       bad > 0 ? am_names[am_state_var[am_icol_old[bad - 1]]] : "the states");
+                       bad > 0 ? am_init_cols[am_icol_old[bad - 1]] : "the states");
                 I->st->mode = AM_FAILED;
                 return AM_ERROR;
             }
-            for (i = 0; i < am_nx; i++) dx[i] = -r[i];
-            permuted_solve(&I->ij, am_irow, am_icol, dx, I->rhs);
+            for (i = 0; i < am_ny; i++) dy[i] = -r[i];
+            permuted_solve(&I->ij, am_irow, am_icol, dy, I->yrhs);
             for (;;) {
-                for (i = 0; i < am_nx; i++) xt[i] = x[i] + lambda * dx[i];
-                if (init_residual(I, xt, r)) rt = NAN;
-                else rt = max_abs(r, am_nx);
+                for (i = 0; i < am_ny; i++) yt[i] = y[i] + lambda * dy[i];
+                if (init_residual(I, yt, r)) rt = NAN;
+                else rt = max_abs(r, am_ny);
                 if ((rt <= rn || rn == 0.0) || lambda < 1.0 / 1024) break;
                 lambda *= 0.5;
             }
             converged = 1;
-            for (i = 0; i < am_nx; i++)
-                if (!(fabs(lambda * dx[i]) <= 1e-12 * (fabs(xt[i]) + am_xnominal[i])))
+            for (i = 0; i < am_ny; i++)
+                if (!(fabs(lambda * dy[i]) <=
+                      1e-12 * (fabs(yt[i]) + (i < am_nx ? am_xnominal[i] : 1.0))))
                     converged = 0;
-            memcpy(x, xt, sizeof(double) * am_nx);
+            memcpy(y, yt, sizeof(double) * am_ny);
             rn = rt;
             if (!isfinite(rn)) break;
         }
-        if (!(rn <= 1e-6 * (1.0 + max_abs(x, am_nx)))) {
+        if (!(rn <= 1e-6 * (1.0 + max_abs(y, am_ny)))) {
             int worst = 0;
-            for (i = 1; i < am_nx; i++)
+            for (i = 1; i < am_ny; i++)
                 if (!(fabs(r[i]) <= fabs(r[worst]))) worst = i;
             am_log(I, AM_ERROR,
                    "initialization of %s failed: Newton's method did not converge "
@@ -604,6 +616,7 @@ static int newton_initial(AmInstance *I) {
             I->st->mode = AM_FAILED;
             return AM_ERROR;
         }
+        memcpy(I->x, y, sizeof(double) * am_nx);
     }
     I->v_valid = 0;
     return AM_OK;
@@ -1265,19 +1278,22 @@ int am_directional_derivative(AmInstance *I, const unsigned int unknowns[], size
         }
     }
     if (in_init) {
-        const double *in[10] = {&I->st->t, I->x, I->u, I->p, I->d, I->s, I->seed, I->du,
+        const double *in[10] = {&I->st->t, I->y, I->u, I->p, I->d, I->s, I->yzeros, I->du,
                                 I->dp, I->ds};
-        double *out[1] = {I->r};
+        double *out[1] = {I->yr};
         int k;
         if (solve_initial(I) != AM_OK) return AM_ERROR;
         if (am_nx > 0) {
-            memset(I->seed, 0, sizeof(double) * am_nx);
-            if (call(I, am_init_fwd, 10, in, 1, out) || init_factorize(I, I->x)) {
+            /* y holds the solution of the initial system (w) and the states after the
+             * initial event iteration. */
+            memcpy(I->y, I->x, sizeof(double) * am_nx);
+            if (call(I, am_init_fwd, 10, in, 1, out) || init_factorize(I, I->y)) {
                 am_log(I, AM_ERROR, "directional derivative: the initial system is singular");
                 return AM_ERROR;
             }
-            for (k = 0; k < am_nx; k++) I->dx[k] = -I->r[k];
-            permuted_solve(&I->ij, am_irow, am_icol, I->dx, I->rhs);
+            for (k = 0; k < am_ny; k++) I->ystep[k] = -I->yr[k];
+            permuted_solve(&I->ij, am_irow, am_icol, I->ystep, I->yrhs);
+            memcpy(I->dx, I->ystep, sizeof(double) * am_nx);
         }
     }
     {

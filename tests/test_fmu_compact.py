@@ -1,0 +1,154 @@
+"""Compact code generation for FMUs: alike elements through one shared function in a loop."""
+
+import os
+import re
+import shutil
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from acausal import Model, RealInput, RealOutput, connect
+from acausal.fmi import compact
+from acausal.fmi.compact import compact_function, equal_at_random_points
+from acausal.fmi.export import _CODEGEN_OPTIONS, _model_functions
+from acausal.simulate import reduced_model
+from library import translational as tr
+
+
+def chain(n, c=1e4, d=1.0):
+    """n masses of 1 kg tied by spring-dampers, the last one displaced by 5 cm."""
+    model = Model(f"chain{n}")
+    model.fixed = tr.Fixed()
+    previous = model.fixed.flange
+    for i in range(1, n + 1):
+        spring = model.add(f"spring{i}", tr.SpringDamper(c=c, d=d))
+        mass = model.add(f"mass{i}", tr.Mass(m=1.0, s=0.1 * i + (0.05 if i == n else 0.0),
+                                             v=0.0))
+        connect(previous, spring.flange_a)
+        connect(spring.flange_b, mass.flange_a)
+        previous = mass.flange_b
+    return model
+
+
+def mixed(n):
+    """Segments alternating between a spring-damper and a parallel spring and damper, a
+    force input on the last mass and its position as output."""
+    model = Model(f"mixed{n}")
+    model.fixed = tr.Fixed()
+    previous = model.fixed.flange
+    for i in range(1, n + 1):
+        mass = model.add(f"mass{i}", tr.Mass(m=1.0 + 0.1 * (i % 3), s=0.1 * i, v=0.0))
+        if i % 2:
+            link = model.add(f"link{i}", tr.SpringDamper(c=1e3, d=2.0))
+            connect(previous, link.flange_a)
+            connect(link.flange_b, mass.flange_a)
+        else:
+            spring = model.add(f"spring{i}", tr.Spring(c=2e3))
+            damper = model.add(f"damper{i}", tr.Damper(d=1.0))
+            connect(previous, spring.flange_a)
+            connect(previous, damper.flange_a)
+            connect(spring.flange_b, mass.flange_a)
+            connect(damper.flange_b, mass.flange_a)
+        previous = mass.flange_b
+    model.force = tr.Force()
+    model.sensor = tr.PositionSensor()
+    model.f = RealInput("Force on the last mass", unit="N")
+    model.x = RealOutput("Position of the last mass", unit="m")
+    connect(model.f, model.force.f)
+    connect(model.force.flange, previous)
+    connect(previous, model.sensor.flange)
+    connect(model.sensor.s, model.x)
+    return model
+
+
+@pytest.fixture
+def compact_everything(monkeypatch):
+    """Compact every function with at least one instruction (small models included)."""
+    monkeypatch.setattr(compact, "MIN_INSTRUCTIONS", 1)
+
+
+@pytest.mark.parametrize("build", [lambda: chain(40), lambda: mixed(40)],
+                         ids=["chain", "mixed"])
+def test_compact_functions_equal_unrolled(build, compact_everything):
+    rm = reduced_model(build())
+    compacted = 0
+    for fun in _model_functions(rm):
+        if fun.n_instructions() == 0:
+            continue
+        comp = compact_function(fun, check=False)
+        compacted += comp.is_a("MXFunction")
+        # Same signature and output sparsity, so the runtime's tables stay valid.
+        assert comp.name() == fun.name() and comp.n_in() == fun.n_in()
+        for i in range(fun.n_out()):
+            assert comp.sparsity_out(i) == fun.sparsity_out(i)
+        # Values at random points to 1e-9 relative, and forward directional derivatives
+        # through the map calls (casadi differentiates the shared functions).
+        assert equal_at_random_points(fun, comp, points=3, seed=1)
+        assert equal_at_random_points(fun.forward(1), comp.forward(1), points=2, seed=2)
+    assert compacted >= 5
+
+
+def test_mixed_model_groups_each_component_kind(compact_everything):
+    """Both kinds of segment are mapped by a few shape functions; little stays unrolled."""
+    rm = reduced_model(mixed(40))
+    ode = next(f for f in _model_functions(rm) if f.name() == "am_ode")
+    graph = compact._Graph(ode)
+    plan = compact._plan(graph)
+    mapped = sum(plan.mapped.values())
+    assert mapped >= 0.8 * len(plan.roots)
+    shapes = {plan.key[r] for r in plan.roots if plan.mapped[r]}
+    assert 1 <= len(shapes) <= 10
+
+
+def _generated_c(fun, directory):
+    cg = ca.CodeGenerator(f"{fun.name()}.c", dict(_CODEGEN_OPTIONS, verbose=False))
+    cg.add(compact_function(fun))
+    cg.generate(str(directory) + os.sep)
+    with open(os.path.join(directory, f"{fun.name()}.c")) as f:
+        return f.read()
+
+
+def test_generated_c_grows_linearly(tmp_path, compact_everything):
+    """The C of a chain has as many functions for 400 masses as for 100 (the ODE and its
+    Jacobian: one per shape plus the loops), and every file grows at most linearly."""
+    code = {}
+    for n in (100, 400):
+        directory = tmp_path / str(n)
+        directory.mkdir()
+        code[n] = {f.name(): _generated_c(f, directory)
+                   for f in _model_functions(reduced_model(chain(n)))}
+    for name in ("am_ode", "am_jac"):
+        functions = [len(re.findall(r"^static int casadi_f\d+\(", code[n][name], re.M))
+                     for n in (100, 400)]
+        assert functions[0] == functions[1], name
+    for name in code[100]:
+        ratio = len(code[400][name]) / len(code[100][name])
+        assert ratio < 4.4, (name, ratio)   # 4 x the masses: linear, with a constant part
+
+
+def test_mismatch_falls_back_to_unrolled(monkeypatch, compact_everything):
+    rm = reduced_model(chain(20))
+    ode = _model_functions(rm)[0]
+    monkeypatch.setattr(compact, "equal_at_random_points", lambda *a, **k: False)
+    with pytest.warns(RuntimeWarning, match="differs from the unrolled one"):
+        assert compact_function(ode) is ode
+
+
+needs_fmu = pytest.mark.skipif(
+    shutil.which(os.environ.get("CC", "cc")) is None and shutil.which("gcc") is None,
+    reason="FMU export needs a C compiler")
+
+
+@needs_fmu
+def test_compact_chain_fmu_matches_native(tmp_path, compact_everything):
+    """A chain exported with every function compacted simulates in fmpy (Model Exchange
+    and Co-Simulation) within 1e-5 of each signal's range of the native simulation."""
+    pytest.importorskip("fmpy")
+    from acausal.fmi import check_fmu, export_fmu
+    model = chain(30)
+    path = export_fmu(model, tmp_path / "chain30.fmu")
+    check = check_fmu(path, model=model, stop_time=0.5)
+    assert check.ok, check.problems
+    assert check.worst("ModelExchange")[1] < 1e-5
+    assert check.worst("CoSimulation")[1] < 1e-5
