@@ -1,4 +1,32 @@
-"""Native simulation with casadi's SUNDIALS integrators, with time and state events."""
+"""Native simulation with casadi's SUNDIALS integrators, with time and state events.
+
+Event handlers
+--------------
+A component whose events are not written as equations (an imported Model Exchange FMU,
+:class:`acausal.fmi.import_.FMUEvents`) takes part in the hybrid simulation through event
+handlers, returned by its method ``event_handlers()``. Its zero crossings are ordinary
+``event()`` conditions of the component; the handler is told about every event. A handler
+has
+
+- ``name`` (for messages), ``variables`` (names of reported variables it is given),
+  ``states`` (names of the states it may re-initialize), ``parameters`` (names);
+- ``start(t0, tf, parameters)``: at the start of every run, before the model is
+  initialized, with the values of ``parameters``;
+- ``next_time_event()``: its next time event (float) or None, read after ``start`` and
+  after every event;
+- ``handle_event(t, values)``: at every iteration of the event iteration of every event
+  (and of the initial one), with the current ``variables``; returns None when it did
+  nothing, else the values of its ``states`` after the event (another iteration follows,
+  so that the model sees what the handler changed);
+- ``completed_step(t, values)``: at every accepted output point; True asks for an event
+  there;
+- ``stop_requested``: True ends the run at the current instant (the result stops there);
+- ``stop()``: at the end of the run.
+
+A model with handlers is simulated on the hybrid path, and its variables are evaluated
+during the run (a handler's component may hold discrete state that the lazy evaluation
+after the run would not see).
+"""
 
 import casadi as ca
 import numpy as np
@@ -44,8 +72,21 @@ def reduced_model(model):
     if cached is not None and cached[0] == key:
         return cached[1]
     reduced = build(model)
+    reduced.event_handlers = _event_handlers(model)
     object.__setattr__(model, "_reduced_cache", (key, reduced))
     return reduced
+
+
+def _event_handlers(model):
+    """The event handlers of a model's components (see the module documentation)."""
+    handlers, stack = [], [model]
+    while stack:
+        c = stack.pop()
+        method = getattr(c, "event_handlers", None)
+        if method is not None:
+            handlers.extend(method())
+        stack.extend(c.components())
+    return handlers
 
 
 def _input_expressions(rm, inputs):
@@ -119,7 +160,9 @@ def simulate(model, stop_time=1.0, interval=None, rtol=1e-6, atol=1e-8, paramete
     if not (rtol > 0 and atol > 0):
         raise ParameterError(f"rtol and atol must be positive, got rtol={rtol}, atol={atol}")
     p, s = rm.parameter_vector(parameters)
-    run = _Run(rm, p, s, _input_expressions(rm, inputs), integrator, rtol, atol, max_steps)
+    handlers = getattr(rm, "event_handlers", [])
+    run = _Run(rm, p, s, _input_expressions(rm, inputs), integrator, rtol, atol, max_steps,
+               handlers)
     n = int(round((stop_time - start_time) / interval))
     grid = start_time + interval * np.arange(n + 1)
     if grid[-1] < stop_time - 1e-12 * max(1.0, abs(stop_time)):
@@ -127,22 +170,28 @@ def simulate(model, stop_time=1.0, interval=None, rtol=1e-6, atol=1e-8, paramete
     grid[-1] = stop_time
     with progress(total=len(grid) - 1, desc=f"simulate {rm.name}", unit="interval",
                   delay=DELAY) as run.bar:
-        if rm.is_hybrid:
-            t, X, Z, D = run.hybrid(grid, interval)
+        if rm.is_hybrid or handlers:
+            t, X, Z, D, values = run.hybrid(grid, interval)
         else:
             t, X, Z, D = run.continuous(grid)
+            values = None
     if not np.all(np.isfinite(X)):
         raise SimulationError(f"{rm.name}: the solution became non-finite")
     params = dict(zip(rm.parameter_names, p))
-    # Every variable is computed from the trajectories on first access, not before.
-    return Result(t, rm.names, lambda: run.variables(t, X, Z, D), info=rm.info,
-                  parameters=params, events=run.events, statistics=rm.statistics)
+    statistics = rm.statistics
+    if run.terminated is not None:
+        statistics = {**statistics, "terminated": run.terminated}
+    if values is None:
+        # Every variable is computed from the trajectories on first access, not before.
+        values = lambda: run.variables(t, X, Z, D)  # noqa: E731
+    return Result(t, rm.names, values, info=rm.info, parameters=params, events=run.events,
+                  statistics=statistics)
 
 
 class _Run:
     """One simulation: integrator set-up, output collection, event handling."""
 
-    def __init__(self, rm, p, s, u_expr, plugin, rtol, atol, max_steps):
+    def __init__(self, rm, p, s, u_expr, plugin, rtol, atol, max_steps, handlers=()):
         self.rm, self.p, self.s = rm, p, s
         self.u_expr = u_expr
         self.plugin = plugin or ("cvodes" if rm.is_ode else "idas")
@@ -150,6 +199,12 @@ class _Run:
         if self.plugin in ("cvodes", "idas"):
             self.opts["max_num_steps"] = max_steps
         self.events = []
+        self.handlers = list(handlers)
+        # Per handler (filled by _setup_handlers): its slice of the values handler_fun
+        # computes, the indices of its parameters and of the states it may change.
+        self.handler_slices, self.handler_parameters, self.handler_states = [], [], []
+        # (time, handler name) when a handler ended the run early.
+        self.terminated = None
         # Progress: the bar of simulate() and how many output intervals it shows as done.
         self.bar, self.shown = progress(enabled=False), 0
         sub = lambda e: ca.substitute(e, rm.u, u_expr)  # noqa: E731
@@ -164,32 +219,42 @@ class _Run:
         self.u_fun = ca.Function("u", [rm.t], [u_expr])
 
     def variables(self, t, X, Z, D):
-        """Every reported variable at every output point: array (len(t), len(names)).
+        """Every reported variable at every output point: array (len(t), len(names))."""
+        # Built here, on first access to the Result: a run that reads nothing pays nothing.
+        evaluate = self._point_function(self.rm.vars)
+        values = np.empty((len(t), self.rm.vars.numel()))
+        for k in range(len(t)):
+            values[k] = evaluate(t[k], X[:, k], Z[:, k], D[:, k])
+        return values
 
-        Evaluated point by point through a casadi function buffer writing straight into
-        numpy memory (a mapped function over all points costs more to create, and
-        converting its DM output to numpy more again).
+    def _point_function(self, exprs):
+        """``f(t, x, z, d)``: the expressions (over t, x, z, u, p, d, inputs substituted) at
+        one point, as a numpy array.
+
+        Through a casadi function buffer writing straight into numpy memory (a mapped
+        function over all points costs more to create, and converting its DM output to
+        numpy more again).
         """
         rm = self.rm
-        # Built here, on first access to the Result: a run that reads nothing pays nothing.
-        vars_fun = ca.Function("vars", [rm.t, rm.x, rm.z, rm.p, rm.d],
-                               [ca.substitute(rm.vars, rm.u, self.u_expr)])
-        buf, evaluate = vars_fun.buffer()
+        fun = ca.Function("points", [rm.t, rm.x, rm.z, rm.p, rm.d],
+                          [ca.substitute(exprs, rm.u, self.u_expr)])
+        buf, evaluate = fun.buffer()
         inputs = [np.zeros(1), np.zeros(rm.nx), np.zeros(rm.nz), np.array(self.p, dtype=float),
                   np.zeros(rm.d.numel())]
         for k, a in enumerate(inputs):
             buf.set_arg(k, memoryview(a))
-        out = np.zeros(rm.vars.numel())
+        out = np.zeros(exprs.numel())
         buf.set_res(0, memoryview(out))
-        values = np.empty((len(t), out.size))
-        for k in range(len(t)):
-            inputs[0][0] = t[k]
-            inputs[1][:] = X[:, k]
-            inputs[2][:] = Z[:, k]
-            inputs[4][:] = D[:, k]
+
+        def at(t, x, z, d, keep=(fun, buf)):   # evaluate() owns neither
+            # The result is the buffer itself, overwritten by the next call.
+            inputs[0][0] = t
+            inputs[1][:] = x
+            inputs[2][:] = z
+            inputs[4][:] = d
             evaluate()
-            values[k] = out
-        return values
+            return out
+        return at
 
     def _integrator(self, name, t0, grid):
         rm = self.rm
@@ -254,49 +319,115 @@ class _Run:
         Output points are integrated in windows of WINDOW intervals by one solver run (so
         the solver keeps its order and step size); a window that crosses an event is cut
         there and the crossing bracketed by single steps.
+
+        Returns ``(t, X, Z, D, values)``: ``values`` are the reported variables, evaluated
+        during the run when there are event handlers, else None.
         """
         rm = self.rm
         self._setup_hybrid(interval)
         t0, tf = grid[0], grid[-1]
+        try:
+            for h, idx in zip(self.handlers, self.handler_parameters):
+                h.start(t0, tf, self.p[idx])
+            arrays = self._hybrid(grid, interval, t0, tf)
+        except BaseException:
+            for h in self.handlers:
+                try:
+                    h.stop()
+                except Exception:   # the run already failed: report that failure
+                    pass
+            raise
+        for h in self.handlers:
+            h.stop()
+        return arrays
+
+    def _hybrid(self, grid, interval, t0, tf):
+        rm = self.rm
         x, z, d = self._initialize(t0)
-        out = _Output()
+        out = _Output(self._point_function(rm.vars) if self.handlers else None)
         out.add(t0, x, z, d)
-        time_events = [e for e in rm.time_events if t0 < e < tf]
-        stops = np.unique(np.concatenate([grid, time_events]))
+        native = [e for e in rm.time_events if t0 < e < tf]
+        pending = self._pending(t0, tf)
+        stops, time_events = self._stops(grid, native, pending)
         grid_index = {float(g): k for k, g in enumerate(grid)}
         tol = EVENT_TIME_TOL * max(interval, 1e-12)
-        k = 0   # index into stops of the current time t
+        k = 0   # index into stops of the current time t (or of the last stop before it)
         t = t0
         while k < len(stops) - 1:
+            if self.handlers:
+                if self._stop_requested(t):
+                    break
+                now = self._pending(t, tf)
+                if now != pending:
+                    pending = now
+                    stops, time_events = self._stops(grid, native, pending)
+                    k = int(np.searchsorted(stops, t, side="right")) - 1
             self._report(grid, t)
-            n = self._window_length(stops, k, t, grid_index)
+            n = self._window_length(stops, k, t, grid_index,
+                                    time_events if self.handlers else ())
             if n > 1:
                 window = stops[k + 1:k + 1 + n]
                 X, Z = self._run_window(t, interval * n, x, z, d, n)
-                flipped = next((j for j in range(n)
-                                if self._flipped(window[j], X[:, j], Z[:, j], d)), None)
-                done = n if flipped is None else flipped
+                done, step_event = n, False
+                for j in range(n):
+                    if self._flipped(window[j], X[:, j], Z[:, j], d):
+                        done = j
+                        break
+                    if self._step_event(window[j], X[:, j], Z[:, j], d):
+                        done, step_event = j + 1, True
+                        break
                 for j in range(done):
                     out.add(window[j], X[:, j], Z[:, j], d)
                 if done:
                     t, x, z = window[done - 1], X[:, done - 1], Z[:, done - 1]
                     k += done
-                if flipped is None:
+                if step_event:
+                    x, z, d = self._event(t, x, z, d, out)
+                if done == n or step_event:
                     continue
             t, x, z, d, k = self._advance(t, x, z, d, stops, k, tol, out, time_events)
         return out.arrays(rm)
 
     @staticmethod
-    def _window_length(stops, k, t, grid_index):
-        """How many of the following stops are consecutive grid points (at most WINDOW)."""
+    def _window_length(stops, k, t, grid_index, breaks=()):
+        """How many of the following stops are consecutive grid points (at most WINDOW),
+        none of them in ``breaks``."""
         gi = grid_index.get(float(stops[k]))
         if gi is None or t != stops[k]:
             return 0
         n = 0
         while (n < WINDOW and k + 1 + n < len(stops)
-               and grid_index.get(float(stops[k + 1 + n])) == gi + n + 1):
+               and grid_index.get(float(stops[k + 1 + n])) == gi + n + 1
+               and float(stops[k + 1 + n]) not in breaks):
             n += 1
         return n
+
+    @staticmethod
+    def _stops(grid, native, pending):
+        """Integration stops (output grid and time events) and the set of time events."""
+        events = set(native) | set(pending)
+        return np.unique(np.concatenate([grid, sorted(events)])), events
+
+    def _pending(self, t, tf):
+        """The handlers' time events after t and before tf."""
+        times = (h.next_time_event() for h in self.handlers)
+        return tuple(sorted({float(e) for e in times if e is not None and t < e < tf}))
+
+    def _stop_requested(self, t):
+        stop = next((h for h in self.handlers if h.stop_requested), None)
+        if stop is not None:
+            self.terminated = {"time": float(t), "by": stop.name}
+        return stop is not None
+
+    def _step_event(self, t, x, z, d):
+        """Tell the handlers that the point is accepted; True when one asks for an event."""
+        if not self.handlers:
+            return False
+        values = self.handler_fun(t, x, z, d)
+        requested = False
+        for h, sl in zip(self.handlers, self.handler_slices):
+            requested = h.completed_step(t, values[sl]) or requested
+        return requested
 
     def _advance(self, t, x, z, d, stops, k, tol, out, time_events):
         """From t (= stops[k] or an event instant before stops[k + 1]) to the next stop or
@@ -306,11 +437,9 @@ class _Run:
         if not self._flipped(t_next, x1, z1, d):
             t, x, z = t_next, x1, z1
             k += 1
-            if t in time_events:
-                out.add(t, x, z, d)
-                x, z, d = self._event_iteration(t, x, z, d)
-                self.events.append(float(t))
             out.add(t, x, z, d)
+            if t in time_events or self._step_event(t, x, z, d):
+                x, z, d = self._event(t, x, z, d, out)
             return t, x, z, d, k
         lo, hi, xh, zh = t, t_next, x1, z1
         while hi - lo > tol:
@@ -321,10 +450,15 @@ class _Run:
             else:
                 lo = mid
         out.add(hi, xh, zh, d)
-        x, z, d = self._event_iteration(hi, xh, zh, d)
-        self.events.append(float(hi))
-        out.add(hi, x, z, d)
+        x, z, d = self._event(hi, xh, zh, d, out)
         return hi, x, z, d, k
+
+    def _event(self, t, x, z, d, out):
+        """The event iteration at t (the point before it is already in ``out``)."""
+        x, z, d = self._event_iteration(t, x, z, d)
+        self.events.append(float(t))
+        out.add(t, x, z, d)
+        return x, z, d
 
     def _setup_hybrid(self, interval):
         rm = self.rm
@@ -351,6 +485,32 @@ class _Run:
         self.stepper = self._new_integrator("segment", dae, 0.0, [1.0]) if rm.nx else None
         self.dae = dae
         self.windows = {}
+        if self.handlers:
+            self._setup_handlers()
+
+    def _setup_handlers(self):
+        """What each event handler reads (one function for all) and may re-initialize."""
+        rm = self.rm
+        index = {n: i for i, n in enumerate(rm.names)}
+        pindex = {n: i for i, n in enumerate(rm.parameter_names)}
+        sindex = {n: i for i, n in enumerate(rm.state_names)}
+        rows = []
+        for h in self.handlers:
+            for names, table, what in ((h.variables, index, "variable"),
+                                       (h.parameters, pindex, "parameter"),
+                                       (h.states, sindex, "state")):
+                missing = [n for n in names if n not in table]
+                if missing:
+                    raise SimulationError(
+                        f"{rm.name}: the events of {h.name} need the {what}s "
+                        f"{', '.join(missing)}, which the reduced model does not have as "
+                        f"{what}s")
+            self.handler_slices.append(slice(len(rows), len(rows) + len(h.variables)))
+            rows.extend(index[n] for n in h.variables)
+            self.handler_parameters.append([pindex[n] for n in h.parameters])
+            self.handler_states.append([sindex[n] for n in h.states])
+        at = self._point_function(rm.vars[rows] if rows else ca.SX(0, 1))
+        self.handler_fun = lambda t, x, z, d: at(t, x, z, d).copy()  # noqa: E731
 
     def _run_window(self, ta, h, x, z, d, n):
         """Integrate n equal output intervals of total length h from ta in one solver run."""
@@ -403,7 +563,7 @@ class _Run:
             d[:self.nc] = conditions
         if pres is not None:
             d[self.nc:self.nc + self.npre] = pres
-        if init is not None:
+        if init is not None and d.size:
             d[-1] = init
         return d
 
@@ -437,7 +597,8 @@ class _Run:
             if np.any(fired):
                 x = self._reinit(t, x, z, d1, fired)
             whens_before = whens
-            if np.array_equal(d1, d) and not np.any(fired):
+            x, acted = self._handle_events(t, x, z, d1)
+            if np.array_equal(d1, d) and not np.any(fired) and not acted:
                 self._check_regular(t, x, z, d)
                 return x, z, d
             d = d1
@@ -445,6 +606,20 @@ class _Run:
         raise SimulationError(
             f"{rm.name}: event iteration at t={t:g} did not converge (the discrete "
             f"variables {', '.join(rm.discrete_names[:6])} keep changing)")
+
+    def _handle_events(self, t, x, z, d):
+        """Let every event handler take part in this iteration; (x, whether any acted)."""
+        if not self.handlers:
+            return x, False
+        values = self.handler_fun(t, x, z, d)
+        acted = False
+        for h, sl, idx in zip(self.handlers, self.handler_slices, self.handler_states):
+            new = h.handle_event(t, values[sl])
+            if new is not None:
+                x = x.copy()
+                x[idx] = new
+                acted = True
+        return x, acted
 
     def _check_regular(self, t, x, z, d):
         """Raise when a block of mode-dependent equations is singular in the current mode
@@ -476,19 +651,27 @@ class _Run:
 
 
 class _Output:
-    """Collects output points (time may repeat: before and after an event)."""
+    """Collects output points (time may repeat: before and after an event).
 
-    def __init__(self):
+    With ``evaluate`` (a point function of the reported variables), the variables are
+    evaluated as each point is added.
+    """
+
+    def __init__(self, evaluate=None):
         self.t, self.x, self.z, self.d = [], [], [], []
+        self.evaluate, self.values = evaluate, []
 
     def add(self, t, x, z, d):
         self.t.append(float(t))
         self.x.append(x)
         self.z.append(z)
         self.d.append(d)
+        if self.evaluate is not None:
+            self.values.append(self.evaluate(t, x, z, d).copy())
 
     def arrays(self, rm):
         n = len(self.t)
         Z = np.column_stack(self.z) if rm.nz else np.zeros((0, n))
         X = np.column_stack(self.x) if rm.nx else np.zeros((0, n))
-        return np.array(self.t), X, Z, np.column_stack(self.d)
+        values = np.array(self.values) if self.evaluate is not None else None
+        return np.array(self.t), X, Z, np.column_stack(self.d), values

@@ -12,6 +12,7 @@ import os
 import shutil
 import tempfile
 import weakref
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -19,12 +20,35 @@ from ..errors import FMUError
 from .build import platform_dirs
 from .safety import read_model_description, safe_extract
 
-__all__ = ["OpenFMU", "open_fmu", "Instance"]
+__all__ = ["OpenFMU", "open_fmu", "Instance", "EventInfo"]
 
 _KNOWN_PLATFORMS = ("linux64", "linux32", "win64", "win32", "darwin64", "x86_64-linux",
                     "aarch64-linux", "x86-linux", "x86_64-windows", "x86-windows",
                     "x86_64-darwin", "aarch64-darwin")
 _LOG_LINES = 20
+#: Event iterations (newDiscreteStates / updateDiscreteStates calls) at one instant before
+#: the FMU is reported as not converging.
+MAX_DISCRETE_ITERATIONS = 100
+
+
+@dataclass(frozen=True)
+class EventInfo:
+    """The outcome of an FMU's event iteration (FMI 2.0 ``fmi2EventInfo``, the outputs of
+    FMI 3.0 ``fmi3UpdateDiscreteStates``).
+
+    Attributes
+    ----------
+    terminate : bool
+        The FMU asks to end the simulation (``terminateSimulation``).
+    states_changed : bool
+        The FMU changed its continuous states (``valuesOfContinuousStatesChanged``).
+    next_event_time : float or None
+        The FMU's next time event (``nextEventTime`` when ``nextEventTimeDefined``).
+    """
+
+    terminate: bool
+    states_changed: bool
+    next_event_time: float = None
 
 
 class OpenFMU:
@@ -211,17 +235,49 @@ class Instance:
                        stopTime=stop_time)
 
     def exit_initialization(self):
+        """Leave initialization mode; Model Exchange: run the initial event iteration (the
+        FMU is in event mode after ``exitInitializationMode``) and enter continuous-time
+        mode.
+
+        Returns
+        -------
+        EventInfo or None
+            What the initial event iteration reported (None for Co-Simulation).
+        """
         self._call("exitInitializationMode")
-        if self.kind == "me":
-            # One event iteration, then continuous-time mode (FMI 2.0: from event mode).
-            if self.v2:
-                self._call("enterEventMode")
-                for _ in range(100):
-                    if not self._call("newDiscreteStates")[0]:   # newDiscreteStatesNeeded
-                        break
-            else:
-                self._call("updateDiscreteStates")
-            self._call("enterContinuousTimeMode")
+        if self.kind != "me":
+            return None
+        info = self.update_discrete_states()
+        self._call("enterContinuousTimeMode")
+        return info
+
+    def enter_event_mode(self):
+        self._call("enterEventMode")
+
+    def enter_continuous_time_mode(self):
+        self._call("enterContinuousTimeMode")
+
+    def update_discrete_states(self):
+        """The event iteration in event mode: ``fmi2NewDiscreteStates`` /
+        ``fmi3UpdateDiscreteStates`` until the FMU needs no further iteration (or asks to
+        terminate).
+
+        Returns
+        -------
+        EventInfo
+            Flags and next time event accumulated over the iterations.
+        """
+        changed = False
+        for _ in range(MAX_DISCRETE_ITERATIONS):
+            (needed, terminate, _, values_changed, time_defined,
+             next_time) = self._call("newDiscreteStates" if self.v2 else "updateDiscreteStates")
+            changed = changed or bool(values_changed)
+            if terminate or not needed:
+                return EventInfo(bool(terminate), changed,
+                                 float(next_time) if time_defined else None)
+        raise FMUError(f"{self.fmu.path} (instance {self.name}): the event iteration did not "
+                       f"converge (discrete states still changing after "
+                       f"{MAX_DISCRETE_ITERATIONS} iterations)")
 
     def get_real(self, refs):
         if not len(refs):
@@ -284,11 +340,30 @@ class Instance:
         that in event mode only."""
         self._call("enterEventMode")
         self.set_real(refs, values)
-        self._call("newDiscreteStates" if self.v2 else "updateDiscreteStates")
+        self.update_discrete_states()
         self._call("enterContinuousTimeMode")
 
     def completed_integrator_step(self):
-        self._call("completedIntegratorStep")
+        """Tell the FMU that the integrator accepted a step at the current point.
+
+        Returns
+        -------
+        (bool, bool)
+            Whether the FMU requests event mode (a step event) and whether it asks to
+            terminate the simulation.
+        """
+        enter, terminate = self._call("completedIntegratorStep")
+        return bool(enter), bool(terminate)
+
+    def get_event_indicators(self, n):
+        from ctypes import c_double
+        buf = (c_double * n)()
+        self._call("getEventIndicators", buf, n)
+        return np.array(buf[:], dtype=float)
+
+    def reset(self):
+        """Back to the state after instantiation (all variables at their start values)."""
+        self._call("reset")
 
     def close(self):
         """Terminate and free the instance (errors while terminating are ignored: the

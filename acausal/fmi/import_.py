@@ -19,10 +19,21 @@ differences at the start point: FMUs whose dependency lists omit parameters repo
 parameter Jacobian, which this check catches. Elsewhere central finite differences are used.
 What was chosen is in ``component.jacobian_source``.
 
-Limits: events of the FMU (event indicators, time events, discrete states) are not handled;
-a model containing an imported FMU can be simulated and fitted but not exported as an FMU.
+Events of the FMU (FMI 2.0 and 3.0 Model Exchange) take part in :func:`acausal.simulate`:
+each event indicator ``z_i`` becomes an event condition ``z_i > 0`` of the component, so its
+crossings are located like those of native ``event()`` conditions; at every event of the
+model (the FMU's, a native component's, a time event) the FMU runs its event iteration and
+may re-initialize its states, and its ``nextEventTime`` becomes a time event of the run
+(:class:`FMUEvents`, the simulator's event-handler protocol). Outside ``simulate()`` the
+FMU rests at its initialization.
+
+Limits: :func:`acausal.fit` and :func:`acausal.optimize` do not handle events, the FMU's no
+more than native ones: they integrate through them, so fit only FMUs without events (or
+over a horizon free of them). A model containing an imported FMU can be simulated and
+fitted but not exported as an FMU.
 """
 
+import os
 import re
 import weakref
 
@@ -34,8 +45,9 @@ from ..connector import RealInput, RealOutput
 from ..errors import FMUError
 from ..variable import Parameter, Variable, der, time
 from .binding import Instance, open_fmu
+from .safety import parse_xml
 
-__all__ = ["import_fmu", "FMUComponent"]
+__all__ = ["import_fmu", "FMUComponent", "FMUEvents"]
 
 #: Relative agreement required between FMU directional derivatives and finite differences.
 DERIVATIVE_CHECK_RTOL = 1e-4
@@ -60,6 +72,9 @@ class FMUComponent(Component):
     jacobian_source : dict of str -> str
         ``"fmu"`` or ``"finite differences"`` for ``"states"``, ``"inputs"``,
         ``"parameters"``.
+    fmu_events : FMUEvents or None
+        The FMU's events (None when it has no event indicators, discrete variables or time
+        events).
     """
 
     def __init__(self, **kwargs):
@@ -77,6 +92,11 @@ class FMUComponent(Component):
                 names[ident] = v.name
                 self.add(ident, cls(v.description, unit=v.unit or "1"))
         object.__setattr__(self, "_function", None)
+        object.__setattr__(self, "_indicators", None)
+        events = None
+        if self._event_info is not None:
+            events = FMUEvents(self, *self._event_info)
+        object.__setattr__(self, "fmu_events", events)
 
     # -- the FMU as a casadi Function -----------------------------------------------------
     def _me_function(self):
@@ -93,11 +113,24 @@ class FMUComponent(Component):
         x = [getattr(self, n) for n in self.state_names]
         u = [getattr(self, n).__SX__() for n in self.input_names]
         p = [getattr(self, v.name) for v in self._parameters]
-        out = f(ca.vertcat(time, *x, *u, *p))
+        arg = ca.vertcat(time, *x, *u, *p)
+        out = f(arg)
         eqs = [der(xi) == out[i] for i, xi in enumerate(x)]
         eqs += [getattr(self, ident).__SX__() == out[len(x) + j]
                 for j, ident in enumerate(self.output_names)]
+        if self.fmu_events is not None and self.fmu_events.n_indicators:
+            if self._indicators is None:
+                object.__setattr__(self, "_indicators", _MEIndicators(f, self.fmu_events))
+            z = self._indicators(arg)
+            # FMI: an event occurs when z_i > 0 changes to z_i <= 0 or back.
+            for i in range(self.fmu_events.n_indicators):
+                self.event(z[i] > 0)
         return super().equations() + eqs
+
+    def event_handlers(self):
+        """The objects through which :func:`acausal.simulate` drives this component's
+        events (see :mod:`acausal.simulate`): its :class:`FMUEvents` when the FMU has any."""
+        return [] if self.fmu_events is None else [self.fmu_events]
 
 
 class _MEFunction(ca.Callback):
@@ -161,6 +194,11 @@ class _MEFunction(ca.Callback):
 
     def eval(self, arg):
         return [ca.DM(self.evaluate(arg[0]))]
+
+    def indicators(self, v, n):
+        """The FMU's ``n`` event indicators at ``v = [t; x; u; p]``."""
+        self._load(v)
+        return self.instance.get_event_indicators(n)
 
     # -- derivatives ----------------------------------------------------------------------
     def directional(self, v, columns):
@@ -279,13 +317,188 @@ class _MEForward(ca.Callback):
         return [ca.DM(self.fun.forward(arg[0], arg[2]))]
 
 
+class _MEIndicators(ca.Callback):
+    """``z = Z([t; x; u; p])``: the event indicators of the instance of ``fun``.
+
+    Only the event relations use them; simulate() evaluates those numerically, so no
+    derivatives are provided (finite differences if casadi ever asks).
+    """
+
+    def __init__(self, fun, events):
+        ca.Callback.__init__(self)
+        self.fun, self.n = fun, events.n_indicators
+        self.construct(f"{fun.name()}_indicators", {"enable_fd": True})
+
+    def get_n_in(self):
+        return 1
+
+    def get_n_out(self):
+        return 1
+
+    def get_sparsity_in(self, i):
+        return ca.Sparsity.dense(self.fun.n_in_total, 1)
+
+    def get_sparsity_out(self, i):
+        return ca.Sparsity.dense(self.n, 1)
+
+    def eval(self, arg):
+        return [ca.DM(self.fun.indicators(arg[0], self.n))]
+
+
+class FMUEvents:
+    """The events of an imported Model Exchange FMU, driven by :func:`acausal.simulate`.
+
+    An event handler in the sense of :mod:`acausal.simulate`: the simulator calls
+    :meth:`start` before initializing the model, :meth:`handle_event` at every event of the
+    model (with the FMU's states and inputs at the event), :meth:`completed_step` at
+    accepted output points, and :meth:`stop` at the end of the run. The FMU is reset and
+    initialized at the start of every run, so that its discrete states do not carry over
+    from an earlier one.
+
+    Attributes
+    ----------
+    n_indicators : int
+        Number of event indicators (each an event condition of the component).
+    completed_step_needed : bool
+        Whether the FMU wants ``completedIntegratorStep`` calls.
+    stop_requested : bool
+        The FMU asked to terminate the simulation (``terminateSimulation``).
+    """
+
+    def __init__(self, component, n_indicators, completed_step_needed, parameters,
+                 next_event_time):
+        self.component = component
+        self.n_indicators = n_indicators
+        self.completed_step_needed = completed_step_needed
+        self.stop_requested = False
+        self._last = None
+        # (t0, tf, parameters) of the FMU's current initialization and its next time event.
+        self._initialized = (0.0, None, parameters)
+        self._next = next_event_time
+
+    # -- what the simulator reads (hierarchical names in the model) ---------------------
+    @property
+    def name(self):
+        return f"{self.component.path} (imported from {self.component.fmu.path})"
+
+    @property
+    def states(self):
+        """The FMU's states, which :meth:`handle_event` may re-initialize."""
+        comp = self.component
+        return [comp._quantities[n].path for n in comp.state_names]
+
+    @property
+    def variables(self):
+        """What :meth:`handle_event` is given: the FMU's states, then its inputs."""
+        comp = self.component
+        return self.states + [getattr(comp, i).quantity.path for i in comp.input_names]
+
+    @property
+    def parameters(self):
+        comp = self.component
+        return [comp._quantities[v.name].path for v in comp._parameters]
+
+    # -- the protocol ---------------------------------------------------------------------
+    def start(self, t0, tf, parameters):
+        """Reset the FMU and initialize it at ``t0`` with these parameter values."""
+        info = self._initialize(t0, tf, parameters)
+        if info.terminate:
+            raise FMUError(f"{self.name}: the FMU requested to terminate the simulation "
+                           f"during its initialization at t={t0:g}")
+        self.stop_requested = False
+
+    def stop(self):
+        """End of the run: the FMU goes back to its initialization (at the start time and
+        parameters of the run), where evaluations outside simulate() expect it."""
+        self._initialize(*self._initialized)
+
+    def _initialize(self, t0, tf, parameters):
+        fun, inst = self.component._me_function(), self.component._instance
+        inst.reset()
+        inst.set_real(fun.par_vr, parameters)
+        inst.setup(t0, tf)
+        info = inst.exit_initialization()
+        fun.p_set = np.array(parameters, dtype=float)
+        self._initialized = (t0, tf, fun.p_set)
+        self._next, self._last = info.next_event_time, None
+        return info
+
+    def next_time_event(self):
+        """The FMU's next time event (``nextEventTime``), or None."""
+        return self._next
+
+    def handle_event(self, t, values):
+        """The FMU's event iteration at ``t``: enter event mode, update the discrete states
+        until the FMU needs no more iterations, back to continuous-time mode.
+
+        Called once per iteration of the model's event iteration; a repeated call at the
+        same instant with the same states and inputs does nothing.
+
+        Returns
+        -------
+        numpy.ndarray or None
+            None when the call did nothing, else the FMU's continuous states after the
+            event (from ``getContinuousStates`` when it reports that it changed them).
+        """
+        fun, inst = self.component._me_function(), self.component._instance
+        values = np.asarray(values, dtype=float)
+        if self._last is not None and self._last[0] == t and np.array_equal(self._last[1],
+                                                                            values):
+            return None
+        self._set_point(t, values)
+        inst.enter_event_mode()
+        info = inst.update_discrete_states()
+        x = inst.get_states() if info.states_changed else values[:fun.nx]
+        inst.enter_continuous_time_mode()
+        self._next = info.next_event_time
+        self.stop_requested = info.terminate
+        self._last = (t, np.concatenate([x, values[fun.nx:]]))
+        return x
+
+    def completed_step(self, t, values):
+        """``completedIntegratorStep`` at an accepted point; True when the FMU asks for an
+        event there (a step event)."""
+        if not self.completed_step_needed:
+            return False
+        self._set_point(t, np.asarray(values, dtype=float))
+        enter, terminate = self.component._instance.completed_integrator_step()
+        self.stop_requested = self.stop_requested or terminate
+        return enter
+
+    def _set_point(self, t, values):
+        fun, inst = self.component._me_function(), self.component._instance
+        inst.set_time(t)
+        if fun.nx:
+            inst.set_states(values[:fun.nx])
+        inst.set_real(fun.in_vr, values[fun.nx:])
+
+
 def _me_instance(fmu, params, values):
-    """An initialized Model Exchange instance with the given parameter values."""
+    """An initialized Model Exchange instance with the given parameter values, and the
+    :class:`~acausal.fmi.binding.EventInfo` of its initialization."""
     inst = Instance(fmu, "me", _identifier(fmu.description.model_name))
     inst.set_real([v.value_reference for v in params], values)
     inst.setup(0.0)
-    inst.exit_initialization()
-    return inst
+    return inst, inst.exit_initialization()
+
+
+def _event_attributes(fmu):
+    """(number of event indicators, completedIntegratorStep needed) of the Model Exchange
+    interface, from the model description (read again with the safe parser)."""
+    with open(os.path.join(fmu.directory, "modelDescription.xml"), "rb") as f:
+        root = parse_xml(f.read(), fmu.path)
+    me = root.find("ModelExchange")
+    if fmu.description.fmi_version == "2.0":
+        n = root.get("numberOfEventIndicators") or "0"
+        needed = (me.get("completedIntegratorStepNotNeeded") or "false").lower() != "true"
+    else:
+        structure = root.find("ModelStructure")
+        n = str(len(structure.findall("EventIndicator")) if structure is not None else 0)
+        needed = (me.get("needsCompletedIntegratorStep") or "false").lower() == "true"
+    if not n.strip().isdigit():
+        raise FMUError(f"{fmu.path}: numberOfEventIndicators={n!r} is not a non-negative "
+                       "integer")
+    return int(n), needed
 
 
 def import_fmu(path, **parameters):
@@ -332,13 +545,21 @@ def _component(fmu, parameters):
     for v in params:
         if v.start is None:
             raise FMUError(f"{fmu.path}: parameter {v.name!r} has no start value")
-    instance, x0 = None, {}
+    instance, x0, event_info = None, {}, None
     if md.model_exchange is not None:
         # The FMU's own initialization gives the initial states (at these parameter values).
-        instance = _me_instance(fmu, params, [parameters.get(v.name, v.start) for v in params])
+        instance, info = _me_instance(fmu, params,
+                                      [parameters.get(v.name, v.start) for v in params])
         x0 = dict(zip(states, instance.get_states()))
+        n_indicators, completed_step = _event_attributes(fmu)
+        discrete = any(v.variability == "discrete" and v.causality != "parameter"
+                       for v in md.variables)
+        if n_indicators or discrete or info.next_event_time is not None:
+            event_info = (n_indicators, completed_step,
+                          np.array([parameters.get(v.name, v.start) for v in params],
+                                   dtype=float), info.next_event_time)
     namespace = {"fmu": fmu, "_parameters": params, "state_names": list(states),
-                 "jacobian_source": {}, "_instance": instance}
+                 "jacobian_source": {}, "_instance": instance, "_event_info": event_info}
     for v in params:
         namespace[v.name] = Parameter(v.start, unit=v.unit or "1", description=v.description,
                                       min=v.min, max=v.max)
