@@ -375,7 +375,8 @@ def _build(model):
                   + d_start)
     idx = reduce_index(al.equations, al.origins, al.variables, (known_syms, known_vals))
     clock("index reduction")
-    blt = sort_and_solve(idx.equations, idx.origins, idx.unknowns, _column(d_syms))
+    g_idx = _column(idx.equations)
+    blt = sort_and_solve(g_idx, idx.origins, idx.unknowns, _column(d_syms))
     clock("blt")
 
     x = _column([q.sym for q in idx.states])
@@ -383,17 +384,19 @@ def _build(model):
     u = _column([q.sym for q in flat.inputs])
     p = _column([q.sym for q in flat.parameters])
 
-    # Reported variables: every flat variable, and the derivative of every state.
-    reported = [q for q in flat.variables]
-    alias_expr = {q.sym.element_hash(): e for q, e in al.aliases}
-    report_exprs = [alias_expr.get(q.sym.element_hash(), q.sym) for q in reported]
-    state_set = {q.sym.element_hash() for q in idx.states}
+    # Reported variables: every flat variable (aliases by their values), and the
+    # derivative of every state.
+    reported = al.reported()
+    path_of = dict(zip(map(id, flat.variables), flat.variable_paths))
+    state_paths = [path_of.get(id(q)) or q.path for q in idx.states]
     # Fixed starts become initial conditions s_k; initial equations are added as written.
-    fixed = [q for q in flat.variables if q.fixed and q.kind != "discrete"]
-    s_syms = [ca.SX.sym(f"start({q.path})") for q in fixed]
-    start_res = [alias_expr.get(q.sym.element_hash(), q.sym) - s_k
-                 for q, s_k in zip(fixed, s_syms)]
-    init_eqs = list(al.initial_equations)
+    fixed_rows = [k for k, q in enumerate(flat.variables) if q.fixed and q.kind != "discrete"]
+    fixed = [flat.variables[k] for k in fixed_rows]
+    fixed_paths = [flat.variable_paths[k] for k in fixed_rows]
+    s_syms = [ca.SX.sym(f"start({path})") for path in fixed_paths]
+    s_vec = _column(s_syms)
+    start_res = reported[fixed_rows] - s_vec if fixed_rows else ca.SX(0, 1)
+    init_eqs = _column(al.initial_equations)
 
     # Event relations and when-clauses, written in flat variables: substitute aliases too.
     relations = al.substitute([c.relation for c in flat.conditions])
@@ -403,17 +406,15 @@ def _build(model):
     reinit_vals = al.substitute([e for _, _, assigns in flat.whens for _, e in assigns])
     reinit_exprs = al.substitute(reinit_vars)
 
-    pieces = [_column([q.sym for q in idx.state_derivatives]), _column(report_exprs),
-              _column(start_res), _column(init_eqs), _column(blt.residuals),
-              _column(relations), _column(crossings), _column(when_conds),
-              _column(reinit_vals), _column(reinit_exprs),
+    pieces = [_column([q.sym for q in idx.state_derivatives]), reported, start_res, init_eqs,
+              _column(blt.residuals), _column(relations), _column(crossings),
+              _column(when_conds), _column(reinit_vals), _column(reinit_exprs),
               _column([ca.vec(jac) for jac, _, _ in blt.switched])]
     if blt.assignments:
         (v, vdef), = blt.assignments
         pieces = _substitute_assignments(v, vdef, pieces)
-    switched_jacs = pieces.pop()
     (ode, var_exprs, start_exprs, init_exprs, alg, relations, crossings, when_conds,
-     reinit_vals, reinit_exprs) = (ca.vertsplit(piece) for piece in pieces)
+     reinit_vals, reinit_exprs, switched_jacs) = pieces
     clock("substitution")
     switched, k = [], 0
     for jac, rows, cols in blt.switched:
@@ -423,24 +424,24 @@ def _build(model):
         k += n * n
     nx = len(idx.states)
 
-    names = [q.path for q in reported] + [f"der({q.path})" for q in idx.states]
-    var_exprs = list(var_exprs) + list(ode)
-    conditions = list(start_exprs) + list(init_exprs)
+    names = flat.variable_paths + [f"der({path})" for path in state_paths]
+    names_index = {n: i for i, n in enumerate(names)}
+    var_exprs = ca.vertcat(var_exprs, ode)
+    conditions = ca.vertcat(start_exprs, init_exprs)
     # The initial system stays sparse: model equations + conditions over (x, w), where w
     # are all non-state unknowns. (Conditions written in x alone can be dense: with
     # relative states, each absolute position depends on every s_rel before it.)
     w = _column([q.sym for q in idx.unknowns])
-    sparse_conditions = start_res + init_eqs
-    selected, redundant = _select_conditions(idx.equations, sparse_conditions, x, w, idx,
-                                             al, flat)
-    init_system = _column(idx.equations + [sparse_conditions[k] for k in selected])
+    sparse_conditions = ca.vertcat(start_res, init_eqs)
+    selected, redundant = _select_conditions(g_idx, sparse_conditions, x, w,
+                                             idx, al, flat)
+    init_system = ca.vertcat(g_idx, sparse_conditions[selected])
 
-    info = _variable_info(flat, reported, idx, state_set)
-    s_vec = _column(s_syms)
-    init = _column([conditions[k] for k in selected])
+    info = _variable_info(flat, idx, state_paths)
+    init = conditions[selected]
     stats = {
         "variables": len(flat.variables), "equations": flat.residuals.numel(),
-        "aliases": len(al.aliases), "after_aliases": len(al.equations),
+        "aliases": al.members.size, "after_aliases": len(al.equations),
         "differentiated": idx.differentiated, "dummies": [q.path for q in idx.dummies],
         "states": nx, "implicit": len(blt.implicit),
         "blocks": blt.blocks,
@@ -449,6 +450,7 @@ def _build(model):
     # them in the list only when they are start values.
     red_starts = [k for k in redundant if k < len(fixed)]
     x_syms = [q.sym for q in idx.states]
+    reinit_exprs, reinit_vals = ca.vertsplit(reinit_exprs), ca.vertsplit(reinit_vals)
     reinits, k = [], 0
     for where, _, assigns in flat.whens:
         group = []
@@ -456,34 +458,35 @@ def _build(model):
             group.append(_reinit_target(where, var, reinit_exprs[k], reinit_vals[k], x, x_syms))
             k += 1
         reinits.append(group)
-    names_index = {n: i for i, n in enumerate(names)}
+    unknown_index = {id(q): i for i, q in enumerate(idx.unknowns)}
+    discretes_paths = [path_of[id(q)] for q in discretes]
     clock("initialization and metadata")
     stats["seconds"] = clock.phases
     return ReducedModel(
         name=flat.name, t=time, x=x, z=z, u=u, p=p, s=s_vec,
-        state_names=[q.path for q in idx.states],
-        algebraic_names=[q.path for q in blt.implicit],
+        state_names=state_paths,
+        algebraic_names=[path_of.get(id(q)) or q.path for q in blt.implicit],
         input_names=[q.path for q in flat.inputs],
-        parameter_names=[q.path for q in flat.parameters],
-        start_names=[q.path for q in fixed],
+        parameter_names=list(flat.parameter_paths),
+        start_names=fixed_paths,
         parameter_values=np.array([q.value for q in flat.parameters], dtype=float),
         start_values=np.array([q.value for q in fixed], dtype=float),
         x_guess=np.array([_guess(q) for q in idx.states], dtype=float),
         z_guess=np.array([_guess(q) for q in blt.implicit], dtype=float),
-        ode=_column(list(ode)), alg=_column(list(alg)), vars=_column(var_exprs),
-        out=_column([var_exprs[names.index(q.path)] for q in flat.outputs]),
+        ode=ode, alg=alg, vars=var_exprs,
+        out=_column([var_exprs[names_index[q.path]] for q in flat.outputs]),
         init=init, w=w, init_system=init_system,
         w_guess=np.array([_guess(q) for q in idx.unknowns], dtype=float),
-        z_in_w=[idx.unknowns.index(q) for q in blt.implicit], names=names,
+        z_in_w=[unknown_index[id(q)] for q in blt.implicit], names=names,
         output_names=[q.path for q in flat.outputs], info=info,
-        redundant_starts=red_starts, start_residuals=_column(list(start_exprs)),
+        redundant_starts=red_starts, start_residuals=start_exprs,
         time_events=list(flat.time_events), statistics=stats,
         d=_column(d_syms), d_start=np.array(d_start, dtype=float),
         condition_names=[c.path for c in flat.conditions],
-        discrete_names=[q.path for q in discretes],
-        pre_sources=[names_index[q.path] for q in discretes],
-        relations=_column(relations), crossings=_column(crossings),
-        when_conditions=_column(when_conds), reinits=reinits, switched_blocks=switched)
+        discrete_names=discretes_paths,
+        pre_sources=[names_index[path] for path in discretes_paths],
+        relations=relations, crossings=crossings,
+        when_conditions=when_conds, reinits=reinits, switched_blocks=switched)
 
 
 class _PhaseClock:
@@ -502,11 +505,7 @@ class _PhaseClock:
 def _has_calls(exprs):
     """True when the expressions call external Functions (e.g. an imported FMU)."""
     expr = ca.vertcat(*[ca.vec(e) for e in exprs])
-    syms = ca.symvar(expr)
-    if not syms:
-        return False
-    f = ca.Function("calls", [ca.vertcat(*syms)], [expr])
-    return any(f.instruction_id(k) == ca.OP_CALL for k in range(f.n_instructions()))
+    return bool(ca.Function("calls", [], [expr], {"allow_free": True}).get_function())
 
 
 def _substitute_assignments(v, vdef, pieces):
@@ -549,24 +548,25 @@ def _select_conditions(equations, conditions, x, w, idx, al, flat):
     Greedy on the transversal matroid of the sparse initial system: the model equations
     first (they determine w given x), then the conditions in order. Conditions left over
     are implied by the others (or conflict): they are checked after the solve.
+    ``equations`` and ``conditions`` are SX columns.
     """
-    nx, m, ne = x.numel(), len(conditions), len(equations)
+    nx, m, ne = x.numel(), conditions.numel(), equations.numel()
     if m == 0 and nx == 0:
         return [], []
-    rows = equations + conditions
-    if rows and x.numel() + w.numel():
+    n_rows = ne + m
+    if n_rows and x.numel() + w.numel():
         # Unknowns ordered w first. The model equations are matched to the w they
         # determine first (a perfect matching exists: BLT solved them), then conditions are
         # added in order; a shortfall then shows up at the states.
         nw = w.numel()
-        sp = ca.jacobian_sparsity(ca.vertcat(*rows), ca.vertcat(w, x))
+        sp = ca.jacobian_sparsity(ca.vertcat(equations, conditions), ca.vertcat(w, x))
         ri, ci = (np.asarray(a) for a in sp.get_triplet())
-        eq_w = csr_matrix((np.ones(len(ri)), (ri, ci)), shape=(len(rows), nw + nx))[:ne, :nw]
+        eq_w = csr_matrix((np.ones(len(ri)), (ri, ci)), shape=(n_rows, nw + nx))[:ne, :nw]
         first = np.asarray(maximum_bipartite_matching(eq_w.tocsr(), perm_type="column"))
         initial = {int(r): int(c) for r, c in enumerate(first) if c >= 0}
         # Transposed: rows are unknowns, columns equations and conditions.
-        graph = csr_matrix((np.ones(len(ri)), (ci, ri)), shape=(nw + nx, len(rows)))
-        match = priority_matching(graph, list(range(ne, len(rows))), initial)
+        graph = csr_matrix((np.ones(len(ri)), (ci, ri)), shape=(nw + nx, n_rows))
+        match = priority_matching(graph, list(range(ne, n_rows)), initial)
     else:
         match = {}
     selected = [k - ne for k in sorted(match) if k >= ne]
@@ -593,28 +593,28 @@ def _related_names(states, al):
     return names
 
 
-def _variable_info(flat, reported, idx, state_set):
+def _variable_info(flat, idx, state_paths):
     info = {}
-    outputs = {q.sym.element_hash() for q in flat.outputs}
-    for q in reported:
-        h = q.sym.element_hash()
-        kind = ("state" if h in state_set else "output" if h in outputs else "algebraic")
+    states = {id(q) for q in idx.states}
+    outputs = {id(q) for q in flat.outputs}
+    for q, path in zip(flat.variables, flat.variable_paths):
+        kind = ("state" if id(q) in states else "output" if id(q) in outputs else "algebraic")
         d = q.decl
         unit = getattr(q.owner, "unit", d.unit) if q.kind == "signal" else d.unit
-        info[q.path] = VariableInfo(q.path, unit, d.description or getattr(
+        info[path] = VariableInfo(path, unit, d.description or getattr(
             q.owner, "description", ""), kind, q.value, q.fixed, d.min, d.max, q.nominal)
-    for q in idx.states:
-        base = info.get(q.path)
+    for path in state_paths:
+        base = info.get(path)
         unit = base.unit if base else "1"
-        info[f"der({q.path})"] = VariableInfo(f"der({q.path})", _per_second(unit),
-                                             f"derivative of {q.path}", "derivative")
+        info[f"der({path})"] = VariableInfo(f"der({path})", _per_second(unit),
+                                            f"derivative of {path}", "derivative")
     for q in flat.inputs:
         info[q.path] = VariableInfo(q.path, getattr(q.owner, "unit", "1"),
                                     q.owner.description, "input", 0.0)
-    for q in flat.parameters:
+    for q, path in zip(flat.parameters, flat.parameter_paths):
         d = q.decl
-        info[q.path] = VariableInfo(q.path, d.unit, d.description, "parameter", q.value,
-                                    True, d.min, d.max)
+        info[path] = VariableInfo(path, d.unit, d.description, "parameter", q.value,
+                                  True, d.min, d.max)
     return info
 
 

@@ -6,7 +6,7 @@ each class keeps one representative, chosen by: derivative used, state priority,
 short name. Every eliminated variable stays observable through its alias expression.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
@@ -27,18 +27,43 @@ class AliasResult:
         Unknowns left (class representatives and variables in no alias class).
     equations, origins : list
         Equations left, with every alias substituted.
-    aliases : list of (Quantity, casadi.SX)
-        Each eliminated variable and its value in terms of the variables left and parameters.
     initial_equations : list of casadi.SX
         The flat model's initial equations, aliases substituted.
+    substitution : (casadi.SX, casadi.SX)
+        Symbols replaced (eliminated variables, then derivatives of eliminated variables)
+        and their replacements.
+    symbols : casadi.SX
+        Column of the symbols of the flat model's variables.
+    members, values, member_quantities
+        Indices into the flat variables of the eliminated ones, their values (a column)
+        and their Quantities; :attr:`aliases` pairs the last two.
     """
 
     variables: list
     equations: list
     origins: list
-    aliases: list
     initial_equations: list
     substitution: tuple = (ca.SX(0, 1), ca.SX(0, 1))
+    symbols: ca.SX = field(default_factory=lambda: ca.SX(0, 1))
+    members: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    values: ca.SX = field(default_factory=lambda: ca.SX(0, 1))
+    member_quantities: list = field(default_factory=list)
+    _aliases: list = field(default=None, repr=False)
+
+    @property
+    def aliases(self):
+        """Each eliminated variable and its value: list of (Quantity, casadi.SX)."""
+        if self._aliases is None:
+            values = ca.vertsplit(self.values) if self.members.size else []
+            self._aliases = list(zip(self.member_quantities, values))
+        return self._aliases
+
+    def reported(self):
+        """Column of every flat variable's value: its symbol, or its alias value."""
+        out = ca.SX(self.symbols)
+        if self.members.size:
+            out[self.members.tolist()] = self.values
+        return out
 
     def substitute(self, exprs):
         """Apply the alias substitution to other expressions (list in, list out)."""
@@ -371,6 +396,6 @@ def eliminate_aliases(flat):
     initial = list(flat.initial_equations)
     if initial and old.numel():
         initial = ca.vertsplit(ca.substitute(ca.vertcat(*initial), old, new))
-    alias_values = ca.vertsplit(new[:len(members)]) if members else []
     return AliasResult(keep, ca.vertsplit(equations), [flat.origins[r] for r in live],
-                       list(zip(aliased, alias_values)), initial, (old, new))
+                       initial, (old, new), xs, np.array(members, dtype=np.int64),
+                       new[:len(members)], aliased)

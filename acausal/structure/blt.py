@@ -58,14 +58,15 @@ def sort_and_solve(equations, origins, unknowns, watch=None):
     Scalar blocks (the vast majority) share one Jacobian evaluation: for ``g_i`` linear in
     its unknown ``z_i`` with pivot ``a_i = dg_i/dz_i``, ``z_i = -g_i(z_i = 0) / a_i``.
     Solved blocks whose Jacobian depends on ``watch`` (a column of symbols) are listed in
-    :attr:`BLTResult.switched`.
+    :attr:`BLTResult.switched`. ``equations`` is a list of scalar SX or one SX column.
     """
     n = len(unknowns)
-    if len(equations) != n:
-        raise StructureError(f"internal: {len(equations)} equations for {n} unknowns")
+    g = equations if isinstance(equations, ca.SX) else _column(equations)
+    if g.numel() != n:
+        raise StructureError(f"internal: {g.numel()} equations for {n} unknowns")
     if n == 0:
         return BLTResult([], [], [], [])
-    g = ca.vertcat(*equations)
+    equations = g
     z = ca.vertcat(*[q.sym for q in unknowns])
     sp = ca.jacobian_sparsity(g, z)
     if ca.sprank(sp) < n:
@@ -128,6 +129,10 @@ def sort_and_solve(equations, origins, unknowns, watch=None):
     vdef = ca.vertcat(*[d for _, _, d in merged])
     return BLTResult([(v, vdef)] if v.numel() else [], implicit,
                      residuals and [ca.vertcat(*residuals)], blocks, switched)
+
+
+def _column(items):
+    return ca.vertcat(*items) if items else ca.SX(0, 1)
 
 
 def _own_unknown_zeroed(gp, zp, sparsity, rows):
