@@ -9,6 +9,9 @@ priority order contains as many basis columns as the rank of that prefix (for th
 elimination, whose order within a priority level is free: every level threshold).
 """
 
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 from scipy.sparse import csr_matrix, random as sparse_random
@@ -18,6 +21,9 @@ from acausal import Model, Parameter, StructureError, build, connect, simulate
 from acausal.structure.index import _sparse_selection, priority_matching
 from library import translational as tr
 from library.translational.interfaces import PartialTwoFlanges
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+from models import lattice  # noqa: E402
 
 
 def _loop_jacobian(rng, n_nodes, n_extra):
@@ -161,8 +167,32 @@ def test_rigid_coupling_keeps_one_position_state():
 
 def test_numerically_void_constraint_is_named():
     """k = 0: the constraint is structurally there, but no choice of dummy derivatives
-    solves it; the error names it and the candidates, not a casadi failure."""
+    solves it; the error names it and the derivatives it should determine."""
     with pytest.raises(StructureError) as info:
         build(_coupled_masses(k=0.0))
     text = str(info.value)
-    assert "cannot be solved" in text and "coupling: d/dt of" in text and "der(m2.v)" in text
+    assert text.startswith("singular: the constraints coupling: d/dt of")
+    assert "der(der(m1.s))" in text and "der(der(m2.s))" in text
+    assert "coefficients are zero" in text
+
+
+def _add_chain(model, n):
+    """n masses tied to a second wall and to each other by springs and dampers."""
+    left = model.add("wall", tr.Fixed()).flange
+    for i in range(n):
+        mass = model.add(f"cm{i}", tr.Mass(m=1.0, s=0.01 if i == 0 else 0.0, v=0.0))
+        for part in (model.add(f"cs{i}", tr.Spring(c=50.0)), model.add(f"cd{i}", tr.Damper(d=0.5))):
+            connect(left, part.flange_a)
+            connect(part.flange_b, mass.flange_a)
+        left = mass.flange_b
+
+
+def test_loops_in_one_part_leave_the_states_of_others_alone():
+    """Constraint blocks are independent: a lattice (closed loops, numeric choice) next to
+    a chain (structural choice) keeps the states each has alone."""
+    combined = lattice(4, 3)
+    _add_chain(combined, 5)
+    chain_alone = Model("chain_alone")
+    _add_chain(chain_alone, 5)
+    expected = set(build(lattice(4, 3)).state_names) | set(build(chain_alone).state_names)
+    assert set(build(combined).state_names) == expected

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import maximum_bipartite_matching
+from scipy.sparse.csgraph import connected_components, maximum_bipartite_matching
 
 from ..errors import StructureError
 from ..flat import Origin
@@ -454,6 +454,44 @@ def _sparse_selection(jac, levels, rank):
     return sorted(picked) if len(picked) == m else None
 
 
+def _blockwise_selection(jac, match, levels, rank):
+    """Dummy choice per connected block of constraints and candidates: the structural
+    choice ``match`` where its block is regular, :func:`_sparse_selection` where not.
+
+    The blocks are independent (the column matroid is their direct sum), so a closed loop
+    in one part of a model does not change the states chosen elsewhere. Returns
+    ``(columns, None, None)``, or ``(None, rows, columns)`` of a block without a regular
+    choice.
+    """
+    m, n = jac.shape
+    coo = jac.tocoo()
+    graph = csr_matrix((np.ones(coo.nnz), (coo.row, m + coo.col)), shape=(m + n, m + n))
+    _, label = connected_components(graph, directed=False)
+    by_block = {}
+    for k, b in enumerate(label.tolist()):
+        by_block.setdefault(b, ([], []))[k >= m].append(k if k < m else k - m)
+    csr = jac.tocsr()
+    picked = []
+    for block_rows, block_cols in by_block.values():
+        if not block_rows:
+            continue
+        mine = [c for c in block_cols if c in match]
+        if len(mine) == len(block_rows) == 1:   # most blocks: one constraint
+            if abs(csr[block_rows[0], mine[0]]) > 1e-10:
+                picked.extend(mine)
+                continue
+        sub = csr[block_rows][:, block_cols]
+        if len(mine) == len(block_rows) > 1 and _regular(csr[block_rows][:, mine]):
+            picked.extend(mine)
+            continue
+        local = _sparse_selection(sub, [levels[c] for c in block_cols],
+                                  [rank[c] for c in block_cols])
+        if local is None or not _regular(sub[:, local]):
+            return None, block_rows, block_cols
+        picked.extend(block_cols[k] for k in local)
+    return sorted(picked), None, None
+
+
 def _select_dummies(g, known):
     """Mattsson-Söderlind dummy derivative selection.
 
@@ -461,7 +499,7 @@ def _select_dummies(g, known):
     there are differentiated equations so that their Jacobian block is regular, preferring
     derivatives of variables with the lowest state priority. The structural choice (priority
     matching) is kept when its block is numerically regular: it is then also the best basis
-    of the Jacobian's columns. Otherwise :func:`_sparse_selection` finds that basis.
+    of the Jacobian's columns. Otherwise :func:`_blockwise_selection` finds that basis.
     """
     dummies = set()
     rows = [r for r in range(len(g.eqs)) if g.diff_of[r] >= 0 and g.diffed[r] < 0]
@@ -482,15 +520,20 @@ def _select_dummies(g, known):
         if picked is None or not _regular(jac[:, picked]):
             rank = np.empty(len(cols), dtype=np.int64)
             rank[order] = np.arange(len(cols))
-            picked = _sparse_selection(jac, [_base_priority(g, j) for j in cols],
-                                       rank.tolist())
-            if picked is not None and not _regular(jac[:, picked]):
-                picked = None
-        if picked is None:
-            raise StructureError(
-                "structurally singular: the constraints "
-                f"{_describe(g.eqs, g.origins, rows)} cannot be solved for any choice of "
-                f"{_names([g.q[j] for j in cols])}")
+            picked, bad_rows, bad_cols = _blockwise_selection(
+                jac, match, [_base_priority(g, j) for j in cols], rank.tolist())
+            if picked is None:
+                bad = [rows[r] for r in bad_rows]
+                listed = _describe(g.eqs, g.origins, bad)
+                if bad_cols:
+                    raise StructureError(
+                        f"structurally singular: the constraints {listed} cannot be solved "
+                        f"for any choice of {_names([g.q[cols[c]] for c in bad_cols])}")
+                named = sorted({j for r in bad for j in g.inc[r] if j in cset})
+                raise StructureError(
+                    f"singular: the constraints {listed} do not depend on "
+                    f"{_names([g.q[j] for j in named])} at the parameter and start values "
+                    "(their coefficients are zero there)")
         chosen = [cols[c] for c in picked]
         dummies.update(chosen)
         rows = [g.diff_of[r] for r in rows if g.diff_of[g.diff_of[r]] >= 0]
