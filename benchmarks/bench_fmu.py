@@ -1,17 +1,20 @@
 """FMU export and simulation speed for chains of masses (prints a table).
 
-Run: ``python benchmarks/bench_fmu.py [N ...]`` (default 10 100 1000). For each chain of N
-masses (spring-dampers of 1e4 N/m between 1 kg masses, the last one displaced) it reports
-the reduction, C generation and compile times of an FMI 2.0 export, and the wall time of
-1 s of simulation natively (cvodes) and through the FMU (Co-Simulation with the FMU's own
-integrator, and Model Exchange with fmpy's CVode for N <= 100), with the largest deviation
-of the last mass's position from the native run relative to its range.
+Run: ``python benchmarks/bench_fmu.py [N ...]`` (default 10 100 1000; 10000 takes several
+minutes). For each chain of N masses (spring-dampers of 1e4 N/m between 1 kg masses, the
+last one displaced) it reports the reduction, layout (interface and dependencies), C
+generation (of which compaction: alike elements through one shared function in a loop) and
+compile times of an FMI 2.0 export, the size of the generated model C code, and the wall
+time of 1 s of simulation natively (cvodes) and through the FMU (Co-Simulation with the
+FMU's own integrator, and Model Exchange with fmpy's CVode for N <= 100), with the largest
+deviation of the last mass's position from the native run relative to its range.
 """
 
 import os
 import sys
 import tempfile
 import time
+import zipfile
 
 import numpy as np
 from fmpy import simulate_fmu
@@ -44,11 +47,14 @@ def run(n, directory):
     timings = {}
     path = export_fmu(rm, os.path.join(directory, f"chain{n}.fmu"), timings=timings)
     timings["reduce"] = t_reduce
+    with zipfile.ZipFile(path) as zf:
+        c_size = sum(i.file_size for i in zf.infolist()
+                     if i.filename.startswith("sources/am_") and i.filename.endswith(".c"))
     name = f"mass{n}.s"
     t0 = time.perf_counter()
     native = simulate(rm, stop_time=1.0, interval=1e-2, rtol=1e-8, atol=1e-10)
     t_native = time.perf_counter() - t0
-    row = {"n": n, "states": rm.nx, **timings, "native": t_native}
+    row = {"n": n, "states": rm.nx, **timings, "c_size": c_size, "native": t_native}
     for interface in ("CoSimulation", "ModelExchange"):
         if interface == "ModelExchange" and n > 100:
             continue   # fmpy's CVode uses a dense finite-difference Jacobian
@@ -62,9 +68,9 @@ def run(n, directory):
 
 
 def main(sizes):
-    header = (f"{'N':>5} {'states':>6} {'reduce':>7} {'layout':>7} {'codegen':>7} {'compile':>7} "
-              f"{'export':>7} | {'native':>7} {'FMU CS':>7} {'CS err':>8} {'FMU ME':>7} "
-              f"{'ME err':>8}")
+    header = (f"{'N':>5} {'states':>6} {'reduce':>7} {'layout':>7} {'codegen':>7} {'compact':>7} "
+              f"{'C [MB]':>6} {'compile':>7} {'export':>7} | {'native':>7} {'FMU CS':>7} "
+              f"{'CS err':>8} {'FMU ME':>7} {'ME err':>8}")
     print(header)
     print("-" * len(header))
     with tempfile.TemporaryDirectory() as directory:
@@ -73,10 +79,12 @@ def main(sizes):
             me = (f"{r['ModelExchange']:7.2f} {r['ModelExchange_err']:8.1e}"
                   if "ModelExchange" in r else f"{'-':>7} {'-':>8}")
             print(f"{r['n']:5d} {r['states']:6d} {r['reduce']:7.2f} {r['layout']:7.2f} "
-                  f"{r['codegen']:7.2f} {r['compile']:7.2f} {r['total'] + r['reduce']:7.2f} | "
+                  f"{r['codegen']:7.2f} {r['compact']:7.2f} {r['c_size'] / 1e6:6.2f} "
+                  f"{r['compile']:7.2f} {r['total'] + r['reduce']:7.2f} | "
                   f"{r['native']:7.2f} "
                   f"{r['CoSimulation']:7.2f} {r['CoSimulation_err']:8.1e} {me}", flush=True)
-    print("times in seconds; export = reduce + layout + codegen + compile + packaging; errors: "
+    print("times in seconds; export = reduce + layout + codegen + compile + packaging (compact "
+          "is part of codegen); C: generated model code (sources/am_*.c); errors: "
           "max |FMU - native| / range of the last mass's position")
 
 

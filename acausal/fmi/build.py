@@ -61,11 +61,17 @@ def platform_dirs():
 
 def optimization_flag(name, size, generated, compact=False):
     """The -O flag for one C file of ``size`` bytes (``generated``: by casadi; ``compact``:
-    from :func:`~acausal.fmi.compact.compact_function`, whose size is mostly index arrays
-    and whose functions are small, so -O1 stays linear in it)."""
+    rewritten by :func:`~acausal.fmi.compact.compact_function`).
+
+    A compact file is mostly index arrays and small functions, so -O1 stays fast for the
+    functions the integrator calls at every step at any size (chain of 10,000 masses: the
+    ODE 1.5 s). Cold compact files can hold many functions of unrolled recurrences, each
+    called once, which gcc -O1 inlines into one body again (the start conditions of 10,000
+    masses: 110 s at -O1, 6.5 s at -O0); above the cold limit they are compiled at -O0.
+    """
     if not generated:
         return "-O2"
-    if compact:
+    if compact and name in HOT_FUNCTIONS:
         return "-O1"
     return "-O1" if size <= (HOT_O1_LIMIT if name in HOT_FUNCTIONS else COLD_O1_LIMIT) else "-O0"
 

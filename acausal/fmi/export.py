@@ -9,6 +9,7 @@ temporary directory and zipped to a temporary file next to the destination, whic
 into place only when the build succeeded.
 """
 
+import gc
 import os
 import shutil
 import tempfile
@@ -66,6 +67,19 @@ def export_fmu(model, path=None, fmi_version="2.0", timings=None):
         algebraic variables, no C compiler is available or compiling fails (the message
         carries the compiler's output). No file is left behind.
     """
+    # A large model's export creates millions of Python objects (graph nodes of the
+    # compaction, dependency lists), none in reference cycles; the cyclic collector would
+    # rescan them all at each full collection.
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        return _export(model, path, fmi_version, timings)
+    finally:
+        if enabled:
+            gc.enable()
+
+
+def _export(model, path, fmi_version, timings):
     from ..simulate import reduced_model
 
     fmi_version = str(fmi_version)
@@ -189,7 +203,11 @@ def _model_functions(rm):
     txupd = [t, x, u, p, d]
     names = ["t", "x", "u", "p", "d"]
     tyupds, init_names = [t, y, u, p, d, s], ["t", "y", "u", "p", "d", "s"]
-    starts = rm.start_residuals if rm.start_residuals is not None else ca.SX(s.numel(), 1)
+    # Only the redundant start conditions are checked (after initialization); the others
+    # are solved for, and written in x they can be long sums (positions along a chain).
+    starts = ca.SX.zeros(s.numel(), 1)
+    if rm.start_residuals is not None and rm.redundant_starts:
+        starts[rm.redundant_starts] = rm.start_residuals[rm.redundant_starts]
     reinit = [value for group in rm.reinits for _, value in group]
     discretes = rm.vars[list(rm.pre_sources)] if rm.pre_sources else ca.SX(0, 1)
     return [
@@ -211,7 +229,7 @@ def _model_functions(rm):
                     [ca.densify(ca.jtimes(rm.init_system, ca.vertcat(y, u, p, s),
                                           ca.vertcat(dy, du, dp, ds)))],
                     init_names + ["dy", "du", "dp", "ds"], ["dr"]),
-        ca.Function("am_starts", txupd + [s], [ca.densify(ca.SX(starts))], names + ["s"],
+        ca.Function("am_starts", txupd + [s], [starts], names + ["s"],
                     ["r"]),
         # Hybrid part: the current truth (0/1) of each event relation, its zero-crossing
         # function (> 0 where a '<' relation holds: the event indicators), and for the
