@@ -152,3 +152,16 @@ def test_compact_chain_fmu_matches_native(tmp_path, compact_everything):
     assert check.ok, check.problems
     assert check.worst("ModelExchange")[1] < 1e-5
     assert check.worst("CoSimulation")[1] < 1e-5
+
+
+def test_initial_dependencies_are_local():
+    """Through the sparse initial system, the relative state of a spring depends on the
+    start positions of its own two masses only (in x alone, every mass before it)."""
+    from acausal.fmi.model_description import fmu_layout
+    layout = fmu_layout(reduced_model(chain(6)))
+    names = {v.vr: v.name for v in layout.variables}
+    deps = {names[vr]: {names[d] for d in ds}
+            for vr, ds in layout.initial_dependencies.items()}
+    starts = {d for d in deps["spring5.s_rel"] if d.startswith("mass") and d.endswith(".s")}
+    assert starts == {"mass4.s", "mass5.s"}
+    assert deps["der(spring5.s_rel)"] == {"mass4.v", "mass5.v"}
