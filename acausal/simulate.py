@@ -148,6 +148,13 @@ def simulate(model, stop_time=1.0, interval=None, rtol=1e-6, atol=1e-8, paramete
         casadi integrator plugin (default ``"cvodes"`` for an ODE, ``"idas"`` for a DAE).
     max_steps : int
         Maximum number of integrator steps per output interval.
+
+    Notes
+    -----
+    When an event handler (an imported FMU) asks to terminate, the result ends at that
+    instant and ``result.statistics["terminated"]`` holds its time and the handler's name.
+    Event handlers are found through the Model (a ReducedModel from :func:`reduced_model`
+    carries them; one from :func:`acausal.build` does not).
     """
     rm = reduced_model(model)
     if not stop_time > start_time:

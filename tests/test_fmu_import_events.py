@@ -2,10 +2,11 @@
 re-initialization, time events (nextEventTime), terminateSimulation, and FMU events next
 to native ones, against closed forms.
 
-``tests/fmus/events.c`` holds two hand-written FMI 2.0 ME FMUs (a bouncing ball with the
+``tests/fmus/events_model.h`` holds two hand-written ME models (a bouncing ball with the
 event indicator h, a step at the time event T or as a step event) that enforce the FMI
-state machine, so an illegal call order of the importer fails the test. FMI 3.0 is
-covered through FMUs exported by acausal (a bouncing ball and a step), imported back.
+state machine, so an illegal call order of the importer fails the test; ``events.c`` and
+``events3.c`` make FMI 2.0 and FMI 3.0 FMUs of them. FMUs exported by acausal (a bouncing
+ball and a step) are imported back too.
 
 Closed forms: a ball dropped from h0 hits the floor first at t1 = sqrt(2 h0 / g) with
 speed g t1, and after each impact flies for 2 e^k g t1 / g; between impacts
@@ -30,23 +31,29 @@ HERE = Path(__file__).parent / "fmus"
 GUID = "{e7e27c0d-0000-4000-8000-b0a11e7e57ed}"
 G, E, H0 = 9.81, 0.8, 1.0
 
+VERSIONS = ("2.0", "3.0")
+
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
 
 
-def build_fmu(directory, model):
-    """Compile tests/fmus/events.c for ``model`` ("ball" or "step") and package it."""
+def build_fmu(directory, model, version):
+    """Compile the hand-written ``model`` ("ball" or "step") for FMI ``version`` and package
+    it."""
     directory = Path(directory)
-    fmi2_platform, _, suffix = platform_dirs()
-    lib = directory / f"{model}{suffix}"
+    fmi2_platform, fmi3_platform, suffix = platform_dirs()
+    tag = "" if version == "2.0" else "3"
+    lib = directory / f"{model}{tag}{suffix}"
     subprocess.run(["gcc", "-shared", "-fPIC", "-O1", "-fvisibility=hidden", "-Wall",
                     "-Werror", f"-D{model.upper()}", f'-DGUID="{GUID}"',
-                    str(HERE / "events.c"), "-o", str(lib), "-lm"], check=True,
+                    str(HERE / f"events{tag}.c"), "-o", str(lib), "-lm"], check=True,
                    capture_output=True)
-    xml = (HERE / f"{model}.xml").read_text().replace("@GUID@", GUID).replace("@ID@", model)
-    path = directory / f"{model}.fmu"
+    xml = (HERE / f"{model}{tag}.xml").read_text().replace("@GUID@", GUID).replace(
+        "@ID@", model)
+    path = directory / f"{model}{tag}.fmu"
+    platform = fmi2_platform if version == "2.0" else fmi3_platform
     with zipfile.ZipFile(path, "w") as zf:
         zf.writestr("modelDescription.xml", xml)
-        zf.write(lib, f"binaries/{fmi2_platform}/{model}{suffix}")
+        zf.write(lib, f"binaries/{platform}/{model}{suffix}")
     return path
 
 
@@ -84,18 +91,18 @@ class Threshold(Component):
 @pytest.fixture(scope="module")
 def fmus(tmp_path_factory):
     root = tmp_path_factory.mktemp("event_fmus")
-    built = {m: build_fmu(root, m) for m in ("ball", "step")}
+    built = {(m, v): build_fmu(root, m, v) for m in ("ball", "step") for v in VERSIONS}
     native_ball = Model("ball")
     native_ball.ball = BouncingBall(h=H0, v=0.0)
     step = Model("step")
     step.src = signals.Step(start_time=0.5, height=2.0)
     step.y = RealOutput("The step")
     connect(step.src.y, step.y)
-    for version in ("2.0", "3.0"):
+    for version in VERSIONS:
         tag = version.replace(".", "")
-        built["exported ball", version] = export_fmu(native_ball, root / f"ball{tag}.fmu",
+        built["exported ball", version] = export_fmu(native_ball, root / f"nball{tag}.fmu",
                                                      fmi_version=version)
-        built["exported step", version] = export_fmu(step, root / f"step{tag}.fmu",
+        built["exported step", version] = export_fmu(step, root / f"nstep{tag}.fmu",
                                                      fmi_version=version)
     return built
 
@@ -138,8 +145,9 @@ def ball_model(path, **parameters):
 
 # ------------------------------------------------------------------ state events
 
-def test_ball_fmu_bounces_at_the_closed_form_times(fmus):
-    res = simulate(ball_model(fmus["ball"]), stop_time=3.0, interval=0.01, rtol=1e-10,
+@pytest.mark.parametrize("version", VERSIONS)
+def test_ball_fmu_bounces_at_the_closed_form_times(fmus, version):
+    res = simulate(ball_model(fmus["ball", version]), stop_time=3.0, interval=0.01, rtol=1e-10,
                    atol=1e-12)
     tk, vk = impacts(6)
     hits = first_of_pairs(res.events)
@@ -153,8 +161,9 @@ def test_ball_fmu_bounces_at_the_closed_form_times(fmus):
     assert np.all(res["ball.height"] == res["ball.h"])
 
 
-def test_parameters_reach_the_fmu_and_runs_are_independent(fmus):
-    m = ball_model(fmus["ball"])
+@pytest.mark.parametrize("version", VERSIONS)
+def test_parameters_reach_the_fmu_and_runs_are_independent(fmus, version):
+    m = ball_model(fmus["ball", version])
     res = simulate(m, stop_time=2.0, interval=0.01, rtol=1e-10, atol=1e-12,
                    parameters={"ball.e": 0.5})
     tk, _ = impacts(4, e=0.5)
@@ -179,9 +188,10 @@ def test_exported_ball_fmu_imported_back(fmus, version):
 
 # ------------------------------------------------------------------ time events
 
-def test_step_fmu_time_event_is_exact(fmus):
+@pytest.mark.parametrize("version", VERSIONS)
+def test_step_fmu_time_event_is_exact(fmus, version):
     m = Model("with_step")
-    m.step = import_fmu(fmus["step"])
+    m.step = import_fmu(fmus["step", version])
     res = simulate(m, stop_time=1.0, interval=0.01)
     assert res.events == [0.5]
     k = np.flatnonzero(res.time == 0.5)
@@ -193,26 +203,29 @@ def test_step_fmu_time_event_is_exact(fmus):
     assert np.max(np.abs(res["step.x"] - np.maximum(0.0, res.time - 0.5))) < 1e-10
 
 
-def test_step_fmu_time_event_off_the_output_grid(fmus):
+@pytest.mark.parametrize("version", VERSIONS)
+def test_step_fmu_time_event_off_the_output_grid(fmus, version):
     m = Model("with_step")
-    m.step = import_fmu(fmus["step"], T=0.123456789)
+    m.step = import_fmu(fmus["step", version], T=0.123456789)
     res = simulate(m, stop_time=1.0, interval=0.1)
     assert res.events == [0.123456789]
     assert np.max(np.abs(res["step.x"] - np.maximum(0.0, res.time - 0.123456789))) < 1e-10
 
 
-def test_terminate_simulation_ends_the_run(fmus):
+@pytest.mark.parametrize("version", VERSIONS)
+def test_terminate_simulation_ends_the_run(fmus, version):
     m = Model("with_step")
-    m.step = import_fmu(fmus["step"], t_stop=0.75)
+    m.step = import_fmu(fmus["step", version], t_stop=0.75)
     res = simulate(m, stop_time=1.0, interval=0.01)
     assert res.time[-1] == 0.75 and res.events == [0.5, 0.75]
     assert res.statistics["terminated"] == {"time": 0.75, "by": m.step.fmu_events.name}
     assert res["step.x"][-1] == pytest.approx(0.25, abs=1e-10)
 
 
-def test_step_event_requested_by_completed_integrator_step(fmus):
+@pytest.mark.parametrize("version", VERSIONS)
+def test_step_event_requested_by_completed_integrator_step(fmus, version):
     m = Model("with_step")
-    m.step = import_fmu(fmus["step"], T=10.0, t_poll=0.3)
+    m.step = import_fmu(fmus["step", version], T=10.0, t_poll=0.3)
     res = simulate(m, stop_time=1.0, interval=0.01)
     # The first output point at or after 0.3 s (0.01 * 30 rounds to just above 0.3).
     t_event = res.time[np.searchsorted(res.time, 0.3)]
@@ -233,12 +246,13 @@ def test_exported_step_fmu_time_event(fmus, version):
 
 # ------------------------------------------------------------------ with native events
 
-def test_fmu_events_next_to_native_events(fmus):
+@pytest.mark.parametrize("version", VERSIONS)
+def test_fmu_events_next_to_native_events(fmus, version):
     """An imported ball (h0 = 1 m), a native ball (h0 = 0.6 m) and a native threshold
     watching the imported ball's height: every event is located, and the FMU is in event
     mode at every event of the model, its own or not."""
     m = Model("mixed")
-    m.ball = import_fmu(fmus["ball"])
+    m.ball = import_fmu(fmus["ball", version])
     m.native = BouncingBall(h=0.6, v=0.0)
     m.watch = Threshold(t_below=-1.0)
     connect(m.ball.height, m.watch.u)

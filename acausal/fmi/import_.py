@@ -120,7 +120,8 @@ class FMUComponent(Component):
                 for j, ident in enumerate(self.output_names)]
         if self.fmu_events is not None and self.fmu_events.n_indicators:
             if self._indicators is None:
-                object.__setattr__(self, "_indicators", _MEIndicators(f, self.fmu_events))
+                object.__setattr__(self, "_indicators",
+                                   _MEIndicators(f, self.fmu_events.n_indicators))
             z = self._indicators(arg)
             # FMI: an event occurs when z_i > 0 changes to z_i <= 0 or back.
             for i in range(self.fmu_events.n_indicators):
@@ -324,9 +325,9 @@ class _MEIndicators(ca.Callback):
     derivatives are provided (finite differences if casadi ever asks).
     """
 
-    def __init__(self, fun, events):
+    def __init__(self, fun, n):
         ca.Callback.__init__(self)
-        self.fun, self.n = fun, events.n_indicators
+        self.fun, self.n = fun, n
         self.construct(f"{fun.name()}_indicators", {"enable_fd": True})
 
     def get_n_in(self):
@@ -365,16 +366,14 @@ class FMUEvents:
         The FMU asked to terminate the simulation (``terminateSimulation``).
     """
 
-    def __init__(self, component, n_indicators, completed_step_needed, parameters,
-                 next_event_time):
+    def __init__(self, component, n_indicators, completed_step_needed):
         self.component = component
         self.n_indicators = n_indicators
         self.completed_step_needed = completed_step_needed
         self.stop_requested = False
-        self._last = None
-        # (t0, tf, parameters) of the FMU's current initialization and its next time event.
-        self._initialized = (0.0, None, parameters)
-        self._next = next_event_time
+        # (t0, tf, parameters) of the run's initialization (None: still the import's), the
+        # FMU's next time event, and (t, values) of its last event iteration.
+        self._initialized = self._next = self._last = None
 
     # -- what the simulator reads (hierarchical names in the model) ---------------------
     @property
@@ -410,7 +409,8 @@ class FMUEvents:
     def stop(self):
         """End of the run: the FMU goes back to its initialization (at the start time and
         parameters of the run), where evaluations outside simulate() expect it."""
-        self._initialize(*self._initialized)
+        if self._initialized is not None:
+            self._initialize(*self._initialized)
 
     def _initialize(self, t0, tf, parameters):
         fun, inst = self.component._me_function(), self.component._instance
@@ -555,9 +555,7 @@ def _component(fmu, parameters):
         discrete = any(v.variability == "discrete" and v.causality != "parameter"
                        for v in md.variables)
         if n_indicators or discrete or info.next_event_time is not None:
-            event_info = (n_indicators, completed_step,
-                          np.array([parameters.get(v.name, v.start) for v in params],
-                                   dtype=float), info.next_event_time)
+            event_info = (n_indicators, completed_step)
     namespace = {"fmu": fmu, "_parameters": params, "state_names": list(states),
                  "jacobian_source": {}, "_instance": instance, "_event_info": event_info}
     for v in params:
