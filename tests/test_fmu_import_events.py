@@ -152,12 +152,14 @@ def test_ball_fmu_bounces_at_the_closed_form_times(fmus, version):
     tk, vk = impacts(6)
     hits = first_of_pairs(res.events)
     assert len(hits) == 6
-    np.testing.assert_allclose(hits, tk, rtol=0, atol=1e-6)   # measured: < 1e-9 s
+    # Measured at rtol 1e-10: bounce times 6e-10 s, heights 9e-10 m, velocities 4e-10
+    # relative off the closed form.
+    np.testing.assert_allclose(hits, tk, rtol=0, atol=1e-8)
     # Height everywhere (grid points and event points) on the closed-form parabolas.
-    assert np.max(np.abs(res["ball.h"] - height(res.time))) < 1e-7
+    assert np.max(np.abs(res["ball.h"] - height(res.time))) < 1e-8
     # The FMU re-initialized its velocity: -e times the impact speed, just after each impact.
     after = [np.flatnonzero(res.time == t)[-1] for t in hits]
-    np.testing.assert_allclose(res["ball.v"][after], vk, rtol=1e-7)
+    np.testing.assert_allclose(res["ball.v"][after], vk, rtol=1e-8)
     assert np.all(res["ball.height"] == res["ball.h"])
 
 
@@ -167,7 +169,7 @@ def test_parameters_reach_the_fmu_and_runs_are_independent(fmus, version):
     res = simulate(m, stop_time=2.0, interval=0.01, rtol=1e-10, atol=1e-12,
                    parameters={"ball.e": 0.5})
     tk, _ = impacts(4, e=0.5)
-    np.testing.assert_allclose(first_of_pairs(res.events)[:4], tk, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(first_of_pairs(res.events)[:4], tk, rtol=0, atol=1e-8)
     # The FMU is reset for every run: the same run again gives the same result.
     again = simulate(m, stop_time=2.0, interval=0.01, rtol=1e-10, atol=1e-12,
                      parameters={"ball.e": 0.5})
@@ -182,8 +184,8 @@ def test_exported_ball_fmu_imported_back(fmus, version):
     res = simulate(ball_model(fmus["exported ball", version]), stop_time=3.0, interval=0.01,
                    rtol=1e-10, atol=1e-12)
     tk, vk = impacts(6)
-    np.testing.assert_allclose(first_of_pairs(res.events)[:6], tk, rtol=0, atol=1e-6)
-    assert np.max(np.abs(res["ball.ball.h"] - height(res.time))) < 1e-7
+    np.testing.assert_allclose(first_of_pairs(res.events)[:6], tk, rtol=0, atol=1e-8)
+    assert np.max(np.abs(res["ball.ball.h"] - height(res.time))) < 1e-8
 
 
 # ------------------------------------------------------------------ time events
@@ -258,14 +260,14 @@ def test_fmu_events_next_to_native_events(fmus, version):
     connect(m.ball.height, m.watch.u)
     # (The native ball's impacts accumulate at 9 sqrt(2 h0 / g) = 3.15 s.)
     res = simulate(m, stop_time=2.5, interval=0.01, rtol=1e-10, atol=1e-12)
-    assert np.max(np.abs(res["ball.h"] - height(res.time))) < 1e-7
-    assert np.max(np.abs(res["native.h"] - height(res.time, h0=0.6))) < 1e-7
+    assert np.max(np.abs(res["ball.h"] - height(res.time))) < 1e-8
+    assert np.max(np.abs(res["native.h"] - height(res.time, h0=0.6))) < 1e-8
     events = np.array(res.events)
     for h0 in (1.0, 0.6):
         tk, _ = impacts(12, h0=h0)
         tk = tk[tk < 2.5]
         nearest = events[np.abs(events[:, None] - tk[None, :]).argmin(axis=0)]
-        np.testing.assert_allclose(nearest, tk, rtol=0, atol=1e-6)
+        np.testing.assert_allclose(nearest, tk, rtol=0, atol=1e-8)
     # The native event on the FMU's output: the ball first falls below 0.5 m at
     # sqrt(2 (h0 - 0.5) / g).
     first = math.sqrt(2 * (H0 - 0.5) / G)
