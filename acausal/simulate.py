@@ -370,27 +370,32 @@ class _Run:
                     stops, time_events = self._stops(grid, native, pending)
                     k = int(np.searchsorted(stops, t, side="right")) - 1
             self._report(grid, t)
+            # Handlers take part in every event iteration, so with handlers a window ends
+            # before each time event (native models integrate through those on the grid).
             n = self._window_length(stops, k, t, grid_index,
                                     time_events if self.handlers else ())
             if n > 1:
                 window = stops[k + 1:k + 1 + n]
                 X, Z = self._run_window(t, interval * n, x, z, d, n)
-                done, step_event = n, False
+                done, cut = n, None   # cut: "event" or "stop" at window[done - 1]
                 for j in range(n):
                     if self._flipped(window[j], X[:, j], Z[:, j], d):
                         done = j
                         break
                     if self._step_event(window[j], X[:, j], Z[:, j], d):
-                        done, step_event = j + 1, True
+                        done, cut = j + 1, "event"
+                        break
+                    if self.handlers and self._stop_requested(window[j]):
+                        done, cut = j + 1, "stop"
                         break
                 for j in range(done):
                     out.add(window[j], X[:, j], Z[:, j], d)
                 if done:
                     t, x, z = window[done - 1], X[:, done - 1], Z[:, done - 1]
                     k += done
-                if step_event:
+                if cut == "event":
                     x, z, d = self._event(t, x, z, d, out)
-                if done == n or step_event:
+                if done == n or cut is not None:
                     continue
             t, x, z, d, k = self._advance(t, x, z, d, stops, k, tol, out, time_events)
         return out.arrays(rm)
@@ -421,6 +426,7 @@ class _Run:
         return tuple(sorted({float(e) for e in times if e is not None and t < e < tf}))
 
     def _stop_requested(self, t):
+        """True when a handler asks to end the run (recorded with the time t)."""
         stop = next((h for h in self.handlers if h.stop_requested), None)
         if stop is not None:
             self.terminated = {"time": float(t), "by": stop.name}
