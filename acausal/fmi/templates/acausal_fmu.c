@@ -563,52 +563,71 @@ static int check_redundant_starts(AmInstance *I) {
     return AM_OK;
 }
 
-/* Newton on r(t, y, u, p, d, s) = 0 in y = (x, w) from the current x and the generated
- * guesses of w, banded LU on the generated sparse Jacobian, halving the step while the
- * residual grows. */
-static int newton_initial(AmInstance *I) {
+/* One Newton run on r(t, y, u, p, d, s) = 0 in y = (x, w) from the current x and the
+ * generated guesses of w, banded LU on the generated sparse Jacobian; with `damped`, the
+ * step is halved while the residual grows. Returns the final residual norm (NaN when an
+ * evaluation failed), or -1 - k when the Jacobian is singular at column k (-1 - ny when
+ * its evaluation failed). */
+static double newton_run(AmInstance *I, int damped) {
     double *y = I->y, *r = I->yr, *dy = I->ystep, *yt = I->yt, rn, rt;
     int it, i, converged = 0;
+    memcpy(y, I->x, sizeof(double) * am_nx);
+    memcpy(y + am_nx, am_wguess, sizeof(double) * (am_ny - am_nx));
+    if (init_residual(I, y, r)) return NAN;
+    rn = max_abs(r, am_ny);
+    for (it = 0; it < AM_NEWTON_ITER && !converged; it++) {
+        double lambda = 1.0;
+        int bad = init_factorize(I, y);
+        if (bad) return -1.0 - (bad > 0 ? am_icol_old[bad - 1] : am_ny);
+        for (i = 0; i < am_ny; i++) dy[i] = -r[i];
+        permuted_solve(&I->ij, am_irow, am_icol, dy, I->yrhs);
+        for (;;) {
+            for (i = 0; i < am_ny; i++) yt[i] = y[i] + lambda * dy[i];
+            if (init_residual(I, yt, r)) rt = NAN;
+            else rt = max_abs(r, am_ny);
+            if (!damped || (rt <= rn || rn == 0.0) || lambda < 1.0 / 1024) break;
+            lambda *= 0.5;
+        }
+        converged = 1;
+        for (i = 0; i < am_ny; i++)
+            if (!(fabs(lambda * dy[i]) <=
+                  1e-12 * (fabs(yt[i]) + (i < am_nx ? am_xnominal[i] : 1.0))))
+                converged = 0;
+        memcpy(y, yt, sizeof(double) * am_ny);
+        rn = rt;
+        if (!isfinite(rn)) break;
+    }
+    return rn;
+}
+
+/* Newton on the initial system as acausal.reduced._newton: full steps first (initial
+ * systems of mechanics are linear up to power terms such as f*v, for which full steps
+ * converge in two iterations while a monotone line search crawls), damped steps only if
+ * full steps fail. */
+static int newton_initial(AmInstance *I) {
+    double rn = 0.0;
+    int damped, i;
     if (am_nx > 0) {
-        memcpy(y, I->x, sizeof(double) * am_nx);
-        memcpy(y + am_nx, am_wguess, sizeof(double) * (am_ny - am_nx));
-        if (init_residual(I, y, r))
-            return fail(I, "%s: evaluation of the initial system failed at t=%g",
-                        I->name, I->st->t);
-        rn = max_abs(r, am_ny);
-        for (it = 0; it < AM_NEWTON_ITER && !converged; it++) {
-            double lambda = 1.0;
-            int bad = init_factorize(I, y);
-            if (bad) {
+        for (damped = 0; damped < 2; damped++) {
+            rn = newton_run(I, damped);
+            if (rn < 0.0) {
+                int col = (int)(-1.0 - rn);
                 am_log(I, AM_ERROR,
                        "initialization of %s failed: %s with respect to %s", I->name,
-                       bad > 0 ? "the initial system is singular" : "evaluation failed",
-                       bad > 0 ? am_init_cols[am_icol_old[bad - 1]] : "the states");
+                       col < am_ny ? "the initial system is singular" : "evaluation failed",
+                       col < am_ny ? am_init_cols[col] : "the states");
                 I->st->mode = AM_FAILED;
                 return AM_ERROR;
             }
-            for (i = 0; i < am_ny; i++) dy[i] = -r[i];
-            permuted_solve(&I->ij, am_irow, am_icol, dy, I->yrhs);
-            for (;;) {
-                for (i = 0; i < am_ny; i++) yt[i] = y[i] + lambda * dy[i];
-                if (init_residual(I, yt, r)) rt = NAN;
-                else rt = max_abs(r, am_ny);
-                if ((rt <= rn || rn == 0.0) || lambda < 1.0 / 1024) break;
-                lambda *= 0.5;
-            }
-            converged = 1;
-            for (i = 0; i < am_ny; i++)
-                if (!(fabs(lambda * dy[i]) <=
-                      1e-12 * (fabs(yt[i]) + (i < am_nx ? am_xnominal[i] : 1.0))))
-                    converged = 0;
-            memcpy(y, yt, sizeof(double) * am_ny);
-            rn = rt;
-            if (!isfinite(rn)) break;
+            if (rn <= 1e-6 * (1.0 + max_abs(I->y, am_ny))) break;
         }
-        if (!(rn <= 1e-6 * (1.0 + max_abs(y, am_ny)))) {
+        if (isnan(rn))
+            return fail(I, "%s: evaluation of the initial system failed at t=%g",
+                        I->name, I->st->t);
+        if (!(rn <= 1e-6 * (1.0 + max_abs(I->y, am_ny)))) {
             int worst = 0;
             for (i = 1; i < am_ny; i++)
-                if (!(fabs(r[i]) <= fabs(r[worst]))) worst = i;
+                if (!(fabs(I->yr[i]) <= fabs(I->yr[worst]))) worst = i;
             am_log(I, AM_ERROR,
                    "initialization of %s failed: Newton's method did not converge "
                    "(largest residual %g in the %s)",
@@ -616,7 +635,7 @@ static int newton_initial(AmInstance *I) {
             I->st->mode = AM_FAILED;
             return AM_ERROR;
         }
-        memcpy(I->x, y, sizeof(double) * am_nx);
+        memcpy(I->x, I->y, sizeof(double) * am_nx);
     }
     I->v_valid = 0;
     return AM_OK;
