@@ -17,12 +17,14 @@ evaluated by one shared function in a loop (``Function.map``):
    so that no call depends on itself. Trees of a shape with at least :data:`MIN_GROUP`
    members at one depth become one ``map`` call: its arguments are gathered by index from
    the inputs and earlier calls. All other trees (a recurrence such as absolute positions
-   summed along a chain, a single component) stay unrolled in one SX function per depth,
-   with their original sharing.
+   summed along a chain, a single component) stay unrolled, with their original sharing,
+   in SX functions of at most :data:`CHUNK` operations (a compiler's time grows
+   superlinearly with the size of one function body, not with the number of functions).
 
-The C code is one small function per shape, the loops, and index arrays that grow linearly
-with N. :func:`compact_function` evaluates both forms at random points and returns the
-original function if they differ.
+The C code is one small function per shape, the loops, the unrolled rest, and index arrays
+that grow linearly with N. :func:`compact_function` evaluates both forms at random points
+and returns the original function if they differ. Constants are part of a shape, so
+elements that differ only in a numeric constant (rather than a parameter) are not grouped.
 """
 
 import warnings
