@@ -353,6 +353,24 @@ class _Unknowns:
         return dict(zip(self.names, map(float, theta)))
 
 
+def _refuse_state_events(rm):
+    """fit() and optimize() integrate smoothly between time events: a model whose state
+    events (conditions, when/reinit, an imported FMU's event indicators) would change its
+    equations or states is refused rather than integrated as if they did not happen."""
+    what = []
+    if rm.is_hybrid:
+        what.append("event conditions or discrete variables")
+    if rm.reinits:
+        what.append("when/reinit")
+    handlers = getattr(rm, "event_handlers", [])
+    if handlers:
+        what.append("events of imported FMUs (" + ", ".join(h.name for h in handlers) + ")")
+    if what:
+        raise ModelError(
+            f"{rm.name} has state events ({'; '.join(what)}): fit() and optimize() handle "
+            "time events only (sensitivities through state events are not supported)")
+
+
 def _mx_column(items):
     return ca.vertcat(*items) if items else ca.MX(0, 1)
 
@@ -361,6 +379,7 @@ class _Run:
     """One experiment's dynamics: inputs substituted, initial state and integration."""
 
     def __init__(self, rm, t0, t_end, inputs, overrides, plugin, opts, quad=None):
+        _refuse_state_events(rm)
         self.rm = rm
         self.t0, self.t_end = float(t0), float(t_end)
         self.p_num, self.s_num = rm.parameter_vector(overrides)

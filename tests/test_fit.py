@@ -233,3 +233,15 @@ def test_rotational_first_spring_and_damper():
     est = fit(msl_rotational.first(), data, {"spring.c": 9e3, "damper.d": 11.0})
     assert est.parameters["spring.c"] == pytest.approx(1e4, rel=1e-3)
     assert est.parameters["damper.d"] == pytest.approx(10.0, rel=1e-3)
+
+
+def test_model_with_state_events_is_refused():
+    """fit() integrates smoothly between time events: a bouncing contact is refused, named,
+    instead of being fitted as if the contact did not exist."""
+    from acausal import ModelError
+    from library.examples import msl_hybrid
+    model = msl_hybrid.elasto_gap()
+    t = np.linspace(0.0, 1.0, 11)
+    with pytest.raises(ModelError, match="ElastoGap.*state events"):
+        fit(model, data={"time": t, "mass1.s": np.zeros_like(t)},
+            parameters=["mass1.m"])
