@@ -165,3 +165,36 @@ def test_initial_dependencies_are_local():
     starts = {d for d in deps["spring5.s_rel"] if d.startswith("mass") and d.endswith(".s")}
     assert starts == {"mass4.s", "mass5.s"}
     assert deps["der(spring5.s_rel)"] == {"mass4.v", "mass5.v"}
+
+
+@pytest.mark.parametrize("example", ["coupled_clutches", "friction", "elasto_gap"])
+def test_compact_hybrid_functions_equal_unrolled(example, compact_everything, monkeypatch):
+    """Event relations, if-else and held values (hybrid MSL examples) rewrite as well;
+    groups of two already map, so that these small models exercise the rewrite."""
+    from library.examples import msl_hybrid
+    monkeypatch.setattr(compact, "MIN_GROUP", 2)
+    rm = reduced_model(getattr(msl_hybrid, example)())
+    compacted = 0
+    for fun in _model_functions(rm):
+        comp = compact_function(fun, check=False)
+        compacted += comp.is_a("MXFunction")
+        assert equal_at_random_points(fun, comp, points=3, seed=3), fun.name()
+        assert equal_at_random_points(fun.forward(1), comp.forward(1), seed=4), fun.name()
+    assert compacted >= 6
+
+
+@needs_fmu
+def test_compact_hybrid_fmu_matches_native(tmp_path, compact_everything, monkeypatch):
+    """The MSL brake with every function compacted (groups of two) agrees with simulate()
+    in Model Exchange and Co-Simulation within 3e-5 of each signal's range (the hybrid
+    export's own tolerance: events may lie 1e-6 * stop_time apart)."""
+    pytest.importorskip("fmpy")
+    from acausal.fmi import check_fmu, export_fmu
+    from library.examples import msl_hybrid
+    monkeypatch.setattr(compact, "MIN_GROUP", 2)
+    model = msl_hybrid.brake()
+    path = export_fmu(model, tmp_path / "brake.fmu")
+    check = check_fmu(path, model, stop_time=2.0, interval=5e-4, tolerance=3e-5)
+    assert check.problems == []
+    for interface in ("ModelExchange", "CoSimulation"):
+        assert check.worst(interface)[1] < 3e-5, interface
