@@ -70,6 +70,8 @@ class Component:
                     q.set_value(value.value, fixed=value.fixed)
                 if value.nominal is not None:
                     q.set_nominal(value.nominal)
+                if value.state_select is not None:
+                    q.set_state_select(value.state_select)
             else:
                 q.set_value(value, fixed=True)
 
@@ -105,6 +107,7 @@ class Component:
             object.__setattr__(child, "_name", name)
             self._children[name] = child
         object.__setattr__(self, name, child)
+        _REVISION[0] += 1
         return child
 
     @property
@@ -239,6 +242,16 @@ def _ancestors(component):
     return chain
 
 
+# Counts every add() and connect() in the process: while it is unchanged no model's
+# structure has changed, which the simulator checks in O(1) instead of walking the tree.
+_REVISION = [0]
+
+
+def structure_revision():
+    """A number that changes whenever a component or connection is added to any model."""
+    return _REVISION[0]
+
+
 def connect(a, b):
     """Connect two connectors of the same type.
 
@@ -273,6 +286,7 @@ def connect(a, b):
             f"cannot connect {a.path} to {b.path}: add both components to the same model "
             "before connecting them")
     common._connections.append((a, b))
+    _REVISION[0] += 1
 
 
 def _common_ancestor(x, y):

@@ -31,7 +31,7 @@ after the run would not see).
 import casadi as ca
 import numpy as np
 
-from .component import Component
+from .component import Component, structure_revision
 from .errors import ModelError, ParameterError, SimulationError
 from .progress import DELAY, progress
 from .reduced import ReducedModel, build
@@ -45,6 +45,10 @@ EVENT_TIME_TOL = 1e-10
 MAX_EVENT_ITERATIONS = 50
 #: Output intervals integrated by one solver run between events.
 WINDOW = 50
+#: Integrators kept per reduced model and inputs (by plugin, tolerances, horizon, grid).
+MAX_CACHED_INTEGRATORS = 16
+#: Sets of constant inputs whose set-up is kept per reduced model.
+MAX_CACHED_SETUPS = 4
 #: A mode-dependent linear block whose Jacobian has a reciprocal condition number below
 #: this is singular in the current mode.
 SINGULAR_RCOND = 1e-12
@@ -67,13 +71,18 @@ def reduced_model(model):
         return model
     if not isinstance(model, Component):
         raise ModelError(f"expected a Model or ReducedModel, got {model!r}")
-    key = _fingerprint(model)
+    revision = structure_revision()
     cached = getattr(model, "_reduced_cache", None)
-    if cached is not None and cached[0] == key:
-        return cached[1]
-    reduced = build(model)
-    reduced.event_handlers = _event_handlers(model)
-    object.__setattr__(model, "_reduced_cache", (key, reduced))
+    if cached is not None and cached[0] == revision:
+        return cached[2]
+    # Some model of the process changed: walk this one's tree to see whether it did.
+    key = _fingerprint(model)
+    if cached is not None and cached[1] == key:
+        reduced = cached[2]
+    else:
+        reduced = build(model)
+        reduced.event_handlers = _event_handlers(model)
+    object.__setattr__(model, "_reduced_cache", (revision, key, reduced))
     return reduced
 
 
@@ -87,6 +96,55 @@ def _event_handlers(model):
             handlers.extend(method())
         stack.extend(c.components())
     return handlers
+
+
+class _Setup:
+    """What runs of one reduced model with the same inputs share: the scaled dynamics, the
+    hybrid model's functions and the integrators by their settings. Kept on the reduced
+    model, so that a repeated run, a sweep or a fit does not rebuild them: casadi takes
+    about as long to set up an integrator as to integrate a mid-size model for a second.
+    """
+
+    def __init__(self, rm, u_expr):
+        self.u_expr = u_expr
+        sub = lambda e: ca.substitute(e, rm.u, u_expr)  # noqa: E731
+        # The solver integrates x / nominal, so that its absolute tolerance is relative to
+        # each state's nominal size (a 1e-4 rad twist next to a 380 rad shaft angle).
+        self.nominal = np.array([rm.info[n].nominal or 1.0 for n in rm.state_names])
+        self.xi = ca.SX.sym("xi", rm.nx)
+        nominal = ca.DM(self.nominal)
+        scaled = lambda e: ca.substitute(sub(e), rm.x, nominal * self.xi)  # noqa: E731
+        self.ode = scaled(rm.ode) / nominal
+        self.alg = scaled(rm.alg)
+        self.u_fun = ca.Function("u", [rm.t], [u_expr])
+        self.hybrid = None         # the hybrid functions, built by the first hybrid run
+        self.vars_fun = None       # the reported variables at one point, built on demand
+        self.integrators = {}
+
+    def integrator(self, key, make):
+        """The integrator cached under ``key``, made by ``make()`` the first time."""
+        fun = self.integrators.get(key)
+        if fun is None:
+            if len(self.integrators) >= MAX_CACHED_INTEGRATORS:
+                self.integrators.pop(next(iter(self.integrators)))
+            fun = self.integrators[key] = make()
+        return fun
+
+
+def _setup(rm, inputs, u_expr):
+    """The cached :class:`_Setup` of ``rm`` for these inputs (constants: cached by value;
+    tables: built for the run)."""
+    inputs = dict(inputs or {})
+    if not all(np.isscalar(v) for v in inputs.values()):
+        return _Setup(rm, u_expr)
+    key = tuple(sorted((n, float(v)) for n, v in inputs.items()))
+    setups = rm.__dict__.setdefault("_simulate_setups", {})
+    setup = setups.get(key)
+    if setup is None:
+        if len(setups) >= MAX_CACHED_SETUPS:
+            setups.pop(next(iter(setups)))
+        setup = setups[key] = _Setup(rm, u_expr)
+    return setup
 
 
 def _input_expressions(rm, inputs):
@@ -168,8 +226,8 @@ def simulate(model, stop_time=1.0, interval=None, rtol=1e-6, atol=1e-8, paramete
         raise ParameterError(f"rtol and atol must be positive, got rtol={rtol}, atol={atol}")
     p, s = rm.parameter_vector(parameters)
     handlers = getattr(rm, "event_handlers", [])
-    run = _Run(rm, p, s, _input_expressions(rm, inputs), integrator, rtol, atol, max_steps,
-               handlers)
+    setup = _setup(rm, inputs, _input_expressions(rm, inputs))
+    run = _Run(rm, p, s, setup, integrator, rtol, atol, max_steps, handlers)
     n = int(round((stop_time - start_time) / interval))
     grid = start_time + interval * np.arange(n + 1)
     if grid[-1] < stop_time - 1e-12 * max(1.0, abs(stop_time)):
@@ -198,9 +256,10 @@ def simulate(model, stop_time=1.0, interval=None, rtol=1e-6, atol=1e-8, paramete
 class _Run:
     """One simulation: integrator set-up, output collection, event handling."""
 
-    def __init__(self, rm, p, s, u_expr, plugin, rtol, atol, max_steps, handlers=()):
+    def __init__(self, rm, p, s, setup, plugin, rtol, atol, max_steps, handlers=()):
         self.rm, self.p, self.s = rm, p, s
-        self.u_expr = u_expr
+        self.setup = setup
+        self.u_expr, self.nominal = setup.u_expr, setup.nominal
         self.plugin = plugin or ("cvodes" if rm.is_ode else "idas")
         self.opts = {"abstol": atol, "reltol": rtol}
         if self.plugin in ("cvodes", "idas"):
@@ -214,37 +273,35 @@ class _Run:
         self.terminated = None
         # Progress: the bar of simulate() and how many output intervals it shows as done.
         self.bar, self.shown = progress(enabled=False), 0
-        sub = lambda e: ca.substitute(e, rm.u, u_expr)  # noqa: E731
-        # The solver integrates x / nominal, so that its absolute tolerance is relative to
-        # each state's nominal size (a 1e-4 rad twist next to a 380 rad shaft angle).
-        self.nominal = np.array([rm.info[n].nominal or 1.0 for n in rm.state_names])
-        self.xi = ca.SX.sym("xi", rm.nx)
-        nominal = ca.DM(self.nominal)
-        scaled = lambda e: ca.substitute(sub(e), rm.x, nominal * self.xi)  # noqa: E731
-        self.ode = scaled(rm.ode) / nominal
-        self.alg = scaled(rm.alg)
-        self.u_fun = ca.Function("u", [rm.t], [u_expr])
+        # Integrators are cached by everything they are built from besides the set-up.
+        self.settings = (self.plugin, tuple(sorted(self.opts.items())))
 
     def variables(self, t, X, Z, D):
         """Every reported variable at every output point: array (len(t), len(names))."""
-        # Built here, on first access to the Result: a run that reads nothing pays nothing.
-        evaluate = self._point_function(self.rm.vars)
+        # Built on first access to a Result: a run that reads nothing pays nothing.
+        if self.setup.vars_fun is None:
+            self.setup.vars_fun = self._points(self.rm.vars)
+        evaluate = self._point_function(self.rm.vars, self.setup.vars_fun)
         values = np.empty((len(t), self.rm.vars.numel()))
         for k in range(len(t)):
             values[k] = evaluate(t[k], X[:, k], Z[:, k], D[:, k])
         return values
 
-    def _point_function(self, exprs):
+    def _points(self, exprs):
+        rm = self.rm
+        return ca.Function("points", [rm.t, rm.x, rm.z, rm.p, rm.d],
+                           [ca.substitute(exprs, rm.u, self.u_expr)])
+
+    def _point_function(self, exprs, fun=None):
         """``f(t, x, z, d)``: the expressions (over t, x, z, u, p, d, inputs substituted) at
-        one point, as a numpy array.
+        one point, as a numpy array; ``fun`` is their :meth:`_points` function if built.
 
         Through a casadi function buffer writing straight into numpy memory (a mapped
         function over all points costs more to create, and converting its DM output to
         numpy more again).
         """
         rm = self.rm
-        fun = ca.Function("points", [rm.t, rm.x, rm.z, rm.p, rm.d],
-                          [ca.substitute(exprs, rm.u, self.u_expr)])
+        fun = fun or self._points(exprs)
         buf, evaluate = fun.buffer()
         inputs = [np.zeros(1), np.zeros(rm.nx), np.zeros(rm.nz), np.array(self.p, dtype=float),
                   np.zeros(rm.d.numel())]
@@ -264,11 +321,12 @@ class _Run:
         return at
 
     def _integrator(self, name, t0, grid):
-        rm = self.rm
-        dae = {"x": self.xi, "p": rm.p, "t": rm.t, "ode": self.ode}
+        rm, setup = self.rm, self.setup
+        dae = {"x": setup.xi, "p": rm.p, "t": rm.t, "ode": setup.ode}
         if rm.nz:
-            dae.update(z=rm.z, alg=self.alg)
-        return self._new_integrator(name, dae, t0, grid)
+            dae.update(z=rm.z, alg=setup.alg)
+        key = (name, self.settings, float(t0), np.asarray(grid, dtype=float).tobytes())
+        return setup.integrator(key, lambda: self._new_integrator(name, dae, t0, grid))
 
     def _new_integrator(self, name, dae, t0, grid):
         try:
@@ -317,7 +375,7 @@ class _Run:
                 np.zeros((0, len(t))))
 
     def _u(self, t):
-        return np.array(self.u_fun(t)).ravel()
+        return np.array(self.setup.u_fun(t)).ravel()
 
     # -- hybrid models --------------------------------------------------------------------
     def hybrid(self, grid, interval):
@@ -370,10 +428,9 @@ class _Run:
                     stops, time_events = self._stops(grid, native, pending)
                     k = int(np.searchsorted(stops, t, side="right")) - 1
             self._report(grid, t)
-            # Handlers take part in every event iteration, so with handlers a window ends
-            # before each time event (native models integrate through those on the grid).
-            n = self._window_length(stops, k, t, grid_index,
-                                    time_events if self.handlers else ())
+            # A window ends before each time event: the equations may change there, and
+            # the event iteration (conditions, handlers) must run at it.
+            n = self._window_length(stops, k, t, grid_index, time_events)
             if n > 1:
                 window = stops[k + 1:k + 1 + n]
                 X, Z = self._run_window(t, interval * n, x, z, d, n)
@@ -474,30 +531,17 @@ class _Run:
         return x, z, d
 
     def _setup_hybrid(self, interval):
-        rm = self.rm
-        args = [rm.t, rm.x, rm.z, rm.p, rm.d]
-        sub = lambda e: ca.substitute(e, rm.u, self.u_expr)  # noqa: E731
-        self.rel_fun = ca.Function("relations", args, [sub(rm.relations)])
-        self.when_fun = ca.Function("whens", args, [sub(rm.when_conditions)])
-        reinit = [sub(v) for group in rm.reinits for _, v in group]
-        self.reinit_fun = ca.Function("reinit", args, [ca.vertcat(*reinit) if reinit
-                                                      else ca.SX(0, 1)])
-        self.disc_fun = ca.Function("discretes", args, [sub(rm.vars[rm.pre_sources])])
-        self.block_funs = [ca.Function("block", args, [sub(jac)])
-                           for jac, _, _ in rm.switched_blocks]
+        rm, setup = self.rm, self.setup
+        if setup.hybrid is None:
+            setup.hybrid = _HybridFunctions(rm, setup)
+        hf = setup.hybrid
+        self.rel_fun, self.when_fun, self.reinit_fun = hf.rel_fun, hf.when_fun, hf.reinit_fun
+        self.disc_fun, self.block_funs, self.dae = hf.disc_fun, hf.block_funs, hf.dae
         self.nc = len(rm.condition_names)
         self.npre = len(rm.pre_sources)
-        # One integrator over scaled time tau in [0, 1]: t = ta + tau*h, so any interval
-        # can be integrated without building a new solver.
-        tau, ta, h = ca.SX.sym("tau"), ca.SX.sym("t_a"), ca.SX.sym("h")
-        ode = h * ca.substitute(self.ode, rm.t, ta + tau * h)
-        alg = ca.substitute(self.alg, rm.t, ta + tau * h)
-        dae = {"x": self.xi, "p": ca.vertcat(rm.p, rm.d, ta, h), "t": tau, "ode": ode}
-        if rm.nz:
-            dae.update(z=rm.z, alg=alg)
-        self.stepper = self._new_integrator("segment", dae, 0.0, [1.0]) if rm.nx else None
-        self.dae = dae
-        self.windows = {}
+        self.stepper = setup.integrator(
+            ("segment", self.settings),
+            lambda: self._new_integrator("segment", self.dae, 0.0, [1.0])) if rm.nx else None
         if self.handlers:
             self._setup_handlers()
 
@@ -530,11 +574,11 @@ class _Run:
         rm = self.rm
         if rm.nx == 0:
             return np.zeros((0, n)), np.tile(z[:, None], n)
-        if n not in self.windows:
-            taus = [(j + 1) / n for j in range(n)]
-            self.windows[n] = self._new_integrator(f"window{n}", self.dae, 0.0, taus)
-        return self._solve(self.windows[n], x, z, np.concatenate([self.p, d, [ta, h]]), n,
-                           ta, ta + h)
+        taus = [(j + 1) / n for j in range(n)]
+        window = self.setup.integrator(
+            (f"window{n}", self.settings),
+            lambda: self._new_integrator(f"window{n}", self.dae, 0.0, taus))
+        return self._solve(window, x, z, np.concatenate([self.p, d, [ta, h]]), n, ta, ta + h)
 
     def _step(self, ta, tb, x, z, d):
         if self.stepper is None or tb <= ta:
@@ -661,6 +705,31 @@ class _Run:
                     x[i] = values[k]
                 k += 1
         return x
+
+
+class _HybridFunctions:
+    """A hybrid model's event functions and its dynamics over scaled time, for all runs."""
+
+    def __init__(self, rm, setup):
+        args = [rm.t, rm.x, rm.z, rm.p, rm.d]
+        sub = lambda e: ca.substitute(e, rm.u, setup.u_expr)  # noqa: E731
+        self.rel_fun = ca.Function("relations", args, [sub(rm.relations)])
+        self.when_fun = ca.Function("whens", args, [sub(rm.when_conditions)])
+        reinit = [sub(v) for group in rm.reinits for _, v in group]
+        self.reinit_fun = ca.Function("reinit", args, [ca.vertcat(*reinit) if reinit
+                                                      else ca.SX(0, 1)])
+        self.disc_fun = ca.Function("discretes", args, [sub(rm.vars[rm.pre_sources])])
+        self.block_funs = [ca.Function("block", args, [sub(jac)])
+                           for jac, _, _ in rm.switched_blocks]
+        # One integrator over scaled time tau in [0, 1]: t = ta + tau*h, so any interval
+        # can be integrated without building a new solver.
+        tau, ta, h = ca.SX.sym("tau"), ca.SX.sym("t_a"), ca.SX.sym("h")
+        ode = h * ca.substitute(setup.ode, rm.t, ta + tau * h)
+        alg = ca.substitute(setup.alg, rm.t, ta + tau * h)
+        dae = {"x": setup.xi, "p": ca.vertcat(rm.p, rm.d, ta, h), "t": tau, "ode": ode}
+        if rm.nz:
+            dae.update(z=rm.z, alg=alg)
+        self.dae = dae
 
 
 class _Output:

@@ -71,16 +71,17 @@ def _check_real(value, what):
 class Start:
     """A start value given at instantiation; see :func:`start`."""
 
-    __slots__ = ("value", "fixed", "nominal")
+    __slots__ = ("value", "fixed", "nominal", "state_select")
 
-    def __init__(self, value, fixed, nominal=None):
+    def __init__(self, value, fixed, nominal=None, state_select=None):
         self.value = value
         self.fixed = fixed
         self.nominal = nominal
+        self.state_select = state_select
 
 
-def start(value=None, *, fixed=False, nominal=None):
-    """Modify a variable of one instance: its start value, whether it is fixed, its nominal.
+def start(value=None, *, fixed=False, nominal=None, state_select=None):
+    """Modify a variable of one instance: start value, fixed, nominal, state priority.
 
     ``tr.Mass(s=start(0.5))`` starts the iteration for ``s`` at 0.5 without making it an
     initial condition; ``tr.Mass(s=0.5)`` makes ``s(0) = 0.5`` an initial condition.
@@ -96,8 +97,10 @@ def start(value=None, *, fixed=False, nominal=None):
         The start value is an initial condition.
     nominal : float, optional
         Typical magnitude (> 0) of the variable; None keeps the declared one.
+    state_select : StateSelect, optional
+        Priority of the variable when states are chosen; None keeps the declared one.
     """
-    return Start(value, fixed=fixed, nominal=nominal)
+    return Start(value, fixed=fixed, nominal=nominal, state_select=state_select)
 
 
 class Declaration:
@@ -185,6 +188,10 @@ class Quantity:
         Parameter value, or the start value of a variable.
     fixed : bool
         For variables: the start value is an initial condition.
+    nominal : float or None
+        Typical magnitude; the integrator scales a state by it.
+    state_select : StateSelect
+        Priority when states are chosen.
     base : Quantity or None
         For derivatives: the quantity differentiated.
     rate : casadi.SX or None
@@ -192,8 +199,8 @@ class Quantity:
         when the signal is an input of the top-level model (see :func:`input_derivative`).
     """
 
-    __slots__ = ("owner", "name", "decl", "sym", "kind", "value", "fixed", "nominal", "base",
-                 "_der", "_pre", "rate", "__weakref__")
+    __slots__ = ("owner", "name", "decl", "sym", "kind", "value", "fixed", "nominal",
+                 "state_select", "base", "_der", "_pre", "rate", "__weakref__")
 
     def __init__(self, owner, name, decl, kind=None, base=None):
         self.owner = owner
@@ -208,6 +215,7 @@ class Quantity:
             decl.start, f"default of {type(owner).__name__}.{name}")
         self.fixed = bool(decl.fixed)
         self.nominal = decl.nominal
+        self.state_select = decl.state_select
         self.sym = ca.SX.sym(name)
         _QUANTITY_OF[self.sym.element_hash()] = self
 
@@ -242,10 +250,13 @@ class Quantity:
                                  base=self)
         return self._pre
 
+    def _what(self):
+        # While a component is being constructed it has no name yet: say "Mass.m".
+        return self.path if self.owner.path else f"{type(self.owner).__name__}.{self.name}"
+
     def set_value(self, value, fixed=None):
         """Set the parameter value or start value, checking type and bounds."""
-        # While a component is being constructed it has no name yet: say "Mass.m".
-        what = self.path if self.owner.path else f"{type(self.owner).__name__}.{self.name}"
+        what = self._what()
         value = _check_real(value, what)
         if self.is_parameter:
             check_bounds(what, value, self.decl.min, self.decl.max)
@@ -255,11 +266,20 @@ class Quantity:
 
     def set_nominal(self, nominal):
         """Set the nominal (typical magnitude, > 0) of this instance's variable."""
-        what = self.path if self.owner.path else f"{type(self.owner).__name__}.{self.name}"
+        what = self._what()
         nominal = _check_real(nominal, f"nominal of {what}")
         if nominal <= 0:
             raise ParameterError(f"nominal of {what} must be positive, got {nominal:g}")
         self.nominal = nominal
+
+    def set_state_select(self, state_select):
+        """Set the state priority (:class:`StateSelect`) of this instance's variable."""
+        try:
+            self.state_select = StateSelect(state_select)
+        except ValueError:
+            raise ParameterError(
+                f"state_select of {self._what()} must be a StateSelect "
+                f"(never, avoid, default, prefer, always), got {state_select!r}") from None
 
     def __repr__(self):
         return f"<{self.kind} {self.path}>"

@@ -9,8 +9,12 @@ neighbour by a spring-damper, the left column to a wall) with cvodes at the same
 on the same output grid, in this process. "acausal" is ``simulate()`` on an already built model (the build is
 timed by bench_build.py): initialization and integration; the Result computes its variables
 on first access, timed separately in "+ all vars" (every reported variable of the model on
-every output point). The baseline builds its integrator and integrates positions and
-velocities of the masses directly.
+every output point). The baseline integrates positions and velocities of the masses.
+
+Two ratios: "first run" builds the integrator on both sides (the baseline creates its
+casadi integrator and calls it; simulate() runs with its set-up cache cleared); "repeated
+run" reuses it on both sides (the baseline calls its integrator again; simulate() finds its
+integrator in the reduced model's cache, as in a sweep or a fit).
 """
 
 import sys
@@ -94,21 +98,33 @@ def best_of(fn, repeat=3):
 
 def main(argv):
     names = argv or ["10", "100", "1000", "lattice10x10", "lattice30x30"]
-    print(f"{'case':>12} {'baseline [s]':>13} {'acausal [s]':>12} {'ratio':>7} "
-          f"{'+ all vars [s]':>15} {'rel. diff':>9}")
+    print(f"{'':>12} {'first run':^36} | {'repeated run':^36} |")
+    print(f"{'case':>12} {'baseline [s]':>13} {'acausal [s]':>12} {'ratio':>9} | "
+          f"{'baseline [s]':>13} {'acausal [s]':>12} {'ratio':>9} | {'+ all vars [s]':>14} "
+          f"{'rel. diff':>9}")
     for name in names:
         model, make, first_s = case(name)
-        # The baseline is timed as a casadi user would run it: build the integrator, call it.
+        # The baseline as a casadi user runs it: build the integrator, call it.
         t_base, (sol, x0) = best_of(lambda: _run_baseline(make))
-        reduced_model(model)   # build once, outside the timing
-        run = lambda: simulate(model, stop_time=STOP, interval=INTERVAL,  # noqa: E731
+        F = make()[0]
+        F(x0=x0)
+        t_base_again, _ = best_of(lambda: F(x0=x0))
+        rm = reduced_model(model)   # built once, outside the timing
+        run = lambda: simulate(rm, stop_time=STOP, interval=INTERVAL,  # noqa: E731
                                rtol=RTOL, atol=ATOL)
-        t_ours, res = best_of(run)
+
+        def first_run():
+            rm.__dict__.pop("_simulate_setups", None)
+            return run()
+        t_first, res = best_of(first_run)
+        run()
+        t_again, _ = best_of(run)
         t_all, _ = best_of(lambda: run().values)
         first = np.array(sol["xf"])[0, :]
         err = np.max(np.abs(res[first_s][1:] - first)) / np.ptp(first)
-        print(f"{name:>12} {t_base:13.4f} {t_ours:12.4f} {t_ours / t_base:7.2f} {t_all:15.4f} "
-              f"{err:9.1e}", flush=True)
+        print(f"{name:>12} {t_base:13.4f} {t_first:12.4f} {t_first / t_base:9.2f} | "
+              f"{t_base_again:13.4f} {t_again:12.4f} {t_again / t_base_again:9.2f} | "
+              f"{t_all:14.4f} {err:9.1e}", flush=True)
 
 
 if __name__ == "__main__":

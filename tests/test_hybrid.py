@@ -155,3 +155,28 @@ def test_undamped_backlash_contact_and_free_flight_times(element):
     assert _at(res, "inertia.w", 0.5 * (t1 + t2)) == pytest.approx(-w * (phi0 - b / 2),
                                                                   rel=1e-7)
     assert _at(res, "backlash.tau", 0.5 * (t1 + t2)) == 0
+
+
+def test_time_event_on_the_output_grid_of_a_hybrid_model_is_an_event():
+    """A step at t = 0.3, an output point inside an integration window: the window ends
+    there, the event is reported (two points at t = 0.3), and the motion it starts follows
+    the closed form until the contact (a state event) at t = 1.3."""
+    from library import signals
+    m = Model("pushed")
+    m.wall = tr.Fixed()
+    m.gap = tr.ElastoGap(c=1e4, d=10.0, s_rel0=0.5)
+    m.mass = tr.Mass(m=1.0, s=1.0, v=0.0)
+    m.push = tr.Force()
+    m.step = signals.Step(height=-1.0, start_time=0.3)
+    connect(m.wall.flange, m.gap.flange_a)
+    connect(m.gap.flange_b, m.mass.flange_a)
+    connect(m.push.flange, m.mass.flange_b)
+    connect(m.step.y, m.push.f)
+    res = simulate(m, stop_time=1.5, interval=0.01, rtol=1e-10, atol=1e-12)
+    assert 0.3 in res.events
+    at = np.flatnonzero(res.time == 0.3)
+    assert len(at) == 2 and res["push.f"][at[0] - 1] == 0.0 and res["push.f"][at[1]] == -1.0
+    free = (res.time > 0.3) & (res.time < 1.3)
+    exact = 1.0 - 0.5 * (res.time[free] - 0.3) ** 2
+    assert np.max(np.abs(res["mass.s"][free] - exact)) < 1e-8
+    assert np.min(np.abs(np.asarray(res.events) - 1.3)) < 1e-8

@@ -46,3 +46,8 @@ def test_modifier_keeps_the_declared_start_when_only_nominal_is_given():
 def test_invalid_nominal_is_named(bad):
     with pytest.raises(ParameterError, match="nominal of SpringDamper.v_rel"):
         tr.SpringDamper(c=1.0, d=1.0, v_rel=start(nominal=bad))
+
+
+def test_state_select_modifier_is_checked():
+    with pytest.raises(ParameterError, match="state_select of SpringDamper.s_rel"):
+        tr.SpringDamper(c=1.0, d=1.0, s_rel=start(state_select="sometimes"))

@@ -308,7 +308,7 @@ def _augment(g, assign, start):
 def _base_priority(g, i):
     while g.base[i] >= 0:
         i = g.base[i]
-    return int(g.q[i].decl.state_select)
+    return int(g.q[i].state_select)
 
 
 def _numeric_jacobian(g, rows, cols, known):
