@@ -31,6 +31,7 @@ after the run would not see).
 import casadi as ca
 import numpy as np
 
+from .compiled import compiled
 from .component import Component, structure_revision
 from .errors import ModelError, ParameterError, SimulationError
 from .progress import DELAY, progress
@@ -184,7 +185,7 @@ def _table(name, t, tt, vv):
 
 
 def simulate(model, stop_time=1.0, interval=None, rtol=1e-6, atol=1e-8, parameters=None,
-             start_time=0.0, inputs=None, integrator=None, max_steps=100000):
+             start_time=0.0, inputs=None, integrator=None, max_steps=100000, compile=False):
     """Simulate a model and return a :class:`~acausal.Result`.
 
     Parameters
@@ -206,6 +207,11 @@ def simulate(model, stop_time=1.0, interval=None, rtol=1e-6, atol=1e-8, paramete
         casadi integrator plugin (default ``"cvodes"`` for an ODE, ``"idas"`` for a DAE).
     max_steps : int
         Maximum number of integrator steps per output interval.
+    compile : bool
+        Evaluate the dynamics (and their Jacobian) as compiled C instead of casadi's
+        virtual machine (:mod:`acausal.compiled`; needs a C compiler). The library is
+        cached on disk by the model's structure and the casadi version, so only the first
+        run of a structure pays the compiler; worth it for long runs of large models.
 
     Notes
     -----
@@ -227,7 +233,7 @@ def simulate(model, stop_time=1.0, interval=None, rtol=1e-6, atol=1e-8, paramete
     p, s = rm.parameter_vector(parameters)
     handlers = getattr(rm, "event_handlers", [])
     setup = _setup(rm, inputs, _input_expressions(rm, inputs))
-    run = _Run(rm, p, s, setup, integrator, rtol, atol, max_steps, handlers)
+    run = _Run(rm, p, s, setup, integrator, rtol, atol, max_steps, handlers, compile)
     n = int(round((stop_time - start_time) / interval))
     grid = start_time + interval * np.arange(n + 1)
     if grid[-1] < stop_time - 1e-12 * max(1.0, abs(stop_time)):
@@ -256,7 +262,8 @@ def simulate(model, stop_time=1.0, interval=None, rtol=1e-6, atol=1e-8, paramete
 class _Run:
     """One simulation: integrator set-up, output collection, event handling."""
 
-    def __init__(self, rm, p, s, setup, plugin, rtol, atol, max_steps, handlers=()):
+    def __init__(self, rm, p, s, setup, plugin, rtol, atol, max_steps, handlers=(),
+                 compile=False):
         self.rm, self.p, self.s = rm, p, s
         self.setup = setup
         self.u_expr, self.nominal = setup.u_expr, setup.nominal
@@ -274,7 +281,8 @@ class _Run:
         # Progress: the bar of simulate() and how many output intervals it shows as done.
         self.bar, self.shown = progress(enabled=False), 0
         # Integrators are cached by everything they are built from besides the set-up.
-        self.settings = (self.plugin, tuple(sorted(self.opts.items())))
+        self.compile = bool(compile)
+        self.settings = (self.plugin, tuple(sorted(self.opts.items())), self.compile)
 
     def variables(self, t, X, Z, D):
         """Every reported variable at every output point: array (len(t), len(names))."""
@@ -329,6 +337,8 @@ class _Run:
         return setup.integrator(key, lambda: self._new_integrator(name, dae, t0, grid))
 
     def _new_integrator(self, name, dae, t0, grid):
+        if self.compile:
+            dae = compiled(_dae_function(dae))
         try:
             return ca.integrator(name, self.plugin, dae, float(t0), list(grid), self.opts)
         except RuntimeError as exc:
@@ -705,6 +715,16 @@ class _Run:
                     x[i] = values[k]
                 k += 1
         return x
+
+
+def _dae_function(dae):
+    """A DAE dict as a casadi Function in the integrator's scheme (t, x, z, p, u) ->
+    (ode, alg, quad, zero), the form a compiled function is given to the integrator in."""
+    empty = ca.SX(0, 1)
+    inputs = [dae["t"], dae["x"], dae.get("z", ca.SX.sym("z", 0)), dae["p"],
+              ca.SX.sym("u", 0)]
+    return ca.Function("dae", inputs, [dae["ode"], dae.get("alg", empty), empty, empty],
+                       ca.dyn_in(), ca.dyn_out())
 
 
 class _HybridFunctions:

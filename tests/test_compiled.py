@@ -1,0 +1,75 @@
+"""simulate(compile=True): the dynamics as compiled C, cached on disk by structure."""
+
+import os
+import shutil
+
+import casadi as ca
+import numpy as np
+import pytest
+
+if shutil.which(os.environ.get("CC", "cc")) is None and shutil.which("gcc") is None:
+    pytest.skip("compile=True needs a C compiler", allow_module_level=True)
+
+from acausal import SimulationError, simulate  # noqa: E402
+from acausal import compiled as compiled_module  # noqa: E402
+from acausal.compiled import compiled  # noqa: E402
+from library.examples import msl_hybrid, msl_rotational  # noqa: E402
+
+
+@pytest.fixture(autouse=True)
+def cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("ACAUSAL_CACHE", str(tmp_path / "cache"))
+    return tmp_path / "cache" / "compiled"
+
+
+def _function():
+    x, p, t = ca.SX.sym("x", 3), ca.SX.sym("p", 2), ca.SX.sym("t")
+    return ca.Function("rhs", [x, p, t], [ca.vertcat(x[1], -p[0] * x[0] - p[1] * x[1],
+                                                     ca.sin(t) * x[2] ** 2)])
+
+
+def test_compiled_function_and_jacobian_equal_the_original(cache):
+    f = _function()
+    g = compiled(f)
+    rng = np.random.default_rng(1)
+    for _ in range(3):
+        args = [rng.normal(size=3), rng.normal(size=2), rng.normal()]
+        assert np.allclose(np.array(g(*args)), np.array(f(*args)), rtol=1e-14, atol=0)
+        jf, jg = f.jacobian(), g.jacobian()
+        out = f(*args)
+        for a, b in zip(jf(*args, out), jg(*args, out)):
+            assert np.allclose(np.array(a), np.array(b), rtol=1e-14, atol=0)
+    assert len(list(cache.glob("*.so"))) == 1
+
+
+def test_second_use_loads_the_cached_library(cache, monkeypatch):
+    compiled(_function())
+    monkeypatch.setattr(compiled_module, "_build",
+                        lambda *a: pytest.fail("compiled again instead of loading the cache"))
+    compiled(_function())
+
+
+@pytest.mark.parametrize("make", [msl_rotational.first, msl_hybrid.brake])
+def test_simulate_compiled_equals_the_virtual_machine(make, cache):
+    model = make()
+    exp = model.experiment
+    options = dict(stop_time=exp.stop_time, interval=exp.interval, rtol=1e-8, atol=1e-10)
+    ref = simulate(model, **options)
+    res = simulate(model, compile=True, **options)
+    assert np.array_equal(ref.time, res.time)
+    for name in ref.names:
+        assert np.allclose(res[name], ref[name], rtol=1e-9, atol=1e-12), name
+    assert list(cache.glob("*.so"))
+
+
+def test_missing_compiler_is_a_simulation_error(monkeypatch):
+    monkeypatch.setenv("CC", "no-such-compiler-here")
+    with pytest.raises(SimulationError, match="compile=True needs a C compiler"):
+        simulate(msl_rotational.first(), stop_time=0.1, compile=True)
+
+
+def test_failed_compile_leaves_nothing_in_the_cache(cache, monkeypatch):
+    monkeypatch.setattr(compiled_module, "FLAGS", ("-fPIC", "-shared", "--no-such-flag"))
+    with pytest.raises(SimulationError, match="compiling rhs failed"):
+        compiled(_function())
+    assert not list(cache.glob("*.so")) and not list(cache.iterdir())
