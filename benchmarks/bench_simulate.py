@@ -14,10 +14,14 @@ every output point). The baseline integrates positions and velocities of the mas
 Two ratios: "first run" builds the integrator on both sides (the baseline creates its
 casadi integrator and calls it; simulate() runs with its set-up cache cleared); "repeated
 run" reuses it on both sides (the baseline calls its integrator again; simulate() finds its
-integrator in the reduced model's cache, as in a sweep or a fit).
+integrator in the reduced model's cache, as in a sweep or a fit). "compiled" is the
+repeated run with ``compile=True`` (the dynamics as C, acausal.compiled); "compile" is its
+first run with an empty cache, the C compiler included.
 """
 
+import os
 import sys
+import tempfile
 import time
 
 import casadi as ca
@@ -101,7 +105,9 @@ def main(argv):
     print(f"{'':>12} {'first run':^36} | {'repeated run':^36} |")
     print(f"{'case':>12} {'baseline [s]':>13} {'acausal [s]':>12} {'ratio':>9} | "
           f"{'baseline [s]':>13} {'acausal [s]':>12} {'ratio':>9} | {'+ all vars [s]':>14} "
-          f"{'rel. diff':>9}")
+          f"{'rel. diff':>9} | {'compile [s]':>11} {'compiled [s]':>12} {'ratio':>6}")
+    cache = tempfile.TemporaryDirectory(prefix="acausal_bench_")
+    os.environ["ACAUSAL_CACHE"] = cache.name
     for name in names:
         model, make, first_s = case(name)
         # The baseline as a casadi user runs it: build the integrator, call it.
@@ -122,9 +128,16 @@ def main(argv):
         t_all, _ = best_of(lambda: run().values)
         first = np.array(sol["xf"])[0, :]
         err = np.max(np.abs(res[first_s][1:] - first)) / np.ptp(first)
+        t0 = time.perf_counter()
+        run_compiled = lambda: simulate(rm, stop_time=STOP, interval=INTERVAL,  # noqa: E731
+                                        rtol=RTOL, atol=ATOL, compile=True)
+        run_compiled()
+        t_compile = time.perf_counter() - t0
+        t_compiled, _ = best_of(run_compiled)
         print(f"{name:>12} {t_base:13.4f} {t_first:12.4f} {t_first / t_base:9.2f} | "
               f"{t_base_again:13.4f} {t_again:12.4f} {t_again / t_base_again:9.2f} | "
-              f"{t_all:14.4f} {err:9.1e}", flush=True)
+              f"{t_all:14.4f} {err:9.1e} | {t_compile:11.2f} {t_compiled:12.4f} "
+              f"{t_compiled / t_base_again:6.2f}", flush=True)
 
 
 if __name__ == "__main__":
