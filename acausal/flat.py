@@ -56,12 +56,15 @@ class TemplateBlock:
     variables : numpy.ndarray
         ``variables[j, i]``: index in ``FlatModel.variables`` of input ``i`` of copy ``j``,
         -1 for parameters and derivatives.
+    derivatives : int
+        How many of the inputs (the last ones) are derivatives.
     """
 
     function: ca.Function
     symbols: ca.SX
     rows: np.ndarray
     variables: np.ndarray
+    derivatives: int
 
 
 @dataclass
@@ -112,6 +115,8 @@ class FlatModel:
     variable_paths, parameter_paths : list of str
         Hierarchical names of the variables and parameters (computed once while
         flattening; ``Quantity.path`` walks the tree at every call).
+    symbols, parameter_symbols : casadi.SX
+        Columns of the symbols of the variables and of the parameters.
     templates : list of TemplateBlock
         Equations evaluated from another component's template (the same equations in
         other symbols of the same units). Passes that check each equation once per kind,
@@ -135,6 +140,8 @@ class FlatModel:
     whens: list = field(default_factory=list)
     variable_paths: list = field(default_factory=list)
     parameter_paths: list = field(default_factory=list)
+    symbols: ca.SX = field(default_factory=lambda: ca.SX(0, 1))
+    parameter_symbols: ca.SX = field(default_factory=lambda: ca.SX(0, 1))
     templates: list = field(default_factory=list)
     connections: LinearRows = None
     _equations: list = field(default=None, repr=False)

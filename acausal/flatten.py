@@ -76,6 +76,8 @@ class _Collected:
         self.parameters, self.parameter_paths = [], []
         self.inputs, self.outputs = [], []
         self.index = {}   # id(variable) -> its index in `variables`
+        self.parameter_index = {}
+        self.input_index = {}
         self.paths = {}   # id(connector quantity) -> its path
 
     def component(self, comp, path, model):
@@ -84,6 +86,7 @@ class _Collected:
         for q in own:
             qpath = f"{path}.{q.name}"
             if q.is_parameter:
+                self.parameter_index[id(q)] = len(self.parameters)
                 self.parameters.append(q)
                 self.parameter_paths.append(qpath)
             else:
@@ -95,6 +98,7 @@ class _Collected:
                 qpath = cpath if q.kind == "signal" else f"{cpath}.{q.name}"
                 self.paths[id(q)] = qpath
                 if comp is model and conn.causality == "input":
+                    self.input_index[id(q)] = len(self.inputs)
                     self.inputs.append(q)
                     continue
                 self._variable(q, qpath)
@@ -133,7 +137,7 @@ def flatten(model):
         all_connectors.extend(comp.connectors())
         comp._conditions.clear()
         comp._whens.clear()
-        eqs = templates.equations(comp, where, own, found.index)
+        eqs = templates.equations(comp, where, own, found)
         if isinstance(eqs, tuple):   # a copy, evaluated with the others after the walk
             layout.append(eqs)
         else:
@@ -150,7 +154,7 @@ def flatten(model):
             sets.union((a, a.owner is comp), (b, b.owner is comp))
 
     groups = sets.groups()
-    connection = _Connections(groups, found.index)
+    connection = _Connections(groups, found)
     layout.append((len(templates.blocks) + 1, 0, len(connection.origins)))
     origins.extend(connection.origins)
     _propagate_input_rates(groups, model)
@@ -172,8 +176,13 @@ def flatten(model):
     layout.append((0, len(direct), len(loose)))
     direct.extend(q.sym - 0 for q in loose)
 
-    sources = ([_column(direct)] + [t.evaluate() for t in templates.blocks]
-               + [connection.residuals()])
+    evaluated = [t.evaluate() for t in templates.blocks]
+    symbols = _symbol_column(found.variables, [(ca.vec(t.symbols), t.variables)
+                                               for t in templates.blocks])
+    parameter_symbols = _symbol_column(found.parameters, [(ca.vec(t.symbols), t.parameters)
+                                                          for t in templates.blocks])
+    sources = ([_column(direct)] + evaluated
+               + [connection.residuals(symbols, _column([q.sym for q in found.inputs]))])
     residuals, position = _assemble(sources, layout)
     blocks = [t.block(position[k + 1]) for k, t in enumerate(templates.blocks)]
     return FlatModel(
@@ -183,7 +192,7 @@ def flatten(model):
         initial_equations=init_eqs, initial_origins=init_origins,
         time_events=sorted(events), conditions=conditions, whens=whens,
         variable_paths=found.variable_paths, parameter_paths=found.parameter_paths,
-        templates=blocks,
+        symbols=symbols, parameter_symbols=parameter_symbols, templates=blocks,
         connections=connection.linear(position[-1], position[0][-len(loose):] if loose
                                       else position[0][:0],
                                       [found.index[id(q)] for q in loose]))
@@ -191,6 +200,30 @@ def flatten(model):
 
 def _column(items):
     return ca.vertcat(*items) if items else ca.SX(0, 1)
+
+
+def _symbol_column(quantities, sources):
+    """Column of the symbols of ``quantities``.
+
+    Symbols that are inputs of a template copy are taken from the template's input column
+    (``sources``: pairs of that column and the index in ``quantities`` of each of its
+    entries, -1 for none): one gather instead of converting every symbol from Python.
+    """
+    n = len(quantities)
+    position = np.full(n, -1, dtype=np.int64)
+    parts, base = [], 0
+    for column, index in sources:
+        index = np.asarray(index, dtype=np.int64)
+        at = np.nonzero(index >= 0)[0]
+        position[index[at]] = base + at
+        parts.append(column)
+        base += column.numel()
+    rest = np.nonzero(position < 0)[0]
+    position[rest] = base + np.arange(len(rest))
+    parts.append(_column([quantities[i].sym for i in rest.tolist()]))
+    if n == 0:
+        return ca.SX(0, 1)
+    return ca.vertcat(*parts)[position.tolist()]
 
 
 def _assemble(sources, layout):
@@ -232,15 +265,19 @@ class _Template:
         self.verified = False
         self.symbols = []         # inputs of all copies, copy after copy
         self.variables = []       # variable index of each input (-1: none)
+        self.parameters = []      # parameter index of each input (-1: none)
         self.copies = 0
         self.number = None        # its source number in the flat layout
 
-    def add(self, own, index):
+    def add(self, own, found):
         """Record a copy; returns its layout entry's start and count."""
         self.symbols.extend(q.sym for q in own)
         self.symbols.extend(q.derivative().sym for q, has in zip(own, self.der_mask) if has)
-        self.variables.extend(index.get(id(q), -1) for q in own)
-        self.variables.extend(-1 for has in self.der_mask if has)
+        derivatives = [-1] * sum(self.der_mask)
+        self.variables.extend(found.index.get(id(q), -1) for q in own)
+        self.variables.extend(derivatives)
+        self.parameters.extend(found.parameter_index.get(id(q), -1) for q in own)
+        self.parameters.extend(derivatives)
         self.copies += 1
         return (self.copies - 1) * self.size, self.size
 
@@ -253,7 +290,8 @@ class _Template:
 
     def block(self, rows):
         return TemplateBlock(self.function, self.symbols, rows.reshape(self.copies, self.size),
-                             np.array(self.variables, dtype=np.int64).reshape(self.copies, -1))
+                             np.array(self.variables, dtype=np.int64).reshape(self.copies, -1),
+                             sum(self.der_mask))
 
 
 class _Templates:
@@ -274,7 +312,7 @@ class _Templates:
         self.cache = {}
         self.blocks = []   # templates with copies, by first copy
 
-    def equations(self, comp, where, own, index):
+    def equations(self, comp, where, own, found):
         """The equations as written (a list), or for a copy of a verified template its
         layout entry ``(source, start, count)``."""
         key = _template_key(comp)
@@ -289,7 +327,7 @@ class _Templates:
             if entry.copies == 0:
                 self.blocks.append(entry)
                 entry.number = len(self.blocks)
-            return (entry.number,) + entry.add(own, index)
+            return (entry.number,) + entry.add(own, found)
         eqs = ca.vertsplit(entry.function(_instance_symbols(own, entry.der_mask), time,
                                           initial))
         direct = _direct_equations(comp, where)
@@ -386,18 +424,21 @@ class _Connections:
     (large models have tens of thousands of connection sets).
     """
 
-    def __init__(self, groups, index):
-        syms, variables, rows, cols, signs, origins = [], [], [], [], [], []
+    def __init__(self, groups, found):
+        index, inputs = found.index, found.input_index
+        n = len(found.variables)
+        columns, rows, cols, signs, origins = [], [], [], [], []
         for group in groups:
             first = group[0][0]
             names = list(first._quantities)
             label = _SetLabel(group)
-            base = len(syms)
+            base = len(columns)
             for conn, _ in group:
                 for name in names:
                     q = conn._quantities[name]
-                    syms.append(q.sym)
-                    variables.append(index.get(id(q), -1))
+                    k = index.get(id(q))
+                    # Column in [variables; inputs].
+                    columns.append(k if k is not None else n + inputs[id(q)])
             width = len(names)
             for j, name in enumerate(names):
                 if first._quantities[name].kind == "flow":
@@ -413,27 +454,31 @@ class _Connections:
                         signs.extend((1.0, -1.0))
                         origins.append(_ConnectionOrigin(label, name, m))
             _check_signal_set(group, label)
-        self.syms, self.origins = syms, origins
+        self.origins = origins
+        self.n = n
         self.rows = np.array(rows, dtype=np.int64)
-        self.cols = np.array(cols, dtype=np.int64)
         self.signs = np.array(signs, dtype=float)
-        self.variables = np.array(variables, dtype=np.int64)
+        # Terms as columns of [variables; inputs].
+        self.cols = np.array(columns, dtype=np.int64)[np.array(cols, dtype=np.int64)] \
+            if cols else np.zeros(0, dtype=np.int64)
 
-    def residuals(self):
+    def residuals(self, symbols, inputs):
+        """The connection equations in the symbols of the variables and inputs."""
         if not self.origins:
             return ca.SX(0, 1)
+        known = ca.vertcat(symbols, inputs)
         incidence = ca.DM.triplet(self.rows.tolist(), self.cols.tolist(),
-                                  ca.DM(self.signs), len(self.origins), len(self.syms))
-        return ca.mtimes(incidence, ca.vertcat(*self.syms))
+                                  ca.DM(self.signs), len(self.origins), known.numel())
+        return ca.mtimes(incidence, known)
 
     def linear(self, positions, loose_positions, loose_variables):
         """:class:`LinearRows` of the equations between variables only (a top-level input
         in a set makes its rows depend on that input), and of the zero flows of
         unconnected connectors."""
         n = len(self.origins)
-        variable = self.variables[self.cols] if len(self.cols) else self.cols
+        variable = self.cols
         ok = np.ones(n, dtype=bool)
-        ok[self.rows[variable < 0]] = False
+        ok[self.rows[variable >= self.n]] = False
         keep = ok[self.rows]
         counts = np.bincount(self.rows[keep], minlength=n)[ok]
         loose = np.asarray(loose_variables, dtype=np.int64)

@@ -25,6 +25,7 @@ conditions). The initial state solves ``init = 0`` together with ``alg = 0``.
 import gc
 import time as time_module
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import casadi as ca
 import numpy as np
@@ -42,9 +43,9 @@ from .variable import check_bounds, initial, time
 __all__ = ["ReducedModel", "VariableInfo", "build"]
 
 
-@dataclass(frozen=True)
-class VariableInfo:
-    """Metadata of a reported variable or parameter."""
+class VariableInfo(NamedTuple):
+    """Metadata of a reported variable or parameter (immutable; a named tuple, as a large
+    model has one per variable)."""
 
     name: str
     unit: str
@@ -341,6 +342,11 @@ def _column(items):
     return ca.vertcat(*items) if items else ca.SX(0, 1)
 
 
+def _rows(column, indices):
+    """Entries of an SX column (a 1x1 column indexed by an empty list would be 1x0)."""
+    return column[indices] if len(indices) else ca.SX(0, 1)
+
+
 def build(model):
     """Flatten and reduce a model into a :class:`ReducedModel`."""
     # A large model allocates hundreds of thousands of casadi proxies, none of them in
@@ -382,7 +388,7 @@ def _build(model):
     x = _column([q.sym for q in idx.states])
     z = _column([q.sym for q in blt.implicit])
     u = _column([q.sym for q in flat.inputs])
-    p = _column([q.sym for q in flat.parameters])
+    p = flat.parameter_symbols
 
     # Reported variables: every flat variable (aliases by their values), and the
     # derivative of every state.
@@ -395,7 +401,7 @@ def _build(model):
     fixed_paths = [flat.variable_paths[k] for k in fixed_rows]
     s_syms = [ca.SX.sym(f"start({path})") for path in fixed_paths]
     s_vec = _column(s_syms)
-    start_res = reported[fixed_rows] - s_vec if fixed_rows else ca.SX(0, 1)
+    start_res = _rows(reported, fixed_rows) - s_vec
     init_eqs = _column(al.initial_equations)
 
     # Event relations and when-clauses, written in flat variables: substitute aliases too.
@@ -435,10 +441,10 @@ def _build(model):
     sparse_conditions = ca.vertcat(start_res, init_eqs)
     selected, redundant = _select_conditions(g_idx, sparse_conditions, x, w,
                                              idx, al, flat)
-    init_system = ca.vertcat(g_idx, sparse_conditions[selected])
+    init_system = ca.vertcat(g_idx, _rows(sparse_conditions, selected))
 
     info = _variable_info(flat, idx, state_paths)
-    init = conditions[selected]
+    init = _rows(conditions, selected)
     stats = {
         "variables": len(flat.variables), "equations": flat.residuals.numel(),
         "aliases": al.members.size, "after_aliases": len(al.equations),

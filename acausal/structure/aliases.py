@@ -4,6 +4,12 @@ Connections produce long chains of such equations; eliminating them first shrink
 system several-fold before matching. A union-find carrying sign and offset finds the classes;
 each class keeps one representative, chosen by: derivative used, state priority, fixed start,
 short name. Every eliminated variable stays observable through its alias expression.
+
+Most equations of a large model are connection equations and copies of a few component
+templates (see :class:`~acausal.flat.FlatModel`): their form is known without looking at
+each one, so they are classified once per template and substituted as sparse matrices
+(numpy/scipy); casadi inspects only the equations written one by one, and the few copies
+whose form a substitution can change.
 """
 
 from dataclasses import dataclass, field
@@ -73,62 +79,6 @@ class AliasResult:
         return ca.vertsplit(ca.substitute(ca.vertcat(*exprs), old, new))
 
 
-def _priority(q):
-    return (q._der is not None, int(q.decl.state_select), q.fixed, -len(q.path))
-
-
-def _affine_rows(g, ids, u, not_constant, pairs):
-    """Rows of g of the form a*x + b*y + c with a, b in {-1, +1}, c a parameter expression.
-
-    Also finds pairs of rows a*x + b*y + c*z + e = 0 and a*x + b*y + c'*z' + e = 0 (the
-    same combination of two unknowns defines two variables, e.g. the s_rel of a spring and
-    of a damper between the same flanges): their difference c*z - c'*z' = 0 is an alias,
-    returned as that two-term row in place of the second row. ``ids`` name the rows of g
-    (their indices in the flat model); ``pairs`` (a :class:`_Pairs`) holds the three-term
-    rows seen so far, also those of earlier rounds.
-
-    The filtering runs on whole vectors (numpy, one casadi call per step); only the rows that
-    pass it are visited in Python. Returns a list of (row, [(col, coeff), ...], offset).
-    """
-    if g.numel() == 0:
-        return []
-    sp = ca.jacobian_sparsity(g, u)
-    rowind, cols = (np.asarray(a) for a in sp.get_crs())
-    counts = np.diff(rowind)
-    rows = np.nonzero((counts >= 1) & (counts <= 3))[0]
-    if len(rows) == 0:
-        return []
-    gc = g[rows.tolist()]
-    jac = ca.jacobian(gc, u)
-    offsets = ca.substitute(gc, u, ca.DM.zeros(u.shape))
-    ok = np.ones(len(rows), dtype=bool)
-    if not_constant.numel():
-        ok &= np.diff(np.asarray(
-            ca.jacobian_sparsity(offsets, not_constant).get_crs()[0])) == 0
-    unit = _unit_coefficients(jac)
-    jrow, jcol = (np.asarray(a, dtype=np.int64) for a in jac.sparsity().get_triplet())
-    ok &= np.bincount(jrow, minlength=len(rows)) == counts[rows]
-    ok &= np.bincount(jrow, weights=unit == 0.0, minlength=len(rows)) == 0
-    numeric, symbolic = _offset_values(offsets)
-    # Terms of each row by increasing column (triplets come column by column).
-    order = np.lexsort((jcol, jrow))
-    jrow, jcol, unit = jrow[order], jcol[order], unit[order]
-    start = np.searchsorted(jrow, np.arange(len(rows) + 1))
-    jcol, unit = jcol.tolist(), unit.tolist()
-    out = []
-    for k in np.nonzero(ok)[0].tolist():
-        terms = [(jcol[i], unit[i]) for i in range(start[k], start[k + 1])]
-        row = int(rows[k])
-        off = offsets[k] if symbolic[k] else numeric[k]
-        if len(terms) <= 2:
-            out.append((row, terms, off))
-        else:
-            alias = pairs.match(ids[row], terms, off)
-            if alias is not None:
-                out.append((row, alias, 0.0))
-    return out
-
-
 def _offset_values(offsets):
     """(values, symbolic): the number of each constant offset, and which depend on symbols."""
     free = ca.symvar(offsets)
@@ -147,27 +97,39 @@ class _Pairs:
         self.seen = {}    # key -> (row, third unknown, its normalised coefficient)
         self.keys = {}    # row -> its keys in `seen`
 
-    def forget(self, row):
-        """Drop what was recorded for ``row`` (its substituted form has changed)."""
-        for key in self.keys.pop(row, ()):
-            if self.seen.get(key, (None,))[0] == row:
-                del self.seen[key]
+    def forget(self, rows):
+        """Drop what was recorded for ``rows`` (their substituted form has changed)."""
+        for row in self.keys.keys() & set(rows):
+            for key in self.keys.pop(row):
+                if self.seen.get(key, (None,))[0] == row:
+                    del self.seen[key]
 
     def match(self, row, terms, off):
         """The two-term alias c*z - c'*z' = 0 of ``row`` with an earlier row, or None."""
-        for third in range(3):
-            pair = [t for i, t in enumerate(terms) if i != third]
-            sign = pair[0][1]   # normalise so the first coefficient of the pair is +1
-            key = (pair[0][0], pair[1][0], pair[1][1] * sign,
-                   off * sign if isinstance(off, float) else (sign, str(off)))
+        (c0, a0), (c1, a1), (c2, a2) = terms
+        keys = {1.0: _offset_key(off, 1.0), -1.0: _offset_key(off, -1.0)}
+        # The pair without the third term, for each term as the third.
+        for p, q, third in (((c1, a1), (c2, a2), (c0, a0)), ((c0, a0), (c2, a2), (c1, a1)),
+                            ((c0, a0), (c1, a1), (c2, a2))):
+            sign = p[1]   # normalise so the first coefficient of the pair is +1
+            key = (p[0], q[0], q[1] * sign, keys[sign])
             other = self.seen.get(key)
             if other is None:
-                self.seen[key] = (row, terms[third][0], terms[third][1] * sign)
+                self.seen[key] = (row, third[0], third[1] * sign)
                 self.keys.setdefault(row, []).append(key)
-            elif other[1] != terms[third][0]:
+            elif other[1] != third[0]:
                 # (row) - (other row), both normalised: c*z - c'*z' = 0.
-                return [(terms[third][0], terms[third][1] * sign), (other[1], -other[2])]
+                return [(third[0], third[1] * sign), (other[1], -other[2])]
         return None
+
+
+def _offset_key(off, sign):
+    """Hashable value of sign * off (a number, an :class:`_Offset` or a casadi expression)."""
+    if isinstance(off, float):
+        return off * sign
+    if isinstance(off, _Offset):
+        return ("linear",) + off.key(sign)
+    return (sign, str(off))
 
 
 def _unit_coefficients(jac):
@@ -183,6 +145,18 @@ def _unit_coefficients(jac):
     a = np.array(f(rng.uniform(0.5, 2.0, len(free)))).ravel()
     b = np.array(f(rng.uniform(0.5, 2.0, len(free)))).ravel()
     return np.where((a == b) & (np.abs(a) == 1.0), a, 0.0)
+
+
+
+# Row kinds. LINEAR: sum of numeric coefficients times variables plus a parameter offset,
+# substituted as sparse matrices. INSPECT: looked at by casadi (written equations, and copies
+# whose Jacobian depends on the variables), as every row was before templates. PARAMETRIC:
+# copies linear in the variables with parameter coefficients; they can only become aliases
+# when a variable with a non-unit coefficient becomes constant or two of their variables
+# fall into one class, and are inspected then. FIXED: offset depends on time, derivatives or
+# inputs, which no substitution removes: never an alias.
+_LINEAR, _INSPECT, _PARAMETRIC, _FIXED = 0, 1, 2, 3
+_MAX_ROUNDS = 10
 
 
 class _Offset:
@@ -225,15 +199,29 @@ class _Offset:
     def __neg__(self):
         return self * -1.0
 
+    def key(self, sign):
+        """Hashable value of ``sign * self`` (zero terms dropped)."""
+        return (self.const * sign,
+                tuple(sorted((a, v * sign) for a, v in self.terms.items() if v != 0.0)))
+
 
 class _SignedUnionFind:
-    """x_i = sign_i * x_parent + offset_i; node `zero` is the constant 0."""
+    """x_i = sign_i * x_parent + offset_i; node `zero` is the constant 0.
+
+    Roots keep sign 1 and offset 0, so :meth:`arrays` can compose whole paths at once.
+    """
 
     def __init__(self, n):
         self.parent = list(range(n + 1))
         self.sign = [1.0] * (n + 1)
         self.offset = [0.0] * (n + 1)
+        self.symbolic = set()   # nodes whose offset is an _Offset
         self.zero = n
+
+    def _set_offset(self, node, value):
+        self.offset[node] = value
+        if isinstance(value, _Offset):
+            self.symbolic.add(node)
 
     def find(self, i):
         path = []
@@ -245,7 +233,7 @@ class _SignedUnionFind:
         for node in reversed(path):
             p = self.parent[node]
             if p != root:
-                self.offset[node] = self.sign[node] * self.offset[p] + self.offset[node]
+                self._set_offset(node, self.sign[node] * self.offset[p] + self.offset[node])
                 self.sign[node] = self.sign[node] * self.sign[p]
                 self.parent[node] = root
         if not path:
@@ -261,87 +249,385 @@ class _SignedUnionFind:
         k = sx * s * sy
         off = sx * (s * cy + c - cx)
         if rx == self.zero:   # the constant stays the root of its class
-            self.parent[ry], self.sign[ry], self.offset[ry] = rx, k, -k * off
+            self.parent[ry], self.sign[ry] = rx, k
+            self._set_offset(ry, -k * off)
         else:
-            self.parent[rx], self.sign[rx], self.offset[rx] = ry, k, off
+            self.parent[rx], self.sign[rx] = ry, k
+            self._set_offset(rx, off)
         return True
 
+    def arrays(self, n_atoms):
+        """(root, sign, constant, atom coefficients) of every node relative to its root.
 
-_MAX_ROUNDS = 10
-
-
-def _alias_substitution(members, targets, signs, offsets, xs, atoms):
-    """Vectors (old, new) with new = sign * x[target] + offset (target -1: the constant)."""
-    n = xs.numel()
-    m = len(members)
-    if m == 0:
-        return ca.SX(0, 1), ca.SX(0, 1)
-    rows = [k for k, t in enumerate(targets) if t >= 0]
-    # DM.triplet places each value at its (row, col); DM(Sparsity, values) would take the
-    # values in column-major order and permute the signs.
-    proj = ca.DM.triplet(rows, [targets[k] for k in rows], ca.DM([signs[k] for k in rows]),
-                         m, n)
-    numeric = [o.const if isinstance(o, _Offset) else o for o in offsets]
-    new = ca.mtimes(proj, xs) + ca.DM(numeric)
-    ri, ci, vi = [], [], []
-    for k, o in enumerate(offsets):
-        if isinstance(o, _Offset):
+        Vectorised path composition: each step jumps every node to its grandparent.
+        """
+        parent = np.array(self.parent, dtype=np.int64)
+        sign = np.array(self.sign)
+        offsets = list(self.offset)
+        ri, ci, vi = [], [], []
+        for i in self.symbolic:
+            o = offsets[i]
+            offsets[i] = o.const
             for a, v in o.terms.items():
-                if v != 0.0:
-                    ri.append(k)
-                    ci.append(a)
-                    vi.append(v)
-    if ri:
-        coef = ca.DM.triplet(ri, ci, ca.DM(vi), m, len(atoms))
-        new = new + ca.mtimes(coef, ca.vertcat(*atoms))
-    return xs[members], new
+                ri.append(i)
+                ci.append(a)
+                vi.append(v)
+        const = np.array(offsets, dtype=float)
+        terms = csr_matrix((vi, (ri, ci)), shape=(len(parent), n_atoms))
+        while True:
+            grand = parent[parent]
+            if np.array_equal(grand, parent):
+                break
+            const = sign * const[parent] + const
+            terms = _scale_rows(terms[parent], sign) + terms
+            sign = sign * sign[parent]
+            parent = grand
+        return parent, sign, const, terms.tocsr()
 
 
-def _current_map(uf, xs, atoms):
-    members, targets, signs, offsets = [], [], [], []
-    for i in range(uf.zero):
-        root, s, c = uf.find(i)
-        if root != i:
-            members.append(i)
-            targets.append(-1 if root == uf.zero else root)
-            signs.append(s)
-            offsets.append(c)
-    return _alias_substitution(members, targets, signs, offsets, xs, atoms)
+def _scale_rows(m, factors):
+    m = m.tocsr(copy=True)
+    m.data *= np.repeat(factors, np.diff(m.indptr))
+    return m
+
+
+class _Forms:
+    """What is known about every flat equation before any substitution.
+
+    ``kind`` per row; for linear rows their coefficients (``linear``, rows x variables),
+    constant offsets and symbolic offset atoms; for parametric rows the variables whose
+    coefficient is not a constant +-1 (``blocking``); for every row its variables
+    (``incidence``).
+    """
+
+    def __init__(self, flat, xs, atoms):
+        self.n_rows = n_rows = flat.residuals.numel()
+        self.n = n = len(flat.variables)
+        self.kind = np.full(n_rows, _INSPECT, dtype=np.int8)
+        self.const = np.zeros(n_rows)
+        self.atom = np.full(n_rows, -1, dtype=np.int64)
+        lin, block, inc = ([], [], []), ([], []), ([], [])
+        known = np.zeros(n_rows, dtype=bool)
+        conn = flat.connections
+        if conn is not None and len(conn.rows):
+            rows = np.repeat(conn.rows, np.diff(conn.indptr))
+            self.kind[conn.rows] = _LINEAR
+            known[conn.rows] = True
+            for part, values in zip(lin, (rows, conn.cols, conn.coefs)):
+                part.append(values)
+            inc[0].append(rows)
+            inc[1].append(conn.cols)
+        for tb in flat.templates:
+            _template_forms(tb, self, lin, block, inc, atoms)
+            known[tb.rows.ravel()] = True
+        written = np.nonzero(~known)[0]
+        if len(written) and n:
+            ri, ci = ca.jacobian_sparsity(flat.residuals[written.tolist()], xs).get_triplet()
+            inc[0].append(written[np.asarray(ri, dtype=np.int64)])
+            inc[1].append(np.asarray(ci, dtype=np.int64))
+        self.linear = _csr(lin, (n_rows, n))
+        self.blocking = _csr(block + ([],), (n_rows, n), bool)
+        self.incidence = _csr(inc + ([],), (n_rows, n), bool)
+        self.rows_of = self.incidence.T.tocsr()
+
+
+def _csr(parts, shape, dtype=float):
+    rows, cols = (np.concatenate(p) if p else np.zeros(0, dtype=np.int64) for p in parts[:2])
+    if len(parts) > 2 and parts[2]:
+        data = np.concatenate(parts[2])
+    else:
+        data = np.ones(len(rows), dtype=dtype)
+    return csr_matrix((data, (rows.astype(np.int64), cols.astype(np.int64))), shape=shape)
+
+
+def _template_forms(tb, forms, lin, block, inc, atoms):
+    """Classify the rows of one template once and record them for all its copies."""
+    var = tb.variables
+    n_in = var.shape[1]
+    varpos = np.nonzero(var[0] >= 0)[0]
+    if not np.array_equal(var >= 0, np.broadcast_to(var[0] >= 0, var.shape)):
+        return   # copies differ in which inputs are variables: inspected one by one
+    x = ca.SX.sym("x", n_in)
+    res = tb.function(x, time, initial_flag)
+    m = res.numel()
+    v = _pick(x, varpos.tolist())
+    n_own = n_in - tb.derivatives
+    derivs = ca.vertcat(_pick(x, range(n_own, n_in)), time, initial_flag)
+    params = _pick(x, [k for k in range(n_own) if var[0, k] < 0])
+    every = ca.vertcat(x, time, initial_flag)
+    jac = ca.jacobian(res, v)
+    pattern = ca.jacobian_sparsity(res, v)
+    jr, jc = (np.asarray(a, dtype=np.int64) for a in jac.sparsity().get_triplet())
+    pr, pc = (np.asarray(a, dtype=np.int64) for a in pattern.get_triplet())
+    for k in range(m):
+        inc_cols = pc[pr == k]
+        inc[0].append(tb.rows[:, k].repeat(len(inc_cols)))
+        inc[1].append(var[:, varpos[inc_cols]].ravel())
+    entries = ca.vec(jac.nz[:]) if jac.nnz() else ca.SX(0, 1)
+    nonlinear = _rows_depending(entries, v, jr, m)
+    symbolic_entry = _rows_depending(entries, every, None, entries.numel())
+    values = _at_zero(entries, every)
+    unit_at_random = (_unit_coefficients(jac) != 0.0) if jac.nnz() else np.zeros(0, bool)
+    offsets = ca.substitute(res, v, ca.DM.zeros(v.shape))
+    fixed_offset = _rows_depending(offsets, derivs, None, m)
+    symbolic_offset = _rows_depending(offsets, params, None, m)
+    offset_values = _at_zero(offsets, every)
+    sym_rows = []
+    for k in range(m):
+        at = np.nonzero(jr == k)[0]
+        cols = jc[at]
+        weird = (len(cols) != np.count_nonzero(pr == k)
+                 or np.any(~symbolic_entry[at] & (values[at] == 0.0)))
+        if nonlinear[k] or weird:
+            continue   # _INSPECT
+        rows = tb.rows[:, k]
+        if fixed_offset[k]:
+            forms.kind[rows] = _FIXED
+        elif not symbolic_entry[at].any():
+            forms.kind[rows] = _LINEAR
+            lin[0].append(rows.repeat(len(cols)))
+            lin[1].append(var[:, varpos[cols]].ravel())
+            lin[2].append(np.tile(values[at], len(rows)))
+            if symbolic_offset[k]:
+                sym_rows.append(k)
+            else:
+                forms.const[rows] = offset_values[k]
+        elif np.any(symbolic_entry[at] & unit_at_random[at]):
+            continue   # a coefficient that evaluates to +-1: inspected, as written
+        else:
+            forms.kind[rows] = _PARAMETRIC
+            stuck = cols[symbolic_entry[at] | (np.abs(values[at]) != 1.0)]
+            block[0].append(rows.repeat(len(stuck)))
+            block[1].append(var[:, varpos[stuck]].ravel())
+    if sym_rows:
+        f = ca.Function("offsets", [x, time, initial_flag], [offsets[sym_rows]])
+        copies = tb.rows.shape[0]
+        values_sx = ca.vec(f.map(copies)(tb.symbols, time, initial_flag))
+        first = sum(a.numel() for a in atoms)
+        atoms.append(values_sx)
+        # atom of copy j, row sym_rows[i]: first + j * len(sym_rows) + i
+        for i, k in enumerate(sym_rows):
+            forms.atom[tb.rows[:, k]] = first + np.arange(copies) * len(sym_rows) + i
+
+
+def _pick(x, indices):
+    return ca.vertcat(*[x[k] for k in indices]) if len(indices) else ca.SX(0, 1)
+
+
+def _at_zero(expr, syms):
+    """Values of expr with every symbol at 0 (only read where expr is constant)."""
+    if expr.numel() == 0:
+        return np.zeros(0)
+    f = ca.Function("at_zero", [syms], [expr])
+    return np.array(f(np.zeros(syms.numel()))).ravel()
+
+
+def _rows_depending(expr, syms, rows_of_entries, m):
+    """Which of m rows depend on syms (entries of expr belong to rows_of_entries)."""
+    out = np.zeros(m, dtype=bool)
+    if expr.numel() == 0 or syms.numel() == 0:
+        return out
+    dep = np.diff(np.asarray(ca.jacobian_sparsity(expr, syms).get_crs()[0])) > 0
+    if rows_of_entries is None:
+        return dep
+    out[rows_of_entries[dep]] = True
+    return out
+
+
+def _priorities(flat):
+    """One integer per variable: derivative used, state priority, fixed start, short name."""
+    n = len(flat.variables)
+    der = np.fromiter((q._der is not None for q in flat.variables), dtype=np.int64, count=n)
+    select = np.fromiter((int(q.decl.state_select) for q in flat.variables), dtype=np.int64,
+                         count=n)
+    fixed = np.fromiter((bool(q.fixed) for q in flat.variables), dtype=np.int64, count=n)
+    length = np.fromiter((len(p) for p in flat.variable_paths), dtype=np.int64, count=n)
+    return ((der * 8 + select) * 2 + fixed) * 1_000_000 - length
+
+
+def _linear_candidates(forms, rows, state):
+    """(row, terms, offset) of the linear rows that are aliases under the current map."""
+    root, sign, const, terms = state
+    n = forms.n
+    a = forms.linear[rows]
+    kept = root[:n] != n
+    proj = csr_matrix((sign[:n][kept], (np.nonzero(kept)[0], root[:n][kept])), shape=(n, n))
+    sub = (a @ proj).tocsr()
+    sub.eliminate_zeros()
+    sub.sort_indices()
+    off_const = forms.const[rows] + a @ const[:n]
+    off_terms = None
+    if terms.shape[1]:
+        own = forms.atom[rows]
+        at = np.nonzero(own >= 0)[0]
+        own = csr_matrix((np.ones(len(at)), (at, own[at])), shape=(len(rows), terms.shape[1]))
+        off_terms = (own + a @ terms[:n]).tocsr()
+    if off_terms is not None:
+        off_terms.eliminate_zeros()
+    counts = np.diff(sub.indptr)
+    bad = np.zeros(len(rows), dtype=bool)
+    row_of_nz = np.repeat(np.arange(len(rows)), counts)
+    bad[row_of_nz[np.abs(sub.data) != 1.0]] = True
+    take = np.nonzero((counts >= 1) & (counts <= 3) & ~bad)[0]
+    indptr, cols, data = sub.indptr.tolist(), sub.indices.tolist(), sub.data.tolist()
+    out = []
+    rows_list = rows.tolist()
+    oc = off_const.tolist()
+    for k in take.tolist():
+        start, end = indptr[k], indptr[k + 1]
+        found = [(cols[i], data[i]) for i in range(start, end)]
+        off = oc[k]
+        if off_terms is not None and off_terms.indptr[k + 1] > off_terms.indptr[k]:
+            lo, hi = off_terms.indptr[k], off_terms.indptr[k + 1]
+            off = _Offset(off, dict(zip(off_terms.indices[lo:hi].tolist(),
+                                        off_terms.data[lo:hi].tolist())))
+        out.append((rows_list[k], found, off))
+    return out
+
+
+def _map_of(cols, state, xs, atom_column):
+    """(old, new): the variables ``cols`` that are not roots, and their values."""
+    root, sign, const, terms = state
+    cols = np.asarray(cols, dtype=np.int64)
+    members = cols[root[cols] != cols]
+    if len(members) == 0:
+        return ca.SX(0, 1), ca.SX(0, 1)
+    zero = len(root) - 1
+    to_var = root[members] != zero
+    m, n = len(members), xs.numel()
+    at = np.nonzero(to_var)[0]
+    proj = ca.DM.triplet(at.tolist(), root[members][at].tolist(),
+                         ca.DM(sign[members][at]), m, n)
+    new = ca.mtimes(proj, xs) + ca.DM(const[members])
+    if terms.shape[1]:
+        coef = terms[members].tocoo()
+        if coef.nnz:
+            c = ca.DM.triplet(coef.row.tolist(), coef.col.tolist(), ca.DM(coef.data), m,
+                              atom_column.numel())
+            new = new + ca.mtimes(c, atom_column)
+    return xs[members.tolist()], new
+
+
+def _inspected_candidates(g0, rows, forms, state, xs, atom_column, not_constant):
+    """(row, terms, offset) of the rows that casadi finds to be aliases under the map."""
+    if len(rows) == 0:
+        return []
+    root = state[0]
+    cols = np.unique(forms.incidence[rows].indices)
+    old, new = _map_of(cols, state, xs, atom_column)
+    g = g0[rows.tolist()]
+    current = ca.substitute(g, old, new) if old.numel() else g
+    present = np.unique(root[cols])
+    present = present[present < forms.n]
+    return _affine_rows(current, rows, xs, present, not_constant)
+
+
+def _affine_rows(g, ids, xs, present, not_constant):
+    """Rows of g of the form a*x + b*y + c*z + e with a, b, c in {-1, +1}, e a parameter
+    expression, as (flat row, [(col, coeff), ...], offset); ``present`` are the variables
+    (indices into xs) that g can contain.
+
+    The filtering runs on whole vectors (numpy, one casadi call per step); only the rows that
+    pass it are visited in Python.
+    """
+    if g.numel() == 0 or len(present) == 0:
+        return []
+    u = xs[present.tolist()]
+    sp = ca.jacobian_sparsity(g, u)
+    rowind = np.asarray(sp.get_crs()[0])
+    counts = np.diff(rowind)
+    rows = np.nonzero((counts >= 1) & (counts <= 3))[0]
+    if len(rows) == 0:
+        return []
+    gc = g[rows.tolist()]
+    jac = ca.jacobian(gc, u)
+    offsets = ca.substitute(gc, u, ca.DM.zeros(u.shape))
+    ok = np.ones(len(rows), dtype=bool)
+    if not_constant.numel():
+        ok &= np.diff(np.asarray(
+            ca.jacobian_sparsity(offsets, not_constant).get_crs()[0])) == 0
+    unit = _unit_coefficients(jac)
+    jrow, jcol = (np.asarray(a, dtype=np.int64) for a in jac.sparsity().get_triplet())
+    ok &= np.bincount(jrow, minlength=len(rows)) == counts[rows]
+    ok &= np.bincount(jrow, weights=unit == 0.0, minlength=len(rows)) == 0
+    numeric, symbolic = _offset_values(offsets)
+    # Terms of each row by increasing column (triplets come column by column).
+    order = np.lexsort((jcol, jrow))
+    jrow, jcol, unit = jrow[order], present[jcol[order]], unit[order]
+    start = np.searchsorted(jrow, np.arange(len(rows) + 1))
+    jcol, unit = jcol.tolist(), unit.tolist()
+    out = []
+    for k in np.nonzero(ok)[0].tolist():
+        terms = [(jcol[i], unit[i]) for i in range(start[k], start[k + 1])]
+        out.append((int(ids[rows[k]]), terms, offsets[k] if symbolic[k] else numeric[k]))
+    return out
+
+
+def _parametric_to_inspect(forms, rows, state):
+    """Parametric rows whose form the current map can have changed: a variable with a
+    non-unit coefficient has become constant, or two variables share a class."""
+    if len(rows) == 0:
+        return rows
+    root = state[0]
+    n = forms.n
+    zero = np.zeros(n)
+    zero[root[:n] == n] = 1.0
+    blocked = forms.blocking[rows].astype(float) @ zero > 0
+    inc = forms.incidence[rows].tocsr()
+    vars_in = inc.indices
+    keep = root[vars_in] != n
+    per_row = np.repeat(np.arange(len(rows)), np.diff(inc.indptr))
+    pairs = np.unique(np.stack([per_row[keep], root[vars_in][keep]]), axis=1)
+    distinct = np.bincount(pairs[0], minlength=len(rows)) if pairs.size else np.zeros(
+        len(rows), dtype=np.int64)
+    shared = distinct < np.bincount(per_row[keep], minlength=len(rows))
+    return rows[blocked | shared]
 
 
 def eliminate_aliases(flat):
     """Eliminate alias equations of a :class:`~acausal.flat.FlatModel`."""
     variables = flat.variables
     n = len(variables)
-    xs = ca.vertcat(*[q.sym for q in variables])
+    xs = flat.symbols
     g0 = flat.residuals
     not_constant = ca.vertcat(time, initial_flag, *[q.sym for q in flat.inputs],
                               *[d.sym for d in flat.derivatives()],
                               *[q.sym for q in flat.pres()],
                               *[c.sym for c in flat.conditions])
+    atoms = []   # SX columns of symbolic offsets (parameter expressions), one index each
+    forms = _Forms(flat, xs, atoms)
     uf = _SignedUnionFind(n)
-    atoms = []   # symbolic offsets (parameter expressions) met in alias equations
-    consumed = np.zeros(g0.numel(), dtype=bool)
+    consumed = np.zeros(forms.n_rows, dtype=bool)
     pairs = _Pairs()
-    # Which rows contain each variable: after the first round only the rows containing a
-    # variable whose class changed can take a new form.
-    ri, ci = ((np.asarray(a, dtype=np.int64) for a in
-               ca.jacobian_sparsity(g0, xs).get_triplet()) if n and g0.numel() else ([], []))
-    rows_of = csr_matrix((np.ones(len(ri), dtype=bool), (ci, ri)), shape=(n, g0.numel()))
-    roots = np.arange(n)
-    live = np.arange(g0.numel())
+    live = np.arange(forms.n_rows)
+    n_atoms = sum(a.numel() for a in atoms)
+    state = uf.arrays(n_atoms)
+    first = True
     # Substituting aliases exposes new ones (s_rel = flange_b.s - flange_a.s has three
     # unknowns until flange_a.s is known to be constant): repeat until nothing changes.
     for _ in range(_MAX_ROUNDS):
-        live = live[~consumed[live]].tolist()
-        for row in live:
-            pairs.forget(row)
-        old, new = _current_map(uf, xs, atoms)
-        current = ca.substitute(g0[live], old, new) if old.numel() else g0[live]
-        for row, terms, off in _affine_rows(current, live, xs, not_constant, pairs):
-            if not isinstance(off, float):
+        live = live[~consumed[live]]
+        pairs.forget(live.tolist())
+        kind = forms.kind[live]
+        inspect = live[kind == _INSPECT]
+        if not first:
+            inspect = np.union1d(inspect, _parametric_to_inspect(
+                forms, live[kind == _PARAMETRIC], state))
+        atom_column = ca.vertcat(*atoms) if atoms else ca.SX(0, 1)
+        candidates = (_linear_candidates(forms, live[kind == _LINEAR], state)
+                      + _inspected_candidates(g0, inspect, forms, state, xs, atom_column,
+                                              not_constant))
+        candidates.sort(key=lambda c: c[0])
+        for row, terms, off in candidates:
+            if len(terms) == 3:
+                terms = pairs.match(row, terms, off)
+                if terms is None:
+                    continue
+                off = 0.0
+            elif isinstance(off, ca.SX):
                 atoms.append(off)
-                off = _Offset(0.0, {len(atoms) - 1: 1.0})
+                off = _Offset(0.0, {n_atoms: 1.0})
+                n_atoms += 1
             if len(terms) == 1:
                 (c, a), = terms
                 ok = uf.union(c, uf.zero, 1.0, -a * off)
@@ -349,53 +635,98 @@ def eliminate_aliases(flat):
                 (c1, a1), (c2, a2) = terms
                 ok = uf.union(c1, c2, -a2 * a1, -off * a1)
             if ok:
-                consumed[live[row]] = True
-        before, roots = roots, np.array([uf.find(i)[0] for i in range(n)])
-        changed = np.nonzero(roots != before)[0]
+                consumed[row] = True
+        first = False
+        before, state = state[0], uf.arrays(n_atoms)
+        changed = np.nonzero(state[0] != before)[0]
+        changed = changed[changed < n]
         if len(changed) == 0:
             break
-        live = np.unique(rows_of[changed].indices)
+        live = np.unique(forms.rows_of[changed].indices)
 
-    # Group classes and re-root each at its best member.
-    classes = {}
-    for i in range(n):
-        root, s, c = uf.find(i)
-        if root != i:
-            classes.setdefault(root, []).append((i, s, c))
-    keep = [variables[i] for i in range(n) if uf.parent[i] == i and i not in classes]
-    aliased, members, targets, signs, offsets = [], [], [], [], []
-    der_members, der_targets, der_signs = [], [], []
-    for root, group in classes.items():
-        if root == uf.zero:
-            best, sb, cb = None, 1.0, 0.0
-        else:
-            group = [(root, 1.0, 0.0)] + group
-            best, sb, cb = max(group, key=lambda m: _priority(variables[m[0]]))
-            keep.append(variables[best])
-        for i, s, c in group:
-            if i == best:
-                continue
-            # q = s*R + c and best = sb*R + cb  =>  q = s*sb*best + (c - s*sb*cb)
-            k = s * sb
-            aliased.append(variables[i])
-            members.append(i)
-            targets.append(-1 if best is None else best)
-            signs.append(k)
-            offsets.append(c - k * cb)
-            if variables[i]._der is not None:
-                der_members.append(variables[i]._der.sym)
-                der_targets.append(None if best is None else variables[best].derivative().sym)
-                der_signs.append(k)
-    old, new = _alias_substitution(members, targets, signs, offsets, xs, atoms)
-    if der_members:
-        old = ca.vertcat(old, *der_members)
-        new = ca.vertcat(new, *[0.0 if t is None else s * t
-                                for t, s in zip(der_targets, der_signs)])
+    atom_column = ca.vertcat(*atoms) if atoms else ca.SX(0, 1)
+    members, best, keep = _representatives(flat, state, n)
+    root, sign, const, terms = state
+    # q = s*R + c and best = sb*R + cb  =>  q = s*sb*best + (c - s*sb*cb)
+    to_var = best >= 0
+    b = np.where(to_var, best, n)
+    sb = np.where(to_var, sign[b], 1.0)
+    k = sign[members] * sb
+    offs = const[members] - k * np.where(to_var, const[b], 0.0)
+    m = len(members)
+    if m:
+        proj = ca.DM.triplet(np.nonzero(to_var)[0].tolist(), best[to_var].tolist(),
+                             ca.DM(k[to_var]), m, n)
+        new = ca.mtimes(proj, xs) + ca.DM(offs)
+        if n_atoms:
+            coef = (terms[members] - _scale_rows(terms[b], k * to_var)).tocoo()
+            coef.eliminate_zeros()
+            if coef.nnz:
+                new = new + ca.mtimes(ca.DM.triplet(coef.row.tolist(), coef.col.tolist(),
+                                                    ca.DM(coef.data), m, n_atoms), atom_column)
+        old = xs[members.tolist()]
+    else:
+        old, new = ca.SX(0, 1), ca.SX(0, 1)
+    values = new
+    der_old, der_new = [], []
+    for i, j, kk in zip(members.tolist(), best.tolist(), k.tolist()):
+        q = variables[i]
+        if q._der is not None:
+            der_old.append(q._der.sym)
+            der_new.append(0.0 if j < 0 else kk * variables[j].derivative().sym)
+    if der_old:
+        old = ca.vertcat(old, *der_old)
+        new = ca.vertcat(new, *der_new)
     live = np.nonzero(~consumed)[0].tolist()
-    equations = ca.substitute(g0[live], old, new) if old.numel() else g0[live]
+    remaining = g0[live] if live else ca.SX(0, 1)
+    equations = ca.substitute(remaining, old, new) if old.numel() else remaining
     initial = list(flat.initial_equations)
     if initial and old.numel():
         initial = ca.vertsplit(ca.substitute(ca.vertcat(*initial), old, new))
-    return AliasResult(keep, ca.vertsplit(equations), [flat.origins[r] for r in live],
-                       initial, (old, new), xs, np.array(members, dtype=np.int64),
-                       new[:len(members)], aliased)
+    return AliasResult([variables[i] for i in keep], ca.vertsplit(equations),
+                       [flat.origins[r] for r in live], initial, (old, new), xs, members,
+                       values, [variables[i] for i in members.tolist()])
+
+
+def _representatives(flat, state, n):
+    """Eliminated variables (in class order), the representative each is expressed in
+    (-1: the constant), and the variables kept (singletons first, then representatives).
+
+    Classes come in the order of their first non-root member, the root first within its
+    class; the representative is the member of highest priority, the root winning ties,
+    then the lowest index (the order of the union-find this replaces).
+    """
+    root = state[0][:n]
+    idx = np.arange(n)
+    nonroot = root != idx
+    has_members = np.zeros(n + 1, dtype=bool)
+    has_members[root[nonroot]] = True
+    single = np.nonzero(~nonroot & ~has_members[:n])[0]
+    if not nonroot.any():
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), single
+    first_member = np.full(n + 1, n + 1, dtype=np.int64)
+    np.minimum.at(first_member, root[nonroot], idx[nonroot])
+    in_class = nonroot | has_members[:n]
+    cls = np.where(nonroot, root, idx)[in_class]
+    elems = idx[in_class]
+    is_root = ~nonroot[in_class]
+    prio = _priorities(flat)[elems]
+    # Within a class: root first, then by index.
+    order = np.lexsort((elems, ~is_root, first_member[cls]))
+    cls, elems, is_root, prio = cls[order], elems[order], is_root[order], prio[order]
+    starts = np.nonzero(np.r_[True, cls[1:] != cls[:-1]])[0]
+    ends = np.r_[starts[1:], len(cls)]
+    # Highest priority; among equals the first in class order (root, then lowest index).
+    rank = np.lexsort((np.arange(len(cls)), -prio, cls))   # sorted by class, best first
+    best_at = np.empty(len(starts), dtype=np.int64)
+    group_of = np.repeat(np.arange(len(starts)), ends - starts)
+    first_in_rank = np.r_[True, cls[rank][1:] != cls[rank][:-1]]
+    best_at[group_of[rank[first_in_rank]]] = rank[first_in_rank]
+    best = elems[best_at]
+    best[cls[starts] == n] = -1      # the constant's class keeps no variable
+    best_of = np.repeat(best, ends - starts)
+    drop = np.ones(len(cls), dtype=bool)
+    drop[best_at[cls[starts] != n]] = False
+    members = elems[drop]
+    kept = best[best >= 0]
+    return members, best_of[drop], np.concatenate([single, kept])

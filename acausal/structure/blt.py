@@ -139,27 +139,28 @@ def _own_unknown_zeroed(gp, zp, sparsity, rows):
     """g_i with z_i = 0 for each row i in `rows` (other unknowns kept).
 
     Rows are grouped so that no row of a group depends on another member's own unknown;
-    each group then needs one substitution call instead of one per row.
+    each group then needs one substitution call instead of one per row, and one gather puts
+    the results back in order.
     """
-    rowind, cols = (np.asarray(a, dtype=np.int64) for a in sparsity.get_crs())
+    rowind, cols = sparsity.get_crs()
     colour = {}
     groups = []
     for i in rows.tolist():
-        deps = cols[rowind[i]:rowind[i + 1]]
-        taken = {colour[j] for j in deps.tolist() if j != i and j in colour}
-        # Later rows that depend on z_i see colour[i] when they are coloured.
-        c = next(k for k in range(len(taken) + 1) if k not in taken)
+        # Rows depend on earlier unknowns only (block triangular order): the members
+        # coloured so far are all this row can conflict with.
+        taken = {colour.get(j) for j in cols[rowind[i]:rowind[i + 1]] if j != i}
+        c = 0
+        while c in taken:
+            c += 1
         colour[i] = c
         if c == len(groups):
             groups.append([])
         groups[c].append(i)
-    out = [None] * len(rows)
-    order = {i: k for k, i in enumerate(rows.tolist())}
-    for group in groups:
-        values = ca.vertsplit(ca.substitute(gp[group], zp[group], ca.DM.zeros(len(group))))
-        for i, v in zip(group, values):
-            out[order[i]] = v
-    return ca.vertcat(*out)
+    parts = [ca.substitute(gp[group], zp[group], ca.DM.zeros(len(group))) for group in groups]
+    concatenated = np.concatenate([np.asarray(g, dtype=np.int64) for g in groups])
+    where = np.full(gp.numel(), -1, dtype=np.int64)
+    where[concatenated] = np.arange(len(concatenated))
+    return ca.vertcat(*parts)[where[rows].tolist()]
 
 
 def _merge(assignments):
