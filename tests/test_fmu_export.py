@@ -1,12 +1,10 @@
 """FMU export: fmpy validation, ME/CS runs against simulate(), low-level FMI behaviour."""
 
-import dataclasses
 import os
 import shutil
 import subprocess
 import zipfile
 
-import casadi as ca
 import numpy as np
 import pytest
 
@@ -152,14 +150,6 @@ def test_model_description_content(fmus):
                if v.name in states)
     (out,) = md.outputs
     assert {d.name for d in out.dependencies} <= set(states)
-
-
-def test_implicit_model_is_refused(tmp_path):
-    rm = build(oscillator())
-    implicit = dataclasses.replace(rm, z=ca.SX.sym("z"), algebraic_names=["loop.w"])
-    with pytest.raises(FMUError, match="loop.w"):
-        export_fmu(implicit, tmp_path / "implicit.fmu")
-    assert not list(tmp_path.iterdir())
 
 
 def test_missing_compiler_leaves_no_file(tmp_path, monkeypatch):

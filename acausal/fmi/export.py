@@ -26,6 +26,7 @@ from ..errors import FMUError
 from ..progress import DELAY, progress
 from .build import compile_shared_library, find_compiler, optimization_flag, platform_dirs
 from .compact import compact_function
+from .implicit import ImplicitModel, StructuralView
 from .model_description import build_description_xml, fmu_layout, model_description_xml
 
 __all__ = ["export_fmu"]
@@ -42,10 +43,11 @@ def export_fmu(model, path=None, fmi_version="2.0", timings=None):
     Parameters
     ----------
     model : Model or ReducedModel
-        An explicit-ODE model (no implicit algebraic loops left after reduction), possibly
-        hybrid: event conditions become event indicators (Model Exchange) or are located
-        inside ``doStep`` (Co-Simulation); discrete variables, ``pre()`` and
-        ``when``/``reinit`` are updated by the FMU's event iteration.
+        Possibly hybrid: event conditions become event indicators (Model Exchange) or are
+        located inside ``doStep`` (Co-Simulation); discrete variables, ``pre()`` and
+        ``when``/``reinit`` are updated by the FMU's event iteration. Implicit algebraic
+        variables left by the reduction (nonlinear loops) are solved by Newton's method
+        inside the model functions (:mod:`acausal.fmi.implicit`).
     path : str or os.PathLike, optional
         Destination ``.fmu`` (default ``fmu_out/<model name>.fmu``). Folders are created.
     fmi_version : {"2.0", "3.0"}
@@ -63,9 +65,9 @@ def export_fmu(model, path=None, fmi_version="2.0", timings=None):
     Raises
     ------
     FMUError
-        When the model contains an imported FMU (re-export is not supported), has implicit
-        algebraic variables, no C compiler is available or compiling fails (the message
-        carries the compiler's output). No file is left behind.
+        When the model contains an imported FMU (re-export is not supported), no C compiler
+        is available or compiling fails (the message carries the compiler's output). No
+        file is left behind.
     """
     # A large model's export creates millions of Python objects (graph nodes of the
     # compaction, dependency lists), none in reference cycles; the cyclic collector would
@@ -90,17 +92,15 @@ def _export(model, path, fmi_version, timings):
     rm = reduced_model(model)
     _refuse_calls(rm)
     t_reduced = time.perf_counter()
-    if rm.nz:
-        raise FMUError(
-            f"{rm.name} has {rm.nz} implicit algebraic variables "
-            f"({', '.join(rm.algebraic_names[:10])}{' ...' if rm.nz > 10 else ''}); FMU "
-            "export supports explicit ODE models only so far")
+    implicit = ImplicitModel(rm) if rm.nz else None
+    # Layout and patterns see z eliminated structurally; the functions solve for it.
+    view = StructuralView(rm, implicit) if implicit else rm
     path = os.fspath(path) if path is not None else os.path.join("fmu_out", f"{rm.name}.fmu")
     find_compiler()   # fail before any work when there is none
     destination = os.path.abspath(path)
     os.makedirs(os.path.dirname(destination), exist_ok=True)
     fmi2_platform, fmi3_platform, suffix = platform_dirs()
-    layout = fmu_layout(rm)
+    layout = fmu_layout(view)
     t_layout = time.perf_counter()
 
     phase = f"export {rm.name}: "
@@ -110,8 +110,8 @@ def _export(model, path, fmi_version, timings):
         os.makedirs(src)
         t0 = time.perf_counter()
         phases = {}
-        generated = _generate_model_code(rm, src, phases)
-        _write_model_data(rm, layout, os.path.join(src, "acausal_model_data.c"))
+        generated = _generate_model_code(rm, src, phases, implicit)
+        _write_model_data(view, layout, os.path.join(src, "acausal_model_data.c"))
         for name in _RUNTIME + [_WRAPPER[fmi_version]]:
             with resources.files("acausal.fmi").joinpath("templates", name).open("rb") as f:
                 with open(os.path.join(src, name), "wb") as out:
@@ -186,65 +186,86 @@ def _refuse_calls(rm):
                        "acausal.fmi.cosim.cosimulate")
 
 
-def _model_functions(rm):
+def _model_functions(rm, implicit=None):
     """The casadi Functions the runtime calls (see templates/acausal_fmu.c).
 
     Every function takes ``d`` (held event conditions, pre() values, initial(); empty for a
     continuous model) after ``p``: the runtime keeps it constant between events and updates
-    it in the event iteration with ``am_rel`` and ``am_disc``.
+    it in the event iteration with ``am_rel`` and ``am_disc``. With ``implicit`` (an
+    :class:`~acausal.fmi.implicit.ImplicitModel`) the functions of (t, x, u, p, d) are MX
+    with the implicit variables solved inside; the initial system, over all unknowns, is
+    the same either way.
     """
-    t, x, u, p, d, s = rm.t, rm.x, rm.u, rm.p, rm.d, rm.s
+    if implicit is None:
+        t, x, u, p, d, s = rm.t, rm.x, rm.u, rm.p, rm.d, rm.s
+        lift = _same
+    else:
+        t, x, u, p, d, s = (implicit.t, implicit.x, implicit.u, implicit.p, implicit.d,
+                            implicit.s)
+        lift = implicit.lift
+    ode, variables = lift(rm.ode), lift(rm.vars)
+    jac_x = ca.jacobian(ode, x)
+    if implicit is not None:
+        # In the pattern of the model data (z eliminated structurally, a superset).
+        jac_x = ca.project(jac_x, ca.jacobian_sparsity(implicit.structural(rm.ode), rm.x))
     # The initial system is solved in y = (x, w), w the non-state unknowns: its equations
     # stay local (the conditions substituted into x alone can be dense, e.g. the absolute
     # positions along a chain written in relative states).
-    y = ca.vertcat(x, rm.w)
-    dx, dy, du, dp, ds = (ca.SX.sym(n, e.numel()) for n, e in
-                          (("dx", x), ("dy", y), ("du", u), ("dp", p), ("ds", s)))
+    y = ca.vertcat(rm.x, rm.w)
+    sym = ca.SX if implicit is None else ca.MX
+    dx, du, dp = (sym.sym(n, e.numel()) for n, e in (("dx", x), ("du", u), ("dp", p)))
+    # The initial system is SX over all unknowns, with or without implicit variables.
+    dy, idu, idp, ids = (ca.SX.sym(n, e.numel()) for n, e in
+                         (("dy", y), ("du", rm.u), ("dp", rm.p), ("ds", rm.s)))
     txupd = [t, x, u, p, d]
     names = ["t", "x", "u", "p", "d"]
-    tyupds, init_names = [t, y, u, p, d, s], ["t", "y", "u", "p", "d", "s"]
+    tyupds = [rm.t, y, rm.u, rm.p, rm.d, rm.s]
+    init_names = ["t", "y", "u", "p", "d", "s"]
     # Only the redundant start conditions are checked (after initialization); the others
     # are solved for, and written in x they can be long sums (positions along a chain).
-    starts = ca.SX.zeros(s.numel(), 1)
+    starts = ca.SX.zeros(rm.s.numel(), 1)
     if rm.start_residuals is not None and rm.redundant_starts:
         starts[rm.redundant_starts] = rm.start_residuals[rm.redundant_starts]
     reinit = [value for group in rm.reinits for _, value in group]
     discretes = rm.vars[list(rm.pre_sources)] if rm.pre_sources else ca.SX(0, 1)
     return [
-        ca.Function("am_ode", txupd, [ca.densify(rm.ode)], names, ["xdot"]),
-        ca.Function("am_vars", txupd, [ca.densify(rm.vars)], names, ["v"]),
-        ca.Function("am_jac", txupd, [ca.jacobian(rm.ode, x),
-                                      ca.densify(ca.jacobian(rm.ode, t))],
+        ca.Function("am_ode", txupd, [ca.densify(ode)], names, ["xdot"]),
+        ca.Function("am_vars", txupd, [ca.densify(variables)], names, ["v"]),
+        ca.Function("am_jac", txupd, [jac_x, ca.densify(ca.jacobian(ode, t))],
                     names, ["J", "ft"]),
         ca.Function("am_init", tyupds, [ca.densify(rm.init_system)], init_names, ["r"]),
         ca.Function("am_init_jac", tyupds, [ca.jacobian(rm.init_system, y)], init_names,
                     ["J"]),
         ca.Function("am_vars_fwd", txupd + [dx, du, dp],
-                    [ca.densify(ca.jtimes(rm.vars, ca.vertcat(x, u, p),
+                    [ca.densify(ca.jtimes(variables, ca.vertcat(x, u, p),
                                           ca.vertcat(dx, du, dp)))],
                     names + ["dx", "du", "dp"], ["dv"]),
         # Forward derivative of the initial residual: with dy = 0 the right-hand side of
         # the sensitivities of the initial state to inputs, parameters and start values.
-        ca.Function("am_init_fwd", tyupds + [dy, du, dp, ds],
-                    [ca.densify(ca.jtimes(rm.init_system, ca.vertcat(y, u, p, s),
-                                          ca.vertcat(dy, du, dp, ds)))],
+        ca.Function("am_init_fwd", tyupds + [dy, idu, idp, ids],
+                    [ca.densify(ca.jtimes(rm.init_system, ca.vertcat(y, rm.u, rm.p, rm.s),
+                                          ca.vertcat(dy, idu, idp, ids)))],
                     init_names + ["dy", "du", "dp", "ds"], ["dr"]),
-        ca.Function("am_starts", txupd + [s], [starts], names + ["s"],
+        ca.Function("am_starts", txupd + [s], [lift(starts)], names + ["s"],
                     ["r"]),
         # Hybrid part: the current truth (0/1) of each event relation, its zero-crossing
         # function (> 0 where a '<' relation holds: the event indicators), and for the
         # event iteration the discrete variables whose pre() is held in d, the
         # when-conditions and the reinit values (in the order of rm.reinits).
-        ca.Function("am_rel", txupd, [ca.densify(rm.relations)], names, ["c"]),
-        ca.Function("am_cross", txupd, [ca.densify(rm.crossings)], names, ["g"]),
+        ca.Function("am_rel", txupd, [ca.densify(lift(rm.relations))], names, ["c"]),
+        ca.Function("am_cross", txupd, [ca.densify(lift(rm.crossings))], names, ["g"]),
         ca.Function("am_disc", txupd,
-                    [ca.densify(discretes), ca.densify(rm.when_conditions),
-                     ca.densify(ca.vertcat(*reinit) if reinit else ca.SX(0, 1))],
+                    [ca.densify(lift(discretes)), ca.densify(lift(rm.when_conditions)),
+                     ca.densify(lift(ca.vertcat(*reinit) if reinit else ca.SX(0, 1)))],
                     names, ["q", "w", "r"]),
     ]
 
 
-def _generate_model_code(rm, directory, timings):
+def _same(expr):
+    return expr
+
+
+def _generate_model_code(rm, directory, timings, implicit=None):
     """Write one C file (with header) per model function.
 
     Large functions are first rewritten by :func:`~acausal.fmi.compact.compact_function`
@@ -253,7 +274,7 @@ def _generate_model_code(rm, directory, timings):
     ``timings["compact"]``.
     """
     files = {}
-    for fun in _model_functions(rm):
+    for fun in _model_functions(rm, implicit):
         t0 = time.perf_counter()
         compact = compact_function(fun)
         timings["compact"] = timings.get("compact", 0.0) + time.perf_counter() - t0
