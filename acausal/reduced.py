@@ -175,9 +175,11 @@ class ReducedModel:
         """Parameter and start-value vectors with ``overrides`` (name -> value) applied."""
         p = np.array(self.parameter_values, dtype=float)
         s = np.array(self.start_values, dtype=float)
+        if not overrides:
+            return p, s
         pidx = {n: k for k, n in enumerate(self.parameter_names)}
         sidx = {n: k for k, n in enumerate(self.start_names)}
-        for name, value in (overrides or {}).items():
+        for name, value in overrides.items():
             try:
                 value = float(value)
             except (TypeError, ValueError):
@@ -205,6 +207,13 @@ class ReducedModel:
             self._check_redundant(np.zeros(0), np.zeros(0), u, p, s, t0, d)
             return np.zeros(0), np.zeros(0)
         pv = np.concatenate([[t0], u, p, s, d])
+        # The solution is a function of (t0, u, p, s, d): a repeated run (the same
+        # parameters again, the event iteration's first pass) reuses it.
+        key = (pv.tobytes(), tol)
+        known = self.__dict__.setdefault("_initial_states", {})
+        if key in known:
+            x0, z0 = known[key]
+            return x0.copy(), z0.copy()
         guess = np.concatenate([self.x_guess, self.w_guess])
         sol, r = _newton(*self._init_functions(), guess, pv, tol)
         x0 = sol[:nx]
@@ -221,6 +230,9 @@ class ReducedModel:
                 "are consistent and the parameters physical")
         self._check_redundant(x0, z0, u, p, s, t0, d)
         self._check_finite_rates(x0, z0, u, p, t0, d)
+        if len(known) >= MAX_CACHED_INITIAL_STATES:
+            known.pop(next(iter(known)))
+        known[key] = (x0.copy(), z0.copy())
         return x0, z0
 
     def _init_functions(self):
@@ -284,6 +296,8 @@ class ReducedModel:
 
 #: Largest initial system for which a singular Newton step falls back to least squares.
 _DENSE_FALLBACK = 2000
+#: Initial states kept per reduced model, by (t0, inputs, parameters, starts, discretes).
+MAX_CACHED_INITIAL_STATES = 8
 
 
 def _newton(res, jac, guess, pv, tol, max_iter=50):

@@ -27,13 +27,18 @@ class Result:
         Parameter values of the run (also available by name, as constants).
     events : list of float, optional
         Times of the events handled during the run.
+    statistics : dict, optional
+        Of the model's reduction and the run.
+    index : dict of str -> int, optional
+        Column of each name (built from ``names`` when not given).
     """
 
     def __init__(self, time, names, values, info=None, parameters=None, events=None,
-                 statistics=None):
+                 statistics=None, index=None):
         self.time = np.asarray(time, dtype=float)
         self.names = list(names)
-        self._index = {n: k for k, n in enumerate(self.names)}
+        # ``index`` (name -> column), when the caller has it, saves building it per result.
+        self._index = index if index is not None else {n: k for k, n in enumerate(self.names)}
         self._values = values if callable(values) else self._shaped(values)
         self.info = dict(info or {})
         self.parameters = dict(parameters or {})

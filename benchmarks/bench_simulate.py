@@ -1,7 +1,9 @@
 """Simulation speed of acausal against a hand-written casadi ODE of the same system.
 
 Usage: python benchmarks/bench_simulate.py [CASE ...]
-(default 10 100 1000 lattice10x10 lattice30x30; a number N is the chain of N masses)
+(default 10 100 1000 lattice10x10 lattice30x30 lattice30x30:avoid; a number N is the
+chain of N masses; ":avoid" gives the lattice's links MSL's stateSelect = avoid, so that the
+masses' absolute positions are the states instead of a spanning tree of relative ones)
 
 Both sides integrate a model of benchmarks/models.py (the chain: n masses, each tied to its
 left neighbour by a spring and a damper; the lattice: every mass tied to its left and lower
@@ -12,9 +14,9 @@ on first access, timed separately in "+ all vars" (every reported variable of th
 every output point). The baseline integrates positions and velocities of the masses.
 
 Two ratios: "first run" builds the integrator on both sides (the baseline creates its
-casadi integrator and calls it; simulate() runs with its set-up cache cleared); "repeated
-run" reuses it on both sides (the baseline calls its integrator again; simulate() finds its
-integrator in the reduced model's cache, as in a sweep or a fit). "compiled" is the
+casadi integrator and calls it; simulate() runs with its caches cleared: set-up and initial
+state); "repeated run" reuses it on both sides (the baseline calls its integrator again;
+simulate() finds its integrator and initial state in the reduced model's caches). "compiled" is the
 repeated run with ``compile=True`` (the dynamics as C, acausal.compiled); "compile" is its
 first run with an empty cache, the C compiler included.
 """
@@ -27,7 +29,7 @@ import time
 import casadi as ca
 import numpy as np
 
-from acausal import simulate
+from acausal import StateSelect, simulate
 from acausal.simulate import reduced_model
 
 sys.path.insert(0, __file__.rsplit("/", 1)[0])
@@ -79,9 +81,10 @@ def _integrator(s, v, a):
 def case(name):
     """(model, baseline factory, name of the first mass's position) of a case name."""
     if name.startswith("lattice"):
-        nx, ny = (int(k) for k in name[len("lattice"):].split("x"))
-        return lattice(nx, ny, c=C, d=D, m=M), lambda: hand_written_lattice(nx, ny), \
-            "mass_0_0.s"
+        size, _, select = name[len("lattice"):].partition(":")
+        nx, ny = (int(k) for k in size.split("x"))
+        model = lattice(nx, ny, c=C, d=D, m=M, state_select=StateSelect[select or "prefer"])
+        return model, lambda: hand_written_lattice(nx, ny), "mass_0_0.s"
     n = int(name)
     return chain(n, c=C, d=D, m=M), lambda: hand_written(n), "mass0.s"
 
@@ -91,7 +94,7 @@ def _run_baseline(make):
     return F(x0=x0), x0
 
 
-def best_of(fn, repeat=3):
+def best_of(fn, repeat=5):
     best = float("inf")
     for _ in range(repeat):
         t0 = time.perf_counter()
@@ -101,7 +104,8 @@ def best_of(fn, repeat=3):
 
 
 def main(argv):
-    names = argv or ["10", "100", "1000", "lattice10x10", "lattice30x30"]
+    names = argv or ["10", "100", "1000", "lattice10x10", "lattice30x30",
+                     "lattice30x30:avoid"]
     print(f"{'':>12} {'first run':^36} | {'repeated run':^36} |")
     print(f"{'case':>12} {'baseline [s]':>13} {'acausal [s]':>12} {'ratio':>9} | "
           f"{'baseline [s]':>13} {'acausal [s]':>12} {'ratio':>9} | {'+ all vars [s]':>14} "
@@ -121,6 +125,7 @@ def main(argv):
 
         def first_run():
             rm.__dict__.pop("_simulate_setups", None)
+            rm.__dict__.pop("_initial_states", None)
             return run()
         t_first, res = best_of(first_run)
         run()

@@ -1,6 +1,6 @@
 """Scalable test models shared by the benchmarks: chains and 2-D lattices of masses."""
 
-from acausal import Model, connect
+from acausal import Model, StateSelect, connect
 from library import translational as tr
 
 __all__ = ["chain", "lattice"]
@@ -24,9 +24,12 @@ def chain(n, c=1e3, d=1.0, m=1.0):
     return model
 
 
-def lattice(nx, ny, c=1e3, d=1.0, m=1.0):
+def lattice(nx, ny, c=1e3, d=1.0, m=1.0, state_select=StateSelect.prefer):
     """nx*ny masses on a grid; each linked to its right and upper neighbour by a
-    spring-damper, the left column to a wall (1-D motion, 2-D topology)."""
+    spring-damper, the left column to a wall (1-D motion, 2-D topology).
+
+    ``state_select`` is the links' MSL ``stateSelect``: ``prefer`` (MSL's default) keeps a
+    spanning tree of relative positions as states, ``avoid`` the masses' positions."""
     model = Model(f"lattice{nx}x{ny}")
     model.fixed = tr.Fixed()
     masses = {}
@@ -40,7 +43,7 @@ def lattice(nx, ny, c=1e3, d=1.0, m=1.0):
         if j > 0:
             neighbours.append(masses[i, j - 1].flange_b)
         for flange in neighbours:
-            link = model.add(f"link{k}", tr.SpringDamper(c=c, d=d))
+            link = model.add(f"link{k}", tr.SpringDamper(c=c, d=d, state_select=state_select))
             k += 1
             connect(flange, link.flange_a)
             connect(link.flange_b, mass.flange_a)

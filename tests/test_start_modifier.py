@@ -51,3 +51,29 @@ def test_invalid_nominal_is_named(bad):
 def test_state_select_modifier_is_checked():
     with pytest.raises(ParameterError, match="state_select of SpringDamper.s_rel"):
         tr.SpringDamper(c=1.0, d=1.0, s_rel=start(state_select="sometimes"))
+
+
+def _square(state_select=None):
+    """Four masses in a square of spring-dampers (a closed loop of relative positions)."""
+    from acausal import StateSelect
+    m = Model("square")
+    m.wall = tr.Fixed()
+    masses = [m.add(f"mass{i}", tr.Mass(m=1.0, s=0.0, v=0.0)) for i in range(4)]
+    links = [(m.wall.flange, masses[0]), (masses[0].flange_b, masses[1]),
+             (masses[1].flange_b, masses[2]), (masses[2].flange_b, masses[3]),
+             (masses[3].flange_b, masses[0])]
+    for k, (flange, mass) in enumerate(links):
+        options = {} if state_select is None else {"state_select": StateSelect[state_select]}
+        link = m.add(f"link{k}", tr.SpringDamper(c=10.0, d=1.0, **options))
+        connect(flange, link.flange_a)
+        connect(link.flange_b, mass.flange_a)
+    return m
+
+
+def test_state_select_option_of_relative_states():
+    """MSL's stateSelect of SpringDamper: prefer (default) keeps relative positions as
+    states where the loop allows; avoid lets the masses' absolute positions be the states."""
+    prefer = reduced_model(_square()).state_names
+    avoid = reduced_model(_square("avoid")).state_names
+    assert sum(n.endswith(".s_rel") for n in prefer) == 4
+    assert sorted(avoid) == sorted([f"mass{i}.{q}" for i in range(4) for q in "sv"])

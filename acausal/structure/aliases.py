@@ -438,7 +438,7 @@ def _priorities(flat):
     """One integer per variable: derivative used, state priority, fixed start, short name."""
     n = len(flat.variables)
     der = np.fromiter((q._der is not None for q in flat.variables), dtype=np.int64, count=n)
-    select = np.fromiter((int(q.decl.state_select) for q in flat.variables), dtype=np.int64,
+    select = np.fromiter((int(q.state_select) for q in flat.variables), dtype=np.int64,
                          count=n)
     fixed = np.fromiter((bool(q.fixed) for q in flat.variables), dtype=np.int64, count=n)
     length = np.fromiter((len(p) for p in flat.variable_paths), dtype=np.int64, count=n)

@@ -69,6 +69,16 @@ class PartialCompliantWithRelativeStates(PartialTwoFlanges):
     a_rel = Variable(0.0, unit="rad/s2", description="Relative angular acceleration (= der(w_rel))")
     tau = Variable(unit="N.m", description="Torque between flanges (= flange_b.tau)")
 
+    def __init__(self, *, state_select=StateSelect.prefer, **kwargs):
+        """``state_select`` is MSL's ``stateSelect`` parameter: the priority of ``phi_rel``
+        and ``w_rel`` as states. Relative states around the closed loops of a network
+        (a lattice) cannot all be states, and those chosen couple every loop's element
+        forces; ``StateSelect.avoid`` there lets the absolute positions be the states."""
+        super().__init__(**kwargs)
+        for name in ("phi_rel", "w_rel"):
+            self._quantities[name].set_state_select(state_select)
+        self.state_select = self._quantities["phi_rel"].state_select
+
     def equations(self):
         return super().equations() + [
             self.phi_rel == self.flange_b.phi - self.flange_a.phi,

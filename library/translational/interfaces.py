@@ -80,6 +80,16 @@ class PartialCompliantWithRelativeStates(PartialTwoFlanges):
                      description="Relative velocity (= der(s_rel))")
     f = Variable(unit="N", description="Force between flanges (= flange_b.f)")
 
+    def __init__(self, *, state_select=StateSelect.prefer, **kwargs):
+        """``state_select`` is MSL's ``stateSelect`` parameter: the priority of ``s_rel``
+        and ``v_rel`` as states. Relative states around the closed loops of a network
+        (a lattice) cannot all be states, and those chosen couple every loop's element
+        forces; ``StateSelect.avoid`` there lets the absolute positions be the states."""
+        super().__init__(**kwargs)
+        for name in ("s_rel", "v_rel"):
+            self._quantities[name].set_state_select(state_select)
+        self.state_select = self._quantities["s_rel"].state_select
+
     def equations(self):
         return [
             self.s_rel == self.flange_b.s - self.flange_a.s,
