@@ -2,7 +2,8 @@
 
 Usage: python benchmarks/run_all.py [--quick]
 
---quick skips the largest cases (10,000-mass chain, 100x100 lattice, 1000-mass FMU).
+--quick skips the largest cases (10,000-mass chain, 100x100 lattice, 1000- and
+10,000-mass FMUs, the 1000-mass chain and 30x30 lattices in simulate).
 Each benchmark prints its own table; this script runs them one after the other in
 subprocesses and collects their output under a header naming the machine.
 """
@@ -28,10 +29,15 @@ What each table measures:
   each tied to its left neighbour by a spring and a damper, and a 2-D lattice of masses with
   spring-dampers to the right and upper neighbours; seconds per compiler phase and the peak
   resident memory of the process that built it.
-- **simulate**: `simulate()` of a built chain against a hand-written casadi ODE of the same
-  system (positions and velocities), both with cvodes, rtol 1e-6, atol 1e-8, 1000 output
-  points. The Result computes its variables on first access; "+ all vars" is the time
-  to compute every reported variable at every output point.
+- **simulate**: `simulate()` of a built chain or lattice against a hand-written casadi ODE of
+  the same system (positions and velocities), both with cvodes, rtol 1e-6, atol 1e-8, 1000
+  output points. "first run": both build their integrator; "repeated run": both reuse it
+  (simulate() from the reduced model's caches, with the parameters folded into a run's
+  integrator once they repeat). The Result computes its variables on first access; "+ all
+  vars" is the time to compute every reported variable at every output point. "compiled":
+  `compile=True` (the dynamics as C). Lattices keep MSL's `stateSelect = prefer` of the
+  SpringDamper links (a spanning tree of relative positions as states) unless marked
+  ":avoid" (the masses' absolute positions).
 - **FMU**: `export_fmu()` phases (C generation, compile) and size, and fmpy's ME/CS runs of
   the FMU against the native simulation.
 - **sweep**: runs per second of `sweep()` serial, on 2 processes and on a Dask LocalCluster
@@ -44,7 +50,8 @@ RUNS = [
     ("Build", ["bench_build.py"], ["bench_build.py", "chain100", "chain1000", "lattice10x10",
                                    "lattice30x30"]),
     ("Simulate", ["bench_simulate.py"], ["bench_simulate.py", "10", "100"]),
-    ("FMU export and simulation", ["bench_fmu.py"], ["bench_fmu.py", "10", "100"]),
+    ("FMU export and simulation", ["bench_fmu.py", "10", "100", "1000", "10000"],
+     ["bench_fmu.py", "10", "100"]),
     ("Sweep", ["bench_sweep.py"], ["bench_sweep.py"]),
     ("Fit", ["bench_fit.py"], ["bench_fit.py"]),
 ]
