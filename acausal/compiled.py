@@ -81,7 +81,8 @@ def _build(fun, cc, folder, library):
     # Alike elements of a large model through one shared function in a loop (map), so
     # that the C code and gcc's time grow linearly with the model.
     parts = [compact_function(f) for f in (fun, fun.jacobian())]
-    compact = any(p.is_a("MXFunction") for p in parts)
+    # gcc -O1 is slow on a large unrolled body, even next to compacted code.
+    compact = all(p.is_a("MXFunction") for p in parts)
     with tempfile.TemporaryDirectory(dir=folder) as tmp:
         source = f"{fun.name()}.c"
         cg = ca.CodeGenerator(source, {"with_header": False})

@@ -88,6 +88,9 @@ class ReducedModel:
     time_events : list of float
     statistics : dict
         Counts from the structural passes (for ``acausal info`` and benchmarks).
+    event_handlers : list
+        Of components whose events are driven from outside the equations (an imported
+        FMU's event indicators and time events); see :mod:`acausal.simulate`.
     """
 
     name: str
@@ -118,6 +121,9 @@ class ReducedModel:
     start_residuals: ca.SX = None
     time_events: list = field(default_factory=list)
     statistics: dict = field(default_factory=dict)
+    # Components whose events are driven from outside the equations (imported FMUs), see
+    # acausal.simulate.
+    event_handlers: list = field(default_factory=list)
     # Hybrid part (empty for continuous models): d = [event conditions; pre values;
     # initial()] is held constant by the integrator and updated at events.
     d: ca.SX = field(default_factory=lambda: ca.SX(0, 1))
@@ -348,6 +354,18 @@ def _newton_run(res, jac, x, pv, tol, max_iter, damped):
     return x, r
 
 
+def _event_handlers(model):
+    """The event handlers of a model's components (their ``event_handlers()``)."""
+    handlers, stack = [], [model]
+    while stack:
+        c = stack.pop()
+        method = getattr(c, "event_handlers", None)
+        if method is not None:
+            handlers.extend(method())
+        stack.extend(c.components())
+    return handlers
+
+
 def _short(names, k=8):
     return ", ".join(names[:k]) + (f" and {len(names) - k} more" if len(names) > k else "")
 
@@ -506,7 +524,8 @@ def _build(model):
         discrete_names=discretes_paths,
         pre_sources=[names_index[path] for path in discretes_paths],
         relations=relations, crossings=crossings,
-        when_conditions=when_conds, reinits=reinits, switched_blocks=switched)
+        when_conditions=when_conds, reinits=reinits, switched_blocks=switched,
+        event_handlers=_event_handlers(model))
 
 
 class _PhaseClock:

@@ -82,21 +82,8 @@ def reduced_model(model):
         reduced = cached[2]
     else:
         reduced = build(model)
-        reduced.event_handlers = _event_handlers(model)
     object.__setattr__(model, "_reduced_cache", (revision, key, reduced))
     return reduced
-
-
-def _event_handlers(model):
-    """The event handlers of a model's components (see the module documentation)."""
-    handlers, stack = [], [model]
-    while stack:
-        c = stack.pop()
-        method = getattr(c, "event_handlers", None)
-        if method is not None:
-            handlers.extend(method())
-        stack.extend(c.components())
-    return handlers
 
 
 class _Setup:
@@ -227,8 +214,6 @@ def simulate(model, stop_time=1.0, interval=None, rtol=1e-6, atol=1e-8, paramete
     -----
     When an event handler (an imported FMU) asks to terminate, the result ends at that
     instant and ``result.statistics["terminated"]`` holds its time and the handler's name.
-    Event handlers are found through the Model (a ReducedModel from :func:`reduced_model`
-    carries them; one from :func:`acausal.build` does not).
     """
     rm = reduced_model(model)
     if not stop_time > start_time:
@@ -241,7 +226,7 @@ def simulate(model, stop_time=1.0, interval=None, rtol=1e-6, atol=1e-8, paramete
     if not (rtol > 0 and atol > 0):
         raise ParameterError(f"rtol and atol must be positive, got rtol={rtol}, atol={atol}")
     p, s = rm.parameter_vector(parameters)
-    handlers = getattr(rm, "event_handlers", [])
+    handlers = rm.event_handlers
     setup = _setup(rm, inputs, _input_expressions(rm, inputs))
     run = _Run(rm, p, s, setup, integrator, rtol, atol, max_steps, handlers, compile)
     n = int(round((stop_time - start_time) / interval))

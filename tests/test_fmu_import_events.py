@@ -163,6 +163,15 @@ def test_ball_fmu_bounces_at_the_closed_form_times(fmus, version):
     assert np.all(res["ball.height"] == res["ball.h"])
 
 
+def test_built_reduced_model_carries_the_fmu_events(fmus):
+    """build() collects the event handlers too: simulate(build(model)) bounces as well."""
+    from acausal import build
+    rm = build(ball_model(fmus["ball", "2.0"]))
+    assert len(rm.event_handlers) == 1
+    res = simulate(rm, stop_time=3.0, interval=0.01, rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(first_of_pairs(res.events), impacts(6)[0], rtol=0, atol=1e-8)
+
+
 @pytest.mark.parametrize("version", VERSIONS)
 def test_parameters_reach_the_fmu_and_runs_are_independent(fmus, version):
     m = ball_model(fmus["ball", version])
@@ -274,3 +283,35 @@ def test_fmu_events_next_to_native_events(fmus, version):
     k = np.searchsorted(res.time, first + 0.01)
     assert res["watch.t_below"][k] == pytest.approx(first, abs=1e-8)
     assert res["ball.events"][-1] == len(res.events) + 1
+
+
+# ------------------------------------------------------------------ co-simulation master
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_ball_fmu_bounces_under_the_cosimulation_master(fmus, version):
+    """The master integrates a Model Exchange FMU with its events (CVode roots of the
+    indicator, the FMU's event iteration re-initializing v): heights at the communication
+    points on the closed-form parabolas."""
+    from acausal.fmi.cosim import cosimulate
+    res = cosimulate({"ball": fmus["ball", version]}, [], stop_time=3.0, step=0.01,
+                     interfaces={"ball": "me"}, tolerance=1e-10)
+    # Measured 2.1e-7 m (fmpy's CVode: absolute tolerance rtol * nominal, roots located
+    # to its own tolerance).
+    assert np.max(np.abs(res["ball.h"] - height(res.time))) < 1e-6
+    # One event iteration per impact (and none else) in the 3 s: six impacts, each seen
+    # as the root and as the indicator leaving zero.
+    assert res["ball.events"][-1] == 2 * len(impacts(6)[0][impacts(6)[0] < 3.0])
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_step_fmu_time_event_under_the_cosimulation_master(fmus, version):
+    """nextEventTime inside a communication step: the output steps there and its integral
+    x grows from exactly T."""
+    from acausal.fmi.cosim import cosimulate
+    res = cosimulate({"step": fmus["step", version]}, [], stop_time=1.0, step=0.1,
+                     interfaces={"step": "me"}, tolerance=1e-10,
+                     parameters={"step.T": 0.4321})
+    assert np.all(res["step.y"][res.time < 0.4321] == 0.0)
+    assert np.all(res["step.y"][res.time > 0.4321] == 1.0)
+    after = res.time > 0.4321
+    np.testing.assert_allclose(res["step.x"][after], res.time[after] - 0.4321, atol=1e-9)

@@ -161,6 +161,14 @@ def _fmi2_callbacks(instance, fmpy):
     return callbacks
 
 
+class _HeldInputs:
+    """Inputs for fmpy's CVode solver: set by the caller between steps, nothing to apply."""
+
+    @staticmethod
+    def apply(time, continuous=True, discrete=False, after_event=False):
+        return None
+
+
 class Instance:
     """One running FMU instance.
 
@@ -354,6 +362,21 @@ class Instance:
         """
         enter, terminate = self._call("completedIntegratorStep")
         return bool(enter), bool(terminate)
+
+    def cvode(self, n_indicators, start_time, rtol, max_step):
+        """fmpy's CVode solver for this Model Exchange instance (states, derivatives, event
+        indicators and nominals through the FMU's own functions; roots of the indicators
+        located by CVode, as in ``fmpy.simulate_fmu``). Inputs are held: set them before
+        :meth:`CVodeSolver.step`."""
+        from fmpy.sundials import CVodeSolver
+        f = self._fmu
+        return CVodeSolver(
+            nx=self.nx, nz=n_indicators, get_x=f.getContinuousStates,
+            set_x=f.setContinuousStates,
+            get_dx=f.getDerivatives if self.v2 else f.getContinuousStateDerivatives,
+            get_z=f.getEventIndicators, get_nominals=f.getNominalsOfContinuousStates,
+            set_time=f.setTime, input=_HeldInputs(), startTime=start_time,
+            maxStep=max_step, relativeTolerance=rtol)
 
     def get_event_indicators(self, n):
         from ctypes import c_double

@@ -29,7 +29,10 @@ The master advances all FMUs with a fixed communication step ``h``:
   as two half steps (at most ``max_halvings`` times).
 
 Model Exchange FMUs take part with ``interfaces={"name": "me"}``: the master integrates them
-over each communication step with SciPy's ``solve_ivp`` (LSODA).
+over each communication step with fmpy's CVode (restarted at every step, where the inputs
+change), with their events as in ``fmpy.simulate_fmu``: roots of the event indicators,
+``nextEventTime`` and step events run the FMU's event iteration. A step rejection restores
+their continuous states only (not discrete states an event inside the step changed).
 
 Native models take part by being exported first (:func:`acausal.export_fmu`).
 """
@@ -66,36 +69,61 @@ class _Slave:
                             else set(deps[o]) & set(self.inputs) for o in self.outputs}
         self.can_state = (self.kind == "me" or
                           bool((md.co_simulation or {}).get("get_set_state")))
-        self.x = None
+        self.solver, self.next_time = None, None
+        self.n_indicators, self.needs_completed_step = 0, False
 
     def step(self, t, h):
         if self.kind == "cs":
             return self.instance.do_step(t, h)
         return self._integrate(t, h)
 
+    def start(self, t0, tf, rtol):
+        """After initialization: the CVode solver of a Model Exchange slave."""
+        info = self.instance.exit_initialization()
+        if self.kind != "me":
+            return
+        from .import_ import _event_attributes
+        self.n_indicators, self.needs_completed_step = _event_attributes(self.fmu)
+        self.next_time = info.next_event_time
+        self._check_terminate(info.terminate, t0)
+        self.solver = self.instance.cvode(self.n_indicators, t0, rtol, (tf - t0) / 50)
+
     def _integrate(self, t, h):
-        from scipy.integrate import solve_ivp
-
-        inst = self.instance
-        if inst.nx == 0:
-            inst.set_time(t + h)
-            return True
-
-        def rhs(tt, x):
-            inst.set_time(tt)
-            inst.set_states(x)
-            return inst.get_derivatives()
-
-        x0 = inst.get_states()
-        sol = solve_ivp(rhs, (t, t + h), x0, method="LSODA", rtol=self.rtol,
-                        atol=self.rtol * 1e-2)
-        if not sol.success:
-            raise FMUError(f"{self.fmu.path} (instance {self.name}): integrating the Model "
-                           f"Exchange FMU from t={t:g} to t={t + h:g} failed: {sol.message}")
-        inst.set_time(t + h)
-        inst.set_states(sol.y[:, -1])
-        inst.completed_integrator_step()
+        """Integrate a Model Exchange FMU over one communication step with its events: state
+        events (roots of its event indicators, located by CVode), time events
+        (``nextEventTime``) and step events (``completedIntegratorStep``) each run the FMU's
+        event iteration before the integration goes on."""
+        inst, t_end = self.instance, t + h
+        # The master has just set new inputs: the solver starts afresh from here.
+        self.solver.reset(t)
+        while not _reached(t, t_end):
+            target = t_end
+            if self.next_time is not None and t < self.next_time < t_end:
+                target = self.next_time
+            try:
+                state_event, _, t = self.solver.step(t, target)
+            except RuntimeError as exc:
+                raise FMUError(f"{self.fmu.path} (instance {self.name}): integrating the "
+                               f"Model Exchange FMU from t={t:g} failed: {exc}") from None
+            inst.set_time(t)
+            step_event = terminate = False
+            if self.needs_completed_step:
+                step_event, terminate = inst.completed_integrator_step()
+            self._check_terminate(terminate, t)
+            time_event = self.next_time is not None and _reached(t, self.next_time)
+            if state_event or time_event or step_event:
+                inst.enter_event_mode()
+                info = inst.update_discrete_states()
+                inst.enter_continuous_time_mode()
+                self._check_terminate(info.terminate, t)
+                self.next_time = info.next_event_time
+                self.solver.reset(t)
         return True
+
+    def _check_terminate(self, terminate, t):
+        if terminate:
+            raise FMUError(f"{self.fmu.path} (instance {self.name}) asked to terminate the "
+                           f"simulation at t={t:g}")
 
     def get_state(self):
         if self.kind == "me":
@@ -111,6 +139,10 @@ class _Slave:
     def free_state(self, state):
         if self.kind == "cs":
             self.instance.free_state(state)
+
+
+def _reached(t, target):
+    return t >= target - 1e-12 * max(1.0, abs(target))
 
 
 def _split(ref, slaves, what):
@@ -355,7 +387,7 @@ class _Master:
             s.instance.setup(t0, tf, tolerance)
         self.coupling.consistent(self.jacobians)
         for s in self.slaves.values():
-            s.instance.exit_initialization()
+            s.start(t0, tf, tolerance)
         self.coupling.consistent(self.jacobians)
         every = 1 if output_interval is None else max(1, int(round(output_interval / h)))
         n = int(round((tf - t0) / h))
