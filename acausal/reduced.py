@@ -294,6 +294,13 @@ class ReducedModel:
                     f"contradicts the other conditions (it would be {s[k] + r[k]:g} given "
                     f"{_short(others) or 'the model equations alone'})")
 
+    # Caches of runs (functions, integrators, initial states), rebuilt on demand: a sweep's
+    # workers get the model without them (a compiled function does not pickle).
+    _RUN_CACHES = ("_init_cache", "_initial_states", "_simulate_setups", "_name_index")
+
+    def __getstate__(self):
+        return {k: v for k, v in self.__dict__.items() if k not in self._RUN_CACHES}
+
     def __repr__(self):
         return (f"<ReducedModel {self.name}: {self.nx} states, {self.nz} implicit "
                 f"algebraics, {len(self.names)} variables, {len(self.parameter_names)} "

@@ -114,19 +114,23 @@ class _Setup:
         """Whether ``key`` was asked about before (then True; remembered for the next)."""
         if key in self._seen:
             return True
-        if len(self._seen) >= MAX_CACHED_INTEGRATORS:
-            self._seen.pop(next(iter(self._seen)))
-        self._seen[key] = True
+        _keep(self._seen, key, True, MAX_CACHED_INTEGRATORS)
         return False
 
     def integrator(self, key, make):
         """The integrator cached under ``key``, made by ``make()`` the first time."""
         fun = self.integrators.get(key)
         if fun is None:
-            if len(self.integrators) >= MAX_CACHED_INTEGRATORS:
-                self.integrators.pop(next(iter(self.integrators)))
-            fun = self.integrators[key] = make()
+            fun = _keep(self.integrators, key, make(), MAX_CACHED_INTEGRATORS)
         return fun
+
+
+def _keep(cache, key, value, limit):
+    """Store ``value`` under ``key``, dropping the oldest entry of a full cache."""
+    if len(cache) >= limit:
+        cache.pop(next(iter(cache)))
+    cache[key] = value
+    return value
 
 
 def _setup(rm, inputs, u_expr):
@@ -139,9 +143,7 @@ def _setup(rm, inputs, u_expr):
     setups = rm.__dict__.setdefault("_simulate_setups", {})
     setup = setups.get(key)
     if setup is None:
-        if len(setups) >= MAX_CACHED_SETUPS:
-            setups.pop(next(iter(setups)))
-        setup = setups[key] = _Setup(rm, u_expr)
+        setup = _keep(setups, key, _Setup(rm, u_expr), MAX_CACHED_SETUPS)
     return setup
 
 

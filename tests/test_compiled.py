@@ -73,3 +73,19 @@ def test_failed_compile_leaves_nothing_in_the_cache(cache, monkeypatch):
     with pytest.raises(SimulationError, match="compiling rhs failed"):
         compiled(_function())
     assert not list(cache.glob("*.so")) and not list(cache.iterdir())
+
+
+def test_reduced_model_pickles_without_its_run_caches(cache):
+    """A sweep ships the reduced model to workers: after compiled runs (whose external
+    functions do not pickle) it still pickles, and the copy simulates the same."""
+    import pickle
+
+    from acausal.simulate import reduced_model
+    rm = reduced_model(msl_rotational.first())
+    ref = simulate(rm, stop_time=0.5, compile=True)
+    with ca.global_pickle_context():
+        payload = pickle.dumps(rm)
+    with ca.global_unpickle_context():
+        copy = pickle.loads(payload)
+    assert "_simulate_setups" not in copy.__dict__
+    assert np.array_equal(simulate(copy, stop_time=0.5)["inertia1.w"], ref["inertia1.w"])
