@@ -23,6 +23,7 @@ conditions). The initial state solves ``init = 0`` together with ``alg = 0``.
 """
 
 import gc
+import threading
 import time as time_module
 from dataclasses import dataclass, field
 from typing import NamedTuple
@@ -250,7 +251,7 @@ class ReducedModel:
             res = ca.Function("init_residual", [unknowns, pars], [self.init_system])
             jac = ca.Function("init_jacobian", [unknowns, pars],
                               [ca.jacobian(self.init_system, unknowns)])
-            cached = self.__dict__["_init_cache"] = (res, jac)
+            cached = self.__dict__["_init_cache"] = (_Numeric(res), _Numeric(jac))
         return cached
 
     def _check_finite_rates(self, x0, z0, u, p, t0, d):
@@ -327,18 +328,45 @@ def _newton(res, jac, guess, pv, tol, max_iter=50):
     return x, r
 
 
+class _Numeric:
+    """A casadi function of (unknowns, parameters) evaluated into numpy memory through a
+    function buffer (converting DM results costs more than evaluating): the output's
+    nonzeros in column-compressed order, and its sparsity as scipy wants it."""
+
+    def __init__(self, fun):
+        self.fun = fun
+        sp = fun.sparsity_out(0)
+        self.shape, self.row, self.colind = sp.shape, np.array(sp.row()), np.array(sp.colind())
+        self._args = [np.zeros(fun.nnz_in(k)) for k in range(2)]
+        self._out = np.zeros(sp.nnz())
+        # The buffer holds no reference to fun: self.fun keeps it alive.
+        self._buf, self._evaluate = fun.buffer()
+        for k, a in enumerate(self._args):
+            self._buf.set_arg(k, memoryview(a))
+        self._buf.set_res(0, memoryview(self._out))
+        self._lock = threading.Lock()
+
+    def __call__(self, x, pv):
+        with self._lock:   # runs of one model in threads (a sweep) share the buffers
+            self._args[0][:] = x
+            self._args[1][:] = pv
+            self._evaluate()
+            return self._out.copy()
+
+    def matrix(self, x, pv):
+        from scipy.sparse import csc_matrix
+        return csc_matrix((self(x, pv), self.row, self.colind), shape=self.shape)
+
+
 def _newton_run(res, jac, x, pv, tol, max_iter, damped):
-    from scipy.sparse import csc_matrix
     from scipy.sparse.linalg import splu
 
-    r = np.array(res(x, pv)).ravel()
+    r = res(x, pv)
     for _ in range(max_iter):
         norm = np.max(np.abs(r), initial=0.0)
         if norm <= tol * (1 + np.max(np.abs(x), initial=0.0)) or not np.isfinite(norm):
             break
-        j = jac(x, pv)
-        rows, cols = j.sparsity().get_triplet()
-        m = csc_matrix((np.array(j.nonzeros()), (rows, cols)), shape=j.shape)
+        m = jac.matrix(x, pv)
         try:
             step = splu(m).solve(-r)
         except RuntimeError:
@@ -352,11 +380,11 @@ def _newton_run(res, jac, x, pv, tol, max_iter, damped):
             step = np.linalg.lstsq(m.toarray(), -r, rcond=None)[0]
         lam = 1.0
         trial = x + step
-        rt = np.array(res(trial, pv)).ravel()
+        rt = res(trial, pv)
         while damped and lam > 1e-4 and not np.max(np.abs(rt), initial=0.0) < norm:
             lam *= 0.5
             trial = x + lam * step
-            rt = np.array(res(trial, pv)).ravel()
+            rt = res(trial, pv)
         x, r = trial, rt
     return x, r
 

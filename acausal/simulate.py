@@ -95,15 +95,19 @@ class _Setup:
 
     def __init__(self, rm, u_expr):
         self.u_expr = u_expr
-        sub = lambda e: ca.substitute(e, rm.u, u_expr)  # noqa: E731
         # The solver integrates x / nominal, so that its absolute tolerance is relative to
         # each state's nominal size (a 1e-4 rad twist next to a 380 rad shaft angle).
         self.nominal = np.array([rm.info[n].nominal or 1.0 for n in rm.state_names])
-        self.xi = ca.SX.sym("xi", rm.nx)
-        nominal = ca.DM(self.nominal)
-        scaled = lambda e: ca.substitute(sub(e), rm.x, nominal * self.xi)  # noqa: E731
-        self.ode = scaled(rm.ode) / nominal
-        self.alg = scaled(rm.alg)
+        ode, alg = rm.ode, rm.alg
+        if rm.u.numel():
+            ode, alg = (ca.substitute(e, rm.u, u_expr) for e in (ode, alg))
+        if np.all(self.nominal == 1.0):
+            self.xi, self.ode, self.alg = rm.x, ode, alg
+        else:
+            self.xi = ca.SX.sym("xi", rm.nx)
+            nominal = ca.DM(self.nominal)
+            self.ode = ca.substitute(ode, rm.x, nominal * self.xi) / nominal
+            self.alg = ca.substitute(alg, rm.x, nominal * self.xi)
         self.u_fun = ca.Function("u", [rm.t], [u_expr])
         self.hybrid = None         # the hybrid functions, built by the first hybrid run
         self.vars_fun = None       # the reported variables at one point, built on demand
