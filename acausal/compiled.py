@@ -73,7 +73,11 @@ def compiled(fun, cache_dir=None):
     if not os.path.isfile(library):
         os.makedirs(folder, exist_ok=True)
         _build(fun, cc, folder, library)
-    return ca.external(fun.name(), library)
+    try:
+        return ca.external(fun.name(), library)
+    except RuntimeError as exc:
+        raise SimulationError(f"cannot load the compiled {fun.name()} from {library} "
+                              f"({str(exc).splitlines()[-1]}); delete it to rebuild") from None
 
 
 def _build(fun, cc, folder, library):

@@ -89,3 +89,11 @@ def test_reduced_model_pickles_without_its_run_caches(cache):
         copy = pickle.loads(payload)
     assert "_simulate_setups" not in copy.__dict__
     assert np.array_equal(simulate(copy, stop_time=0.5)["inertia1.w"], ref["inertia1.w"])
+
+
+def test_corrupt_cached_library_is_a_simulation_error(cache):
+    compiled(_function())
+    (library,) = cache.glob("*.so")
+    library.write_bytes(b"not a shared library")
+    with pytest.raises(SimulationError, match="cannot load the compiled rhs.*delete it"):
+        compiled(_function())
