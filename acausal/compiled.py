@@ -17,7 +17,7 @@ import tempfile
 
 import casadi as ca
 
-from .errors import SimulationError
+from .errors import FMUError, SimulationError
 
 __all__ = ["compiled", "cache_folder"]
 
@@ -36,7 +36,6 @@ def cache_folder():
 
 def _compiler():
     from .fmi.build import find_compiler
-    from .errors import FMUError
     try:
         return find_compiler()
     except FMUError as exc:

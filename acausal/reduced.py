@@ -237,9 +237,7 @@ class ReducedModel:
                 "are consistent and the parameters physical")
         self._check_redundant(x0, z0, u, p, s, t0, d)
         self._check_finite_rates(x0, z0, u, p, t0, d)
-        if len(known) >= MAX_CACHED_INITIAL_STATES:
-            known.pop(next(iter(known)))
-        known[key] = (x0.copy(), z0.copy())
+        keep(known, key, (x0.copy(), z0.copy()), MAX_CACHED_INITIAL_STATES)
         return x0, z0
 
     def _init_functions(self):
@@ -312,6 +310,15 @@ class ReducedModel:
 _DENSE_FALLBACK = 2000
 #: Initial states kept per reduced model, by (t0, inputs, parameters, starts, discretes).
 MAX_CACHED_INITIAL_STATES = 8
+
+
+def keep(cache, key, value, limit):
+    """Store ``value`` under ``key`` in a dict used as a bounded cache (the oldest entry
+    goes when it is full); returns ``value``."""
+    if len(cache) >= limit:
+        cache.pop(next(iter(cache)))
+    cache[key] = value
+    return value
 
 
 def _newton(res, jac, guess, pv, tol, max_iter=50):

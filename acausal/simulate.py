@@ -35,7 +35,7 @@ from .compiled import compiled
 from .component import Component, structure_revision
 from .errors import ModelError, ParameterError, SimulationError
 from .progress import DELAY, progress
-from .reduced import ReducedModel, build
+from .reduced import ReducedModel, build, keep
 from .result import Result
 
 __all__ = ["simulate", "reduced_model"]
@@ -118,23 +118,15 @@ class _Setup:
         """Whether ``key`` was asked about before (then True; remembered for the next)."""
         if key in self._seen:
             return True
-        _keep(self._seen, key, True, MAX_CACHED_INTEGRATORS)
+        keep(self._seen, key, True, MAX_CACHED_INTEGRATORS)
         return False
 
     def integrator(self, key, make):
         """The integrator cached under ``key``, made by ``make()`` the first time."""
         fun = self.integrators.get(key)
         if fun is None:
-            fun = _keep(self.integrators, key, make(), MAX_CACHED_INTEGRATORS)
+            fun = keep(self.integrators, key, make(), MAX_CACHED_INTEGRATORS)
         return fun
-
-
-def _keep(cache, key, value, limit):
-    """Store ``value`` under ``key``, dropping the oldest entry of a full cache."""
-    if len(cache) >= limit:
-        cache.pop(next(iter(cache)))
-    cache[key] = value
-    return value
 
 
 def _setup(rm, inputs, u_expr):
@@ -147,7 +139,7 @@ def _setup(rm, inputs, u_expr):
     setups = rm.__dict__.setdefault("_simulate_setups", {})
     setup = setups.get(key)
     if setup is None:
-        setup = _keep(setups, key, _Setup(rm, u_expr), MAX_CACHED_SETUPS)
+        setup = keep(setups, key, _Setup(rm, u_expr), MAX_CACHED_SETUPS)
     return setup
 
 
@@ -322,7 +314,7 @@ class _Run:
         out = np.zeros(exprs.numel())
         buf.set_res(0, memoryview(out))
 
-        def at(t, x, z, d, keep=(fun, buf)):   # evaluate() owns neither
+        def at(t, x, z, d, alive=(fun, buf)):   # evaluate() owns neither
             # The result is the buffer itself, overwritten by the next call.
             inputs[0][0] = t
             inputs[1][:] = x
@@ -417,7 +409,6 @@ class _Run:
         Returns ``(t, X, Z, D, values)``: ``values`` are the reported variables, evaluated
         during the run when there are event handlers, else None.
         """
-        rm = self.rm
         self._setup_hybrid(interval)
         t0, tf = grid[0], grid[-1]
         try:

@@ -41,7 +41,7 @@ def _one(spec):
 
 def main(argv):
     specs = argv or DEFAULT
-    print(f"| model | equations | states | construct [s] | build [s] | "
+    print("| model | equations | states | construct [s] | build [s] | "
           + " | ".join(PHASES) + " | peak RSS [MB] |")
     print("|" + "---|" * (6 + len(PHASES)))
     for spec in specs:

@@ -16,7 +16,6 @@ import tempfile
 import time
 import zipfile
 
-import numpy as np
 from fmpy import simulate_fmu
 
 from acausal import Model, connect, simulate

@@ -7,7 +7,6 @@ must exit with 0. The tutorial's plots must exist as PNG files, and docs/referen
 be what docs/make_reference.py generates from the current docstrings.
 """
 
-import os
 import re
 import shlex
 import subprocess

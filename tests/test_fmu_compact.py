@@ -5,7 +5,6 @@ import re
 import shutil
 
 import casadi as ca
-import numpy as np
 import pytest
 
 from acausal import Model, RealInput, RealOutput, connect

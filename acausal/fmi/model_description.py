@@ -288,7 +288,7 @@ def _initial_dependencies(rm, unknowns, var_index, nv, np_):
     """
     if not unknowns:
         return {}
-    nu, ns = rm.u.numel(), rm.s.numel()
+    nu = rm.u.numel()
     knowns = ca.vertcat(rm.u, rm.p, rm.s)
     col_vr = ([nv + np_ + j for j in range(nu)] + [nv + j for j in range(rm.p.numel())]
               + [var_index[n] for n in rm.start_names])
