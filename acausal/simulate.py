@@ -268,6 +268,9 @@ class _Run:
         if self.plugin in ("cvodes", "idas"):
             self.opts["max_num_steps"] = max_steps
         self.events = []
+        # Indices of output points that are left limits at an event (the point after it
+        # has the same time): their variables are evaluated just before the event.
+        self.left = []
         self.handlers = list(handlers)
         # Per handler (filled by _setup_handlers): its slice of the values handler_fun
         # computes, the indices of its parameters and of the states it may change.
@@ -287,8 +290,10 @@ class _Run:
             self.setup.vars_fun = self._points(self.rm.vars)
         evaluate = self._point_function(self.rm.vars, self.setup.vars_fun)
         values = np.empty((len(t), self.rm.vars.numel()))
+        at = np.array(t, dtype=float)
+        at[self.left] = [_before(t[k]) for k in self.left]
         for k in range(len(t)):
-            values[k] = evaluate(t[k], X[:, k], Z[:, k], D[:, k])
+            values[k] = evaluate(at[k], X[:, k], Z[:, k], D[:, k])
         return values
 
     def _points(self, exprs):
@@ -389,6 +394,13 @@ class _Run:
             xs.append(X)
             zs.append(Z)
             x, z = X[:, -1], Z[:, -1]
+            if tb < tf:
+                # Left and right limits at the time event: the states are continuous, the
+                # time-switched equations (a Step) are not.
+                self.left.append(sum(len(a) for a in times) - 1)
+                times.append(out[-1:])
+                xs.append(X[:, -1:])
+                zs.append(Z[:, -1:])
             self._report(grid, tb)
         self.events = events
         t = np.concatenate(times)
@@ -475,6 +487,7 @@ class _Run:
                 if done == n or cut is not None:
                     continue
             t, x, z, d, k = self._advance(t, x, z, d, stops, k, tol, out, time_events)
+        self.left = out.left
         return out.arrays(rm)
 
     @staticmethod
@@ -545,6 +558,7 @@ class _Run:
 
     def _event(self, t, x, z, d, out):
         """The event iteration at t (the point before it is already in ``out``)."""
+        out.make_left()
         x, z, d = self._event_iteration(t, x, z, d)
         self.events.append(float(t))
         out.add(t, x, z, d)
@@ -771,6 +785,7 @@ class _Output:
 
     def __init__(self, evaluate=None):
         self.t, self.x, self.z, self.d = [], [], [], []
+        self.left = []   # indices of points that are an event's left limit
         self.evaluate, self.values = evaluate, []
 
     def add(self, t, x, z, d):
@@ -781,9 +796,23 @@ class _Output:
         if self.evaluate is not None:
             self.values.append(self.evaluate(t, x, z, d).copy())
 
+    def make_left(self):
+        """Mark the last point as the left limit of an event at its time."""
+        k = len(self.t) - 1
+        self.left.append(k)
+        if self.evaluate is not None:
+            self.values[k] = self.evaluate(_before(self.t[k]), self.x[k], self.z[k],
+                                           self.d[k]).copy()
+
     def arrays(self, rm):
         n = len(self.t)
         Z = np.column_stack(self.z) if rm.nz else np.zeros((0, n))
         X = np.column_stack(self.x) if rm.nx else np.zeros((0, n))
         values = np.array(self.values) if self.evaluate is not None else None
         return np.array(self.t), X, Z, np.column_stack(self.d), values
+
+
+def _before(t):
+    """The time at which a left limit at ``t`` is evaluated: the largest float below it, so
+    that switches on time (``time < t_event``) are still on their side before the event."""
+    return np.nextafter(float(t), -np.inf)

@@ -252,7 +252,11 @@ def test_exported_step_fmu_time_event(fmus, version):
     m.step = import_fmu(fmus["exported step", version])
     res = simulate(m, stop_time=1.0, interval=0.01)
     assert res.events == [0.5]
-    np.testing.assert_array_equal(res["step.y"], np.where(res.time < 0.5, 0.0, 2.0))
+    expected = np.where(res.time < 0.5, 0.0, 2.0)
+    at_event = np.nonzero(res.time == 0.5)[0]
+    assert len(at_event) == 2
+    expected[at_event[0]] = 0.0   # the left limit, before the FMU's time event
+    np.testing.assert_array_equal(res["step.y"], expected)
 
 
 # ------------------------------------------------------------------ with native events

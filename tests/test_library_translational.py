@@ -135,7 +135,9 @@ def test_force_step_restarts_at_start_time():
     tau = np.maximum(t - 0.5, 0.0)
     s = np.where(t < 0.5, t**2 / 2, 0.125 + 0.5 * tau + 3.0 * tau**2 / 2)
     close(res["mass.s"], s)
-    close(res["src.f"], -np.where(t < 0.5, 1.0, 3.0))
+    before = t < 0.5
+    before[np.nonzero(t == 0.5)[0][0]] = True   # the left limit at the event
+    close(res["src.f"], -np.where(before, 1.0, 3.0))
 
 
 def test_position_exact_follows_reference_and_needs_its_acceleration():

@@ -159,3 +159,29 @@ def test_step_signal_drives_force_with_restart_at_the_event():
     assert 0.3 in res.events or np.isclose(res.events, 0.3).any()
     tau = np.maximum(res.time - 0.3, 0.0)
     np.testing.assert_allclose(res["mass.s"], 2.0 * tau**2, rtol=0, atol=1e-6)
+
+
+@pytest.mark.parametrize("hybrid", [False, True])
+def test_time_event_reports_left_and_right_limits(hybrid):
+    """At a Step's time event the result has two points of equal time, as Modelica tools
+    write them: the left limit (before the step) and the right limit; the states agree."""
+    model = Model("kick")
+    model.step = signals.Step(height=2.0, offset=0.5, start_time=0.3)
+    model.force = tr.Force()
+    model.mass = tr.Mass(m=0.5, s=0.0, v=0.0)
+    connect(model.step.y, model.force.f)
+    connect(model.force.flange, model.mass.flange_a)
+    if hybrid:   # a contact far away makes the model hybrid without acting
+        model.fixed = tr.Fixed(s0=10.0)
+        model.gap = tr.ElastoGap(c=1e3, d=1.0, s_rel0=0.0)
+        connect(model.mass.flange_b, model.gap.flange_a)
+        connect(model.gap.flange_b, model.fixed.flange)
+    res = simulate(model, stop_time=1.0, interval=0.01, rtol=1e-9, atol=1e-11)
+    assert res.events == [0.3]
+    at = np.nonzero(res.time == 0.3)[0]
+    assert len(at) == 2 and at[1] == at[0] + 1
+    assert res["step.y"][at].tolist() == [0.5, 2.5]
+    assert res["mass.a"][at].tolist() == [1.0, 5.0]
+    assert res["mass.s"][at[0]] == res["mass.s"][at[1]]
+    assert np.all(np.diff(res.time) >= 0)
+    assert np.count_nonzero(np.diff(res.time) == 0) == 1
