@@ -5,6 +5,7 @@ import re
 import shutil
 
 import casadi as ca
+import numpy as np
 import pytest
 
 from acausal import Model, RealInput, RealOutput, connect
@@ -197,3 +198,63 @@ def test_compact_hybrid_fmu_matches_native(tmp_path, compact_everything, monkeyp
     assert check.problems == []
     for interface in ("ModelExchange", "CoSimulation"):
         assert check.worst(interface)[1] < 3e-5, interface
+
+
+def test_chain_recurrences_become_mapaccum_calls(compact_everything):
+    """The absolute positions summed along a chain are found as recurrences (no component
+    names involved): little of the chain's variables stays unrolled, and the compact
+    function equals the unrolled one, derivatives included."""
+    rm = reduced_model(chain(60))
+    for fun in _model_functions(rm):
+        if fun.name() not in ("am_vars", "am_vars_fwd"):
+            continue
+        plan = compact._plan(compact._Graph(fun))
+        assert plan.units and all(len(u.steps) >= compact.MIN_GROUP for u in plan.units)
+        unrolled = [r for r in plan.roots if not plan.mapped[r] and r not in plan.unit_of]
+        assert len(unrolled) < 0.05 * len(plan.roots), fun.name()
+        comp = compact_function(fun, check=False)
+        assert equal_at_random_points(fun, comp, points=3, seed=5), fun.name()
+        assert equal_at_random_points(fun.forward(1), comp.forward(1), seed=6), fun.name()
+
+
+def _recurrence(n):
+    """x_k = x_{k-1} * a_k + b_k and y_k = sin(x_k) + y_{k-1} (two trees per step), and a
+    Fibonacci-like z_k = z_{k-1} + z_{k-2} / a_k that reads two steps back."""
+    a, b = ca.SX.sym("a", n), ca.SX.sym("b", n)
+    x, y, z = [ca.SX(0.5)], [ca.SX(0.0)], [ca.SX(1.0), ca.SX(1.0)]
+    for k in range(n):
+        x.append(x[-1] * a[k] + b[k])
+        y.append(ca.sin(x[-1]) + y[-1] * 0.9)
+        z.append(z[-1] + z[-2] / a[k])
+    return ca.Function("rec", [a, b], [ca.vertcat(*x[1:]), ca.vertcat(*y[1:]),
+                                       ca.vertcat(*z[2:])])
+
+
+def test_recurrence_equals_unrolled(compact_everything):
+    """x and y become one unit each (y uses x but does not feed it); z, reading two steps
+    back, stays unrolled; the result is the unrolled function's."""
+    fun = _recurrence(200)
+    plan = compact._plan(compact._Graph(fun))
+    assert len(plan.units) == 2 and all(len(u.steps) >= 190 for u in plan.units)
+    comp = compact_function(fun, check=False)
+    assert comp.is_a("MXFunction")
+    assert equal_at_random_points(fun, comp, points=3, seed=7)
+    assert equal_at_random_points(fun.forward(1), comp.forward(1), seed=8)
+
+
+def test_gather_slices_and_interleaved_runs():
+    """Gathers (runs, a period of interleaved runs, reversed, irregular and repeated
+    indices, several sources) give the values at their references."""
+    rng = np.random.default_rng(0)
+    data = [rng.uniform(size=500), rng.uniform(size=300)]
+    sources = [ca.MX(ca.DM(d)) for d in data]
+    cases = [
+        [(0, k) for k in range(400)],
+        [(k % 3 == 2, (7 * (k // 3) + k % 3) % 300) for k in range(900)],
+        [(0, 499 - k) for k in range(100)] + [(1, 5)] * 40 + [(1, 3 * k) for k in range(50)],
+        [(int(s), int(k)) for s, k in zip(rng.integers(0, 2, 300), rng.integers(0, 300, 300))],
+    ]
+    for refs in cases:
+        expected = [data[s][k] for s, k in refs]
+        got = ca.evalf(compact._gather(sources, refs)).full().ravel()
+        assert np.array_equal(got, expected)
