@@ -33,7 +33,6 @@ over a horizon free of them). A model containing an imported FMU can be simulate
 fitted but not exported as an FMU.
 """
 
-import os
 import re
 import weakref
 
@@ -45,7 +44,6 @@ from ..connector import RealInput, RealOutput
 from ..errors import FMUError
 from ..variable import Parameter, Variable, der, time
 from .binding import Instance, open_fmu
-from .safety import parse_xml
 
 __all__ = ["import_fmu", "FMUComponent", "FMUEvents"]
 
@@ -477,28 +475,20 @@ def _me_instance(fmu, params, values):
     """An initialized Model Exchange instance with the given parameter values, and the
     :class:`~acausal.fmi.binding.EventInfo` of its initialization."""
     inst = Instance(fmu, "me", _identifier(fmu.description.model_name))
-    inst.set_real([v.value_reference for v in params], values)
-    inst.setup(0.0)
-    return inst, inst.exit_initialization()
+    try:
+        inst.set_real([v.value_reference for v in params], values)
+        inst.setup(0.0)
+        return inst, inst.exit_initialization()
+    except BaseException:
+        inst.close()   # a refused FMU keeps no instance of its binary
+        raise
 
 
 def _event_attributes(fmu):
     """(number of event indicators, completedIntegratorStep needed) of the Model Exchange
-    interface, from the model description (read again with the safe parser)."""
-    with open(os.path.join(fmu.directory, "modelDescription.xml"), "rb") as f:
-        root = parse_xml(f.read(), fmu.path)
-    me = root.find("ModelExchange")
-    if fmu.description.fmi_version == "2.0":
-        n = root.get("numberOfEventIndicators") or "0"
-        needed = (me.get("completedIntegratorStepNotNeeded") or "false").lower() != "true"
-    else:
-        structure = root.find("ModelStructure")
-        n = str(len(structure.findall("EventIndicator")) if structure is not None else 0)
-        needed = (me.get("needsCompletedIntegratorStep") or "false").lower() == "true"
-    if not n.strip().isdigit():
-        raise FMUError(f"{fmu.path}: numberOfEventIndicators={n!r} is not a non-negative "
-                       "integer")
-    return int(n), needed
+    interface, as checked by :func:`~acausal.fmi.safety.read_model_description`."""
+    md = fmu.description
+    return md.event_indicators, md.model_exchange["needs_completed_integrator_step"]
 
 
 def import_fmu(path, **parameters):
