@@ -1,8 +1,13 @@
-"""FMU export of a model with a nonlinear algebraic loop (implicit algebraic variables)."""
+"""FMU export of a model with a nonlinear algebraic loop (implicit algebraic variables):
+results against the native simulation, and an FMU call that fails cleanly, naming the
+loop's unknowns, where the loop has no solution."""
 
 import os
+import re
 import shutil
+import zipfile
 
+import casadi as ca
 import numpy as np
 import pytest
 
@@ -13,11 +18,13 @@ if shutil.which(os.environ.get("CC", "cc")) is None and shutil.which("gcc") is N
 from fmpy import extract, read_model_description, simulate_fmu  # noqa: E402
 from fmpy.fmi2 import FMU2Model  # noqa: E402
 
-from acausal import Model, connect  # noqa: E402
+from acausal import Model, Parameter, connect  # noqa: E402
 from acausal.fmi import check_fmu, export_fmu  # noqa: E402
 from acausal.simulate import reduced_model  # noqa: E402
+from library import signals  # noqa: E402
 from library import translational as tr  # noqa: E402
 from library.examples.textbook import HardeningSpring  # noqa: E402
+from library.translational.interfaces import PartialCompliant  # noqa: E402
 
 C_SOFT, C, C3, M, S0 = 10.0, 4.0, 400.0, 1.0, 0.2
 
@@ -37,11 +44,53 @@ def series_hardening():
     return m
 
 
+class SaturatingSpring(PartialCompliant):
+    """A spring whose force saturates: ``f = f_max tanh(s_rel / s_sat)``."""
+
+    f_max = Parameter(1.0, unit="N", min=0.0, description="Largest force")
+    s_sat = Parameter(0.1, unit="m", min=0.0, description="Stretch scale of the saturation")
+
+    def equations(self):
+        return super().equations() + [
+            self.f == self.f_max * ca.tanh(self.s_rel / self.s_sat)]
+
+
+def saturating_loop():
+    """A massless node held by a saturating spring and pushed by ``k`` times the position
+    of a separate oscillator: the node's position solves ``f_max tanh(x/s_sat) = k s(t)``,
+    which has no solution once ``|k s(t)| >= f_max``. The oscillator starts at s = 0 with
+    v = 1 and w = 1 (amplitude 1), so for k > f_max the loop loses its solution at
+    t = asin(f_max / k)."""
+    m = Model("saturating_loop")
+    m.wall = tr.Fixed()
+    m.sat = SaturatingSpring(f_max=F_MAX)
+    m.push = tr.Force()
+    m.spring = tr.Spring(c=1.0)
+    m.mass = tr.Mass(m=1.0, s=0.0, v=1.0)
+    m.sensor = tr.PositionSensor()
+    m.gain = signals.Gain(k=0.5)
+    connect(m.wall.flange, m.sat.flange_a)
+    connect(m.sat.flange_b, m.push.flange)
+    connect(m.wall.flange, m.spring.flange_a)
+    connect(m.spring.flange_b, m.mass.flange_a)
+    connect(m.mass.flange_b, m.sensor.flange)
+    connect(m.sensor.s, m.gain.u)
+    connect(m.gain.y, m.push.f)
+    return m
+
+
+F_MAX = 1.0
+
+
 @pytest.fixture(scope="module")
 def fmus(tmp_path_factory):
     out = tmp_path_factory.mktemp("implicit")
-    return {v: export_fmu(series_hardening(), out / f"series{v[0]}.fmu", fmi_version=v)
-            for v in ("2.0", "3.0")}
+    built = {v: export_fmu(series_hardening(), out / f"series{v[0]}.fmu", fmi_version=v)
+             for v in ("2.0", "3.0")}
+    for v in ("2.0", "3.0"):
+        built["saturating", v] = export_fmu(saturating_loop(), out / f"sat{v[0]}.fmu",
+                                            fmi_version=v)
+    return built
 
 
 def test_model_has_implicit_variables():
@@ -103,3 +152,79 @@ def test_implicit_fmu_directional_derivatives(fmus, tmp_path):
         assert np.allclose(ad, fd, rtol=1e-6, atol=1e-8), (j, ad, fd)
     fmu.terminate()
     fmu.freeInstance()
+
+
+# ------------------------------------------------------------------ a loop without solution
+
+def test_saturating_loop_is_implicit():
+    rm = reduced_model(saturating_loop())
+    assert rm.nz == 1 and rm.algebraic_names == ["push.s"]
+
+
+@pytest.mark.parametrize("version", ["2.0", "3.0"])
+@pytest.mark.parametrize("interface", ["ModelExchange", "CoSimulation"])
+def test_solvable_loop_runs(fmus, version, interface):
+    """k = 0.5 < f_max: the node follows x = s_sat atanh(k s / f_max) at every step."""
+    res = simulate_fmu(fmus["saturating", version], fmi_type=interface, stop_time=6.0,
+                       output_interval=0.01, relative_tolerance=1e-8,
+                       output=["mass.s", "push.s"])
+    x = 0.1 * np.arctanh(0.5 * res["mass.s"] / F_MAX)
+    assert np.max(np.abs(res["push.s"] - x)) < 1e-9
+    assert np.max(np.abs(res["mass.s"] - np.sin(res["time"]))) < 1e-4
+
+
+# fmpy's CVode calls getDerivatives from a ctypes callback, which cannot propagate the
+# FMICallException (Python reports it as unraisable); CVode then fails and fmpy raises.
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
+@pytest.mark.parametrize("version", ["2.0", "3.0"])
+@pytest.mark.parametrize("interface", ["ModelExchange", "CoSimulation"])
+def test_loop_without_solution_fails_cleanly(fmus, version, interface, capsys):
+    """k = 2 > f_max, set through fmpy: the loop loses its solution at t = asin(1/2); the FMU
+    reports an error naming the loop's unknown instead of returning Newton's last iterate,
+    and fmpy raises. (fmpy's default logger prints the FMU's messages; a logger passed to
+    simulate_fmu would be freed while fmpy's FMI 2.0 log proxy still points at it.)"""
+    with pytest.raises(Exception, match="status 3 \\(error\\)|right-hand side routine "
+                                        "failed"):
+        simulate_fmu(fmus["saturating", version], fmi_type=interface, stop_time=2.0,
+                     output_interval=0.01, start_values={"gain.k": 2.0},
+                     output=["push.s"])
+    text = capsys.readouterr().out
+    assert "[ERROR]" in text and "did not converge" in text and "push.s" in text, text
+    t_fail = float(text.split("did not converge at t=")[1].split(":")[0])
+    assert abs(t_fail - np.arcsin(0.5)) < 0.05, text
+
+
+# ------------------------------------------------------------------ initialization messages
+
+def test_initialization_failure_names_the_variable(fmus, capsys):
+    """Started at s = 1 with k = 2 the loop has no solution already in the initial system:
+    the error names the loop's unknown by its hierarchical name (the symbol alone is
+    ``s``)."""
+    with pytest.raises(Exception, match="ExitInitializationMode failed"):
+        simulate_fmu(fmus["saturating", "2.0"], fmi_type="CoSimulation", stop_time=1.0,
+                     start_values={"gain.k": 2.0, "mass.s": 1.0})
+    text = capsys.readouterr().out
+    assert re.search(r"initialization of saturating_loop failed: .*\bpush\.s\b", text), text
+
+
+@pytest.mark.parametrize("model", ["series", "saturating"])
+def test_initial_system_is_described_in_variable_names(fmus, model):
+    """The runtime names the unknowns and equations of the initial system in its messages
+    (acausal_model_data.c): every unknown is a variable of the FMU, every model equation
+    says which variables it contains."""
+    path = fmus["2.0"] if model == "series" else fmus["saturating", "2.0"]
+    names = {v.name for v in read_model_description(path).modelVariables}
+    with zipfile.ZipFile(path) as zf:
+        data = zf.read("sources/acausal_model_data.c").decode()
+
+    def strings(array):
+        body = re.search(rf"{array}\[\d+\] = \{{(.*?)\}};", data, re.DOTALL).group(1)
+        return re.findall(r'"((?:[^"\\]|\\.)*)"', body)
+    unknowns = strings("am_init_cols")
+    assert unknowns and set(unknowns) <= names, set(unknowns) - names
+    for row in strings("am_init_rows"):
+        if row.startswith("equation"):
+            inside = re.fullmatch(r"equation \d+ of the initial system \(in (.*)\)", row)
+            assert inside, row
+            listed = inside.group(1).split(" and ")[0].split(", ")
+            assert set(listed) <= names, row

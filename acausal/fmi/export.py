@@ -24,9 +24,10 @@ from scipy.sparse.csgraph import maximum_bipartite_matching, reverse_cuthill_mck
 
 from ..errors import FMUError
 from ..progress import DELAY, progress
+from ..variable import quantity_of
 from .build import compile_shared_library, find_compiler, optimization_flag, platform_dirs
 from .compact import compact_function
-from .implicit import ImplicitModel, StructuralView
+from .implicit import ImplicitModel, StructuralView, _listing
 from .model_description import build_description_xml, fmu_layout, model_description_xml
 
 __all__ = ["export_fmu"]
@@ -111,7 +112,8 @@ def _export(model, path, fmi_version, timings):
         t0 = time.perf_counter()
         phases = {}
         generated = _generate_model_code(rm, src, phases, implicit)
-        _write_model_data(view, layout, os.path.join(src, "acausal_model_data.c"))
+        _write_model_data(view, layout, os.path.join(src, "acausal_model_data.c"),
+                          implicit)
         for name in _RUNTIME + [_WRAPPER[fmi_version]]:
             with resources.files("acausal.fmi").joinpath("templates", name).open("rb") as f:
                 with open(os.path.join(src, name), "wb") as out:
@@ -228,6 +230,9 @@ def _model_functions(rm, implicit=None):
         starts[rm.redundant_starts] = rm.start_residuals[rm.redundant_starts]
     reinit = [value for group in rm.reinits for _, value in group]
     discretes = rm.vars[list(rm.pre_sources)] if rm.pre_sources else ca.SX(0, 1)
+    # The runtime's diagnosis when a function refused an unconverged Newton solution.
+    loop = implicit.loop if implicit is not None else ca.Function(
+        "am_loop", txupd, [ca.SX(0, 1)] * 3, names, ["r", "bound", "z"])
     return [
         ca.Function("am_ode", txupd, [ca.densify(ode)], names, ["xdot"]),
         ca.Function("am_vars", txupd, [ca.densify(variables)], names, ["v"]),
@@ -258,6 +263,7 @@ def _model_functions(rm, implicit=None):
                     [ca.densify(lift(discretes)), ca.densify(lift(rm.when_conditions)),
                      ca.densify(lift(ca.vertcat(*reinit) if reinit else ca.SX(0, 1)))],
                     names, ["q", "w", "r"]),
+        loop,
     ]
 
 
@@ -352,7 +358,7 @@ def _c_array(ctype, name, values, fmt):
     return f"const {ctype} {name}[{max(len(values), 1)}] = {{{body}}};\n"
 
 
-def _write_model_data(rm, layout, filename):
+def _write_model_data(rm, layout, filename, implicit=None):
     nv, nx = len(rm.names), rm.nx
     var_index = {n: k for k, n in enumerate(rm.names)}
     state_index = {n: k for k, n in enumerate(rm.state_names)}
@@ -368,14 +374,17 @@ def _write_model_data(rm, layout, filename):
     irow, icol, icol_old, ikl, iku = _ordering(ini, match_rows=True)
 
     rows = []
+    unknowns = list(rm.state_names) + _unknown_names(rm)
     if nx:
         rowind, col = ca.jacobian_sparsity(rm.init_system, rm.s).get_crs() \
             if rm.s.numel() else ([0] * (ny + 1), [])
         for i in range(ny):
             deps = col[rowind[i]:rowind[i + 1]]
-            rows.append(f"initial condition on {rm.start_names[deps[0]]}" if len(deps) == 1
-                        else f"equation {i + 1} of the initial system")
-    unknowns = list(rm.state_names) + [rm.w[i].name() for i in range(rm.w.numel())]
+            if len(deps) == 1:
+                rows.append(f"initial condition on {rm.start_names[deps[0]]}")
+                continue
+            among = [unknowns[c] for c in ini.indices[ini.indptr[i]:ini.indptr[i + 1]]]
+            rows.append(f"equation {i + 1} of the initial system (in {_listing(among, 3)})")
     names = [v.name for v in layout.variables]
     reinit_state = [i for group in rm.reinits for i, _ in group]
     reinit_when = [w for w, group in enumerate(rm.reinits) for _ in group]
@@ -390,7 +399,7 @@ def _write_model_data(rm, layout, filename):
                             ("ikl", ikl), ("iku", iku), ("nd", rm.d.numel()),
                             ("nc", len(rm.condition_names)), ("npre", len(rm.pre_sources)),
                             ("nwhen", rm.when_conditions.numel()),
-                            ("nreinit", len(reinit_state))):
+                            ("nreinit", len(reinit_state)), ("nz", rm.nz)):
             f.write(f"const int am_{name} = {value};\n")
         f.write(_c_array("double", "am_p0", rm.parameter_values, _real))
         f.write(_c_array("double", "am_s0", rm.start_values, _real))
@@ -413,6 +422,20 @@ def _write_model_data(rm, layout, filename):
         f.write(_c_array("char *const", "am_names", names, _c_string))
         f.write(_c_array("char *const", "am_init_rows", rows, _c_string))
         f.write(_c_array("char *const", "am_init_cols", unknowns if nx else [], _c_string))
+        f.write(_c_array("char *const", "am_loop_rows",
+                         implicit.row_unknowns if implicit else [], _c_string))
+        f.write(_c_array("char *const", "am_loop_cols", rm.algebraic_names, _c_string))
+
+
+def _unknown_names(rm):
+    """Hierarchical names of the non-state unknowns w of the initial system (the symbols
+    carry only the local name, e.g. ``f``); the local name when the owning quantity is gone
+    (a ReducedModel exported without its model)."""
+    names = []
+    for i in range(rm.w.numel()):
+        q = quantity_of(rm.w[i])
+        names.append(q.path if q is not None else rm.w[i].name())
+    return names
 
 
 def _zip_atomically(root, entries, destination):

@@ -8,6 +8,15 @@ generates C, started at every evaluation from the model's guess ``z_guess``; der
 ``z`` follow from the implicit function theorem. Sparsity patterns and dependency lists
 replace ``z`` by a surrogate that depends on every known the residuals depend on, a
 superset of the true pattern.
+
+``fast_newton`` returns its last iterate when it runs out of iterations, converged or not
+(no solution, a singular Jacobian, NaN). So the solution is checked where it is used: each
+residual must be within :data:`CHECK_TOLERANCE` of the size of its terms,
+``|r_i| <= CHECK_TOLERANCE * (1 + sum_j |dr_i/dv_j * v_j|)`` over ``v = (z, t, x, u, p,
+d)`` (large terms that cancel leave a rounding error of their size), or the generated
+function fails (an assertion in the generated C returns nonzero; NaN never passes). The runtime then
+evaluates ``am_loop`` (the residuals, their bounds and z at the same point) to log the
+unknown that diverged, or the residual that failed and the unknowns it contains.
 """
 
 import casadi as ca
@@ -17,6 +26,8 @@ __all__ = ["ImplicitModel", "StructuralView"]
 #: Newton iterations per evaluation; the residuals are solved to 1e-12 (absolute).
 MAX_ITERATIONS = 50
 TOLERANCE = 1e-12
+#: Residuals at the returned solution must be below this, relative to the size of their terms.
+CHECK_TOLERANCE = 1e-8
 
 
 class ImplicitModel:
@@ -31,6 +42,12 @@ class ImplicitModel:
     ----------
     t, x, u, p, d, s : casadi.MX
         The inputs of the lifted functions.
+    loop : casadi.Function
+        ``am_loop(t, x, u, p, d) -> (r, bound, z)``: the residuals at the solution Newton's
+        method returns, the bound each must stay below, and that solution (no check
+        inside: for the runtime's message after a model function refused).
+    row_unknowns : list of str
+        Per residual, the implicit variables it contains (for that message).
     """
 
     def __init__(self, rm):
@@ -43,8 +60,23 @@ class ImplicitModel:
         solve = ca.rootfinder("am_z", "fast_newton", residual,
                               {"abstol": TOLERANCE, "abstolStep": TOLERANCE,
                                "max_iter": MAX_ITERATIONS})
-        self.z = solve(ca.DM(rm.z_guess),
-                       ca.vertcat(self.t, self.x, self.u, self.p, self.d))
+        v = ca.vertcat(rm.z, known)
+        bound = CHECK_TOLERANCE * (1 + ca.mtimes(ca.fabs(ca.jacobian(rm.alg, v)), ca.fabs(v)))
+        # A count of the residuals within their bounds: a comparison with NaN is false.
+        within = ca.sum1(ca.fabs(rm.alg) <= bound)
+        measure = ca.Function("am_z_check", [rm.z, known], [rm.alg, bound, within])
+        args = ca.vertcat(self.t, self.x, self.u, self.p, self.d)
+        z = solve(ca.DM(rm.z_guess), args)
+        r, b, count = measure(z, args)
+        self.z = z.attachAssert(count == rm.nz, "Newton's method for the implicit "
+                                "algebraic variables did not converge")
+        self.loop = ca.Function("am_loop", [self.t, self.x, self.u, self.p, self.d],
+                                [r, b, z], ["t", "x", "u", "p", "d"], ["r", "bound", "z"])
+        rows = ca.jacobian_sparsity(rm.alg, rm.z)
+        rowind, col = rows.get_crs()
+        self.row_unknowns = [_listing([rm.algebraic_names[c]
+                                       for c in col[rowind[i]:rowind[i + 1]]])
+                             for i in range(rm.nz)]
         # Every known the residuals depend on: z may depend on each of them.
         cols = sorted(set(ca.jacobian_sparsity(rm.alg, known).get_col()))
         self._surrogate = ca.sum1(known[cols]) if cols else ca.SX(0)
@@ -65,6 +97,12 @@ class ImplicitModel:
         of the expression with z eliminated, or a superset."""
         rm = self.rm
         return ca.substitute(expr, rm.z, ca.repmat(self._surrogate, rm.nz, 1))
+
+
+def _listing(names, most=4):
+    """Up to ``most`` names, then how many more."""
+    more = f" and {len(names) - most} more" if len(names) > most else ""
+    return ", ".join(names[:most]) + more
 
 
 class StructuralView:

@@ -55,6 +55,8 @@ AM_DECLARE(am_rel)      /* (t, x, u, p, d) -> truth (0/1) of each event relation
 AM_DECLARE(am_cross)    /* (t, x, u, p, d) -> zero-crossing function of each relation */
 AM_DECLARE(am_disc)     /* (t, x, u, p, d) -> discrete variables (pre sources), when
                            conditions, reinit values */
+AM_DECLARE(am_loop)     /* (t, x, u, p, d) -> residuals of the implicit algebraic variables
+                           at Newton's solution, their bounds, that solution */
 
 /* Generated model data (acausal_model_data.c). */
 extern const double am_p0[], am_s0[], am_xguess[], am_xnominal[], am_tev[], am_d0[];
@@ -64,6 +66,10 @@ extern const int am_var_state[], am_var_start[], am_red[], am_state_var[], am_st
 extern const int am_reinit_state[], am_reinit_when[];
 extern const char *const am_names[];
 extern const char *const am_init_rows[], *const am_init_cols[];
+/* Implicit algebraic variables (acausal/fmi/implicit.py): how many, their names, and per
+ * residual the variables it contains. */
+extern const int am_nz;
+extern const char *const am_loop_rows[], *const am_loop_cols[];
 extern const int am_jpos[], am_jkl, am_jku, am_irow[], am_icol[], am_icol_old[], am_ikl, am_iku;
 
 #define AM_MAGIC 0x61634631u /* "acF1": layout tag of snapshots and serialized states */
@@ -127,6 +133,10 @@ struct AmInstance {
     casadi_int *iw;
     double *work;
     long steps, rejected, events;
+    /* residuals, bounds and values of the implicit algebraic variables, and the diagnosis
+     * of the last unconverged solution, logged before the next error */
+    double *loop_r, *loop_b, *loop_z;
+    char loop_msg[512];
 };
 
 /* ---------------------------------------------------------------- small helpers */
@@ -142,6 +152,11 @@ void am_log(AmInstance *I, int status, const char *fmt, ...) {
     char msg[1024];
     va_list ap;
     if (!I->logger || (status < AM_WARNING && !I->logging_on)) return;
+    if (status >= AM_ERROR && I->loop_msg[0]) {
+        /* The cause of the error being logged: say it first. */
+        I->logger(I, AM_ERROR, "logStatusError", I->loop_msg);
+        I->loop_msg[0] = '\0';
+    }
     va_start(ap, fmt);
     vsnprintf(msg, sizeof msg, fmt, ap);
     va_end(ap);
@@ -192,12 +207,48 @@ static int fail(AmInstance *I, const char *fmt, const char *what, double t) {
 
 /* ---------------------------------------------------------------- casadi calls */
 
+/* A model function of (t, x, u, p, d, ...) refused because Newton's method did not solve
+ * the implicit algebraic variables there: name an unknown that diverged, else the residual
+ * furthest above its bound (NaN first), and keep the message for the error that follows. */
+static void diagnose_loop(AmInstance *I, const double *const *in) {
+    static const char what[] = "Newton's method for the implicit algebraic variables did "
+                               "not converge at";
+    double worst = -1.0;
+    int i, k = 0;
+    for (i = 0; i < 5; i++) I->arg[i] = in[i];
+    I->res[0] = I->loop_r;
+    I->res[1] = I->loop_b;
+    I->res[2] = I->loop_z;
+    if (am_loop(I->arg, I->res, I->iw, I->work, 0)) return;
+    for (i = 0; i < am_nz; i++) {
+        if (!isfinite(I->loop_z[i])) {
+            snprintf(I->loop_msg, sizeof I->loop_msg, "%s: %s t=%.17g: it diverged (%s = %g)",
+                     I->name, what, in[0][0], am_loop_cols[i], I->loop_z[i]);
+            return;
+        }
+    }
+    for (i = 0; i < am_nz; i++) {
+        double q = fabs(I->loop_r[i]) / I->loop_b[i];
+        if (isnan(q)) { k = i; break; }
+        if (q > worst) { worst = q; k = i; }
+    }
+    snprintf(I->loop_msg, sizeof I->loop_msg,
+             "%s: %s t=%.17g: residual %d of %d (an equation in %s) is %g, above its "
+             "tolerance %g", I->name, what, in[0][0], k + 1, am_nz, am_loop_rows[k],
+             I->loop_r[k], I->loop_b[k]);
+}
+
 static int call(AmInstance *I, CasadiFunction f, int n_in, const double *const *in,
                 int n_out, double *const *out) {
-    int i;
+    int i, status;
     for (i = 0; i < n_in; i++) I->arg[i] = in[i];
     for (i = 0; i < n_out; i++) I->res[i] = out[i];
-    return f(I->arg, I->res, I->iw, I->work, 0);
+    status = f(I->arg, I->res, I->iw, I->work, 0);
+    /* The initial system solves z with the other unknowns; every other function solves z
+     * inside and refuses an unconverged solution. */
+    if (status && am_nz > 0 && f != am_init && f != am_init_jac && f != am_init_fwd)
+        diagnose_loop(I, in);
+    return status;
 }
 
 static int eval_ode(AmInstance *I, double t, const double *x, double *xdot) {
@@ -372,6 +423,7 @@ static void set_defaults(AmInstance *I) {
     memcpy(I->d, am_d0, sizeof(double) * am_nd);
     I->v_valid = 0;
     I->steps = I->rejected = I->events = 0;
+    I->loop_msg[0] = '\0';
 }
 
 static void update_work(casadi_int *sz, CasadiWork work) {
@@ -412,6 +464,7 @@ AmInstance *am_instantiate(const char *name, int co_simulation, int logging_on, 
     update_work(sz, am_rel_work);
     update_work(sz, am_cross_work);
     update_work(sz, am_disc_work);
+    update_work(sz, am_loop_work);
     I->arg = take(I, (size_t)sz[0], sizeof(double *));
     I->res = take(I, (size_t)sz[1], sizeof(double *));
     I->iw = take(I, (size_t)sz[2], sizeof(casadi_int));
@@ -451,8 +504,12 @@ AmInstance *am_instantiate(const char *name, int co_simulation, int logging_on, 
     I->xe = take(I, (size_t)am_nx, sizeof(double));
     I->xguess = take(I, (size_t)am_nx, sizeof(double));
     I->fired = take(I, (size_t)am_nwhen, sizeof(int));
+    I->loop_r = take(I, (size_t)am_nz, sizeof(double));
+    I->loop_b = take(I, (size_t)am_nz, sizeof(double));
+    I->loop_z = take(I, (size_t)am_nz, sizeof(double));
+    I->loop_msg[0] = '\0';
     ok = I->c && I->dnew && I->q && I->wh && I->wh0 && I->rv && I->g && I->xe &&
-         I->xguess && I->fired && I->st && I->arg && I->res && I->iw && I->work && I->v && I->xdot && I->ytmp &&
+         I->xguess && I->fired && I->loop_r && I->loop_b && I->loop_z && I->st && I->arg && I->res && I->iw && I->work && I->v && I->xdot && I->ytmp &&
          I->rhs && I->ft && I->jnz && I->atol && I->r && I->dx && I->du && I->dp && I->ds &&
          I->dv && I->y && I->yt && I->yr && I->ystep && I->yrhs && I->yzeros && I->ynz &&
          I->zeros && I->k[0] && I->k[1] && I->k[2] &&
@@ -471,7 +528,8 @@ void am_free_instance(AmInstance *I) {
                       I->k[1], I->k[2], I->k[3], I->ytmp, I->rhs, I->ft, I->jnz, I->atol,
                       I->r, I->dx, I->du, I->dp, I->ds, I->dv, I->y, I->yt, I->yr,
                       I->ystep, I->yrhs, I->ynz, I->yzeros, I->zeros, I->w.ab, I->w.ipiv, I->ij.ab, I->ij.ipiv, I->c, I->dnew,
-                      I->q, I->wh, I->wh0, I->rv, I->g, I->xe, I->xguess, I->fired};
+                      I->q, I->wh, I->wh0, I->rv, I->g, I->xe, I->xguess, I->fired,
+                      I->loop_r, I->loop_b, I->loop_z};
     size_t i;
     if (!I) return;
     for (i = 0; i < sizeof blocks / sizeof blocks[0]; i++)
@@ -1175,6 +1233,8 @@ static int advance(AmInstance *I, double t_end) {
             double fac;
             if (!(h > 1e-14 * fmax(1.0, fabs(t1))))
                 return fail(I, "%s: the step size became too small at t=%.17g", I->name, t1);
+            /* Only the last of the attempts can be the cause of an error. */
+            I->loop_msg[0] = '\0';
             status = rodas_step(I, t1, I->ig_x1, I->ig_f1, h, I->xdot, &err);
             if (status) {
                 h *= 0.25;
