@@ -5,7 +5,78 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-__all__ = ["FlatModel", "Origin", "TemplateBlock", "LinearRows"]
+__all__ = ["FlatModel", "Origin", "TemplateBlock", "LinearRows", "SymbolTable", "column_of",
+           "has_calls", "join"]
+
+
+def column_of(scalars):
+    """SX column of a sequence of scalar SX.
+
+    casadi converts a long argument list of horzcat faster than one of vertcat (measured:
+    about 25 % at 100,000 symbols), so the row is built and transposed.
+    """
+    return ca.horzcat(*scalars).T if len(scalars) else ca.SX(0, 1)
+
+
+def join(columns):
+    """The SX columns ``columns`` one after the other (``casadi.vertcat``).
+
+    casadi's vertcat of long columns costs several times more than writing them into the
+    nonzeros of one dense column; sparse columns keep their pattern through vertcat.
+    """
+    columns = [c for c in columns if c.numel()]
+    if len(columns) < 2 or not all(c.is_dense() for c in columns):
+        return ca.vertcat(*columns) if columns else ca.SX(0, 1)
+    out = ca.SX.zeros(sum(c.numel() for c in columns), 1)
+    start = 0
+    for c in columns:
+        out.nz[start:start + c.numel()] = c
+        start += c.numel()
+    return out
+
+
+def has_calls(exprs):
+    """True when SX expressions call external Functions (e.g. an imported FMU)."""
+    expr = join([ca.vec(e) for e in exprs])
+    return bool(ca.Function("calls", [], [expr], {"allow_free": True}).get_function())
+
+
+class SymbolTable:
+    """Columns of the symbols of quantities, gathered from one SX column by index.
+
+    Each casadi symbol converted from Python costs about a microsecond; the passes of a
+    large model ask for the symbols of the same hundreds of thousands of quantities several
+    times. Quantities not in the table yet are converted once and appended.
+    """
+
+    def __init__(self, quantities=(), column=None):
+        self._quantities = list(quantities)   # keeps them alive: their ids stay unique
+        self._index = dict(zip(map(id, self._quantities), range(len(self._quantities))))
+        self._column = column if column is not None else _symbols(self._quantities)
+
+    def column(self, quantities):
+        """SX column of the symbols of ``quantities`` (a sequence of Quantity)."""
+        index = self._index
+        position = [index.get(id(q), -1) for q in quantities]
+        if not position:
+            return ca.SX(0, 1)
+        if min(position) < 0:
+            new, seen = [], set()
+            for q, k in zip(quantities, position):
+                if k < 0 and id(q) not in seen:
+                    seen.add(id(q))
+                    new.append(q)
+            base = len(self._quantities)
+            for k, q in enumerate(new):
+                index[id(q)] = base + k
+            self._quantities.extend(new)
+            self._column = join([self._column, _symbols(new)])
+            position = [index[id(q)] for q in quantities]
+        return self._column[position]
+
+
+def _symbols(quantities):
+    return column_of([q.sym for q in quantities])
 
 
 class Origin:
@@ -117,6 +188,8 @@ class FlatModel:
         flattening; ``Quantity.path`` walks the tree at every call).
     symbols, parameter_symbols : casadi.SX
         Columns of the symbols of the variables and of the parameters.
+    symbol_table : SymbolTable
+        The symbols of the variables, their derivatives, the parameters and the inputs.
     templates : list of TemplateBlock
         Equations evaluated from another component's template (the same equations in
         other symbols of the same units). Passes that check each equation once per kind,
@@ -124,6 +197,8 @@ class FlatModel:
         template.
     connections : LinearRows or None
         The connection equations between variables, with their coefficients.
+    calls : bool
+        True when some expression calls an external Function (an imported FMU).
     """
 
     name: str
@@ -144,6 +219,8 @@ class FlatModel:
     parameter_symbols: ca.SX = field(default_factory=lambda: ca.SX(0, 1))
     templates: list = field(default_factory=list)
     connections: LinearRows = None
+    symbol_table: SymbolTable = field(default_factory=SymbolTable)
+    calls: bool = False
     _equations: list = field(default=None, repr=False)
 
     @property

@@ -6,7 +6,8 @@ import numpy as np
 from .component import Component, as_equation
 from .connector import Connector
 from .errors import ConnectError, ModelError
-from .flat import FlatModel, LinearRows, Origin, TemplateBlock
+from .flat import (FlatModel, LinearRows, Origin, SymbolTable, TemplateBlock, column_of,
+                   has_calls, join)
 from .variable import initial, quantity_of, time
 
 __all__ = ["flatten"]
@@ -78,38 +79,38 @@ class _Collected:
         self.index = {}   # id(variable) -> its index in `variables`
         self.parameter_index = {}
         self.input_index = {}
-        self.paths = {}   # id(connector quantity) -> its path
 
     def component(self, comp, path, model):
         """Collect one component's quantities; returns them in template order."""
         own = comp.quantities()
+        # Locals: this runs once per component of a model with tens of thousands.
+        variables, paths, index = self.variables, self.variable_paths, self.index
         for q in own:
-            qpath = f"{path}.{q.name}"
-            if q.is_parameter:
+            if q.kind == "parameter":
                 self.parameter_index[id(q)] = len(self.parameters)
                 self.parameters.append(q)
-                self.parameter_paths.append(qpath)
+                self.parameter_paths.append(f"{path}.{q.name}")
             else:
-                self._variable(q, qpath)
+                index[id(q)] = len(variables)
+                variables.append(q)
+                paths.append(f"{path}.{q.name}")
+        top = comp is model
         for conn in comp.connectors():
             cpath = f"{path}.{conn._name}" if path else conn._name
-            for q in conn.quantities():
-                own.append(q)
-                qpath = cpath if q.kind == "signal" else f"{cpath}.{q.name}"
-                self.paths[id(q)] = qpath
-                if comp is model and conn.causality == "input":
+            quantities = conn.quantities()
+            own.extend(quantities)
+            if top and conn.causality == "input":
+                for q in quantities:
                     self.input_index[id(q)] = len(self.inputs)
                     self.inputs.append(q)
-                    continue
-                self._variable(q, qpath)
-                if comp is model and conn.causality == "output":
-                    self.outputs.append(q)
+                continue
+            for q in quantities:
+                index[id(q)] = len(variables)
+                variables.append(q)
+                paths.append(cpath if q.kind == "signal" else f"{cpath}.{q.name}")
+            if top and conn.causality == "output":
+                self.outputs.extend(quantities)
         return own
-
-    def _variable(self, q, path):
-        self.index[id(q)] = len(self.variables)
-        self.variables.append(q)
-        self.variable_paths.append(path)
 
 
 def flatten(model):
@@ -170,19 +171,31 @@ def flatten(model):
         for q in conn.quantities():
             if q.kind == "flow":
                 loose.append(q)
-                path = found.paths[id(q)]
+                path = found.variable_paths[found.index[id(q)]]
                 origins.append(Origin(f"{path.rsplit('.', 1)[0]} (unconnected)",
                                       f"{path} = 0"))
     layout.append((0, len(direct), len(loose)))
     direct.extend(q.sym - 0 for q in loose)
 
     evaluated = [t.evaluate() for t in templates.blocks]
-    symbols = _symbol_column(found.variables, [(ca.vec(t.symbols), t.variables)
-                                               for t in templates.blocks])
-    parameter_symbols = _symbol_column(found.parameters, [(ca.vec(t.symbols), t.parameters)
-                                                          for t in templates.blocks])
-    sources = ([_column(direct)] + evaluated
-               + [connection.residuals(symbols, _column([q.sym for q in found.inputs]))])
+    inputs = [ca.vec(t.symbols) for t in templates.blocks]
+    symbols = _symbol_column(found.variables, list(zip(inputs, (t.variables for t in
+                                                                templates.blocks))))
+    parameter_symbols = _symbol_column(found.parameters, list(zip(inputs, (
+        t.parameters for t in templates.blocks))))
+    has_der = [k for k, q in enumerate(found.variables) if q._der is not None]
+    derivatives = [found.variables[k]._der for k in has_der]
+    # Position of each variable's derivative in `derivatives`; the extra last entry answers
+    # the index -1 of template inputs that are no derivative.
+    der_position = np.full(len(found.variables) + 1, -1, dtype=np.int64)
+    der_position[has_der] = np.arange(len(has_der))
+    derivative_symbols = _symbol_column(derivatives, [
+        (column, der_position[np.asarray(t.derivative_of, dtype=np.int64)])
+        for column, t in zip(inputs, templates.blocks)])
+    input_symbols = _column([q.sym for q in found.inputs])
+    table = SymbolTable(found.variables + derivatives + found.parameters + found.inputs,
+                        join([symbols, derivative_symbols, parameter_symbols, input_symbols]))
+    sources = [_column(direct)] + evaluated + [connection.residuals(symbols, input_symbols)]
     residuals, position = _assemble(sources, layout)
     blocks = [t.block(position[k + 1]) for k, t in enumerate(templates.blocks)]
     return FlatModel(
@@ -193,13 +206,28 @@ def flatten(model):
         time_events=sorted(events), conditions=conditions, whens=whens,
         variable_paths=found.variable_paths, parameter_paths=found.parameter_paths,
         symbols=symbols, parameter_symbols=parameter_symbols, templates=blocks,
+        symbol_table=table, calls=_calls(direct, init_eqs, conditions, whens, found.inputs,
+                                         templates.blocks),
         connections=connection.linear(position[-1], position[0][-len(loose):] if loose
                                       else position[0][:0],
                                       [found.index[id(q)] for q in loose]))
 
 
+def _calls(direct, init_eqs, conditions, whens, inputs, blocks):
+    """True when an expression of the flat model calls an external Function: checked on
+    the equations as written, events, input rates and the template functions (every later
+    expression is built from these)."""
+    if any(t.function.get_function() for t in blocks):
+        return True
+    exprs = ([_column(direct), _column(init_eqs)]
+             + [e for c in conditions for e in (c.relation, c.crossing)]
+             + [e for _, cond, assigns in whens for e in [cond] + [v for _, v in assigns]]
+             + [q.rate for q in inputs if q.rate is not None])
+    return has_calls(exprs)
+
+
 def _column(items):
-    return ca.vertcat(*items) if items else ca.SX(0, 1)
+    return column_of(items)
 
 
 def _symbol_column(quantities, sources):
@@ -223,7 +251,7 @@ def _symbol_column(quantities, sources):
     parts.append(_column([quantities[i].sym for i in rest.tolist()]))
     if n == 0:
         return ca.SX(0, 1)
-    return ca.vertcat(*parts)[position.tolist()]
+    return join(parts)[position.tolist()]
 
 
 def _assemble(sources, layout):
@@ -244,7 +272,7 @@ def _assemble(sources, layout):
     parts = [position[base[k]:base[k + 1]] for k in range(len(sources))]
     if total == 0:
         return ca.SX(0, 1), parts
-    whole = ca.vertcat(*sources)
+    whole = join(sources)
     if np.array_equal(gather, np.arange(total)):
         return whole, parts
     return whole[gather.tolist()], parts
@@ -261,29 +289,35 @@ class _Template:
     def __init__(self, function, der_mask, size):
         self.function = function
         self.der_mask = der_mask
+        self.der_at = [k for k, has in enumerate(der_mask) if has]
         self.size = size          # equations per copy
         self.verified = False
         self.symbols = []         # inputs of all copies, copy after copy
         self.variables = []       # variable index of each input (-1: none)
         self.parameters = []      # parameter index of each input (-1: none)
+        self.derivative_of = []   # for derivative inputs the variable index, else -1
         self.copies = 0
         self.number = None        # its source number in the flat layout
 
     def add(self, own, found):
         """Record a copy; returns its layout entry's start and count."""
-        self.symbols.extend(q.sym for q in own)
-        self.symbols.extend(q.derivative().sym for q, has in zip(own, self.der_mask) if has)
-        derivatives = [-1] * sum(self.der_mask)
-        self.variables.extend(found.index.get(id(q), -1) for q in own)
+        with_der = [own[k] for k in self.der_at]
+        self.symbols.extend([q.sym for q in own])
+        self.symbols.extend([q.derivative().sym for q in with_der])
+        derivatives = [-1] * len(with_der)
+        variable, parameter = found.index.get, found.parameter_index.get
+        self.variables.extend([variable(id(q), -1) for q in own])
         self.variables.extend(derivatives)
-        self.parameters.extend(found.parameter_index.get(id(q), -1) for q in own)
+        self.parameters.extend([parameter(id(q), -1) for q in own])
         self.parameters.extend(derivatives)
+        self.derivative_of.extend([-1] * len(own))
+        self.derivative_of.extend([variable(id(q), -1) for q in with_der])
         self.copies += 1
         return (self.copies - 1) * self.size, self.size
 
     def evaluate(self):
         """The residuals of all copies (one column), from one mapped call."""
-        inputs = ca.reshape(ca.vertcat(*self.symbols), len(self.symbols) // self.copies,
+        inputs = ca.reshape(column_of(self.symbols), len(self.symbols) // self.copies,
                             self.copies)
         self.symbols = inputs
         return ca.vec(self.function.map(self.copies)(inputs, time, initial))
@@ -344,10 +378,18 @@ def _plain(value):
     return isinstance(value, tuple) and all(_plain(v) for v in value)
 
 
+_NUMBERS = (float, int, bool, str)
+
+
 def _template_key(comp):
     attrs = []
     for name, value in vars(comp).items():
-        if name.startswith("_") or isinstance(value, (ca.SX, Component, Connector)):
+        if name[0] == "_":
+            continue
+        if type(value) in _NUMBERS or value is None:   # most options: no isinstance chain
+            attrs.append((name, value))
+            continue
+        if isinstance(value, (ca.SX, Component, Connector)):
             continue
         if not _plain(value):
             return None
@@ -428,9 +470,10 @@ class _Connections:
         index, inputs = found.index, found.input_index
         n = len(found.variables)
         columns, rows, cols, signs, origins = [], [], [], [], []
+        shapes = {}
         for group in groups:
             first = group[0][0]
-            names = list(first._quantities)
+            names = tuple(first._quantities)
             label = _SetLabel(group)
             base = len(columns)
             for conn, _ in group:
@@ -439,20 +482,17 @@ class _Connections:
                     k = index.get(id(q))
                     # Column in [variables; inputs].
                     columns.append(k if k is not None else n + inputs[id(q)])
-            width = len(names)
-            for j, name in enumerate(names):
-                if first._quantities[name].kind == "flow":
-                    for m, (_, outside) in enumerate(group):
-                        rows.append(len(origins))
-                        cols.append(base + m * width + j)
-                        signs.append(-1.0 if outside else 1.0)
-                    origins.append(_ConnectionOrigin(label, name))
-                else:
-                    for m in range(1, len(group)):
-                        rows.extend((len(origins), len(origins)))
-                        cols.extend((base + m * width + j, base + j))
-                        signs.extend((1.0, -1.0))
-                        origins.append(_ConnectionOrigin(label, name, m))
+            # Sets of one connector class with the same sides have the same equations,
+            # up to where their rows and terms start.
+            key = (type(first), names, tuple(outside for _, outside in group))
+            shape = shapes.get(key)
+            if shape is None:
+                shape = shapes[key] = _set_shape(first, names, group)
+            at = len(origins)
+            rows.extend([at + r for r in shape[0]])
+            cols.extend([base + c for c in shape[1]])
+            signs.extend(shape[2])
+            origins.extend([_ConnectionOrigin(label, name, m) for name, m in shape[3]])
             _check_signal_set(group, label)
         self.origins = origins
         self.n = n
@@ -466,7 +506,7 @@ class _Connections:
         """The connection equations in the symbols of the variables and inputs."""
         if not self.origins:
             return ca.SX(0, 1)
-        known = ca.vertcat(symbols, inputs)
+        known = join([symbols, inputs])
         incidence = ca.DM.triplet(self.rows.tolist(), self.cols.tolist(),
                                   ca.DM(self.signs), len(self.origins), known.numel())
         return ca.mtimes(incidence, known)
@@ -488,6 +528,27 @@ class _Connections:
             indptr=np.concatenate([[0], np.cumsum(counts)]).astype(np.int64),
             cols=np.concatenate([variable[keep], loose]).astype(np.int64),
             coefs=np.concatenate([self.signs[keep], np.ones(len(loose))]))
+
+
+def _set_shape(first, names, group):
+    """Equations of a connection set relative to its first row and first term: (rows, terms,
+    signs, origins as (quantity name, member or None))."""
+    rows, cols, signs, origins = [], [], [], []
+    width = len(names)
+    for j, name in enumerate(names):
+        if first._quantities[name].kind == "flow":
+            for m, (_, outside) in enumerate(group):
+                rows.append(len(origins))
+                cols.append(m * width + j)
+                signs.append(-1.0 if outside else 1.0)
+            origins.append((name, None))
+        else:
+            for m in range(1, len(group)):
+                rows.extend((len(origins), len(origins)))
+                cols.extend((m * width + j, j))
+                signs.extend((1.0, -1.0))
+                origins.append((name, m))
+    return rows, cols, signs, origins
 
 
 def _propagate_input_rates(groups, model):

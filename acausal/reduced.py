@@ -34,6 +34,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import maximum_bipartite_matching
 
 from .errors import InitializationError, ParameterError, StructureError
+from .flat import has_calls as _has_calls  # noqa: F401  (used by fmi.export)
 from .flatten import flatten
 from .units import check_units
 from .structure.aliases import eliminate_aliases
@@ -453,14 +454,17 @@ def _build(model):
                   + d_syms)
     known_vals = ([q.value for q in flat.parameters] + [0.0] * len(flat.inputs) + [0.0]
                   + d_start)
-    idx = reduce_index(al.equations, al.origins, al.variables, (known_syms, known_vals))
+    table = flat.symbol_table
+    idx = reduce_index(al.residuals, al.origins, al.variables, (known_syms, known_vals),
+                       rated=[q for q in flat.inputs if q.rate is not None], symbols=table)
     clock("index reduction")
-    g_idx = _column(idx.equations)
-    blt = sort_and_solve(g_idx, idx.origins, idx.unknowns, _column(d_syms))
+    g_idx = idx.residuals
+    w = table.column(idx.unknowns)
+    blt = sort_and_solve(g_idx, idx.origins, idx.unknowns, _column(d_syms), symbols=w)
     clock("blt")
 
-    x = _column([q.sym for q in idx.states])
-    z = _column([q.sym for q in blt.implicit])
+    x = table.column(idx.states)
+    z = table.column(blt.implicit)
     u = _column([q.sym for q in flat.inputs])
     p = flat.parameter_symbols
 
@@ -486,13 +490,13 @@ def _build(model):
     reinit_vals = al.substitute([e for _, _, assigns in flat.whens for _, e in assigns])
     reinit_exprs = al.substitute(reinit_vars)
 
-    pieces = [_column([q.sym for q in idx.state_derivatives]), reported, start_res, init_eqs,
+    pieces = [table.column(idx.state_derivatives), reported, start_res, init_eqs,
               _column(blt.residuals), _column(relations), _column(crossings),
               _column(when_conds), _column(reinit_vals), _column(reinit_exprs),
               _column([ca.vec(jac) for jac, _, _ in blt.switched])]
     if blt.assignments:
         (v, vdef), = blt.assignments
-        pieces = _substitute_assignments(v, vdef, pieces)
+        pieces = _substitute_assignments(v, vdef, pieces, flat.calls)
     (ode, var_exprs, start_exprs, init_exprs, alg, relations, crossings, when_conds,
      reinit_vals, reinit_exprs, switched_jacs) = pieces
     clock("substitution")
@@ -511,7 +515,6 @@ def _build(model):
     # The initial system stays sparse: model equations + conditions over (x, w), where w
     # are all non-state unknowns. (Conditions written in x alone can be dense: with
     # relative states, each absolute position depends on every s_rel before it.)
-    w = _column([q.sym for q in idx.unknowns])
     sparse_conditions = ca.vertcat(start_res, init_eqs)
     selected, redundant = _select_conditions(g_idx, sparse_conditions, x, w,
                                              idx, al, flat)
@@ -521,7 +524,7 @@ def _build(model):
     init = _rows(conditions, selected)
     stats = {
         "variables": len(flat.variables), "equations": flat.residuals.numel(),
-        "aliases": al.members.size, "after_aliases": len(al.equations),
+        "aliases": al.members.size, "after_aliases": al.residuals.numel(),
         "differentiated": idx.differentiated, "dummies": [q.path for q in idx.dummies],
         "states": nx, "implicit": len(blt.implicit),
         "blocks": blt.blocks,
@@ -583,20 +586,14 @@ class _PhaseClock:
         self._last = now
 
 
-def _has_calls(exprs):
-    """True when the expressions call external Functions (e.g. an imported FMU)."""
-    expr = ca.vertcat(*[ca.vec(e) for e in exprs])
-    return bool(ca.Function("calls", [], [expr], {"allow_free": True}).get_function())
-
-
-def _substitute_assignments(v, vdef, pieces):
+def _substitute_assignments(v, vdef, pieces, calls):
     """Substitute the solved variables ``v = vdef`` (each defined in terms of earlier ones).
 
     ``substitute_inplace`` handles this in one pass, but (casadi 3.8) it replaces the outputs
-    of call nodes by their inputs, so models with external Functions substitute one
-    variable after the other instead.
+    of call nodes by their inputs, so models with external Functions (``calls``, known from
+    the flat model) substitute one variable after the other instead.
     """
-    if not _has_calls([vdef] + pieces):
+    if not calls:
         return ca.substitute_inplace([v], [vdef], pieces, False)[1]
     defs = []
     for k in range(v.numel()):
@@ -640,8 +637,7 @@ def _select_conditions(equations, conditions, x, w, idx, al, flat):
         # determine first (a perfect matching exists: BLT solved them), then conditions are
         # added in order; a shortfall then shows up at the states.
         nw = w.numel()
-        sp = ca.jacobian_sparsity(ca.vertcat(equations, conditions), ca.vertcat(w, x))
-        ri, ci = (np.asarray(a) for a in sp.get_triplet())
+        ri, ci = _initial_incidence(idx.incidence, conditions, ca.vertcat(w, x), ne)
         eq_w = csr_matrix((np.ones(len(ri)), (ri, ci)), shape=(n_rows, nw + nx))[:ne, :nw]
         first = np.asarray(maximum_bipartite_matching(eq_w.tocsr(), perm_type="column"))
         initial = {int(r): int(c) for r, c in enumerate(first) if c >= 0}
@@ -664,6 +660,20 @@ def _select_conditions(equations, conditions, x, w, idx, al, flat):
     return selected, redundant
 
 
+def _initial_incidence(incidence, conditions, unknowns, ne):
+    """Triplets ``(rows, cols)`` of the structure of the model equations (their CSR
+    ``incidence`` from index reduction) and then the conditions in ``unknowns``, in
+    casadi's order (column by column), as a Jacobian sparsity of both would give them."""
+    rowind, cols = incidence
+    rows = np.repeat(np.arange(len(rowind) - 1), np.diff(rowind))
+    if conditions.numel():
+        cr, cc = (np.asarray(a, dtype=np.int64) for a in
+                  ca.jacobian_sparsity(conditions, unknowns).get_triplet())
+        rows, cols = np.concatenate([rows, cr + ne]), np.concatenate([cols, cc])
+    order = np.lexsort((rows, cols))
+    return rows[order], cols[order]
+
+
 def _related_names(states, al):
     names = []
     for q in states:
@@ -676,14 +686,25 @@ def _related_names(states, al):
 
 def _variable_info(flat, idx, state_paths):
     info = {}
-    states = {id(q) for q in idx.states}
-    outputs = {id(q) for q in flat.outputs}
+    kinds = {id(q): "state" for q in idx.states}
+    for q in flat.outputs:
+        kinds.setdefault(id(q), "output")
+    # A large model has a few declarations for all its variables: their unit, description
+    # and bounds are looked up once per declaration (per owner for signals, whose unit and
+    # description are the connector's).
+    declared = {}
+    make = tuple.__new__
     for q, path in zip(flat.variables, flat.variable_paths):
-        kind = ("state" if id(q) in states else "output" if id(q) in outputs else "algebraic")
         d = q.decl
-        unit = getattr(q.owner, "unit", d.unit) if q.kind == "signal" else d.unit
-        info[path] = VariableInfo(path, unit, d.description or getattr(
-            q.owner, "description", ""), kind, q.value, q.fixed, d.min, d.max, q.nominal)
+        key = (id(d), id(q.owner)) if q.kind == "signal" or not d.description else id(d)
+        fields = declared.get(key)
+        if fields is None:
+            unit = getattr(q.owner, "unit", d.unit) if q.kind == "signal" else d.unit
+            fields = declared[key] = (unit, d.description or getattr(
+                q.owner, "description", ""), d.min, d.max)
+        unit, description, lo, hi = fields
+        info[path] = make(VariableInfo, (path, unit, description, kinds.get(id(q), "algebraic"),
+                                         q.value, q.fixed, lo, hi, q.nominal))
     for path in state_paths:
         base = info.get(path)
         unit = base.unit if base else "1"

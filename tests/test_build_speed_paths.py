@@ -1,4 +1,5 @@
-"""The fast paths of flatten, units and alias elimination give what the general ones give.
+"""The fast paths of flatten, units, alias elimination, index reduction and BLT give what the
+general ones give.
 
 Alias elimination reads the form of template copies and connection equations from their
 structure (sparse matrices) instead of inspecting every equation with casadi; stripping that
@@ -16,8 +17,12 @@ import pytest
 
 from acausal import Model, connect
 from acausal.errors import UnitError
+from acausal.flat import has_calls, join
 from acausal.flatten import flatten
+from acausal.reduced import _initial_incidence
 from acausal.structure.aliases import eliminate_aliases
+from acausal.structure.blt import _colour_groups, _gather, _permuted
+from acausal.structure.index import reduce_index
 from acausal.units import check_units
 from library import translational as tr
 from library.examples import msl_translational, textbook
@@ -122,3 +127,111 @@ def test_signal_connection_of_different_units_is_reported():
     connect(m.sensor.s, m.force.f)
     with pytest.raises(UnitError, match="connect"):
         check_units(flatten(m))
+
+
+def test_symbol_table_gathers_known_symbols_and_appends_new_ones():
+    flat = flatten(chain(3))
+    table = flat.symbol_table
+    fresh = flat.variables[0].derivative().derivative()   # not in the table yet
+    wanted = [flat.variables[4], fresh, *flat.derivatives(), flat.parameters[1], fresh]
+    expected = ca.vertcat(*[q.sym for q in wanted])
+    assert ca.is_equal(table.column(wanted), expected)
+    assert ca.is_equal(table.column([fresh]), fresh.sym)   # appended once, found again
+    assert table.column([]).shape == (0, 1)
+
+
+def test_join_equals_vertcat():
+    x, y = ca.SX.sym("x", 3), ca.SX.sym("y", 2)
+    sparse = ca.SX(4, 1)
+    sparse[1] = y[0]
+    for parts in ([x, y * 2], [x, sparse, y], [ca.SX(0, 1), x], [x]):
+        joined = join(parts)
+        assert joined.sparsity() == ca.vertcat(*parts).sparsity()
+        assert ca.is_equal(joined, ca.vertcat(*parts))
+
+
+class _Squared(ca.Callback):
+    """An external function: SX calls it through a call node."""
+
+    def __init__(self):
+        ca.Callback.__init__(self)
+        self.construct("squared", {})
+
+    def get_n_in(self):
+        return 1
+
+    def get_n_out(self):
+        return 1
+
+    def eval(self, arg):
+        return [arg[0] ** 2]
+
+
+class _CalledSpring(tr.Spring):
+    def equations(self):
+        return super().equations()[:-1] + [self.f == self.c * _SQUARED(self.s_rel)]
+
+
+_SQUARED = _Squared()
+
+
+def test_flat_model_knows_whether_it_calls_functions():
+    assert not flatten(chain(3)).calls
+    m = Model("called")
+    m.fixed = tr.Fixed()
+    m.spring = _CalledSpring(c=2.0)
+    m.mass = tr.Mass(m=1.0, s=0.1, v=0.0)
+    connect(m.fixed.flange, m.spring.flange_a)
+    connect(m.spring.flange_b, m.mass.flange_a)
+    flat = flatten(m)
+    assert flat.calls and has_calls([flat.residuals])
+
+
+@pytest.mark.parametrize("name", sorted(MODELS))
+def test_index_incidence_and_blt_pivots_are_those_of_the_jacobian(name):
+    """The incidence index reduction hands on, and the pivots BLT computes by directional
+    derivatives per group of rows, are the Jacobian's structure and diagonal."""
+    flat = flatten(MODELS[name]())
+    al = eliminate_aliases(flat)
+    known = ([q.sym for q in flat.parameters], [q.value for q in flat.parameters])
+    idx = reduce_index(al.residuals, al.origins, al.variables, known,
+                       symbols=flat.symbol_table)
+    unknowns = ca.vertcat(*[q.sym for q in idx.unknowns + idx.states])
+    rowind, cols = idx.incidence
+    expected = ca.jacobian_sparsity(idx.residuals, unknowns).get_crs()
+    assert np.array_equal(rowind, expected[0])
+    assert [sorted(cols[a:b]) for a, b in zip(rowind[:-1], rowind[1:])] == [
+        sorted(expected[1][a:b]) for a, b in zip(expected[0][:-1], expected[0][1:])]
+    g, z = idx.residuals, ca.vertcat(*[q.sym for q in idx.unknowns])
+    sp = ca.jacobian_sparsity(g, z)
+    _, rowperm, colperm, rowblock, _, _, _ = sp.btf()
+    gp, zp = g[rowperm], z[colperm]
+    prow, pcols = _permuted(sp, rowperm, colperm)
+    assert prow.tolist() == list(ca.jacobian_sparsity(gp, zp).get_crs()[0])
+    single = np.asarray(rowblock[:-1])[np.diff(rowblock) == 1]
+    groups = _colour_groups(prow, pcols, single)
+    assert sorted(i for group in groups for i in group) == sorted(single.tolist())
+    for group in groups:
+        members = set(group)
+        for i in group:   # no member depends on another member's unknown
+            assert not members & (set(pcols[prow[i]:prow[i + 1]].tolist()) - {i})
+    pivots = _gather(gp.numel(), groups, [
+        ca.jtimes(gp[group], zp[group], ca.DM.ones(len(group))) for group in groups])
+    diagonal = ca.diag(ca.jacobian(gp, zp))
+    np.testing.assert_allclose(_values([pivots[single.tolist()]], flat),
+                               _values([diagonal[single.tolist()]], flat), rtol=1e-12)
+
+
+def test_initial_incidence_is_the_jacobian_sparsity_in_casadi_order():
+    flat = flatten(lattice(3, 3))
+    al = eliminate_aliases(flat)
+    known = ([q.sym for q in flat.parameters], [q.value for q in flat.parameters])
+    idx = reduce_index(al.residuals, al.origins, al.variables, known,
+                       symbols=flat.symbol_table)
+    unknowns = ca.vertcat(*[q.sym for q in idx.unknowns + idx.states])
+    conditions = ca.vertcat(*[q.sym for q in al.variables[::3]]) - 1.0
+    ne = idx.residuals.numel()
+    rows, cols = _initial_incidence(idx.incidence, conditions, unknowns, ne)
+    ri, ci = ca.jacobian_sparsity(ca.vertcat(idx.residuals, conditions),
+                                  unknowns).get_triplet()
+    assert rows.tolist() == list(ri) and cols.tolist() == list(ci)

@@ -13,11 +13,13 @@ whose form a substitution can change.
 """
 
 from dataclasses import dataclass, field
+from operator import attrgetter
 
 import casadi as ca
 import numpy as np
 from scipy.sparse import csr_matrix
 
+from ..flat import join
 from ..variable import initial as initial_flag, time
 
 __all__ = ["AliasResult", "eliminate_aliases"]
@@ -31,8 +33,11 @@ class AliasResult:
     ----------
     variables : list of Quantity
         Unknowns left (class representatives and variables in no alias class).
-    equations, origins : list
-        Equations left, with every alias substituted.
+    residuals : casadi.SX
+        Column of the equations left, with every alias substituted (:attr:`equations` as a
+        list).
+    origins : list
+        Their origins.
     initial_equations : list of casadi.SX
         The flat model's initial equations, aliases substituted.
     substitution : (casadi.SX, casadi.SX)
@@ -46,7 +51,7 @@ class AliasResult:
     """
 
     variables: list
-    equations: list
+    residuals: ca.SX
     origins: list
     initial_equations: list
     substitution: tuple = (ca.SX(0, 1), ca.SX(0, 1))
@@ -55,6 +60,14 @@ class AliasResult:
     values: ca.SX = field(default_factory=lambda: ca.SX(0, 1))
     member_quantities: list = field(default_factory=list)
     _aliases: list = field(default=None, repr=False)
+    _equations: list = field(default=None, repr=False)
+
+    @property
+    def equations(self):
+        """The equations left as a list of scalar SX (built on first use)."""
+        if self._equations is None:
+            self._equations = ca.vertsplit(self.residuals) if self.residuals.numel() else []
+        return self._equations
 
     @property
     def aliases(self):
@@ -107,12 +120,15 @@ class _Pairs:
     def match(self, row, terms, off):
         """The two-term alias c*z - c'*z' = 0 of ``row`` with an earlier row, or None."""
         (c0, a0), (c1, a1), (c2, a2) = terms
-        keys = {1.0: _offset_key(off, 1.0), -1.0: _offset_key(off, -1.0)}
+        keys = {}
         # The pair without the third term, for each term as the third.
         for p, q, third in (((c1, a1), (c2, a2), (c0, a0)), ((c0, a0), (c2, a2), (c1, a1)),
                             ((c0, a0), (c1, a1), (c2, a2))):
             sign = p[1]   # normalise so the first coefficient of the pair is +1
-            key = (p[0], q[0], q[1] * sign, keys[sign])
+            offset_key = keys.get(sign)
+            if offset_key is None:
+                offset_key = keys[sign] = _offset_key(off, sign)
+            key = (p[0], q[0], q[1] * sign, offset_key)
             other = self.seen.get(key)
             if other is None:
                 self.seen[key] = (row, third[0], third[1] * sign)
@@ -192,6 +208,8 @@ class _Offset:
         return (-self)._combine(other, 1.0)
 
     def __mul__(self, k):
+        if k == 1.0:   # offsets are never changed in place: sharing is safe
+            return self
         return _Offset(self.const * k, {a: v * k for a, v in self.terms.items()})
 
     __rmul__ = __mul__
@@ -224,6 +242,12 @@ class _SignedUnionFind:
             self.symbolic.add(node)
 
     def find(self, i):
+        parent = self.parent
+        p = parent[i]
+        if p == i:
+            return i, 1.0, 0.0
+        if parent[p] == p:
+            return p, self.sign[i], self.offset[i]
         path = []
         while self.parent[i] != i:
             path.append(i)
@@ -268,10 +292,9 @@ class _SignedUnionFind:
         for i in self.symbolic:
             o = offsets[i]
             offsets[i] = o.const
-            for a, v in o.terms.items():
-                ri.append(i)
-                ci.append(a)
-                vi.append(v)
+            ri.extend([i] * len(o.terms))
+            ci.extend(o.terms)
+            vi.extend(o.terms.values())
         const = np.array(offsets, dtype=float)
         terms = csr_matrix((vi, (ri, ci)), shape=(len(parent), n_atoms))
         while True:
@@ -436,12 +459,13 @@ def _rows_depending(expr, syms, rows_of_entries, m):
 
 def _priorities(flat):
     """One integer per variable: derivative used, state priority, fixed start, short name."""
-    n = len(flat.variables)
-    der = np.fromiter((q._der is not None for q in flat.variables), dtype=np.int64, count=n)
-    select = np.fromiter((int(q.state_select) for q in flat.variables), dtype=np.int64,
-                         count=n)
-    fixed = np.fromiter((bool(q.fixed) for q in flat.variables), dtype=np.int64, count=n)
-    length = np.fromiter((len(p) for p in flat.variable_paths), dtype=np.int64, count=n)
+    variables, n = flat.variables, len(flat.variables)
+    der = np.fromiter((q._der is not None for q in variables), dtype=np.int64, count=n)
+    # map with attrgetter, bool and len loops in C (StateSelect is an IntEnum).
+    select = np.fromiter(map(attrgetter("state_select"), variables), dtype=np.int64, count=n)
+    fixed = np.fromiter(map(bool, map(attrgetter("fixed"), variables)), dtype=np.int64,
+                        count=n)
+    length = np.fromiter(map(len, flat.variable_paths), dtype=np.int64, count=n)
     return ((der * 8 + select) * 2 + fixed) * 1_000_000 - length
 
 
@@ -473,14 +497,16 @@ def _linear_candidates(forms, rows, state):
     out = []
     rows_list = rows.tolist()
     oc = off_const.tolist()
+    if off_terms is not None:
+        tp, ti, tv = (off_terms.indptr.tolist(), off_terms.indices.tolist(),
+                      off_terms.data.tolist())
     for k in take.tolist():
         start, end = indptr[k], indptr[k + 1]
-        found = [(cols[i], data[i]) for i in range(start, end)]
+        found = list(zip(cols[start:end], data[start:end]))
         off = oc[k]
-        if off_terms is not None and off_terms.indptr[k + 1] > off_terms.indptr[k]:
-            lo, hi = off_terms.indptr[k], off_terms.indptr[k + 1]
-            off = _Offset(off, dict(zip(off_terms.indices[lo:hi].tolist(),
-                                        off_terms.data[lo:hi].tolist())))
+        if off_terms is not None and tp[k + 1] > tp[k]:
+            lo, hi = tp[k], tp[k + 1]
+            off = _Offset(off, dict(zip(ti[lo:hi], tv[lo:hi])))
         out.append((rows_list[k], found, off))
     return out
 
@@ -590,10 +616,9 @@ def eliminate_aliases(flat):
     n = len(variables)
     xs = flat.symbols
     g0 = flat.residuals
-    not_constant = ca.vertcat(time, initial_flag, *[q.sym for q in flat.inputs],
-                              *[d.sym for d in flat.derivatives()],
-                              *[q.sym for q in flat.pres()],
-                              *[c.sym for c in flat.conditions])
+    not_constant = join([ca.vertcat(time, initial_flag), flat.symbol_table.column(
+        flat.inputs + flat.derivatives() + flat.pres()),
+        ca.vertcat(*[c.sym for c in flat.conditions])])
     atoms = []   # SX columns of symbolic offsets (parameter expressions), one index each
     forms = _Forms(flat, xs, atoms)
     uf = _SignedUnionFind(n)
@@ -618,6 +643,7 @@ def eliminate_aliases(flat):
                       + _inspected_candidates(g0, inspect, forms, state, xs, atom_column,
                                               not_constant))
         candidates.sort(key=lambda c: c[0])
+        done = []
         for row, terms, off in candidates:
             if len(terms) == 3:
                 terms = pairs.match(row, terms, off)
@@ -635,7 +661,8 @@ def eliminate_aliases(flat):
                 (c1, a1), (c2, a2) = terms
                 ok = uf.union(c1, c2, -a2 * a1, -off * a1)
             if ok:
-                consumed[row] = True
+                done.append(row)
+        consumed[done] = True
         first = False
         before, state = state[0], uf.arrays(n_atoms)
         changed = np.nonzero(state[0] != before)[0]
@@ -668,24 +695,38 @@ def eliminate_aliases(flat):
     else:
         old, new = ca.SX(0, 1), ca.SX(0, 1)
     values = new
-    der_old, der_new = [], []
-    for i, j, kk in zip(members.tolist(), best.tolist(), k.tolist()):
-        q = variables[i]
-        if q._der is not None:
-            der_old.append(q._der.sym)
-            der_new.append(0.0 if j < 0 else kk * variables[j].derivative().sym)
-    if der_old:
-        old = ca.vertcat(old, *der_old)
-        new = ca.vertcat(new, *der_new)
+    old, new = _with_derivatives(flat, members, best, k, old, new)
     live = np.nonzero(~consumed)[0].tolist()
     remaining = g0[live] if live else ca.SX(0, 1)
     equations = ca.substitute(remaining, old, new) if old.numel() else remaining
     initial = list(flat.initial_equations)
     if initial and old.numel():
         initial = ca.vertsplit(ca.substitute(ca.vertcat(*initial), old, new))
-    return AliasResult([variables[i] for i in keep], ca.vertsplit(equations),
+    return AliasResult([variables[i] for i in keep], equations,
                        [flat.origins[r] for r in live], initial, (old, new), xs, members,
                        values, [variables[i] for i in members.tolist()])
+
+
+def _with_derivatives(flat, members, best, k, old, new):
+    """The substitution ``old -> new`` extended by ``der(member) -> k * der(best)`` (0 for a
+    member of the constant's class) for the members whose derivative appears."""
+    variables = flat.variables
+    members, best = members.tolist(), best.tolist()
+    at = [t for t, i in enumerate(members) if variables[i]._der is not None]
+    if not at:
+        return old, new
+    to_var = [t for t in at if best[t] >= 0]
+    # Creates der(best) where only a member's derivative was used.
+    targets = [variables[best[t]].derivative() for t in to_var]
+    table = flat.symbol_table
+    der_old = table.column([variables[members[t]]._der for t in at])
+    der_new = ca.SX.zeros(len(at), 1)
+    if to_var:
+        row = {t: r for r, t in enumerate(at)}
+        proj = ca.DM.triplet([row[t] for t in to_var], list(range(len(to_var))),
+                             ca.DM(k[to_var]), len(at), len(to_var))
+        der_new = ca.densify(ca.mtimes(proj, table.column(targets)))
+    return join([old, der_old]), join([new, der_new])
 
 
 def _representatives(flat, state, n):

@@ -52,13 +52,14 @@ class BLTResult:
     switched: list = field(default_factory=list)
 
 
-def sort_and_solve(equations, origins, unknowns, watch=None):
+def sort_and_solve(equations, origins, unknowns, watch=None, symbols=None):
     """Sort the equations into blocks and solve each for its unknowns.
 
-    Scalar blocks (the vast majority) share one Jacobian evaluation: for ``g_i`` linear in
-    its unknown ``z_i`` with pivot ``a_i = dg_i/dz_i``, ``z_i = -g_i(z_i = 0) / a_i``.
-    Solved blocks whose Jacobian depends on ``watch`` (a column of symbols) are listed in
-    :attr:`BLTResult.switched`. ``equations`` is a list of scalar SX or one SX column.
+    Scalar blocks (the vast majority) are solved together: for ``g_i`` linear in its unknown
+    ``z_i`` with pivot ``a_i = dg_i/dz_i``, ``z_i = -g_i(z_i = 0) / a_i``. Solved blocks whose
+    Jacobian depends on ``watch`` (a column of symbols) are listed in
+    :attr:`BLTResult.switched`. ``equations`` is a list of scalar SX or one SX column;
+    ``symbols``, when given, is the column of the unknowns' symbols.
     """
     n = len(unknowns)
     g = equations if isinstance(equations, ca.SX) else _column(equations)
@@ -67,16 +68,21 @@ def sort_and_solve(equations, origins, unknowns, watch=None):
     if n == 0:
         return BLTResult([], [], [], [])
     equations = g
-    z = ca.vertcat(*[q.sym for q in unknowns])
+    z = symbols if symbols is not None else ca.vertcat(*[q.sym for q in unknowns])
     sp = ca.jacobian_sparsity(g, z)
     if ca.sprank(sp) < n:
         _singular(sp, equations, origins, unknowns)
     nb, rowperm, colperm, rowblock, colblock, _, _ = sp.btf()
     rowblock = np.asarray(rowblock, dtype=np.int64)
     gp, zp = g[rowperm], z[colperm]
-    jac = ca.jacobian(gp, zp)
-    pivots = ca.diag(jac)
+    rowind, cols = _permuted(sp, rowperm, colperm)
     sizes = np.diff(rowblock)
+    single = rowblock[:-1][sizes == 1]
+    groups = _colour_groups(rowind, cols, single)
+    # Pivots a_i = dg_i/dz_i of the one-row blocks, a directional derivative per group
+    # (the full Jacobian of a large model costs several times more).
+    pivots = _gather(gp.numel(), groups, [
+        ca.jtimes(gp[group], zp[group], ca.DM.ones(len(group))) for group in groups])
     nonlinear_pivot = np.zeros(n, dtype=bool)
     ri, ci = (np.asarray(a, dtype=np.int64) for a in
               ca.jacobian_sparsity(pivots, zp).get_triplet())
@@ -86,8 +92,9 @@ def sort_and_solve(equations, origins, unknowns, watch=None):
     position = np.full(n, -1, dtype=np.int64)
     position[scalar] = np.arange(len(scalar))
     structural = np.zeros(n, dtype=bool)
-    structural[np.asarray(pivots.sparsity().row(), dtype=np.int64)] = True
-    solved = (-_own_unknown_zeroed(gp, zp, jac.sparsity(), scalar) / pivots[scalar.tolist()]
+    at = np.repeat(np.arange(n), np.diff(rowind))
+    structural[at[cols == at]] = True
+    solved = (-_own_unknown_zeroed(gp, zp, groups, scalar) / pivots[scalar.tolist()]
               if len(scalar) else None)
 
     # Rows whose pivot (diagonal Jacobian entry) depends on the watched symbols: only their
@@ -112,14 +119,15 @@ def sort_and_solve(equations, origins, unknowns, watch=None):
         if run is not None:
             assignments.append((run[0], a, solved[int(run[1]):int(position[a - 1]) + 1]))
             run = None
-        kind = _solve_block(gp[a:e], zp[a:e], jac[a:e, a:e], assignments, a, e)
+        jac = ca.jacobian(gp[a:e], zp[a:e])
+        kind = _solve_block(gp[a:e], zp[a:e], jac, assignments, a, e)
         if kind == "singular":
             _singular_block(equations, origins, unknowns, rowperm[a:e], colperm[a:e])
         if kind == "nonlinear":
             implicit.extend(unknowns[c] for c in colperm[a:e])
             residuals.append(gp[a:e])
-        elif watch is not None and watch.numel() and ca.depends_on(jac[a:e, a:e], watch):
-            switched.append((jac[a:e, a:e], [int(r) for r in rowperm[a:e]],
+        elif watch is not None and watch.numel() and ca.depends_on(jac, watch):
+            switched.append((jac, [int(r) for r in rowperm[a:e]],
                              [int(c) for c in colperm[a:e]]))
         blocks.append((e - a, kind))
     if run is not None:
@@ -135,16 +143,32 @@ def _column(items):
     return ca.vertcat(*items) if items else ca.SX(0, 1)
 
 
-def _own_unknown_zeroed(gp, zp, sparsity, rows):
-    """g_i with z_i = 0 for each row i in `rows` (other unknowns kept).
+def _permuted(sp, rowperm, colperm):
+    """CSR pattern ``(rowind, cols)`` of ``sp[rowperm, colperm]``, columns sorted per row."""
+    rowind, cols = (np.asarray(a, dtype=np.int64) for a in sp.get_crs())
+    inverse = np.empty(len(colperm), dtype=np.int64)
+    inverse[np.asarray(colperm, dtype=np.int64)] = np.arange(len(colperm))
+    rowperm = np.asarray(rowperm, dtype=np.int64)
+    counts = np.diff(rowind)[rowperm]
+    starts = rowind[rowperm]
+    new_rowind = np.concatenate([[0], np.cumsum(counts)])
+    take = np.repeat(starts - new_rowind[:-1], counts) + np.arange(new_rowind[-1])
+    new_cols = inverse[cols[take]]
+    row_of = np.repeat(np.arange(len(rowperm)), counts)
+    order = np.lexsort((new_cols, row_of))
+    return new_rowind, new_cols[order]
 
-    Rows are grouped so that no row of a group depends on another member's own unknown;
-    each group then needs one substitution call instead of one per row, and one gather puts
-    the results back in order.
+
+def _colour_groups(rowind, cols, rows):
+    """Groups of ``rows`` (of a block lower-triangular pattern, each a one-row block) in which
+    no row depends on another member's own unknown.
+
+    Within a group, a directional derivative along the members' unknowns gives each row's
+    pivot, and one substitution sets each row's own unknown to zero.
     """
-    rowind, cols = sparsity.get_crs()
     colour = {}
     groups = []
+    rowind, cols = rowind.tolist(), cols.tolist()
     for i in rows.tolist():
         # Rows depend on earlier unknowns only (block triangular order): the members
         # coloured so far are all this row can conflict with.
@@ -156,11 +180,28 @@ def _own_unknown_zeroed(gp, zp, sparsity, rows):
         if c == len(groups):
             groups.append([])
         groups[c].append(i)
+    return groups
+
+
+def _gather(n, groups, parts):
+    """Column of length n with the entries of ``parts[k]`` at the rows ``groups[k]`` (zero
+    elsewhere)."""
+    out = ca.SX.zeros(n, 1)
+    if groups:
+        concatenated = np.concatenate([np.asarray(g, dtype=np.int64) for g in groups])
+        out[concatenated.tolist()] = ca.vertcat(*parts)
+    return out
+
+
+def _own_unknown_zeroed(gp, zp, groups, rows):
+    """g_i with z_i = 0 for each row i in `rows` (other unknowns kept), one substitution
+    per group of :func:`_colour_groups` that contains them."""
+    keep = np.zeros(gp.numel(), dtype=bool)
+    keep[rows] = True
+    groups = [[i for i in group if keep[i]] for group in groups]
+    groups = [group for group in groups if group]
     parts = [ca.substitute(gp[group], zp[group], ca.DM.zeros(len(group))) for group in groups]
-    concatenated = np.concatenate([np.asarray(g, dtype=np.int64) for g in groups])
-    where = np.full(gp.numel(), -1, dtype=np.int64)
-    where[concatenated] = np.arange(len(concatenated))
-    return ca.vertcat(*parts)[where[rows].tolist()]
+    return _gather(gp.numel(), groups, parts)[rows.tolist()]
 
 
 def _merge(assignments):

@@ -19,7 +19,7 @@ constraint Jacobian, level by level of state priority, which finds such a tree.
 """
 
 import heapq
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
@@ -27,7 +27,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components, maximum_bipartite_matching
 
 from ..errors import StructureError
-from ..flat import Origin
+from ..flat import Origin, SymbolTable, join
 from ..variable import quantity_of, time
 
 __all__ = ["IndexResult", "reduce_index", "structural_check"]
@@ -41,8 +41,10 @@ class IndexResult:
 
     Attributes
     ----------
-    equations, origins : list
-        Original and differentiated equations.
+    residuals : casadi.SX
+        Column of the original and differentiated equations (:attr:`equations` as a list).
+    origins : list
+        Their origins.
     states : list of Quantity
         Variables integrated by the solver.
     state_derivatives : list of Quantity
@@ -53,15 +55,30 @@ class IndexResult:
         Derivatives demoted to algebraic variables.
     differentiated : int
         How many equations index reduction differentiated.
+    incidence : (numpy.ndarray, numpy.ndarray)
+        CSR structure ``(rowind, cols)`` of the equations in ``unknowns + states``.
     """
 
-    equations: list
+    residuals: ca.SX
     origins: list
     states: list
     state_derivatives: list
     unknowns: list
     dummies: list
     differentiated: int
+    incidence: tuple = None
+    _equations: list = field(default=None, repr=False)
+
+    @property
+    def equations(self):
+        """The equations as a list of scalar SX (built on first use)."""
+        if self._equations is None:
+            self._equations = ca.vertsplit(self.residuals) if self.residuals.numel() else []
+        return self._equations
+
+
+def _column(items):
+    return ca.vertcat(*items) if len(items) else ca.SX(0, 1)
 
 
 def _names(quantities):
@@ -78,10 +95,11 @@ def _describe(equations, origins, rows):
 
 
 def _incidence(equations, syms):
-    """CSR incidence (rowind, cols) of equations in syms, from casadi sparsity."""
-    if not equations:
+    """CSR incidence (rowind, cols) of an SX column of equations in a column of symbols,
+    from casadi sparsity."""
+    if not equations.numel():
         return np.zeros(1, dtype=np.int64), np.zeros(0, dtype=np.int64)
-    sp = ca.jacobian_sparsity(ca.vertcat(*equations), ca.vertcat(*syms))
+    sp = ca.jacobian_sparsity(equations, syms)
     rowind, cols = sp.get_crs()
     return np.asarray(rowind, dtype=np.int64), np.asarray(cols, dtype=np.int64)
 
@@ -107,7 +125,8 @@ def structural_check(equations, origins, variables, incidence=None):
     ``incidence`` is the CSR incidence ``(rowind, cols)`` when already known.
     """
     n_eq, n_var = len(equations), len(variables)
-    rowind, cols = incidence or _incidence(equations, [q.sym for q in variables])
+    rowind, cols = incidence or _incidence(_column(equations),
+                                           _column([q.sym for q in variables]))
     empty = [r for r in range(n_eq) if rowind[r + 1] == rowind[r]]
     if empty:
         _raise_singular(equations, origins, variables, rowind, cols, empty,
@@ -151,15 +170,71 @@ def _raise_singular(equations, origins, variables, rowind, cols, rows, what):
     raise StructureError(f"{label}: {what}: {listed}{tail}")
 
 
+class _Equations:
+    """The equations of the graph: one SX column of those formed so far (the original ones,
+    then each differentiation depth), indexed by equation number; None for an equation
+    only known structurally (see :class:`_Graph`)."""
+
+    def __init__(self, column):
+        self.column = column
+        self.where = list(range(column.numel()))   # equation -> position in column
+
+    def __len__(self):
+        return len(self.where)
+
+    def __getitem__(self, r):
+        k = self.where[r]
+        return None if k < 0 else self.column[k]
+
+    def append_pending(self):
+        self.where.append(-1)
+
+    def rows(self, rows):
+        """SX column of the formed equations ``rows``."""
+        return self.column[[self.where[r] for r in rows]] if len(rows) else ca.SX(0, 1)
+
+    def add(self, rows, column):
+        """Record the formed equations ``rows`` (in the order of ``column``)."""
+        base = self.column.numel()
+        self.column = join([self.column, column])
+        for k, r in enumerate(rows):
+            self.where[r] = base + k
+
+    def all(self):
+        """SX column of every equation in order (all formed)."""
+        if self.where == list(range(self.column.numel())):
+            return self.column
+        return self.rows(range(len(self.where)))
+
+
+class _DerivativeOrigin(Origin):
+    """Origin of a differentiated equation; its text is built when first needed (it
+    prints the equation differentiated, and is read only to report an error)."""
+
+    __slots__ = ("_base", "_equations", "_row")
+
+    def __init__(self, base, equations, row):
+        super().__init__(None)
+        self._base, self._equations, self._row = base, equations, row
+
+    @property
+    def where(self):
+        return self._base.where
+
+    @property
+    def text(self):
+        return f"d/dt of ({self._base.describe(self._equations[self._row])})"
+
+
 class _Graph:
     """Variables (with derivative links) and equations (with differentiation links).
 
     During Pantelides an equation to differentiate gets its structure only (``eqs`` holds
-    None); :meth:`form_derivatives` then forms all of them symbolically, one casadi call
-    per differentiation depth.
+    None for it); :meth:`form_derivatives` then forms all of them symbolically, one casadi
+    call per differentiation depth. ``table`` gives the symbols of the quantities.
     """
 
-    def __init__(self, quantities, equations, origins):
+    def __init__(self, quantities, equations, origins, table):
         self.q = list(quantities)
         # Quantities by identity: cheaper than casadi's element hashes of their symbols.
         self.pos = {id(q): i for i, q in enumerate(self.q)}
@@ -169,9 +244,11 @@ class _Graph:
             if q._der is not None and id(q._der) in self.pos:
                 j = self.pos[id(q._der)]
                 self.der[i], self.base[j] = j, i
-        self.eqs = list(equations)
+        self.table = table
+        self.syms = table.column(self.q)   # extended when derivatives are formed
+        self.eqs = _Equations(equations)
         self.origins = list(origins)
-        self.rowind, self.cols = _incidence(self.eqs, [q.sym for q in self.q])
+        self.rowind, self.cols = _incidence(equations, self.syms)
         bounds = self.rowind.tolist()
         cols = self.cols.tolist()
         self.inc = [cols[bounds[r]:bounds[r + 1]] for r in range(len(self.eqs))]
@@ -193,7 +270,7 @@ class _Graph:
         (Pantelides gives each of them one before the equation is used again)."""
         vs = self.inc[r]
         k = len(self.eqs)
-        self.eqs.append(None)
+        self.eqs.append_pending()
         self.origins.append(None)
         self.inc.append(sorted(set(vs) | {self.der[i] for i in vs}))
         self.diffed.append(-1)
@@ -201,38 +278,44 @@ class _Graph:
         self.diffed[r] = k
         return k
 
-    def form_derivatives(self):
-        """Form the pending differentiated equations and their exact incidence."""
-        pending = [k for k, e in enumerate(self.eqs) if e is None]
+    def form_derivatives(self, rated):
+        """Form the pending differentiated equations and their exact incidence.
+
+        ``rated`` are the known quantities with a declared derivative (``Quantity.rate``).
+        """
+        if len(self.q) > self.syms.numel():
+            self.syms = join([self.syms, self.table.column(self.q[self.syms.numel():])])
+        pending = [k for k in range(len(self.eqs)) if self.eqs.where[k] < 0]
         while pending:
-            ready = [k for k in pending if self.eqs[self.diff_of[k]] is not None]
-            self._form(ready)
+            ready = [k for k in pending if self.eqs.where[self.diff_of[k]] >= 0]
+            self._form(ready, rated)
             done = set(ready)
             pending = [k for k in pending if k not in done]
 
-    def _form(self, rows):
+    def _form(self, rows, rated):
         bases = [self.diff_of[k] for k in rows]
-        eqs = ca.vertcat(*[self.eqs[r] for r in bases])
+        eqs = self.eqs.rows(bases)
         used = sorted({i for r in bases for i in self.inc[r]})
-        syms = [self.q[i].sym for i in used] + [time]
-        rates = [self.q[self.der[i]].sym for i in used] + [ca.SX(1)]
-        for s in ca.symvar(eqs):   # knowns with a declared derivative (top-level inputs)
-            q = quantity_of(s)
-            if q is not None and q.rate is not None and id(q) not in self.pos:
-                syms.append(s)
-                rates.append(q.rate)
+        syms = [self.syms[used], time]
+        rates = [self.syms[[self.der[i] for i in used]], ca.SX(1)]
+        if rated:   # knowns with a declared derivative (top-level inputs driving adaptors)
+            ids = {id(q) for q in rated}
+            for s in ca.symvar(eqs):
+                q = quantity_of(s)
+                if q is not None and id(q) in ids and id(q) not in self.pos:
+                    syms.append(s)
+                    rates.append(q.rate)
         deqs = ca.jtimes(eqs, ca.vertcat(*syms), ca.vertcat(*rates))
         cand = sorted(set(used) | {self.der[i] for i in used})
-        sp = ca.jacobian_sparsity(deqs, ca.vertcat(*[self.q[i].sym for i in cand]))
+        sp = ca.jacobian_sparsity(deqs, self.syms[cand])
         rowind, cols = sp.get_crs()
-        for n, (k, r, de) in enumerate(zip(rows, bases, ca.vertsplit(deqs))):
-            self.eqs[k] = de
-            base = self.origins[r]
-            self.origins[k] = Origin(base.where, f"d/dt of ({base.describe(self.eqs[r])})")
+        self.eqs.add(rows, deqs)
+        for n, (k, r) in enumerate(zip(rows, bases)):
+            self.origins[k] = _DerivativeOrigin(self.origins[r], self.eqs, r)
             self.inc[k] = [cand[c] for c in cols[rowind[n]:rowind[n + 1]]]
 
 
-def _pantelides(g, max_rounds):
+def _pantelides(g, max_rounds, rated):
     n_eq0 = len(g.eqs)
     assign = {}   # var -> eq
     highest = np.array([d < 0 for d in g.der])
@@ -261,7 +344,7 @@ def _pantelides(g, max_rounds):
             raise StructureError(
                 "structurally singular: index reduction did not terminate for "
                 f"{g.origins[k].describe(g.eqs[k])}")
-    g.form_derivatives()
+    g.form_derivatives(rated)
     return differentiated
 
 
@@ -318,8 +401,7 @@ def _numeric_jacobian(g, rows, cols, known):
     constraint is not evaluated at a degenerate point such as 0. Only the symbols that the
     Jacobian contains are inputs of its function (often none: linear constraints).
     """
-    jac = ca.jacobian(ca.vertcat(*[g.eqs[r] for r in rows]),
-                      ca.vertcat(*[g.q[j].sym for j in cols]))
+    jac = ca.jacobian(g.eqs.rows(rows), g.syms[cols])
     used = ca.symvar(jac)
     given = None
     vals = []
@@ -541,31 +623,41 @@ def _select_dummies(g, known):
     return dummies
 
 
-def reduce_index(equations, origins, variables, known, max_rounds=8):
+def reduce_index(equations, origins, variables, known, max_rounds=8, rated=(),
+                 symbols=None):
     """Pantelides + dummy derivatives.
 
     Parameters
     ----------
-    equations, origins : list
-        Residuals after alias elimination and their origins.
+    equations : list of casadi.SX, or casadi.SX
+        Residuals after alias elimination (scalars, or one column).
+    origins : list
+        Their origins.
     variables : list of Quantity
         Unknown variables (not derivatives); their ``der`` quantities are added as needed.
     known : (list of casadi.SX, list of float)
         Parameters (and time, inputs) with values, at which dummy selection evaluates
         Jacobians together with the variables' start values.
+    rated : list of Quantity
+        Knowns with a declared time derivative (``Quantity.rate``: top-level inputs that
+        drive adaptors), used when equations with them are differentiated.
+    symbols : SymbolTable, optional
+        Where to take the quantities' symbols from.
     """
+    if not isinstance(equations, ca.SX):
+        equations = _column(equations)
     quantities = list(variables)
     for q in variables:
         d = q._der
         while d is not None:
             quantities.append(d)
             d = d._der
-    g = _Graph(quantities, equations, origins)
+    g = _Graph(quantities, equations, origins, symbols or SymbolTable())
     structural_check(g.eqs, g.origins, g.q, (g.rowind, g.cols))
     n_unknown = sum(1 for d in g.der if d < 0)
     if len(g.eqs) != n_unknown:
         _count_error(g, n_unknown)
-    differentiated = _pantelides(g, max_rounds)
+    differentiated = _pantelides(g, max_rounds, rated)
     dummies = _select_dummies(g, known) if differentiated else set()
     states, sders = [], []
     for i, q in enumerate(g.q):
@@ -573,12 +665,16 @@ def reduce_index(equations, origins, variables, known, max_rounds=8):
             states.append(i)
             sders.append(g.der[i])
     state_set = set(states)
-    unknowns = [g.q[i] for i in range(len(g.q)) if i not in state_set]
+    others = [i for i in range(len(g.q)) if i not in state_set]
+    column = np.empty(len(g.q), dtype=np.int64)
+    column[others + states] = np.arange(len(g.q))
     return IndexResult(
-        equations=g.eqs, origins=g.origins,
+        residuals=g.eqs.all(), origins=g.origins,
         states=[g.q[i] for i in states], state_derivatives=[g.q[i] for i in sders],
-        unknowns=unknowns, dummies=[g.q[i] for i in sorted(dummies)],
-        differentiated=differentiated)
+        unknowns=[g.q[i] for i in others], dummies=[g.q[i] for i in sorted(dummies)],
+        differentiated=differentiated, incidence=(
+            np.concatenate([[0], np.cumsum([len(row) for row in g.inc])]).astype(np.int64),
+            column[np.fromiter((c for row in g.inc for c in row), dtype=np.int64)]))
 
 
 def _count_error(g, n_unknown):
