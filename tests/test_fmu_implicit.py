@@ -18,7 +18,7 @@ if shutil.which(os.environ.get("CC", "cc")) is None and shutil.which("gcc") is N
 from fmpy import extract, read_model_description, simulate_fmu  # noqa: E402
 from fmpy.fmi2 import FMU2Model  # noqa: E402
 
-from acausal import Model, Parameter, connect  # noqa: E402
+from acausal import Model, Parameter, connect, start  # noqa: E402
 from acausal.fmi import check_fmu, export_fmu  # noqa: E402
 from acausal.simulate import reduced_model  # noqa: E402
 from library import signals  # noqa: E402
@@ -82,6 +82,37 @@ def saturating_loop():
 F_MAX = 1.0
 
 
+class QuadraticSpring(PartialCompliant):
+    """A spring that only pulls: ``f = c2 s_rel^2``."""
+
+    c2 = Parameter(1.0, unit="N/m2", description="Quadratic coefficient")
+
+    def equations(self):
+        return super().equations() + [self.f == self.c2 * self.s_rel * self.s_rel]
+
+
+def quadratic_loop():
+    """The node of :func:`saturating_loop` held by a :class:`QuadraticSpring`, pushed by
+    s(t) = 0.5 cos(t): ``x^2 = s(t)`` loses its solution at t = pi/2, where Newton's
+    iterates for a negative right-hand side wander without diverging."""
+    m = Model("quadratic_loop")
+    m.wall = tr.Fixed()
+    m.quad = QuadraticSpring()
+    m.push = tr.Force(s=start(0.5))      # a guess away from the double root at 0
+    m.spring = tr.Spring(c=1.0)
+    m.mass = tr.Mass(m=1.0, s=0.5, v=0.0)
+    m.sensor = tr.PositionSensor()
+    m.gain = signals.Gain(k=1.0)
+    connect(m.wall.flange, m.quad.flange_a)
+    connect(m.quad.flange_b, m.push.flange)
+    connect(m.wall.flange, m.spring.flange_a)
+    connect(m.spring.flange_b, m.mass.flange_a)
+    connect(m.mass.flange_b, m.sensor.flange)
+    connect(m.sensor.s, m.gain.u)
+    connect(m.gain.y, m.push.f)
+    return m
+
+
 @pytest.fixture(scope="module")
 def fmus(tmp_path_factory):
     out = tmp_path_factory.mktemp("implicit")
@@ -90,6 +121,7 @@ def fmus(tmp_path_factory):
     for v in ("2.0", "3.0"):
         built["saturating", v] = export_fmu(saturating_loop(), out / f"sat{v[0]}.fmu",
                                             fmi_version=v)
+    built["quadratic", "2.0"] = export_fmu(quadratic_loop(), out / "quad2.fmu")
     return built
 
 
@@ -192,6 +224,18 @@ def test_loop_without_solution_fails_cleanly(fmus, version, interface, capsys):
     assert "[ERROR]" in text and "did not converge" in text and "push.s" in text, text
     t_fail = float(text.split("did not converge at t=")[1].split(":")[0])
     assert abs(t_fail - np.arcsin(0.5)) < 0.05, text
+
+
+def test_loop_residual_above_tolerance_is_named(fmus, capsys):
+    """Where Newton's iterates stay finite, the message gives the residual that failed."""
+    with pytest.raises(Exception, match="fmi2DoStep failed"):
+        simulate_fmu(fmus["quadratic", "2.0"], fmi_type="CoSimulation", stop_time=3.0,
+                     output_interval=0.01, output=["push.s"])
+    text = capsys.readouterr().out
+    found = re.search(r"did not converge at t=(\S+): residual 1 of 1 \(an equation in "
+                      r"push\.s\) is \S+, above its tolerance", text)
+    assert found, text
+    assert abs(float(found.group(1)) - np.pi / 2) < 1e-3, text
 
 
 # ------------------------------------------------------------------ initialization messages

@@ -509,7 +509,8 @@ AmInstance *am_instantiate(const char *name, int co_simulation, int logging_on, 
     I->loop_z = take(I, (size_t)am_nz, sizeof(double));
     I->loop_msg[0] = '\0';
     ok = I->c && I->dnew && I->q && I->wh && I->wh0 && I->rv && I->g && I->xe &&
-         I->xguess && I->fired && I->loop_r && I->loop_b && I->loop_z && I->st && I->arg && I->res && I->iw && I->work && I->v && I->xdot && I->ytmp &&
+         I->xguess && I->fired && I->loop_r && I->loop_b && I->loop_z && I->st && I->arg &&
+         I->res && I->iw && I->work && I->v && I->xdot && I->ytmp &&
          I->rhs && I->ft && I->jnz && I->atol && I->r && I->dx && I->du && I->dp && I->ds &&
          I->dv && I->y && I->yt && I->yr && I->ystep && I->yrhs && I->yzeros && I->ynz &&
          I->zeros && I->k[0] && I->k[1] && I->k[2] &&
