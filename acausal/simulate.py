@@ -97,17 +97,31 @@ class _Setup:
         self.u_expr = u_expr
         # The solver integrates x / nominal, so that its absolute tolerance is relative to
         # each state's nominal size (a 1e-4 rad twist next to a 380 rad shaft angle).
-        self.nominal = np.array([rm.info[n].nominal or 1.0 for n in rm.state_names])
+        self.nominal = rm.__dict__.get("_state_nominals")
+        if self.nominal is None:
+            self.nominal = rm.__dict__["_state_nominals"] = np.array(
+                [rm.info[n].nominal or 1.0 for n in rm.state_names])
         ode, alg = rm.ode, rm.alg
         if rm.u.numel():
             ode, alg = (ca.substitute(e, rm.u, u_expr) for e in (ode, alg))
+        # ... in an order in which the sparse LU of the Newton matrix fills in little (a
+        # structural property of the reduced model, as its BLT: computed once for it).
+        self.order = rm.__dict__.get("_solver_order")
+        if self.order is None:
+            self.order = rm.__dict__["_solver_order"] = solver_order(
+                ca.jacobian_sparsity(rm.ode, rm.x))
+        self.position = np.empty_like(self.order)
+        self.position[self.order] = np.arange(rm.nx)
         if np.all(self.nominal == 1.0):
-            self.xi, self.ode, self.alg = rm.x, ode, alg
+            # The states' own symbols in the solver's order: nothing to substitute.
+            order = self.order.tolist()
+            self.xi, self.ode, self.alg = rm.x[order], ode[order], alg
         else:
             self.xi = ca.SX.sym("xi", rm.nx)
             nominal = ca.DM(self.nominal)
-            self.ode = ca.substitute(ode, rm.x, nominal * self.xi) / nominal
-            self.alg = ca.substitute(alg, rm.x, nominal * self.xi)
+            x = nominal * self.xi[self.position.tolist()]
+            self.ode = (ca.substitute(ode, rm.x, x) / nominal)[self.order.tolist()]
+            self.alg = ca.substitute(alg, rm.x, x)
         self.u_fun = ca.Function("u", [rm.t], [u_expr])
         self.hybrid = None         # the hybrid functions, built by the first hybrid run
         self.vars_fun = None       # the reported variables at one point, built on demand
@@ -127,6 +141,50 @@ class _Setup:
         if fun is None:
             fun = keep(self.integrators, key, make(), MAX_CACHED_INTEGRATORS)
         return fun
+
+
+#: Below this many states the solver keeps the model's order of states.
+SMALL_SYSTEM = 32
+
+
+def solver_order(jac):
+    """An order of the states in which the solver's sparse LU of its Newton matrix
+    ``I - gamma*J`` fills in little (casadi's csparse factors in the given order).
+
+    ``jac`` is the sparsity of the state Jacobian ``J``. Mechanics has states whose rates
+    depend on none of their own kind: the positions (``der(s_rel) = v_rel``). As many of
+    them as share no Jacobian entry come first; eliminating them leaves a Schur complement on
+    the others with the pattern of ``J_rr + J_rf J_fr`` (the stiffness couplings, local in
+    the model's topology), ordered by reverse Cuthill-McKee, whose narrow profile bounds the
+    fill. Measured with cvodes on a 30x30 lattice: LU fill 146k (build order reversed) ->
+    110k nonzeros, 2.8x faster than casadi's default sparse QR; in the build order the
+    chain's LU is dense.
+
+    Returns the permutation as an integer array: solver state ``j`` is state ``order[j]``.
+    Systems of fewer than SMALL_SYSTEM states keep their order (any LU of them is cheap).
+    """
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import reverse_cuthill_mckee
+
+    n = jac.size1()
+    if n < SMALL_SYSTEM:
+        return np.arange(n)
+    rows, cols = jac.get_triplet()
+    a = csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n))
+    coupled = (a + a.T).tocsr()
+    blocked = a.diagonal() != 0
+    first = []
+    for k in range(n):
+        if not blocked[k]:
+            first.append(k)
+            blocked[coupled.indices[coupled.indptr[k]:coupled.indptr[k + 1]]] = True
+    first = np.array(first, dtype=int)
+    rest = np.setdiff1d(np.arange(n), first)
+    if not rest.size:
+        return first
+    schur = a[rest][:, rest] + a[rest][:, first] @ a[first][:, rest]
+    schur = (schur + schur.T).tocsr()
+    return np.concatenate([first, rest[reverse_cuthill_mckee(schur, symmetric_mode=True)]])
 
 
 def _setup(rm, inputs, u_expr):
@@ -267,6 +325,10 @@ class _Run:
         self.opts = {"abstol": atol, "reltol": rtol}
         if self.plugin in ("cvodes", "idas"):
             self.opts["max_num_steps"] = max_steps
+        if self.plugin == "cvodes":
+            # A sparse LU in the order of solver_order: 2-3x faster than casadi's default
+            # (sparse QR) on lattices, and equal on small models.
+            self.opts["linear_solver"] = "csparse"
         self.events = []
         # Indices of output points that are left limits at an event (the point after it
         # has the same time): their variables are evaluated just before the event.
@@ -332,20 +394,26 @@ class _Run:
     def _integrator(self, name, t0, grid):
         """The integrator of a continuous run from t0 over grid, and its parameter argument.
 
-        A parameter vector run before with these settings gets an integrator with the
-        parameters folded into the dynamics as constants (measured on the chain: 12 % less
-        time per step); a new one gets the general integrator, so that sweeps and fits,
-        which change the parameters every run, build nothing.
+        The first parameter vector run with these settings, and any vector run before, gets
+        an integrator with the parameters folded into the dynamics as constants (measured on
+        the chain: 12 % less time per step; on a 30x30 lattice with 7111 parameters it is
+        also built in half the time); a further new vector gets the general integrator, so
+        that sweeps and fits, which change the parameters every run, build nothing more.
         """
         rm, setup = self.rm, self.setup
         key = (name, self.settings, float(t0), np.asarray(grid, dtype=float).tobytes())
         folded_key = key + (self.p.tobytes(),)
-        if folded_key in setup.integrators or setup.seen(folded_key):
+        if (folded_key in setup.integrators or setup.seen(folded_key)
+                or not setup.seen(key)):
             def make():
-                p = ca.DM(self.p)
-                dae = {"x": setup.xi, "t": rm.t, "ode": ca.substitute(setup.ode, rm.p, p)}
+                # Calling the dynamics on the values folds them (with casadi's constant
+                # simplifications) in half the time of a substitution.
+                args = [rm.t, setup.xi, rm.z, rm.p]
+                fold = ca.Function("fold", args, [setup.ode, setup.alg])
+                ode, alg = fold(rm.t, setup.xi, rm.z, ca.DM(self.p))
+                dae = {"x": setup.xi, "t": rm.t, "ode": ode}
                 if rm.nz:
-                    dae.update(z=rm.z, alg=ca.substitute(setup.alg, rm.p, p))
+                    dae.update(z=rm.z, alg=alg)
                 return self._new_integrator(name, dae, t0, grid)
             return setup.integrator(folded_key, make), np.zeros(0)
         dae = {"x": setup.xi, "p": rm.p, "t": rm.t, "ode": setup.ode}
@@ -627,9 +695,9 @@ class _Run:
         Through a function buffer writing into numpy memory: converting the DM outputs
         costs far more than integrating a mid-size model.
         """
-        rm = self.rm
+        rm, order = self.rm, self.setup.order
         buf, evaluate = integrator.buffer()
-        args = [x / self.nominal, np.array(z, dtype=float), np.array(p, dtype=float)]
+        args = [(x / self.nominal)[order], np.array(z, dtype=float), np.array(p, dtype=float)]
         for k, a in enumerate(args):
             buf.set_arg(k, memoryview(a))
         xf, zf = np.zeros((n, rm.nx)), np.zeros((n, rm.nz))
@@ -640,7 +708,7 @@ class _Run:
             evaluate()
         except RuntimeError as exc:
             self._fail(ta, tb, exc)
-        return xf.T * self.nominal[:, None], zf.T
+        return xf[:, self.setup.position].T * self.nominal[:, None], zf.T
 
     def _relations(self, t, x, z, d):
         return np.array(self.rel_fun(t, x, z, self.p, d)).ravel()

@@ -1,14 +1,15 @@
 """Simulation speed of acausal against a hand-written casadi ODE of the same system.
 
 Usage: python benchmarks/bench_simulate.py [CASE ...]
-(default 10 100 1000 lattice10x10 lattice30x30 lattice30x30:avoid; a number N is the
-chain of N masses; ":avoid" gives the lattice's links MSL's stateSelect = avoid, so that the
-masses' absolute positions are the states instead of a spanning tree of relative ones)
+(default 10 100 1000 1000:avoid lattice10x10 lattice30x30 lattice30x30:avoid; a number N
+is the chain of N masses; ":avoid" gives the dampers (chain) or links (lattice) MSL's
+stateSelect = avoid, so that the masses' absolute positions are the states instead of the
+dampers' elongations or a spanning tree of the links' ones)
 
 Both sides integrate a model of benchmarks/models.py (the chain: n masses, each tied to its
 left neighbour by a spring and a damper; the lattice: every mass tied to its left and lower
 neighbour by a spring-damper, the left column to a wall) with cvodes at the same tolerances
-on the same output grid, in this process. "acausal" is ``simulate()`` on an already built model (the build is
+and linear solver (csparse) on the same output grid, in this process. "acausal" is ``simulate()`` on an already built model (the build is
 timed by bench_build.py): initialization and integration; the Result computes its variables
 on first access, timed separately in "+ all vars" (every reported variable of the model on
 every output point). The baseline integrates positions and velocities of the masses.
@@ -71,8 +72,10 @@ def hand_written_lattice(nx, ny):
 
 def _integrator(s, v, a):
     grid = np.arange(1, int(round(STOP / INTERVAL)) + 1) * INTERVAL
+    # The linear solver simulate() uses (casadi's default, a sparse QR, is up to 15x slower
+    # here); positions before velocities, the order in which its LU does not fill in.
     F = ca.integrator("baseline", "cvodes", {"x": ca.vertcat(s, v), "ode": ca.vertcat(v, a)},
-                      0.0, grid, {"abstol": ATOL, "reltol": RTOL})
+                      0.0, grid, {"abstol": ATOL, "reltol": RTOL, "linear_solver": "csparse"})
     x0 = np.zeros(2 * s.numel())
     x0[0] = 0.01
     return F, x0
@@ -80,13 +83,15 @@ def _integrator(s, v, a):
 
 def case(name):
     """(model, baseline factory, name of the first mass's position) of a case name."""
+    name, _, select = name.partition(":")
+    state_select = StateSelect[select or "prefer"]
     if name.startswith("lattice"):
-        size, _, select = name[len("lattice"):].partition(":")
-        nx, ny = (int(k) for k in size.split("x"))
-        model = lattice(nx, ny, c=C, d=D, m=M, state_select=StateSelect[select or "prefer"])
+        nx, ny = (int(k) for k in name[len("lattice"):].split("x"))
+        model = lattice(nx, ny, c=C, d=D, m=M, state_select=state_select)
         return model, lambda: hand_written_lattice(nx, ny), "mass_0_0.s"
     n = int(name)
-    return chain(n, c=C, d=D, m=M), lambda: hand_written(n), "mass0.s"
+    return (chain(n, c=C, d=D, m=M, state_select=state_select), lambda: hand_written(n),
+            "mass0.s")
 
 
 def _run_baseline(make):
@@ -104,7 +109,7 @@ def best_of(fn, repeat=5):
 
 
 def main(argv):
-    names = argv or ["10", "100", "1000", "lattice10x10", "lattice30x30",
+    names = argv or ["10", "100", "1000", "1000:avoid", "lattice10x10", "lattice30x30",
                      "lattice30x30:avoid"]
     print(f"{'':>12} {'first run':^36} | {'repeated run':^36} |")
     print(f"{'case':>12} {'baseline [s]':>13} {'acausal [s]':>12} {'ratio':>9} | "

@@ -6,16 +6,19 @@ from library import translational as tr
 __all__ = ["chain", "lattice"]
 
 
-def chain(n, c=1e3, d=1.0, m=1.0):
+def chain(n, c=1e3, d=1.0, m=1.0, state_select=StateSelect.prefer):
     """n masses in a row, each linked to its left neighbour (the first to a wall) by a
-    spring and a damper in parallel; the first mass starts displaced."""
+    spring and a damper in parallel; the first mass starts displaced.
+
+    ``state_select`` is the dampers' MSL ``stateSelect``: ``prefer`` (MSL's default) keeps
+    their elongations as states, ``avoid`` the masses' positions."""
     model = Model(f"chain{n}")
     model.fixed = tr.Fixed()
     left = model.fixed.flange
     for i in range(n):
         mass = model.add(f"mass{i}", tr.Mass(m=m, s=0.01 if i == 0 else 0.0, v=0.0))
         spring = model.add(f"spring{i}", tr.Spring(c=c))
-        damper = model.add(f"damper{i}", tr.Damper(d=d))
+        damper = model.add(f"damper{i}", tr.Damper(d=d, state_select=state_select))
         connect(left, spring.flange_a)
         connect(left, damper.flange_a)
         connect(spring.flange_b, mass.flange_a)
