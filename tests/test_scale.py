@@ -152,3 +152,52 @@ def test_lattice_ode_is_the_hand_built_linear_system():
     x1, x2 = rng.normal(size=2 * n), rng.normal(size=2 * n)
     rate = [np.asarray(ode(0.0, t_map @ x, [], [], p, rm.d_start)).ravel() for x in (x1, x2)]
     assert np.allclose(rate[0] - rate[1], t_map @ a_hand @ (x1 - x2), rtol=1e-10, atol=1e-8)
+
+
+def _lu_fill(rm, order):
+    """Nonzeros of the LU factors of I - 0.01*J, J the ODE Jacobian at random states,
+    factored in the given order without reordering and with diagonal pivots (as casadi's
+    csparse does)."""
+    from scipy.sparse import csc_matrix, identity
+    from scipy.sparse.linalg import splu
+
+    p, _ = rm.parameter_vector(None)
+    jac = ca.Function("J", [rm.x, rm.p], [ca.jacobian(rm.ode, rm.x)])(
+        np.random.default_rng(0).random(rm.nx), p).sparse()
+    m = csc_matrix(identity(rm.nx) - 0.01 * jac)[order][:, order].tocsc()
+    lu = splu(m, permc_spec="NATURAL", diag_pivot_thresh=0.0)
+    return lu.L.nnz + lu.U.nnz
+
+
+@pytest.mark.parametrize("make", [lambda: chain(300), lambda: lattice(12, 12)])
+def test_solver_order_keeps_the_newton_matrix_sparse(make):
+    """The integrator's state order (acausal.simulate.solver_order) is a permutation under
+    which the LU of the Newton matrix stays within a few times the Jacobian's nonzeros; in
+    the build order the chain's LU fills in densely."""
+    from acausal.simulate import solver_order
+
+    rm = build(make())
+    jac = ca.jacobian_sparsity(rm.ode, rm.x)
+    order = solver_order(jac)
+    assert sorted(order.tolist()) == list(range(rm.nx))
+    fill = _lu_fill(rm, order)
+    assert fill <= 6 * (jac.nnz() + rm.nx)
+    if rm.name.startswith("chain"):
+        assert _lu_fill(rm, np.arange(rm.nx)) > 20 * fill
+
+
+def test_simulation_in_solver_order_is_the_same_solution():
+    """States integrated in the solver's order come back in the model's order: a lattice's
+    result equals the matrix exponential of its linear system (as above) state by state."""
+    rm = build(lattice(6, 6))
+    res = simulate(rm, stop_time=0.5, interval=0.05, rtol=1e-10, atol=1e-12)
+    p, s = rm.parameter_vector(None)
+    x0, _ = rm.initial_state(p, s)
+    a = np.array(ca.Function("A", [rm.x, rm.p], [ca.jacobian(rm.ode, rm.x)])(x0, p))
+    b = np.array(ca.Function("f0", [rm.x, rm.p], [rm.ode])(np.zeros(rm.nx), p)).ravel()
+    for k, t in enumerate(res.time):
+        # x(t) = expm(A t) x0 + A^-1 (expm(A t) - I) b for the affine system dx/dt = A x + b
+        e = expm(a * t)
+        exact = e @ x0 + np.linalg.solve(a, (e - np.eye(rm.nx)) @ b)
+        got = np.array([res[n][k] for n in rm.state_names])
+        assert np.max(np.abs(got - exact)) < 1e-8
