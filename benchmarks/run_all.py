@@ -3,7 +3,7 @@
 Usage: python benchmarks/run_all.py [--quick]
 
 --quick skips the largest cases (10,000-mass chain, 100x100 lattice, 1000- and
-10,000-mass FMUs, the 1000-mass chain and 30x30 lattices in simulate).
+10,000-mass FMUs, the 1000-mass chains and 30x30 lattices in simulate).
 Each benchmark prints its own table; this script runs them one after the other in
 subprocesses and collects their output under a header naming the machine.
 """
@@ -30,14 +30,17 @@ What each table measures:
   spring-dampers to the right and upper neighbours; seconds per compiler phase and the peak
   resident memory of the process that built it.
 - **simulate**: `simulate()` of a built chain or lattice against a hand-written casadi ODE of
-  the same system (positions and velocities), both with cvodes, rtol 1e-6, atol 1e-8, 1000
-  output points. "first run": both build their integrator; "repeated run": both reuse it
-  (simulate() from the reduced model's caches, with the parameters folded into a run's
-  integrator once they repeat). The Result computes its variables on first access; "+ all
-  vars" is the time to compute every reported variable at every output point. "compiled":
-  `compile=True` (the dynamics as C). Lattices keep MSL's `stateSelect = prefer` of the
-  SpringDamper links (a spanning tree of relative positions as states) unless marked
-  ":avoid" (the masses' absolute positions).
+  the same system (positions and velocities), both with cvodes and its sparse LU
+  (`linear_solver="csparse"`; casadi's default sparse QR is up to 15x slower on these
+  models, so a baseline left at the default flatters any comparison), rtol 1e-6, atol 1e-8,
+  1000 output points. "first run": both build their integrator; "repeated run": both reuse
+  it (simulate() from the reduced model's caches). The Result computes its variables on
+  first access; "+ all vars" is the time to compute every reported variable at every output
+  point. "compiled": `compile=True` (the dynamics as C). The chain's dampers and the
+  lattice's SpringDamper links keep MSL's `stateSelect = prefer` (their elongations as
+  states: on the lattice a spanning tree of them, whose loops couple the forces, so the
+  Jacobian has 3x the nonzeros of the baseline's) unless marked ":avoid" (the masses'
+  absolute positions, the baseline's states).
 - **FMU**: `export_fmu()` phases (C generation, compile) and size, and fmpy's ME/CS runs of
   the FMU against the native simulation.
 - **sweep**: runs per second of `sweep()` serial, on 2 processes and on a Dask LocalCluster
