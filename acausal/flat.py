@@ -57,13 +57,13 @@ class SymbolTable:
     def column(self, quantities):
         """SX column of the symbols of ``quantities`` (a sequence of Quantity)."""
         index = self._index
-        position = [index.get(id(q), -1) for q in quantities]
+        position = list(map(index.get, map(id, quantities)))   # loops in C
         if not position:
             return ca.SX(0, 1)
-        if min(position) < 0:
+        if None in position:
             new, seen = [], set()
             for q, k in zip(quantities, position):
-                if k < 0 and id(q) not in seen:
+                if k is None and id(q) not in seen:
                     seen.add(id(q))
                     new.append(q)
             base = len(self._quantities)

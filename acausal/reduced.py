@@ -460,7 +460,8 @@ def _build(model):
     clock("index reduction")
     g_idx = idx.residuals
     w = table.column(idx.unknowns)
-    blt = sort_and_solve(g_idx, idx.origins, idx.unknowns, _column(d_syms), symbols=w)
+    blt = sort_and_solve(g_idx, idx.origins, idx.unknowns, _column(d_syms), symbols=w,
+                         incidence=idx.incidence)
     clock("blt")
 
     x = table.column(idx.states)

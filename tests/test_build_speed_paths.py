@@ -21,7 +21,7 @@ from acausal.flat import has_calls, join
 from acausal.flatten import flatten
 from acausal.reduced import _initial_incidence
 from acausal.structure.aliases import eliminate_aliases
-from acausal.structure.blt import _colour_groups, _gather, _permuted
+from acausal.structure.blt import _colour_groups, _gather, _permuted, _sparsity
 from acausal.structure.index import reduce_index
 from acausal.units import check_units
 from library import translational as tr
@@ -204,6 +204,7 @@ def test_index_incidence_and_blt_pivots_are_those_of_the_jacobian(name):
         sorted(expected[1][a:b]) for a, b in zip(expected[0][:-1], expected[0][1:])]
     g, z = idx.residuals, ca.vertcat(*[q.sym for q in idx.unknowns])
     sp = ca.jacobian_sparsity(g, z)
+    assert _sparsity(idx.incidence, len(idx.unknowns)).is_equal(sp)
     _, rowperm, colperm, rowblock, _, _, _ = sp.btf()
     gp, zp = g[rowperm], z[colperm]
     prow, pcols = _permuted(sp, rowperm, colperm)

@@ -52,14 +52,16 @@ class BLTResult:
     switched: list = field(default_factory=list)
 
 
-def sort_and_solve(equations, origins, unknowns, watch=None, symbols=None):
+def sort_and_solve(equations, origins, unknowns, watch=None, symbols=None, incidence=None):
     """Sort the equations into blocks and solve each for its unknowns.
 
     Scalar blocks (the vast majority) are solved together: for ``g_i`` linear in its unknown
     ``z_i`` with pivot ``a_i = dg_i/dz_i``, ``z_i = -g_i(z_i = 0) / a_i``. Solved blocks whose
     Jacobian depends on ``watch`` (a column of symbols) are listed in
     :attr:`BLTResult.switched`. ``equations`` is a list of scalar SX or one SX column;
-    ``symbols``, when given, is the column of the unknowns' symbols.
+    ``symbols``, when given, is the column of the unknowns' symbols, and ``incidence`` the
+    CSR structure ``(rowind, cols)`` of the equations, where columns from ``len(unknowns)``
+    on (knowns, such as the states) are ignored.
     """
     n = len(unknowns)
     g = equations if isinstance(equations, ca.SX) else _column(equations)
@@ -69,7 +71,7 @@ def sort_and_solve(equations, origins, unknowns, watch=None, symbols=None):
         return BLTResult([], [], [], [])
     equations = g
     z = symbols if symbols is not None else ca.vertcat(*[q.sym for q in unknowns])
-    sp = ca.jacobian_sparsity(g, z)
+    sp = ca.jacobian_sparsity(g, z) if incidence is None else _sparsity(incidence, n)
     if ca.sprank(sp) < n:
         _singular(sp, equations, origins, unknowns)
     nb, rowperm, colperm, rowblock, colblock, _, _ = sp.btf()
@@ -141,6 +143,14 @@ def sort_and_solve(equations, origins, unknowns, watch=None, symbols=None):
 
 def _column(items):
     return ca.vertcat(*items) if items else ca.SX(0, 1)
+
+
+def _sparsity(incidence, n):
+    """casadi Sparsity (n x n) of a CSR structure, columns from n on dropped."""
+    rowind, cols = incidence
+    rows = np.repeat(np.arange(len(rowind) - 1), np.diff(rowind))
+    keep = cols < n
+    return ca.Sparsity.triplet(n, n, rows[keep].tolist(), cols[keep].tolist())
 
 
 def _permuted(sp, rowperm, colperm):
