@@ -258,7 +258,10 @@ class ReducedModel:
         before the integrator fails on them with a message of its own."""
         if not self.nx:
             return
-        f = ca.Function("rates0", self._args(), [self.ode])
+        f = self.__dict__.get("_rates_function")
+        if f is None:   # built once: building it costs as much as a small model's run
+            f = self.__dict__["_rates_function"] = ca.Function("rates0", self._args(),
+                                                               [self.ode])
         bad = np.nonzero(~np.isfinite(np.array(f(t0, x0, z0, u, p, d)).ravel()))[0].tolist()
         if not bad:
             return
@@ -296,7 +299,8 @@ class ReducedModel:
 
     # Caches of runs (functions, integrators, initial states), rebuilt on demand: a sweep's
     # workers get the model without them (a compiled function does not pickle).
-    _RUN_CACHES = ("_init_cache", "_initial_states", "_simulate_setups", "_name_index")
+    _RUN_CACHES = ("_init_cache", "_initial_states", "_simulate_setups", "_name_index",
+                   "_rates_function")
 
     def __getstate__(self):
         return {k: v for k, v in self.__dict__.items() if k not in self._RUN_CACHES}
