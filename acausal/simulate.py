@@ -112,7 +112,9 @@ class _Setup:
                 ca.jacobian_sparsity(rm.ode, rm.x))
         self.position = np.empty_like(self.order)
         self.position[self.order] = np.arange(rm.nx)
-        if np.all(self.nominal == 1.0):
+        self.scaled = not np.all(self.nominal == 1.0)
+        self.reordered = not np.array_equal(self.order, np.arange(rm.nx))
+        if not self.scaled:
             # The states' own symbols in the solver's order: nothing to substitute.
             order = self.order.tolist()
             self.xi, self.ode, self.alg = rm.x[order], ode[order], alg
@@ -143,7 +145,8 @@ class _Setup:
         return fun
 
 
-#: Below this many states the solver keeps the model's order of states.
+#: Below this many states the solver keeps the model's order of states and casadi's
+#: default linear solver.
 SMALL_SYSTEM = 32
 
 
@@ -325,9 +328,9 @@ class _Run:
         self.opts = {"abstol": atol, "reltol": rtol}
         if self.plugin in ("cvodes", "idas"):
             self.opts["max_num_steps"] = max_steps
-        if self.plugin == "cvodes":
+        if self.plugin == "cvodes" and rm.nx >= SMALL_SYSTEM:
             # A sparse LU in the order of solver_order: 2-3x faster than casadi's default
-            # (sparse QR) on lattices, and equal on small models.
+            # (sparse QR) on lattices; on small systems the QR is ~15 % faster.
             self.opts["linear_solver"] = "csparse"
         self.events = []
         # Indices of output points that are left limits at an event (the point after it
@@ -449,16 +452,18 @@ class _Run:
         t0, tf = grid[0], grid[-1]
         x, z = rm.initial_state(self.p, self.s, self._u(t0), t0)
         events = [e for e in rm.time_events if t0 < e < tf]
-        times, xs, zs = [grid[:1]], [x[:, None]], [z[:, None]]
+        times, xs, zs = [], [], []
         bounds = [t0] + events + [tf]
         for ta, tb in zip(bounds[:-1], bounds[1:]):
             out = grid[(grid > ta + 1e-14) & (grid < tb - 1e-14)]
             out = np.append(out, tb)
+            first = not times   # the first window's arrays start with the initial point
             if rm.nx == 0:
-                X, Z = np.zeros((0, len(out))), np.tile(z[:, None], len(out))
+                X, Z = np.zeros((0, len(out) + first)), np.tile(z[:, None], len(out) + first)
             else:
-                X, Z = self._solve(*self._integrator("F", ta, out), x, z, len(out), ta, tb)
-            times.append(out)
+                X, Z = self._solve(*self._integrator("F", ta, out), x, z, len(out), ta, tb,
+                                   start=first)
+            times.append(np.append(grid[:1], out) if first else out)
             xs.append(X)
             zs.append(Z)
             x, z = X[:, -1], Z[:, -1]
@@ -471,6 +476,8 @@ class _Run:
                 zs.append(Z[:, -1:])
             self._report(grid, tb)
         self.events = events
+        if len(times) == 1:   # no time event: the solver's arrays are the result
+            return times[0], xs[0], zs[0], np.zeros((0, len(times[0])))
         t = np.concatenate(times)
         return (t, np.concatenate(xs, axis=1), np.concatenate(zs, axis=1),
                 np.zeros((0, len(t))))
@@ -689,26 +696,37 @@ class _Run:
                            ta, tb)
         return X[:, 0], (Z[:, 0] if self.rm.nz else z)
 
-    def _solve(self, integrator, p, x, z, n, ta, tb):
-        """Run an integrator with n output points: (X, Z) arrays of shape (nx, n), (nz, n).
+    def _solve(self, integrator, p, x, z, n, ta, tb, start=False):
+        """Run an integrator with n output points: (X, Z) arrays of shape (nx, n), (nz, n);
+        with ``start``, n + 1 points, the first the start (x, z) itself.
 
         Through a function buffer writing into numpy memory: converting the DM outputs
-        costs far more than integrating a mid-size model.
+        costs far more than integrating a mid-size model. The arrays are views of the
+        solver's output where the states need no reordering or scaling (copies of a
+        trajectory cost ~10 % of integrating a 1000-mass chain).
         """
-        rm, order = self.rm, self.setup.order
+        rm, setup = self.rm, self.setup
         buf, evaluate = integrator.buffer()
-        args = [(x / self.nominal)[order], np.array(z, dtype=float), np.array(p, dtype=float)]
+        x_solver = (x / self.nominal)[setup.order]
+        args = [x_solver, np.array(z, dtype=float), np.array(p, dtype=float)]
         for k, a in enumerate(args):
             buf.set_arg(k, memoryview(a))
-        xf, zf = np.zeros((n, rm.nx)), np.zeros((n, rm.nz))
-        buf.set_res(0, memoryview(xf))
+        k = int(start)
+        xf, zf = np.empty((n + k, rm.nx)), np.empty((n + k, rm.nz))
+        buf.set_res(0, memoryview(xf[k:]))
         if rm.nz:
-            buf.set_res(1, memoryview(zf))
+            buf.set_res(1, memoryview(zf[k:]))
+        if start:
+            xf[0], zf[0] = x_solver, z
         try:
             evaluate()
         except RuntimeError as exc:
             self._fail(ta, tb, exc)
-        return xf[:, self.setup.position].T * self.nominal[:, None], zf.T
+        if setup.reordered:
+            xf = xf[:, setup.position]
+        if setup.scaled:
+            xf *= self.nominal
+        return xf.T, zf.T
 
     def _relations(self, t, x, z, d):
         return np.array(self.rel_fun(t, x, z, self.p, d)).ravel()
