@@ -182,8 +182,21 @@ class Component:
         self._whens.append((ca.SX(condition), [(ca.SX(v), ca.SX(e)) for v, e in reinit]))
 
     def time_events(self):
-        """Times at which this component's equations change discontinuously."""
+        """Times at which this component's equations change discontinuously: numbers, or
+        expressions of its parameters (``self.start_time``), which every run evaluates with
+        its parameter values, so that overriding a parameter moves the event."""
         return ()
+
+    def time_event_values(self):
+        """:meth:`time_events` as sorted, distinct numbers at the current values of the
+        parameters."""
+        exprs = [ca.SX(t) for t in self.time_events()]
+        if not exprs:
+            return ()
+        params = [q for q in self._quantities.values() if q.is_parameter]
+        f = ca.Function("time_events", [ca.vertcat(*[q.sym for q in params])],
+                        [ca.vertcat(*exprs)])
+        return tuple(sorted({float(v) for v in f([q.value for q in params]).nonzeros()}))
 
     def __repr__(self):
         label = self.path or getattr(self, "_name", None) or ""

@@ -179,6 +179,8 @@ class FlatModel:
         Residuals that hold at the start time only, and their origins.
     time_events : list of float
         Times at which some equation changes discontinuously.
+    timed_events : list of casadi.SX
+        Such times given as expressions of parameters (a Step's ``start_time``).
     conditions : list of Condition
         Event-generating relations (held between events, monitored for zero crossings).
     whens : list of (str, casadi.SX, list of (casadi.SX, casadi.SX))
@@ -211,6 +213,7 @@ class FlatModel:
     initial_equations: list = field(default_factory=list)
     initial_origins: list = field(default_factory=list)
     time_events: list = field(default_factory=list)
+    timed_events: list = field(default_factory=list)
     conditions: list = field(default_factory=list)
     whens: list = field(default_factory=list)
     variable_paths: list = field(default_factory=list)

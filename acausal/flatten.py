@@ -126,7 +126,8 @@ def flatten(model):
     # source 0 is `direct`, source t + 1 the outputs of template t, copy after copy.
     layout = []
     init_eqs, init_origins = [], []
-    events = set()
+    events = set()   # time events at fixed instants
+    timed = []       # ... and at instants that are expressions of parameters
     conditions, whens = [], []
     sets = _ConnectionSets()
     all_connectors = []
@@ -150,7 +151,12 @@ def flatten(model):
             init_origins.append(Origin(where))
         conditions.extend(comp._conditions)
         whens.extend((where, cond, assignments) for cond, assignments in comp._whens)
-        events.update(float(t) for t in comp.time_events())
+        for t in comp.time_events():
+            t = ca.SX(t)
+            if t.is_constant():
+                events.add(float(t))
+            else:
+                timed.append(_event_time(t, where))
         for a, b in comp._connections:
             sets.union((a, a.owner is comp), (b, b.owner is comp))
 
@@ -203,7 +209,7 @@ def flatten(model):
         variables=found.variables, parameters=found.parameters, inputs=found.inputs,
         outputs=found.outputs, residuals=residuals, origins=origins,
         initial_equations=init_eqs, initial_origins=init_origins,
-        time_events=sorted(events), conditions=conditions, whens=whens,
+        time_events=sorted(events), timed_events=timed, conditions=conditions, whens=whens,
         variable_paths=found.variable_paths, parameter_paths=found.parameter_paths,
         symbols=symbols, parameter_symbols=parameter_symbols, templates=blocks,
         symbol_table=table, calls=_calls(direct, init_eqs, conditions, whens, found.inputs,
@@ -595,3 +601,13 @@ def _check_signal_set(group, label):
         raise ConnectError(f"{label.where()}: more than one signal drives this connection set "
                            f"({', '.join(c.path for c in drivers)})")
 
+
+def _event_time(t, where):
+    """A time event given as an expression: it may depend on parameters only (the instant
+    is known before the run), else ModelError naming the component."""
+    bad = [s.name() if quantity_of(s) is None else quantity_of(s).path
+           for s in ca.symvar(t) if quantity_of(s) is None or not quantity_of(s).is_parameter]
+    if bad:
+        raise ModelError(f"{where}: a time event depends on {', '.join(bad)}; time events "
+                         "are numbers or expressions of parameters")
+    return t

@@ -371,6 +371,17 @@ def _refuse_state_events(rm):
             "time events only (sensitivities through state events are not supported)")
 
 
+def _refuse_timed_unknowns(rm, names):
+    """fit()/optimize() integrate between event instants fixed before the run: refuse to
+    estimate or optimize a parameter that moves a time event (a Step's start_time)."""
+    index = {n: k for k, n in enumerate(rm.parameter_names)}
+    moving = [n for n in names if n in index
+              and ca.depends_on(rm.timed_events, rm.p[index[n]])]
+    if moving:
+        raise ModelError(f"{', '.join(moving)} moves a time event of {rm.name}: fit() and "
+                         "optimize() cannot estimate or optimize event instants")
+
+
 def _mx_column(items):
     return ca.vertcat(*items) if items else ca.MX(0, 1)
 
@@ -398,7 +409,7 @@ class _Run:
         if quad is not None and quad.numel():
             self.dae["quad"] = self.expression(quad)
         self.nq = quad.numel() if quad is not None else 0
-        self.events = [e for e in rm.time_events if self.t0 < e < self.t_end]
+        self.events = [e for e in rm.event_times(self.p_num) if self.t0 < e < self.t_end]
         # The initial system as a differentiable function of (p, s): casadi's rootfinder
         # gives exact sensitivities of x0 by the implicit function theorem.
         w = ca.vertcat(rm.x, rm.z)
@@ -877,6 +888,7 @@ def fit(model, data, parameters, *, inputs=None, overrides=None, weights=None, b
     if rm.nx == 0:
         raise ModelError(f"{rm.name} has no states: nothing to integrate")
     unknowns = _Unknowns(rm, parameters, bounds, scale)
+    _refuse_timed_unknowns(rm, unknowns.names)
     datas = [data] if isinstance(data, Mapping) else list(data)
     if not datas:
         raise DataError("no experiments in data")
@@ -1159,6 +1171,7 @@ def optimize(model, objective, parameters, constraints=(), *, stop_time, start_t
     if rm.nx == 0:
         raise ModelError(f"{rm.name} has no states: nothing to integrate")
     unknowns = _Unknowns(rm, parameters, bounds, scale)
+    _refuse_timed_unknowns(rm, unknowns.names)
     v = Variables(rm)
     all_terms = objective_terms + constraints
     integrands = [t.symbolic(v) for t in all_terms if t.kind == "integral"]

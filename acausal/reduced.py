@@ -88,6 +88,12 @@ class ReducedModel:
         Indices into ``start_names`` of initial conditions implied by the others (checked
         after initialization rather than solved for).
     time_events : list of float
+        Instants at which some equation changes discontinuously, at the model's parameter
+        values (:meth:`event_times` gives them for other values).
+    fixed_time_events : list of float
+        Those that do not depend on parameters.
+    timed_events : casadi.SX
+        Those that do, as expressions of ``p`` (a Step's ``start_time``).
     statistics : dict
         Counts from the structural passes (for ``acausal info`` and benchmarks).
     event_handlers : list
@@ -122,6 +128,8 @@ class ReducedModel:
     redundant_starts: list = field(default_factory=list)
     start_residuals: ca.SX = None
     time_events: list = field(default_factory=list)
+    fixed_time_events: list = field(default_factory=list)
+    timed_events: ca.SX = field(default_factory=lambda: ca.SX(0, 1))
     statistics: dict = field(default_factory=dict)
     # Components whose events are driven from outside the equations (imported FMUs), see
     # acausal.simulate.
@@ -297,10 +305,21 @@ class ReducedModel:
                     f"contradicts the other conditions (it would be {s[k] + r[k]:g} given "
                     f"{_short(others) or 'the model equations alone'})")
 
+    def event_times(self, p):
+        """The time events (sorted, distinct floats) for the parameter vector ``p``."""
+        if not self.timed_events.numel():
+            return self.fixed_time_events
+        f = self.__dict__.get("_event_time_function")
+        if f is None:
+            f = self.__dict__["_event_time_function"] = ca.Function(
+                "time_events", [self.p], [self.timed_events])
+        return sorted(set(self.fixed_time_events)
+                      | {float(t) for t in np.array(f(p)).ravel()})
+
     # Caches of runs (functions, integrators, initial states), rebuilt on demand: a sweep's
     # workers get the model without them (a compiled function does not pickle).
     _RUN_CACHES = ("_init_cache", "_initial_states", "_simulate_setups", "_name_index",
-                   "_rates_function")
+                   "_rates_function", "_event_time_function")
 
     def __getstate__(self):
         return {k: v for k, v in self.__dict__.items() if k not in self._RUN_CACHES}
@@ -411,6 +430,16 @@ def _event_handlers(model):
             handlers.extend(method())
         stack.extend(c.components())
     return handlers
+
+
+def _event_times(flat):
+    """Every time event of a flat model at its parameter values: sorted, distinct."""
+    times = set(flat.time_events)
+    if flat.timed_events:
+        f = ca.Function("time_events", [flat.parameter_symbols], [_column(flat.timed_events)])
+        values = [q.value for q in flat.parameters]
+        times |= {float(t) for t in np.array(f(values)).ravel()}
+    return sorted(times)
 
 
 def _short(names, k=8):
@@ -568,7 +597,8 @@ def _build(model):
         z_in_w=[unknown_index[id(q)] for q in blt.implicit], names=names,
         output_names=[q.path for q in flat.outputs], info=info,
         redundant_starts=red_starts, start_residuals=start_exprs,
-        time_events=list(flat.time_events), statistics=stats,
+        time_events=_event_times(flat), fixed_time_events=list(
+            flat.time_events), timed_events=_column(flat.timed_events), statistics=stats,
         d=_column(d_syms), d_start=np.array(d_start, dtype=float),
         condition_names=[c.path for c in flat.conditions],
         discrete_names=discretes_paths,

@@ -451,7 +451,7 @@ class _Run:
         rm = self.rm
         t0, tf = grid[0], grid[-1]
         x, z = rm.initial_state(self.p, self.s, self._u(t0), t0)
-        events = [e for e in rm.time_events if t0 < e < tf]
+        events = [e for e in rm.event_times(self.p) if t0 < e < tf]
         times, xs, zs = [], [], []
         bounds = [t0] + events + [tf]
         for ta, tb in zip(bounds[:-1], bounds[1:]):
@@ -518,7 +518,7 @@ class _Run:
         x, z, d = self._initialize(t0)
         out = _Output(self._point_function(rm.vars) if self.handlers else None)
         out.add(t0, x, z, d)
-        native = [e for e in rm.time_events if t0 < e < tf]
+        native = [e for e in rm.event_times(self.p) if t0 < e < tf]
         pending = self._pending(t0, tf)
         stops, time_events = self._stops(grid, native, pending)
         grid_index = {float(g): k for k, g in enumerate(grid)}

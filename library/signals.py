@@ -106,7 +106,7 @@ class Step(SignalSource):
             self.y == self.offset + ca.if_else(time < self.start_time, 0, self.height)]
 
     def time_events(self):
-        return (self._value("start_time"),)
+        return (self.start_time,)
 
 
 class Ramp(SignalSource):
@@ -134,8 +134,7 @@ class Ramp(SignalSource):
                 time < t0, 0, ca.if_else(time < t1, rising, self.height))]
 
     def time_events(self):
-        t0 = self._value("start_time")
-        return (t0, t0 + self._value("duration"))
+        return (self.start_time, self.start_time + self.duration)
 
 
 class Sine(SignalSource):
@@ -174,7 +173,7 @@ class Sine(SignalSource):
 
     def time_events(self):
         # The output jumps at start_time unless it is continuous; the slope always kinks.
-        return (self._value("start_time"),)
+        return (self.start_time,)
 
 
 class Cosine(Sine):
@@ -219,7 +218,7 @@ class ExpSine(SignalSource):
             self.y == self.offset + ca.if_else(time < self.start_time, 0, wave)]
 
     def time_events(self):
-        return (self._value("start_time"),)
+        return (self.start_time,)
 
 
 class Pulse(SignalSource):
@@ -263,8 +262,9 @@ class Pulse(SignalSource):
             self.y == self.offset + ca.if_else(high, self.amplitude, 0)]
 
     def time_events(self):
-        t0, period = self._value("start_time"), self._value("period")
-        width = period * self._value("width") / 100
+        # The edges move with start_time, period and width; their number is fixed here.
+        t0, period = self.start_time, self.period
+        width = period * self.width / 100
         n = self._value("n_period")
         periods = PULSE_EVENT_PERIODS if n < 0 else int(n)
         events = []
@@ -325,8 +325,7 @@ class TimeTable(SignalSource):
             self.y == self.offset + ca.if_else(time < self.start_time, 0, value)]
 
     def time_events(self):
-        shift = self._value("shift_time")
-        return tuple(sorted({self._value("start_time")} | {shift + t for t, _ in self.table}))
+        return (self.start_time,) + tuple(self.shift_time + t for t, _ in self.table)
 
 
 class Gain(SISO):

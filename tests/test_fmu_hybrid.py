@@ -265,3 +265,30 @@ def test_fmu_state_restores_discrete_values(fmus, tmp_path):
     fmu.freeFMUstate(saved)
     fmu.terminate()
     fmu.freeInstance()
+
+
+@pytest.mark.parametrize("version", ["2.0", "3.0"])
+def test_parameter_moves_the_time_event_of_an_fmu(tmp_path, version):
+    """A Step's start_time set on the FMU moves its time event: ME and CS follow the
+    closed form of the kicked mass, s = h/(2m) (t - t0)^2 after t0, for t0 = 0.55 (built
+    with 0.3). Before, the FMU kept its events at the built instants."""
+    from library import signals
+    m = Model("kick")
+    m.step = signals.Step(height=2.0, start_time=0.3)
+    m.force = tr.Force()
+    m.mass = tr.Mass(m=0.5, s=0.0, v=0.0)
+    connect(m.step.y, m.force.f)
+    connect(m.force.flange, m.mass.flange_a)
+    path = export_fmu(m, str(tmp_path / f"kick{version[0]}.fmu"), fmi_version=version)
+    for fmi_type in ("ModelExchange", "CoSimulation"):
+        res = simulate_fmu(path, fmi_type=fmi_type, stop_time=1.0, output_interval=0.01,
+                           relative_tolerance=1e-10, start_values={"step.start_time": 0.55},
+                           output=["mass.s", "step.y"])
+        t = res["time"]
+        tau = np.maximum(t - 0.55, 0.0)
+        assert np.max(np.abs(res["mass.s"] - 2.0 * tau**2)) < 1e-7, fmi_type
+        assert np.all(res["step.y"][t > 0.55 + 1e-9] == 2.0)
+        assert np.all(res["step.y"][t < 0.55 - 1e-9] == 0.0)
+        if fmi_type == "ModelExchange":   # fmpy records both limits at an event
+            assert np.count_nonzero(np.abs(t - 0.55) < 1e-12) == 2
+            assert np.count_nonzero(np.abs(t - 0.3) < 1e-12) < 2

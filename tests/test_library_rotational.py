@@ -46,7 +46,7 @@ def test_constant_torque_on_inertia():
 
 def test_torque_step_and_its_time_event():
     src = rot.TorqueStep(step_torque=-2.0, offset_torque=1.0, start_time=0.4)
-    assert tuple(src.time_events()) == (0.4,)
+    assert tuple(src.time_event_values()) == (0.4,)
     res = run(driven_inertia(src, J=1.0), 1.0)
     t = res.time
     tau = np.maximum(t - 0.4, 0.0)

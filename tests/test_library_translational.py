@@ -129,7 +129,7 @@ def test_absolute_and_flow_sensors_read_exact_values():
 
 def test_force_step_restarts_at_start_time():
     src = tr.ForceStep(step_force=2.0, offset_force=1.0, start_time=0.5)
-    assert tuple(src.time_events()) == (0.5,)
+    assert tuple(src.time_event_values()) == (0.5,)
     res = run(driven_mass(src, m=1.0), 1.5)
     t = res.time
     tau = np.maximum(t - 0.5, 0.0)

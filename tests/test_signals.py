@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from acausal import AcausalError, Model, connect, simulate
+from acausal import AcausalError, Model, build, connect, simulate
 from library import signals
 from library import translational as tr
 
@@ -53,8 +53,8 @@ def test_constant_step_ramp():
 
 
 def test_time_events_of_step_ramp():
-    assert tuple(signals.Step(start_time=0.5).time_events()) == (0.5,)
-    assert tuple(signals.Ramp(duration=1.2, start_time=0.3).time_events()) == (0.3, 1.5)
+    assert tuple(signals.Step(start_time=0.5).time_event_values()) == (0.5,)
+    assert tuple(signals.Ramp(duration=1.2, start_time=0.3).time_event_values()) == (0.3, 1.5)
 
 
 def test_ramp_with_zero_duration_is_a_step():
@@ -86,7 +86,7 @@ def test_sine_cosine_expsine(continuous):
 def test_pulse_finite_periods_and_events():
     pulse = signals.Pulse(amplitude=3.0, width=30.0, period=0.4, n_period=3, offset=-1.0,
                           start_time=0.1)
-    events = pulse.time_events()
+    events = pulse.time_event_values()
     assert np.allclose(events, [0.1, 0.22, 0.5, 0.62, 0.9, 1.02, 1.3])
     res = outputs(stop_time=2.0, interval=0.005, pulse=pulse)
     t = res.time
@@ -96,7 +96,7 @@ def test_pulse_finite_periods_and_events():
 
 
 def test_pulse_infinite_periods_reports_first_1000_edges():
-    events = signals.Pulse(period=0.5, width=20.0).time_events()
+    events = signals.Pulse(period=0.5, width=20.0).time_event_values()
     assert len(events) == 2 * signals.PULSE_EVENT_PERIODS + 1 == 1001
     assert events[:4] == (0.0, 0.1, 0.5, 0.6)
     res = outputs(stop_time=10.0, interval=0.01, pulse=signals.Pulse(period=0.5, width=20.0))
@@ -108,7 +108,7 @@ def test_pulse_infinite_periods_reports_first_1000_edges():
 def test_time_table_interpolates_jumps_and_extrapolates():
     table = [(0.0, 0.0), (1.0, 2.0), (1.0, 5.0), (2.0, 4.0)]
     tt = signals.TimeTable(table, offset=1.0, start_time=0.5)
-    assert tt.time_events() == (0.5, 1.5, 2.5)
+    assert tt.time_event_values() == (0.5, 1.5, 2.5)
     res = outputs(stop_time=3.0, tt=tt)
     t = res.time
     tau = t - 0.5          # shift_time defaults to start_time
@@ -185,3 +185,42 @@ def test_time_event_reports_left_and_right_limits(hybrid):
     assert res["mass.s"][at[0]] == res["mass.s"][at[1]]
     assert np.all(np.diff(res.time) >= 0)
     assert np.count_nonzero(np.diff(res.time) == 0) == 1
+
+
+@pytest.mark.parametrize("hybrid", [False, True])
+def test_overriding_start_time_moves_the_time_event(hybrid):
+    """A Step's start_time is a parameter: a run with another value has its event, both
+    limits and the restart there (not at the built value)."""
+    model = Model("kick")
+    model.step = signals.Step(height=2.0, start_time=0.3)
+    model.force = tr.Force()
+    model.mass = tr.Mass(m=0.5, s=0.0, v=0.0)
+    connect(model.step.y, model.force.f)
+    connect(model.force.flange, model.mass.flange_a)
+    if hybrid:
+        model.fixed = tr.Fixed(s0=10.0)
+        model.gap = tr.ElastoGap(c=1e3, d=1.0, s_rel0=0.0)
+        connect(model.mass.flange_b, model.gap.flange_a)
+        connect(model.gap.flange_b, model.fixed.flange)
+    rm = build(model)
+    assert rm.time_events == [0.3] and rm.event_times(np.array(
+        [0.55 if n == "step.start_time" else v
+         for n, v in zip(rm.parameter_names, rm.parameter_values)])) == [0.55]
+    res = simulate(rm, stop_time=1.0, interval=0.01, rtol=1e-9, atol=1e-11,
+                   parameters={"step.start_time": 0.55})
+    assert res.events == [0.55]
+    at = np.nonzero(res.time == 0.55)[0]
+    assert len(at) == 2 and res["step.y"][at].tolist() == [0.0, 2.0]
+    tau = np.maximum(res.time - 0.55, 0.0)
+    np.testing.assert_allclose(res["mass.s"], 2.0 * tau**2, rtol=0, atol=1e-7)
+
+
+def test_time_events_must_be_parameter_expressions():
+    class Bad(signals.Step):
+        def time_events(self):
+            return (self.y,)
+    model = Model("bad")
+    model.step = Bad()
+    with pytest.raises(AcausalError, match="step: a time event depends on step.y; time events "
+                       "are numbers or expressions of parameters"):
+        build(model)

@@ -264,7 +264,14 @@ def _model_functions(rm, implicit=None):
                      ca.densify(lift(ca.vertcat(*reinit) if reinit else ca.SX(0, 1)))],
                     names, ["q", "w", "r"]),
         loop,
+        # The time events at the instance's parameter values (the runtime sorts them).
+        ca.Function("am_events", [rm.p], [_time_events(rm)], ["p"], ["t"]),
     ]
+
+
+def _time_events(rm):
+    """Column of every time event: the fixed instants, then those given by parameters."""
+    return ca.densify(ca.vertcat(ca.SX(ca.DM(rm.fixed_time_events)), rm.timed_events))
 
 
 def _same(expr):
@@ -395,7 +402,7 @@ def _write_model_data(rm, layout, filename, implicit=None):
         for name, value in (("nx", nx), ("ny", ny), ("nu", rm.u.numel()), ("np", rm.p.numel()),
                             ("ns", rm.s.numel()), ("nv", nv),
                             ("nred", len(rm.redundant_starts)),
-                            ("nev", len(rm.time_events)), ("jkl", jkl), ("jku", jku),
+                            ("nev", _time_events(rm).numel()), ("jkl", jkl), ("jku", jku),
                             ("ikl", ikl), ("iku", iku), ("nd", rm.d.numel()),
                             ("nc", len(rm.condition_names)), ("npre", len(rm.pre_sources)),
                             ("nwhen", rm.when_conditions.numel()),
@@ -406,7 +413,6 @@ def _write_model_data(rm, layout, filename, implicit=None):
         f.write(_c_array("double", "am_xguess", rm.x_guess, _real))
         f.write(_c_array("double", "am_xnominal", layout.nominals, _real))
         f.write(_c_array("double", "am_wguess", rm.w_guess if nx else [], _real))
-        f.write(_c_array("double", "am_tev", sorted(rm.time_events), _real))
         f.write(_c_array("double", "am_d0", rm.d_start, _real))
         f.write(_c_array("int", "am_reinit_state", reinit_state, _int))
         f.write(_c_array("int", "am_reinit_when", reinit_when, _int))

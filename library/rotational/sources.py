@@ -233,7 +233,7 @@ class TorqueStep(PartialTorque):
                                                         self.step_torque)]
 
     def time_events(self):
-        return (self._quantities["start_time"].value,)
+        return (self.start_time,)
 
 
 class _SpeedDependentTorque(PartialTorque):

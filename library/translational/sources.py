@@ -249,7 +249,7 @@ class ForceStep(PartialForce):
             self.f == -self.offset_force - ca.if_else(time < self.start_time, 0, self.step_force)]
 
     def time_events(self):
-        return (self._quantities["start_time"].value,)
+        return (self.start_time,)
 
 
 class _SpeedDependentForce(PartialForce):

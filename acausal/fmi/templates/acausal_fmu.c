@@ -57,9 +57,10 @@ AM_DECLARE(am_disc)     /* (t, x, u, p, d) -> discrete variables (pre sources), 
                            conditions, reinit values */
 AM_DECLARE(am_loop)     /* (t, x, u, p, d) -> residuals of the implicit algebraic variables
                            at Newton's solution, their bounds, that solution */
+AM_DECLARE(am_events)   /* (p) -> the time events, in any order */
 
 /* Generated model data (acausal_model_data.c). */
-extern const double am_p0[], am_s0[], am_xguess[], am_xnominal[], am_tev[], am_d0[];
+extern const double am_p0[], am_s0[], am_xguess[], am_xnominal[], am_d0[];
 extern const double am_wguess[];
 extern const int am_ny;
 extern const int am_var_state[], am_var_start[], am_red[], am_state_var[], am_start_var[];
@@ -127,6 +128,9 @@ struct AmInstance {
     double *c, *dnew, *q, *wh, *wh0, *rv, *g, *xe, *xguess;
     int *fired;
     int v_valid;
+    /* the time events at the current parameters, sorted; valid until a parameter changes */
+    double *tev;
+    int tev_valid;
     Band w, ij;
     const double **arg;
     double **res;
@@ -422,6 +426,7 @@ static void set_defaults(AmInstance *I) {
     memcpy(I->s, am_s0, sizeof(double) * am_ns);
     memcpy(I->d, am_d0, sizeof(double) * am_nd);
     I->v_valid = 0;
+    I->tev_valid = 0;
     I->steps = I->rejected = I->events = 0;
     I->loop_msg[0] = '\0';
 }
@@ -465,6 +470,7 @@ AmInstance *am_instantiate(const char *name, int co_simulation, int logging_on, 
     update_work(sz, am_cross_work);
     update_work(sz, am_disc_work);
     update_work(sz, am_loop_work);
+    update_work(sz, am_events_work);
     I->arg = take(I, (size_t)sz[0], sizeof(double *));
     I->res = take(I, (size_t)sz[1], sizeof(double *));
     I->iw = take(I, (size_t)sz[2], sizeof(casadi_int));
@@ -507,9 +513,11 @@ AmInstance *am_instantiate(const char *name, int co_simulation, int logging_on, 
     I->loop_r = take(I, (size_t)am_nz, sizeof(double));
     I->loop_b = take(I, (size_t)am_nz, sizeof(double));
     I->loop_z = take(I, (size_t)am_nz, sizeof(double));
+    I->tev = take(I, (size_t)am_nev, sizeof(double));
     I->loop_msg[0] = '\0';
     ok = I->c && I->dnew && I->q && I->wh && I->wh0 && I->rv && I->g && I->xe &&
-         I->xguess && I->fired && I->loop_r && I->loop_b && I->loop_z && I->st && I->arg &&
+         I->xguess && I->fired && I->loop_r && I->loop_b && I->loop_z && I->tev && I->st &&
+         I->arg &&
          I->res && I->iw && I->work && I->v && I->xdot && I->ytmp &&
          I->rhs && I->ft && I->jnz && I->atol && I->r && I->dx && I->du && I->dp && I->ds &&
          I->dv && I->y && I->yt && I->yr && I->ystep && I->yrhs && I->yzeros && I->ynz &&
@@ -530,7 +538,7 @@ void am_free_instance(AmInstance *I) {
                       I->r, I->dx, I->du, I->dp, I->ds, I->dv, I->y, I->yt, I->yr,
                       I->ystep, I->yrhs, I->ynz, I->yzeros, I->zeros, I->w.ab, I->w.ipiv, I->ij.ab, I->ij.ipiv, I->c, I->dnew,
                       I->q, I->wh, I->wh0, I->rv, I->g, I->xe, I->xguess, I->fired,
-                      I->loop_r, I->loop_b, I->loop_z};
+                      I->loop_r, I->loop_b, I->loop_z, I->tev};
     size_t i;
     if (!I) return;
     for (i = 0; i < sizeof blocks / sizeof blocks[0]; i++)
@@ -802,10 +810,24 @@ int am_enter_continuous_time_mode(AmInstance *I) {
     return AM_OK;
 }
 
-static int next_time_event(double t) {
-    int k;
+/* The index in I->tev of the first time event after t, or -1. */
+static int next_time_event(AmInstance *I, double t) {
+    int i, j, k;
+    double v;
+    if (!I->tev_valid) {
+        const double *in[1] = {I->p};
+        double *out[1] = {I->tev};
+        call(I, am_events, 1, in, 1, out);
+        /* Insertion sort: few events, or a pulse's edges already in order. */
+        for (i = 1; i < am_nev; i++) {
+            v = I->tev[i];
+            for (j = i; j > 0 && I->tev[j - 1] > v; j--) I->tev[j] = I->tev[j - 1];
+            I->tev[j] = v;
+        }
+        I->tev_valid = 1;
+    }
     for (k = 0; k < am_nev; k++)
-        if (am_tev[k] > t + 1e-12 * (1.0 + fabs(t))) return k;
+        if (I->tev[k] > t + 1e-12 * (1.0 + fabs(t))) return k;
     return -1;
 }
 
@@ -816,9 +838,9 @@ int am_event_update(AmInstance *I, int *next_defined, double *next_time,
     int k;
     *states_changed = 0;
     if (event_iteration(I, I->st->t, I->x, states_changed) != AM_OK) return AM_ERROR;
-    k = next_time_event(I->st->t);
+    k = next_time_event(I, I->st->t);
     *next_defined = k >= 0;
-    *next_time = k >= 0 ? am_tev[k] : 0.0;
+    *next_time = k >= 0 ? I->tev[k] : 0.0;
     I->v_valid = 0;
     return AM_OK;
 }
@@ -871,6 +893,7 @@ int am_get_real(AmInstance *I, const unsigned int vr[], size_t n, double values[
 
 static void inputs_changed(AmInstance *I) {
     I->v_valid = 0;
+    I->tev_valid = 0; /* a parameter may move a time event */
     I->st->ig_valid = 0; /* the integrator restarts from the current point */
     if (I->st->mode & (AM_INSTANTIATED | AM_INIT)) I->st->init_dirty = 1;
 }
@@ -1224,8 +1247,8 @@ static int advance(AmInstance *I, double t_end) {
         if (st->ig_t1 >= t_end - eps) break;
         /* Steps may pass t_end (dense output covers it) but not a time event, where the
          * right-hand side jumps, nor the stop time, past which the model may be undefined. */
-        ev = next_time_event(t1);
-        if (ev >= 0) limit = am_tev[ev];
+        ev = next_time_event(I, t1);
+        if (ev >= 0) limit = I->tev[ev];
         if (st->stop_defined && st->t_stop > t1 + eps) limit = fmin(limit, st->t_stop);
         h = st->ig_h;
         if (h_max > 0.0) h = fmin(h, h_max);
@@ -1271,7 +1294,7 @@ static int advance(AmInstance *I, double t_end) {
         /* Hybrid: a relation that differs from its held condition inside the step is a
          * state event; reaching a time event is an event too. */
         if (locate_event(I) != AM_OK) return AM_ERROR;
-        if (!st->pending && truncated && ev >= 0 && limit == am_tev[ev]) st->pending = 1;
+        if (!st->pending && truncated && ev >= 0 && limit == I->tev[ev]) st->pending = 1;
     }
     if (fabs(st->ig_t1 - t_end) <= eps)
         memcpy(I->x, I->ig_x1, sizeof(double) * am_nx);
@@ -1288,9 +1311,9 @@ static int advance_discrete(AmInstance *I, double t_end) {
     Snapshot *st = I->st;
     double eps = 1e-13 * fmax(1.0, fabs(t_end));
     int k, changed, f;
-    for (k = next_time_event(st->t); k >= 0 && am_tev[k] <= t_end + eps;
-         k = next_time_event(st->t)) {
-        st->t = am_tev[k];
+    for (k = next_time_event(I, st->t); k >= 0 && I->tev[k] <= t_end + eps;
+         k = next_time_event(I, st->t)) {
+        st->t = I->tev[k];
         if (event_iteration(I, st->t, I->x, &changed) != AM_OK) return AM_ERROR;
         I->events++;
     }
@@ -1424,6 +1447,7 @@ int am_set_state(AmInstance *I, const void *state) {
     memcpy(I->st, state, I->snapshot_bytes);
     bind_views(I);
     I->v_valid = 0;
+    I->tev_valid = 0;
     return AM_OK;
 }
 
