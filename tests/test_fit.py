@@ -245,3 +245,27 @@ def test_model_with_state_events_is_refused():
     with pytest.raises(ModelError, match="ElastoGap.*state events"):
         fit(model, data={"time": t, "mass1.s": np.zeros_like(t)},
             parameters=["mass1.m"])
+
+
+def test_parameters_that_move_a_time_event_are_refused_but_fixed_ones_are_used():
+    """fit() integrates between event instants fixed before the run: estimating a Step's
+    start_time is refused by name; an overridden start_time moves the event and the fit
+    still recovers the damping."""
+    from acausal import ModelError
+    from library import signals
+
+    def kicked(start_time=0.5):
+        model = oscillator()
+        model.step = signals.Step(height=0.3, start_time=start_time)
+        model.force = tr.Force()
+        connect(model.step.y, model.force.f)
+        connect(model.force.flange, model.mass.flange_b)
+        return model
+
+    t = np.linspace(0.0, 3.0, 300)
+    data = {"time": t, "mass.s": sample(kicked(1.2), t, sigma=1e-4, seed=3)}
+    with pytest.raises(ModelError, match=r"step\.start_time moves a time event"):
+        fit(kicked(), data, ["step.start_time"])
+    est = fit(kicked(), data, ["damper.d"], overrides={"step.start_time": 1.2},
+              bounds={"damper.d": (0.01, 2.0)})
+    assert abs(est.parameters["damper.d"] / 0.4 - 1) < 1e-2
