@@ -5,8 +5,8 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-__all__ = ["FlatModel", "Origin", "TemplateBlock", "LinearRows", "SymbolTable", "column_of",
-           "has_calls", "join"]
+__all__ = ["FlatModel", "LazyEquations", "Origin", "TemplateBlock", "LinearRows",
+           "SymbolTable", "column_of", "has_calls", "join"]
 
 
 def column_of(scalars):
@@ -157,8 +157,19 @@ class LinearRows:
     coefs: np.ndarray
 
 
+class LazyEquations:
+    """Mixin of the passes' results: ``equations``, the column ``residuals`` as a list of
+    scalar SX, built on first use (the passes themselves work on the column)."""
+
+    @property
+    def equations(self):
+        if self._equations is None:
+            self._equations = ca.vertsplit(self.residuals) if self.residuals.numel() else []
+        return self._equations
+
+
 @dataclass
-class FlatModel:
+class FlatModel(LazyEquations):
     """A model with its hierarchy dissolved.
 
     Attributes
@@ -225,13 +236,6 @@ class FlatModel:
     symbol_table: SymbolTable = field(default_factory=SymbolTable)
     calls: bool = False
     _equations: list = field(default=None, repr=False)
-
-    @property
-    def equations(self):
-        """The residuals as a list of scalar SX (built on first use)."""
-        if self._equations is None:
-            self._equations = ca.vertsplit(self.residuals) if self.residuals.numel() else []
-        return self._equations
 
     def template_copies(self):
         """Boolean mask over the equations: True for those evaluated from a template."""

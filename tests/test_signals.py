@@ -148,13 +148,25 @@ def test_gain_add_feedback():
     close(res["fb.y"], 2.0 * (-3.0 * s) - 0.5 - s)
 
 
-def test_step_signal_drives_force_with_restart_at_the_event():
+def kicked_mass(offset=0.0, hybrid=False):
+    """A 0.5 kg mass pushed by a Step of height 2 at 0.3 s; with ``hybrid``, a contact far
+    away makes the model hybrid without acting."""
     model = Model("kick")
-    model.step = signals.Step(height=2.0, start_time=0.3)
+    model.step = signals.Step(height=2.0, offset=offset, start_time=0.3)
     model.force = tr.Force()
     model.mass = tr.Mass(m=0.5, s=0.0, v=0.0)
     connect(model.step.y, model.force.f)
     connect(model.force.flange, model.mass.flange_a)
+    if hybrid:
+        model.fixed = tr.Fixed(s0=10.0)
+        model.gap = tr.ElastoGap(c=1e3, d=1.0, s_rel0=0.0)
+        connect(model.mass.flange_b, model.gap.flange_a)
+        connect(model.gap.flange_b, model.fixed.flange)
+    return model
+
+
+def test_step_signal_drives_force_with_restart_at_the_event():
+    model = kicked_mass()
     res = simulate(model, stop_time=1.0, interval=0.01, rtol=1e-9, atol=1e-11)
     assert 0.3 in res.events or np.isclose(res.events, 0.3).any()
     tau = np.maximum(res.time - 0.3, 0.0)
@@ -165,18 +177,7 @@ def test_step_signal_drives_force_with_restart_at_the_event():
 def test_time_event_reports_left_and_right_limits(hybrid):
     """At a Step's time event the result has two points of equal time, as Modelica tools
     write them: the left limit (before the step) and the right limit; the states agree."""
-    model = Model("kick")
-    model.step = signals.Step(height=2.0, offset=0.5, start_time=0.3)
-    model.force = tr.Force()
-    model.mass = tr.Mass(m=0.5, s=0.0, v=0.0)
-    connect(model.step.y, model.force.f)
-    connect(model.force.flange, model.mass.flange_a)
-    if hybrid:   # a contact far away makes the model hybrid without acting
-        model.fixed = tr.Fixed(s0=10.0)
-        model.gap = tr.ElastoGap(c=1e3, d=1.0, s_rel0=0.0)
-        connect(model.mass.flange_b, model.gap.flange_a)
-        connect(model.gap.flange_b, model.fixed.flange)
-    res = simulate(model, stop_time=1.0, interval=0.01, rtol=1e-9, atol=1e-11)
+    res = simulate(kicked_mass(offset=0.5, hybrid=hybrid), stop_time=1.0, interval=0.01, rtol=1e-9, atol=1e-11)
     assert res.events == [0.3]
     at = np.nonzero(res.time == 0.3)[0]
     assert len(at) == 2 and at[1] == at[0] + 1
@@ -191,18 +192,7 @@ def test_time_event_reports_left_and_right_limits(hybrid):
 def test_overriding_start_time_moves_the_time_event(hybrid):
     """A Step's start_time is a parameter: a run with another value has its event, both
     limits and the restart there (not at the built value)."""
-    model = Model("kick")
-    model.step = signals.Step(height=2.0, start_time=0.3)
-    model.force = tr.Force()
-    model.mass = tr.Mass(m=0.5, s=0.0, v=0.0)
-    connect(model.step.y, model.force.f)
-    connect(model.force.flange, model.mass.flange_a)
-    if hybrid:
-        model.fixed = tr.Fixed(s0=10.0)
-        model.gap = tr.ElastoGap(c=1e3, d=1.0, s_rel0=0.0)
-        connect(model.mass.flange_b, model.gap.flange_a)
-        connect(model.gap.flange_b, model.fixed.flange)
-    rm = build(model)
+    rm = build(kicked_mass(hybrid=hybrid))
     assert rm.time_events == [0.3] and rm.event_times(np.array(
         [0.55 if n == "step.start_time" else v
          for n, v in zip(rm.parameter_names, rm.parameter_values)])) == [0.55]

@@ -19,14 +19,14 @@ import casadi as ca
 import numpy as np
 from scipy.sparse import csr_matrix
 
-from ..flat import join
+from ..flat import LazyEquations, join
 from ..variable import initial as initial_flag, time
 
 __all__ = ["AliasResult", "eliminate_aliases"]
 
 
 @dataclass
-class AliasResult:
+class AliasResult(LazyEquations):
     """Output of :func:`eliminate_aliases`.
 
     Attributes
@@ -61,13 +61,6 @@ class AliasResult:
     member_quantities: list = field(default_factory=list)
     _aliases: list = field(default=None, repr=False)
     _equations: list = field(default=None, repr=False)
-
-    @property
-    def equations(self):
-        """The equations left as a list of scalar SX (built on first use)."""
-        if self._equations is None:
-            self._equations = ca.vertsplit(self.residuals) if self.residuals.numel() else []
-        return self._equations
 
     @property
     def aliases(self):

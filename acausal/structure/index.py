@@ -27,7 +27,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components, maximum_bipartite_matching
 
 from ..errors import StructureError
-from ..flat import Origin, SymbolTable, join
+from ..flat import LazyEquations, Origin, SymbolTable, join
 from ..variable import quantity_of, time
 
 __all__ = ["IndexResult", "reduce_index", "structural_check"]
@@ -36,7 +36,7 @@ _MAX_LIST = 12
 
 
 @dataclass
-class IndexResult:
+class IndexResult(LazyEquations):
     """Output of :func:`reduce_index`: an index-1 system with its states chosen.
 
     Attributes
@@ -68,13 +68,6 @@ class IndexResult:
     differentiated: int
     incidence: tuple = None
     _equations: list = field(default=None, repr=False)
-
-    @property
-    def equations(self):
-        """The equations as a list of scalar SX (built on first use)."""
-        if self._equations is None:
-            self._equations = ca.vertsplit(self.residuals) if self.residuals.numel() else []
-        return self._equations
 
 
 def _column(items):
