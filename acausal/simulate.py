@@ -160,8 +160,8 @@ def solver_order(jac):
     the others with the pattern of ``J_rr + J_rf J_fr`` (the stiffness couplings, local in
     the model's topology), ordered by reverse Cuthill-McKee, whose narrow profile bounds the
     fill. Measured with cvodes on a 30x30 lattice: LU fill 146k (build order reversed) ->
-    110k nonzeros, 2.8x faster than casadi's default sparse QR; in the build order the
-    chain's LU is dense.
+    110k nonzeros; 1.4x (MSL's relative states) and 2.9x (absolute positions) faster than
+    casadi's default sparse QR; in the build order the chain's LU is dense.
 
     Returns the permutation as an integer array: solver state ``j`` is state ``order[j]``.
     Systems of fewer than SMALL_SYSTEM states keep their order (any LU of them is cheap).
@@ -329,8 +329,8 @@ class _Run:
         if self.plugin in ("cvodes", "idas"):
             self.opts["max_num_steps"] = max_steps
         if self.plugin == "cvodes" and rm.nx >= SMALL_SYSTEM:
-            # A sparse LU in the order of solver_order: 2-3x faster than casadi's default
-            # (sparse QR) on lattices; on small systems the QR is ~15 % faster.
+            # A sparse LU in the order of solver_order: 1.4-2.9x faster than casadi's
+            # default (sparse QR) on lattices; on small systems the QR is ~15 % faster.
             self.opts["linear_solver"] = "csparse"
         self.events = []
         # Indices of output points that are left limits at an event (the point after it
