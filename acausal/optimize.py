@@ -50,7 +50,7 @@ import numpy as np
 from .errors import AcausalError, ModelError, ParameterError, SimulationError
 from .progress import DELAY, progress
 from .result import Result
-from .simulate import reduced_model
+from .simulate import linear_solver_options, reduced_model, state_order
 
 __all__ = [
     "fit", "optimize", "FitResult", "OptimizeResult", "integral", "terminal", "path",
@@ -409,6 +409,7 @@ class _Run:
         if quad is not None and quad.numel():
             self.dae["quad"] = self.expression(quad)
         self.nq = quad.numel() if quad is not None else 0
+        self._reorder(sym)
         self.events = [e for e in rm.event_times(self.p_num) if self.t0 < e < self.t_end]
         # The initial system as a differentiable function of (p, s): casadi's rootfinder
         # gives exact sensitivities of x0 by the implicit function theorem.
@@ -426,6 +427,21 @@ class _Run:
     def initial(self, p, s):
         w = self._init(self._guess, ca.vertcat(self.t0, self.u0, p, s))
         return w[:self.rm.nx], w[self.rm.nx:]
+
+    def _reorder(self, sym):
+        """Integrate the states in the order of simulate.state_order (in which the sparse LU
+        of the Newton matrix fills in little); :meth:`shoot` maps them back."""
+        order, position = state_order(self.rm)
+        self.order = self.position = None
+        if np.array_equal(order, np.arange(self.rm.nx)):
+            return
+        self.order, self.position = order.tolist(), position.tolist()
+        keys = [k for k in ("ode", "alg", "quad") if k in self.dae]
+        xs = sym.sym("x_solver", self.rm.nx)
+        f = ca.Function("dae", [self.t, self.x, self.z, self.p], [self.dae[k] for k in keys])
+        exprs = f(self.t, xs[self.position], self.z, self.p)
+        self.dae.update(zip(keys, exprs if isinstance(exprs, (list, tuple)) else [exprs]))
+        self.dae["x"], self.dae["ode"] = xs, self.dae["ode"][self.order]
 
     def boundaries(self, intervals=1):
         """Segment boundaries: equal intervals plus the time events inside the horizon."""
@@ -468,8 +484,12 @@ class _Run:
             grid = out if len(out) and out[-1] == tb else np.append(out, tb)
             F = ca.integrator(f"F_{k}", self.plugin, self.dae, float(ta), grid.tolist(),
                               self.opts)
-            sol = F(x0=x, z0=z, p=p)
-            X = sol["xf"]
+            if self.order is None:
+                sol = F(x0=x, z0=z, p=p)
+                X = sol["xf"]
+            else:
+                sol = F(x0=x[self.order], z0=z, p=p)
+                X = sol["xf"][self.position, :]
             Z = sol["zf"] if rm.nz else ca.MX(0, len(grid))
             if len(out):
                 xcols.append(X[:, :len(out)])
@@ -548,7 +568,7 @@ def _input_function(rm, inputs):
 
 def _integrator_options(rm, integrator, rtol, atol, max_steps):
     plugin = integrator or ("cvodes" if rm.is_ode else "idas")
-    opts = {"abstol": atol, "reltol": rtol}
+    opts = {"abstol": atol, "reltol": rtol, **linear_solver_options(plugin, rm.nx)}
     if plugin in ("cvodes", "idas"):
         opts["max_num_steps"] = max_steps
     return plugin, opts

@@ -106,12 +106,7 @@ class _Setup:
             ode, alg = (ca.substitute(e, rm.u, u_expr) for e in (ode, alg))
         # ... in an order in which the sparse LU of the Newton matrix fills in little (a
         # structural property of the reduced model, as its BLT: computed once for it).
-        self.order = rm.__dict__.get("_solver_order")
-        if self.order is None:
-            self.order = rm.__dict__["_solver_order"] = solver_order(
-                ca.jacobian_sparsity(rm.ode, rm.x))
-        self.position = np.empty_like(self.order)
-        self.position[self.order] = np.arange(rm.nx)
+        self.order, self.position = state_order(rm)
         self.scaled = not np.all(self.nominal == 1.0)
         self.reordered = not np.array_equal(self.order, np.arange(rm.nx))
         if not self.scaled:
@@ -188,6 +183,26 @@ def solver_order(jac):
     schur = a[rest][:, rest] + a[rest][:, first] @ a[first][:, rest]
     schur = (schur + schur.T).tocsr()
     return np.concatenate([first, rest[reverse_cuthill_mckee(schur, symmetric_mode=True)]])
+
+
+def state_order(rm):
+    """``(order, position)`` of a reduced model's states for its integrators: solver state
+    ``j`` is state ``order[j]``, state ``k`` is solver state ``position[k]``. A structural
+    property of the model, as its BLT: computed once for it."""
+    cached = rm.__dict__.get("_solver_order")
+    if cached is None:
+        order = solver_order(ca.jacobian_sparsity(rm.ode, rm.x))
+        position = np.empty_like(order)
+        position[order] = np.arange(rm.nx)
+        cached = rm.__dict__["_solver_order"] = (order, position)
+    return cached
+
+
+def linear_solver_options(plugin, nx):
+    """Integrator options for the states in :func:`state_order`: with cvodes, a sparse LU
+    (casadi's csparse) from SMALL_SYSTEM states on, 1.4-2.9x faster than casadi's default
+    sparse QR on lattices; on small systems the QR is ~15 % faster."""
+    return {"linear_solver": "csparse"} if plugin == "cvodes" and nx >= SMALL_SYSTEM else {}
 
 
 def _setup(rm, inputs, u_expr):
@@ -328,10 +343,7 @@ class _Run:
         self.opts = {"abstol": atol, "reltol": rtol}
         if self.plugin in ("cvodes", "idas"):
             self.opts["max_num_steps"] = max_steps
-        if self.plugin == "cvodes" and rm.nx >= SMALL_SYSTEM:
-            # A sparse LU in the order of solver_order: 1.4-2.9x faster than casadi's
-            # default (sparse QR) on lattices; on small systems the QR is ~15 % faster.
-            self.opts["linear_solver"] = "csparse"
+        self.opts.update(linear_solver_options(self.plugin, rm.nx))
         self.events = []
         # Indices of output points that are left limits at an event (the point after it
         # has the same time): their variables are evaluated just before the event.

@@ -269,3 +269,30 @@ def test_parameters_that_move_a_time_event_are_refused_but_fixed_ones_are_used()
     est = fit(kicked(), data, ["damper.d"], overrides={"step.start_time": 1.2},
               bounds={"damper.d": (0.01, 2.0)})
     assert abs(est.parameters["damper.d"] / 0.4 - 1) < 1e-2
+
+
+def test_large_model_integrated_in_solver_order_recovers_its_parameter(monkeypatch):
+    """From SMALL_SYSTEM states on, fit() integrates in simulate's state order with a sparse
+    LU and maps the states back: a 20-mass chain (40 states) gives the estimate of the
+    model-order integration to 1e-9, near the true damping."""
+    import sys
+    from pathlib import Path
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    from models import chain
+
+    sim = sys.modules["acausal.simulate"]   # the module (acausal.simulate is the function)
+    order, _ = sim.state_order(sim.reduced_model(chain(20)))
+    assert not np.array_equal(order, np.arange(40))
+    res = simulate(chain(20), stop_time=0.5, interval=1e-4, rtol=1e-11, atol=1e-13,
+                   parameters={"damper5.d": 2.0})
+    t = np.linspace(0.0, 0.5, 51)
+    data = {"time": t, **{n: np.interp(t, res.time, res[n]) for n in ("mass0.s", "mass19.s")}}
+
+    def estimate():
+        est = fit(chain(20), data, ["damper5.d"], bounds={"damper5.d": (0.1, 10.0)})
+        return est.parameters["damper5.d"]
+
+    reordered = estimate()
+    monkeypatch.setattr(sim, "SMALL_SYSTEM", 10**6)   # the model's order, casadi's QR
+    assert abs(reordered - estimate()) < 1e-9
+    assert abs(reordered - 2.0) < 1e-2
