@@ -61,16 +61,23 @@ def saturating_loop():
     which has no solution once ``|k s(t)| >= f_max``. The oscillator starts at s = 0 with
     v = 1 and w = 1 (amplitude 1), so for k > f_max the loop loses its solution at
     t = asin(f_max / k)."""
-    m = Model("saturating_loop")
+    return _pushed_node("saturating_loop", SaturatingSpring(f_max=F_MAX), tr.Force(),
+                        tr.Mass(m=1.0, s=0.0, v=1.0), k=0.5)
+
+
+def _pushed_node(name, element, push, mass, k):
+    """A node held to a wall by ``element`` and pushed by ``push`` with k times the
+    position of ``mass``, which oscillates on a unit spring (the loop's known s(t))."""
+    m = Model(name)
     m.wall = tr.Fixed()
-    m.sat = SaturatingSpring(f_max=F_MAX)
-    m.push = tr.Force()
+    m.element = element
+    m.push = push
     m.spring = tr.Spring(c=1.0)
-    m.mass = tr.Mass(m=1.0, s=0.0, v=1.0)
+    m.mass = mass
     m.sensor = tr.PositionSensor()
-    m.gain = signals.Gain(k=0.5)
-    connect(m.wall.flange, m.sat.flange_a)
-    connect(m.sat.flange_b, m.push.flange)
+    m.gain = signals.Gain(k=k)
+    connect(m.wall.flange, m.element.flange_a)
+    connect(m.element.flange_b, m.push.flange)
     connect(m.wall.flange, m.spring.flange_a)
     connect(m.spring.flange_b, m.mass.flange_a)
     connect(m.mass.flange_b, m.sensor.flange)
@@ -95,22 +102,9 @@ def quadratic_loop():
     """The node of :func:`saturating_loop` held by a :class:`QuadraticSpring`, pushed by
     s(t) = 0.5 cos(t): ``x^2 = s(t)`` loses its solution at t = pi/2, where Newton's
     iterates for a negative right-hand side wander without diverging."""
-    m = Model("quadratic_loop")
-    m.wall = tr.Fixed()
-    m.quad = QuadraticSpring()
-    m.push = tr.Force(s=start(0.5))      # a guess away from the double root at 0
-    m.spring = tr.Spring(c=1.0)
-    m.mass = tr.Mass(m=1.0, s=0.5, v=0.0)
-    m.sensor = tr.PositionSensor()
-    m.gain = signals.Gain(k=1.0)
-    connect(m.wall.flange, m.quad.flange_a)
-    connect(m.quad.flange_b, m.push.flange)
-    connect(m.wall.flange, m.spring.flange_a)
-    connect(m.spring.flange_b, m.mass.flange_a)
-    connect(m.mass.flange_b, m.sensor.flange)
-    connect(m.sensor.s, m.gain.u)
-    connect(m.gain.y, m.push.f)
-    return m
+    # The push's start is a guess away from the double root at 0.
+    return _pushed_node("quadratic_loop", QuadraticSpring(), tr.Force(s=start(0.5)),
+                        tr.Mass(m=1.0, s=0.5, v=0.0), k=1.0)
 
 
 @pytest.fixture(scope="module")
