@@ -39,6 +39,7 @@ from .flatten import flatten
 from .units import check_units
 from .structure.aliases import eliminate_aliases
 from .structure.blt import sort_and_solve
+from .structure.paths import shorten_differences
 from .structure.index import _names, priority_matching, reduce_index
 from .variable import check_bounds, initial, time
 
@@ -268,9 +269,9 @@ class ReducedModel:
             return
         f = self.__dict__.get("_rates_function")
         if f is None:   # built once: building it costs as much as a small model's run
-            f = self.__dict__["_rates_function"] = ca.Function("rates0", self._args(),
-                                                               [self.ode])
-        bad = np.nonzero(~np.isfinite(np.array(f(t0, x0, z0, u, p, d)).ravel()))[0].tolist()
+            f = self.__dict__["_rates_function"] = _Numeric(
+                ca.Function("rates0", self._args(), [ca.densify(self.ode)]))
+        bad = np.nonzero(~np.isfinite(f(t0, x0, z0, u, p, d)))[0].tolist()
         if not bad:
             return
         rates = ca.vertcat(*[self.ode[k] for k in bad])
@@ -360,15 +361,15 @@ def _newton(res, jac, guess, pv, tol, max_iter=50):
 
 
 class _Numeric:
-    """A casadi function of (unknowns, parameters) evaluated into numpy memory through a
-    function buffer (converting DM results costs more than evaluating): the output's
-    nonzeros in column-compressed order, and its sparsity as scipy wants it."""
+    """A casadi function evaluated into numpy memory through a function buffer
+    (converting DM arguments and results costs more than evaluating a small model): the
+    output's nonzeros in column-compressed order, and its sparsity as scipy wants it."""
 
     def __init__(self, fun):
         self.fun = fun
         sp = fun.sparsity_out(0)
         self.shape, self.row, self.colind = sp.shape, np.array(sp.row()), np.array(sp.colind())
-        self._args = [np.zeros(fun.nnz_in(k)) for k in range(2)]
+        self._args = [np.zeros(fun.nnz_in(k)) for k in range(fun.n_in())]
         self._out = np.zeros(sp.nnz())
         # The buffer holds no reference to fun: self.fun keeps it alive.
         self._buf, self._evaluate = fun.buffer()
@@ -377,16 +378,16 @@ class _Numeric:
         self._buf.set_res(0, memoryview(self._out))
         self._lock = threading.Lock()
 
-    def __call__(self, x, pv):
+    def __call__(self, *args):
         with self._lock:   # runs of one model in threads (a sweep) share the buffers
-            self._args[0][:] = x
-            self._args[1][:] = pv
+            for a, value in zip(self._args, args):
+                a[:] = value
             self._evaluate()
             return self._out.copy()
 
-    def matrix(self, x, pv):
+    def matrix(self, *args):
         from scipy.sparse import csc_matrix
-        return csc_matrix((self(x, pv), self.row, self.colind), shape=self.shape)
+        return csc_matrix((self(*args), self.row, self.colind), shape=self.shape)
 
 
 def _newton_run(res, jac, x, pv, tol, max_iter, damped):
@@ -530,6 +531,8 @@ def _build(model):
               _column([ca.vec(jac) for jac, _, _ in blt.switched])]
     if blt.assignments:
         (v, vdef), = blt.assignments
+        vdef, shortened = shorten_differences(v, vdef)
+        clock("paths")
         pieces = _substitute_assignments(v, vdef, pieces, flat.calls)
     (ode, var_exprs, start_exprs, init_exprs, alg, relations, crossings, when_conds,
      reinit_vals, reinit_exprs, switched_jacs) = pieces
@@ -561,7 +564,7 @@ def _build(model):
         "aliases": al.members.size, "after_aliases": al.residuals.numel(),
         "differentiated": idx.differentiated, "dummies": [q.path for q in idx.dummies],
         "states": nx, "implicit": len(blt.implicit),
-        "blocks": blt.blocks,
+        "blocks": blt.blocks, "shortened": shortened if blt.assignments else 0,
     }
     # Redundant initial equations (not start values) cannot be rechecked by name; keep
     # them in the list only when they are start values.

@@ -112,14 +112,16 @@ class _Setup:
         if not self.scaled:
             # The states' own symbols in the solver's order: nothing to substitute.
             order = self.order.tolist()
-            self.xi, self.ode, self.alg = rm.x[order], ode[order], alg
+            self.xi, self.ode, self.alg = ((rm.x[order], ode[order], alg) if self.reordered
+                                           else (rm.x, ode, alg))
         else:
             self.xi = ca.SX.sym("xi", rm.nx)
             nominal = ca.DM(self.nominal)
             x = nominal * self.xi[self.position.tolist()]
             self.ode = (ca.substitute(ode, rm.x, x) / nominal)[self.order.tolist()]
             self.alg = ca.substitute(alg, rm.x, x)
-        self.u_fun = ca.Function("u", [rm.t], [u_expr])
+        # Without inputs nothing to evaluate (a Function costs a small model's set-up).
+        self.u_fun = ca.Function("u", [rm.t], [u_expr]) if rm.u.numel() else None
         self.hybrid = None         # the hybrid functions, built by the first hybrid run
         self.vars_fun = None       # the reported variables at one point, built on demand
         self.integrators = {}
@@ -495,6 +497,8 @@ class _Run:
                 np.zeros((0, len(t))))
 
     def _u(self, t):
+        if self.setup.u_fun is None:
+            return np.zeros(0)
         return self.setup.u_fun(t).full().ravel()
 
     # -- hybrid models --------------------------------------------------------------------

@@ -14,7 +14,7 @@ import time
 
 DEFAULT = ["chain100", "chain1000", "chain10000", "lattice10x10", "lattice30x30",
            "lattice100x100"]
-PHASES = ["flatten", "units", "aliases", "index reduction", "blt", "substitution",
+PHASES = ["flatten", "units", "aliases", "index reduction", "blt", "paths", "substitution",
           "initialization and metadata"]
 
 

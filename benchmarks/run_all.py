@@ -29,18 +29,24 @@ What each table measures:
   each tied to its left neighbour by a spring and a damper, and a 2-D lattice of masses with
   spring-dampers to the right and upper neighbours; seconds per compiler phase and the peak
   resident memory of the process that built it.
-- **simulate**: `simulate()` of a built chain or lattice against a hand-written casadi ODE of
-  the same system (positions and velocities), both with cvodes and its sparse LU
-  (`linear_solver="csparse"`; casadi's default sparse QR is up to 15x slower on these
-  models, so a baseline left at the default flatters any comparison), rtol 1e-6, atol 1e-8,
-  1000 output points. "first run": both build their integrator; "repeated run": both reuse
-  it (simulate() from the reduced model's caches). The Result computes its variables on
-  first access; "+ all vars" is the time to compute every reported variable at every output
-  point. "compiled": `compile=True` (the dynamics as C). The chain's dampers and the
-  lattice's SpringDamper links keep MSL's `stateSelect = prefer` (their elongations as
-  states: on the lattice a spanning tree of them, whose loops couple the forces, so the
-  Jacobian has 3x the nonzeros of the baseline's) unless marked ":avoid" (the masses'
-  absolute positions, the baseline's states).
+- **simulate**: `simulate()` of a built chain or lattice against hand-written casadi ODEs
+  of the same system, all with cvodes and its sparse LU (`linear_solver="csparse"`;
+  casadi's default sparse QR is up to 15x slower on these models, so a baseline left at the
+  default flatters any comparison), rtol 1e-6, atol 1e-8, 1000 output points. Two
+  baselines: "positions" integrates the masses' positions and velocities; "same states"
+  the states simulate() chooses under MSL's `stateSelect = prefer` on the chain's dampers
+  and the lattice's SpringDamper links (their elongations and the masses' velocities; on
+  the lattice a spanning tree of elongations, the others summed along the tree path between
+  their ends, in simulate()'s state order since the natural one fills in). The ratio to
+  "positions" includes the price of MSL's state choice (the chain takes 411 steps instead
+  of 332: the error test on elongations is stricter); the ratio to "same states" is the
+  tool's own cost. ":avoid" cases give the links `stateSelect = avoid`, so that simulate()
+  picks the positions. "rel. diff": largest difference of the first mass's position
+  between simulate() and that baseline, relative to its range. "first run": both build their
+  integrator; "repeated run": both reuse it (simulate() from the reduced model's caches).
+  The Result computes its variables on first access; "+ all vars" is the time to compute
+  every reported variable at every output point. "compiled": `compile=True` (the dynamics
+  as C).
 - **FMU**: `export_fmu()` phases (C generation, compile) and size, and fmpy's ME/CS runs of
   the FMU against the native simulation.
 - **sweep**: runs per second of `sweep()` serial, on 2 processes and on a Dask LocalCluster
