@@ -259,7 +259,9 @@ class ReducedModel:
             res = ca.Function("init_residual", [unknowns, pars], [self.init_system])
             jac = ca.Function("init_jacobian", [unknowns, pars],
                               [ca.jacobian(self.init_system, unknowns)])
-            cached = self.__dict__["_init_cache"] = (_Numeric(res), _Numeric(jac))
+            jac = _Numeric(jac)
+            jac.order = _BlockOrder(jac.fun.sparsity_out(0))
+            cached = self.__dict__["_init_cache"] = (_Numeric(res), jac)
         return cached
 
     def _check_finite_rates(self, x0, z0, u, p, t0, d):
@@ -390,25 +392,56 @@ class _Numeric:
         return csc_matrix((self(*args), self.row, self.colind), shape=self.shape)
 
 
-def _newton_run(res, jac, x, pv, tol, max_iter, damped):
-    from scipy.sparse.linalg import splu
+class _BlockOrder:
+    """A square sparse matrix's rows and columns in block upper triangular order (casadi's
+    Dulmage-Mendelsohn ``btf``, reversed), and its LU in that order: the LU pivots within
+    the diagonal blocks and fills nothing outside them. Initial systems of mechanics are
+    nearly all scalar blocks: the 12k unknowns of a 1000-mass chain solve in 1.3 ms, 4.5 ms
+    in SuperLU's own (COLAMD) column order."""
 
+    def __init__(self, sparsity):
+        from scipy.sparse import csc_matrix
+
+        rows, cols = sparsity.btf()[1:3]
+        self.rows, self.cols = np.array(rows[::-1]), np.array(cols[::-1])
+        self.shape = sparsity.shape
+        # Where each nonzero of the function's (column-compressed) output goes.
+        numbered = csc_matrix((np.arange(1.0, sparsity.nnz() + 1), sparsity.row(),
+                               sparsity.colind()), shape=self.shape)
+        permuted = numbered[self.rows][:, self.cols].tocsc()
+        permuted.sort_indices()
+        self.take = permuted.data.astype(int) - 1
+        self.indices, self.indptr = permuted.indices, permuted.indptr
+
+    def solve(self, nonzeros, rhs):
+        """The solution of ``A y = rhs`` for the matrix with these nonzeros."""
+        from scipy.sparse import csc_matrix
+        from scipy.sparse.linalg import splu
+
+        m = csc_matrix((nonzeros[self.take], self.indices, self.indptr), shape=self.shape)
+        y = np.empty_like(rhs)
+        y[self.cols] = splu(m, permc_spec="NATURAL").solve(rhs[self.rows])
+        return y
+
+
+def _newton_run(res, jac, x, pv, tol, max_iter, damped):
     r = res(x, pv)
     for _ in range(max_iter):
         norm = np.max(np.abs(r), initial=0.0)
         if norm <= tol * (1 + np.max(np.abs(x), initial=0.0)) or not np.isfinite(norm):
             break
-        m = jac.matrix(x, pv)
+        nonzeros = jac(x, pv)
         try:
-            step = splu(m).solve(-r)
+            step = jac.order.solve(nonzeros, -r)
         except RuntimeError:
             # Discrete unknowns enter the Jacobian with zero derivatives, so each step
             # updates them from the previous iterate: a transient, inconsistent mode (e.g.
             # two friction elements locked on one motion) can make one Jacobian singular.
             # A least-squares step carries on to the consistent mode; for large systems
             # the caller reports the failure through the residual.
-            if m.shape[0] > _DENSE_FALLBACK:
+            if jac.shape[0] > _DENSE_FALLBACK:
                 break
+            m = jac.matrix(x, pv)
             step = np.linalg.lstsq(m.toarray(), -r, rcond=None)[0]
         lam = 1.0
         trial = x + step

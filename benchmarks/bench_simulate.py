@@ -207,12 +207,16 @@ def _tree(rm):
                   if name.startswith("link") and name.endswith(".s_rel"))
 
 
-def best_of(fn, repeat=5):
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
+def best_interleaved(fns, rounds=7):
+    """The best time of each function (a dict of them) and its last output, calling them in
+    turn round after round: a spell of load on the machine slows all of them alike instead
+    of the one that happened to run then."""
+    best, out = {k: float("inf") for k in fns}, {}
+    for _ in range(rounds):
+        for k, fn in fns.items():
+            t0 = time.perf_counter()
+            out[k] = fn()
+            best[k] = min(best[k], time.perf_counter() - t0)
     return best, out
 
 
@@ -231,38 +235,39 @@ def main(argv):
         rm = reduced_model(model)   # built once, outside the timing
         run = lambda: simulate(rm, stop_time=STOP, interval=INTERVAL,  # noqa: E731
                                rtol=RTOL, atol=ATOL)
+        run_compiled = lambda: simulate(rm, stop_time=STOP, interval=INTERVAL,  # noqa: E731
+                                        rtol=RTOL, atol=ATOL, compile=True)
+        t0 = time.perf_counter()
+        run_compiled()
+        t_compile = time.perf_counter() - t0
 
         def first_run():
             rm.__dict__.pop("_simulate_setups", None)
             rm.__dict__.pop("_initial_states", None)
             return run()
-        t_first, res = best_of(first_run)
-        run()
-        t_again, _ = best_of(run)
-        t_all, _ = best_of(lambda: run().values)
-        t0 = time.perf_counter()
-        run_compiled = lambda: simulate(rm, stop_time=STOP, interval=INTERVAL,  # noqa: E731
-                                        rtol=RTOL, atol=ATOL, compile=True)
-        run_compiled()
-        t_compile = time.perf_counter() - t0
-        t_compiled, _ = best_of(run_compiled)
+        first = {"acausal": first_run}
+        again = {"acausal": run, "compiled": run_compiled, "all vars": lambda: run().values}
         for label, factory in baselines.items():
             # The baseline as a casadi user runs it: build the integrator, call it.
-            def baseline_first():
-                F, x0, first = factory(rm)
-                return F(x0=x0), first
-            t_base, (sol, first) = best_of(baseline_first)
+            first[label] = lambda factory=factory: (lambda F, x0, f: (F(x0=x0), f))(
+                *factory(rm))
             F, x0, _ = factory(rm)
-            F(x0=x0)
-            t_base_again, _ = best_of(lambda: F(x0=x0))
-            expected = np.array(first(sol["xf"])).ravel()
-            err = np.max(np.abs(res[first_s][1:] - expected)) / np.ptp(expected)
-            extra = (f"{t_all:14.4f} {t_compile:11.2f} {t_compiled:12.4f}"
+            again[label] = lambda F=F, x0=x0: F(x0=x0)
+        t_first, out = best_interleaved(first)
+        run()
+        t_again, _ = best_interleaved(again)
+        for label in baselines:
+            sol, first_position = out[label]
+            expected = np.array(first_position(sol["xf"])).ravel()
+            err = np.max(np.abs(out["acausal"][first_s][1:] - expected)) / np.ptp(expected)
+            extra = (f"{t_again['all vars']:14.4f} {t_compile:11.2f} "
+                     f"{t_again['compiled']:12.4f}"
                      if label == "positions" else f"{'':>14} {'':>11} {'':>12}")
-            print(f"{name:>18} {label:>12} {t_base:13.4f} {t_first:12.4f} "
-                  f"{t_first / t_base:9.2f} | {t_base_again:13.4f} {t_again:12.4f} "
-                  f"{t_again / t_base_again:9.2f} | {err:9.1e} | {extra} "
-                  f"{t_compiled / t_base_again:6.2f}", flush=True)
+            print(f"{name:>18} {label:>12} {t_first[label]:13.4f} {t_first['acausal']:12.4f} "
+                  f"{t_first['acausal'] / t_first[label]:9.2f} | {t_again[label]:13.4f} "
+                  f"{t_again['acausal']:12.4f} {t_again['acausal'] / t_again[label]:9.2f} | "
+                  f"{err:9.1e} | {extra} {t_again['compiled'] / t_again[label]:6.2f}",
+                  flush=True)
 
 
 if __name__ == "__main__":
