@@ -253,9 +253,11 @@ def main(argv):
                 *factory(rm))
             F, x0, _ = factory(rm)
             again[label] = lambda F=F, x0=x0: F(x0=x0)
-        t_first, out = best_interleaved(first)
+        # Runs of a few milliseconds see more of the machine's noise: more rounds.
+        rounds = 25 if rm.nx <= 400 else 7
+        t_first, out = best_interleaved(first, rounds)
         run()
-        t_again, _ = best_interleaved(again)
+        t_again, _ = best_interleaved(again, rounds)
         for label in baselines:
             sol, first_position = out[label]
             expected = np.array(first_position(sol["xf"])).ravel()
