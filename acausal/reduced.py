@@ -251,7 +251,8 @@ class ReducedModel:
         return x0, z0
 
     def _init_functions(self):
-        """Residual and sparse Jacobian of the initial system (built once)."""
+        """Residual, sparse Jacobian and its block order of the initial system (built
+        once)."""
         cached = self.__dict__.get("_init_cache")
         if cached is None:
             unknowns = ca.vertcat(self.x, self.w)
@@ -259,9 +260,8 @@ class ReducedModel:
             res = ca.Function("init_residual", [unknowns, pars], [self.init_system])
             jac = ca.Function("init_jacobian", [unknowns, pars],
                               [ca.jacobian(self.init_system, unknowns)])
-            jac = _Numeric(jac)
-            jac.order = _BlockOrder(jac.fun.sparsity_out(0))
-            cached = self.__dict__["_init_cache"] = (_Numeric(res), jac)
+            cached = self.__dict__["_init_cache"] = (
+                _Numeric(res), _Numeric(jac), _BlockOrder(jac.sparsity_out(0)))
         return cached
 
     def _check_finite_rates(self, x0, z0, u, p, t0, d):
@@ -348,15 +348,17 @@ def keep(cache, key, value, limit):
     return value
 
 
-def _newton(res, jac, guess, pv, tol, max_iter=50):
-    """Newton's method with a sparse LU: returns (solution, residual).
+def _newton(res, jac, order, guess, pv, tol, max_iter=50):
+    """Newton's method with a sparse LU in ``order`` (a :class:`_BlockOrder` of the
+    Jacobian): returns (solution, residual).
 
     Full steps first (initial systems of mechanics are linear up to power terms such as
     f*v, for which full steps converge in two iterations while a monotone line search
     crawls); damped steps only if full steps fail to converge.
     """
     for damped in (False, True):
-        x, r = _newton_run(res, jac, np.array(guess, dtype=float), pv, tol, max_iter, damped)
+        x, r = _newton_run(res, jac, order, np.array(guess, dtype=float), pv, tol, max_iter,
+                           damped)
         if np.max(np.abs(r), initial=0.0) <= tol * (1 + np.max(np.abs(x), initial=0.0)):
             break
     return x, r
@@ -424,7 +426,7 @@ class _BlockOrder:
         return y
 
 
-def _newton_run(res, jac, x, pv, tol, max_iter, damped):
+def _newton_run(res, jac, order, x, pv, tol, max_iter, damped):
     r = res(x, pv)
     for _ in range(max_iter):
         norm = np.max(np.abs(r), initial=0.0)
@@ -432,7 +434,7 @@ def _newton_run(res, jac, x, pv, tol, max_iter, damped):
             break
         nonzeros = jac(x, pv)
         try:
-            step = jac.order.solve(nonzeros, -r)
+            step = order.solve(nonzeros, -r)
         except RuntimeError:
             # Discrete unknowns enter the Jacobian with zero derivatives, so each step
             # updates them from the previous iterate: a transient, inconsistent mode (e.g.
@@ -562,6 +564,7 @@ def _build(model):
               _column(blt.residuals), _column(relations), _column(crossings),
               _column(when_conds), _column(reinit_vals), _column(reinit_exprs),
               _column([ca.vec(jac) for jac, _, _ in blt.switched])]
+    shortened = 0
     if blt.assignments:
         (v, vdef), = blt.assignments
         vdef, shortened = shorten_differences(v, vdef)
@@ -597,7 +600,7 @@ def _build(model):
         "aliases": al.members.size, "after_aliases": al.residuals.numel(),
         "differentiated": idx.differentiated, "dummies": [q.path for q in idx.dummies],
         "states": nx, "implicit": len(blt.implicit),
-        "blocks": blt.blocks, "shortened": shortened if blt.assignments else 0,
+        "blocks": blt.blocks, "shortened": shortened,
     }
     # Redundant initial equations (not start values) cannot be rechecked by name; keep
     # them in the list only when they are start values.

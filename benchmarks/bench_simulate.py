@@ -1,4 +1,4 @@
-"""Simulation speed of acausal against a hand-written casadi ODE of the same system.
+"""Simulation speed of acausal against hand-written casadi ODEs of the same system.
 
 Usage: python benchmarks/bench_simulate.py [CASE ...]
 (default 10 100 1000 1000:avoid lattice10x10 lattice30x30 lattice30x30:avoid; a number N
@@ -6,13 +6,17 @@ is the chain of N masses; ":avoid" gives the dampers (chain) or links (lattice) 
 stateSelect = avoid, so that the masses' absolute positions are the states instead of the
 dampers' elongations or a spanning tree of the links' ones)
 
-Both sides integrate a model of benchmarks/models.py (the chain: n masses, each tied to its
+All sides integrate a model of benchmarks/models.py (the chain: n masses, each tied to its
 left neighbour by a spring and a damper; the lattice: every mass tied to its left and lower
 neighbour by a spring-damper, the left column to a wall) with cvodes at the same tolerances
-and linear solver (csparse) on the same output grid, in this process. "acausal" is ``simulate()`` on an already built model (the build is
-timed by bench_build.py): initialization and integration; the Result computes its variables
-on first access, timed separately in "+ all vars" (every reported variable of the model on
-every output point). The baseline integrates positions and velocities of the masses.
+and linear solver (csparse) on the same output grid, in this process, timed interleaved
+(:func:`best_interleaved`). "acausal" is ``simulate()`` on an already built model (the
+build is timed by bench_build.py): initialization and integration; the Result computes its
+variables on first access, timed separately in "+ all vars" (every reported variable of the
+model on every output point). Baseline "positions" integrates the masses' positions and
+velocities; "same states" (where simulate() picks others, MSL's prefer) the states
+simulate() picks: the elongations of the dampers, or of a spanning tree of the links, and
+the masses' velocities.
 
 Two ratios: "first run" builds the integrator on both sides (the baseline creates its
 casadi integrator and calls it; simulate() runs with its caches cleared: set-up and initial
