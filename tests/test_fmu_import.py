@@ -11,7 +11,6 @@ import os
 import shutil
 import stat
 import subprocess
-import tempfile
 import zipfile
 from pathlib import Path
 
@@ -170,27 +169,7 @@ def test_reexport_is_refused_up_front(fmus, tmp_path, monkeypatch):
     assert not (tmp_path / "again.fmu").exists()
 
 
-# -- hostile and malformed FMUs ----------------------------------------------------------------
-
-def _listing(path):
-    return sorted(str(p) for p in Path(path).rglob("*"))
-
-
-@pytest.fixture
-def sandbox(tmp_path, monkeypatch):
-    """A folder for the FMU, the temporary folder redirected next to it, and the checks
-    that nothing was written outside the FMU's folder and that the extraction folder of a
-    refused FMU is gone."""
-    inner = tmp_path / "a" / "b"
-    inner.mkdir(parents=True)
-    scratch = tmp_path / "scratch"
-    scratch.mkdir()
-    monkeypatch.setattr(tempfile, "tempdir", str(scratch))
-    before = _listing(tmp_path)
-    yield inner
-    after = _listing(tmp_path)
-    assert [p for p in after if p not in before and not p.startswith(str(inner))] == []
-    assert list(scratch.iterdir()) == []
+# -- hostile and malformed FMUs (the sandbox fixture: tests/conftest.py) -------------------------
 
 
 def _rezip(src, dst, transform):

@@ -14,7 +14,6 @@ import shutil
 import stat
 import struct
 import subprocess
-import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
@@ -64,26 +63,6 @@ def originals(tmp_path_factory):
     root = tmp_path_factory.mktemp("untrusted_originals")
     return {v: Path(export_fmu(driven_oscillator(), root / f"osc{v[0]}.fmu", fmi_version=v))
             for v in VERSIONS}
-
-
-def _listing(path):
-    return sorted(str(p) for p in Path(path).rglob("*"))
-
-
-@pytest.fixture
-def sandbox(tmp_path, monkeypatch):
-    """A folder for the broken FMU; the temporary folder redirected beside it. Afterwards:
-    nothing was written outside the FMU's folder, no extraction folder is left."""
-    inner = tmp_path / "a" / "b"
-    inner.mkdir(parents=True)
-    scratch = tmp_path / "scratch"
-    scratch.mkdir()
-    monkeypatch.setattr(tempfile, "tempdir", str(scratch))
-    before = _listing(tmp_path)
-    yield inner
-    after = _listing(tmp_path)
-    assert [p for p in after if p not in before and not p.startswith(str(inner))] == []
-    assert list(scratch.iterdir()) == []
 
 
 def refused(path, pattern, call=import_fmu):
@@ -532,21 +511,15 @@ def test_bad_derivative_attribute(sandbox, originals, version, value, pattern):
 
 
 @pytest.mark.parametrize("version", VERSIONS)
-def test_structure_derivative_without_derivative_attribute(sandbox, originals, version):
+@pytest.mark.parametrize("section, pattern", [
+    ("Derivatives", "lists 'spring.f' as a derivative, but it has no derivative attribute"),
+    ("Outputs", "ModelStructure lists 'spring.f' as an output, but its causality is 'local'"),
+], ids=["derivative-without-derivative-attribute", "output-that-is-not-an-output"])
+def test_structure_entry_of_the_wrong_variable(sandbox, originals, version, section, pattern):
     def edit(root, v2):
-        structure(root, "Derivatives")[0].set("index" if v2 else "valueReference",
-                                              ref(root, "spring.f"))
-    refused(with_tree(originals[version], sandbox / "der.fmu", edit),
-            "lists 'spring.f' as a derivative, but it has no derivative attribute")
-
-
-@pytest.mark.parametrize("version", VERSIONS)
-def test_structure_output_that_is_not_an_output(sandbox, originals, version):
-    def edit(root, v2):
-        structure(root, "Outputs")[0].set("index" if v2 else "valueReference",
-                                          ref(root, "spring.f"))
-    refused(with_tree(originals[version], sandbox / "out.fmu", edit),
-            "ModelStructure lists 'spring.f' as an output, but its causality is 'local'")
+        structure(root, section)[0].set("index" if v2 else "valueReference",
+                                        ref(root, "spring.f"))
+    refused(with_tree(originals[version], sandbox / "structure.fmu", edit), pattern)
 
 
 @pytest.mark.parametrize("version", VERSIONS)
