@@ -156,9 +156,10 @@ def solver_order(jac):
     them as share no Jacobian entry come first; eliminating them leaves a Schur complement on
     the others with the pattern of ``J_rr + J_rf J_fr`` (the stiffness couplings, local in
     the model's topology), ordered by reverse Cuthill-McKee, whose narrow profile bounds the
-    fill. Measured with cvodes on a 30x30 lattice: LU fill 146k (build order reversed) ->
-    110k nonzeros; 1.4x (MSL's relative states) and 2.9x (absolute positions) faster than
-    casadi's default sparse QR; in the build order the chain's LU is dense.
+    fill. Measured on a 30x30 lattice with MSL's relative states: LU fill 70k (build order
+    reversed) -> 59k nonzeros, factorization 5.4 -> 2.3 ms; 1.4x (relative states) and
+    2.9x (absolute positions) faster than casadi's default sparse QR (measured before
+    structure.paths shortened the loops); in the build order the chain's LU is dense.
 
     Returns the permutation as an integer array: solver state ``j`` is state ``order[j]``.
     Systems of fewer than SMALL_SYSTEM states keep their order (any LU of them is cheap).
