@@ -301,30 +301,31 @@ def test_duplicate_entries(sandbox, originals):
     refused(path, "modelDescription.xml.*occurs twice")
 
 
-def test_encrypted_entry(sandbox, originals):
-    good = rezip(originals["2.0"], sandbox / "good.fmu")
+def _patch_headers(good, path, offsets, patch):
+    """``good`` rewritten to ``path`` with ``patch(data, at)`` applied to every local
+    (offset ``offsets[0]``) and central (``offsets[1]``) zip header."""
     data = bytearray(good.read_bytes())
-    for signature, flags_at in ((b"PK\x03\x04", 6), (b"PK\x01\x02", 8)):
+    for signature, at in zip((b"PK\x03\x04", b"PK\x01\x02"), offsets):
         pos = data.find(signature)
         while pos >= 0:
-            data[pos + flags_at] |= 0x01
+            patch(data, pos + at)
             pos = data.find(signature, pos + 4)
-    path = sandbox / "encrypted.fmu"
     path.write_bytes(bytes(data))
-    refused(path, "encrypted")
+    return path
+
+
+def test_encrypted_entry(sandbox, originals):
+    def encrypted(data, at):
+        data[at] |= 0x01   # general purpose flag bit 0
+    good = rezip(originals["2.0"], sandbox / "good.fmu")
+    refused(_patch_headers(good, sandbox / "encrypted.fmu", (6, 8), encrypted), "encrypted")
 
 
 def test_unsupported_compression(sandbox, originals):
+    def method99(data, at):
+        struct.pack_into("<H", data, at, 99)
     good = rezip(originals["2.0"], sandbox / "good.fmu")
-    data = bytearray(good.read_bytes())
-    for signature, method_at in ((b"PK\x03\x04", 8), (b"PK\x01\x02", 10)):
-        pos = data.find(signature)
-        while pos >= 0:
-            struct.pack_into("<H", data, pos + method_at, 99)
-            pos = data.find(signature, pos + 4)
-    path = sandbox / "method99.fmu"
-    path.write_bytes(bytes(data))
-    refused(path, "compression")
+    refused(_patch_headers(good, sandbox / "method99.fmu", (8, 10), method99), "compression")
 
 
 @pytest.mark.parametrize("version", VERSIONS)
