@@ -175,7 +175,8 @@ def test_check_unreadable_fmu_fails(tmp_path):
     (tmp_path / "bad.fmu").write_text("not a zip archive")
     r = run("check", "bad.fmu", cwd=tmp_path)
     assert r.returncode == 1
-    assert "cannot read modelDescription.xml" in r.stdout and "check FAILED" in r.stdout
+    assert "refused the archive" in r.stdout and "not a readable FMU" in r.stdout
+    assert "check FAILED" in r.stdout
 
 
 @pytest.mark.skipif(_has_export(), reason="FMU export is available")

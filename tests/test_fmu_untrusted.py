@@ -25,6 +25,7 @@ from acausal import (
     Model,
     RealInput,
     RealOutput,
+    check_fmu,
     connect,
     export_fmu,
     import_fmu,
@@ -755,3 +756,38 @@ def test_platform_dirs_are_those_used_here():
     """The binary cases above rely on the exporter's platform folder names."""
     fmi2, fmi3, suffix = platform_dirs()
     assert fmi2 and fmi3 and suffix.startswith(".")
+
+
+# ------------------------------------------------------------------ check_fmu
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_check_fmu_of_an_original_passes(sandbox, originals, version):
+    """The checker reads the FMU from its own safe extraction (nothing left behind)."""
+    check = check_fmu(originals[version], driven_oscillator(), stop_time=1.0)
+    assert check.ok, str(check)
+    assert set(check.runs) == {"ModelExchange", "CoSimulation"}
+
+
+@pytest.mark.parametrize("make,pattern", [
+    (lambda src, dst: with_entries(src, dst, extra=[("../escaped.txt", b"gotcha")]),
+     r"refused the archive: .*'\.\./escaped\.txt'.*escapes"),
+    (lambda src, dst: with_entries(src, dst, extra=[
+        ("resources/passwd", b"/etc/passwd", (stat.S_IFLNK | 0o777) << 16)]),
+     "refused the archive: .*symbolic link"),
+    (lambda src, dst: with_xml(src, dst, lambda d: (
+        b'<?xml version="1.0"?>\n<!DOCTYPE x [<!ENTITY xxe SYSTEM "file:///etc/passwd">]>\n'
+        + d.split(b"?>", 1)[1].replace(b'generationTool="acausal"',
+                                       b'generationTool="&xxe;"'))),
+     "cannot read modelDescription.xml: .*document type declarations"),
+    (lambda src, dst: with_entries(src, dst, drop={"modelDescription.xml"}),
+     "no modelDescription.xml"),
+], ids=["escaping-entry", "symlink", "external-entity", "no-description"])
+def test_check_fmu_refuses_hostile_archives(sandbox, originals, make, pattern):
+    """check_fmu reports what the hardened reader refuses, before fmpy (its extraction,
+    its lxml parser with entities) sees any of it, and runs nothing."""
+    path = make(originals["2.0"], sandbox / "hostile.fmu")
+    check = check_fmu(path, driven_oscillator(), stop_time=1.0)
+    assert not check.ok and check.runs == {} and check.model is None
+    assert len(check.problems) == 1 and re.search(pattern, check.problems[0]), check.problems
+    assert "check FAILED" in str(check)
+    assert not (sandbox.parent / "escaped.txt").exists()

@@ -6,12 +6,12 @@ Used by ``acausal check``, ``acausal export --check`` and ``acausal demo``; ``st
 
 import os
 import tempfile
-import zipfile
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..errors import FMUError
+from .safety import parse_xml, safe_extract
 
 __all__ = ["FMUCheck", "check_fmu", "compare_signals"]
 
@@ -31,7 +31,7 @@ class FMUCheck:
         Number of states, inputs, outputs, parameters and variables of the FMU.
     problems : list of str
         From ``fmpy.validation.validate_fmu``, the binary checks (``ldd -r``, ``nm -D``), an
-        unreadable archive and compared names the FMU does not have.
+        unreadable or refused archive and compared names the FMU does not have.
     runs : dict
         Per interface simulated with fmpy: ``{"points": int, "error": str or None}``; an
         error is a failed run or non-finite values.
@@ -170,7 +170,9 @@ def check_fmu(path, model=None, stop_time=None, interval=None, parameters=None,
     Returns
     -------
     FMUCheck
-        A failed run or an unreadable archive is reported in it, not raised.
+        A failed run, an unreadable archive or one that :func:`~acausal.fmi.safety.safe_extract`
+        or :func:`~acausal.fmi.safety.parse_xml` refuses (an entry escaping the folder, XML
+        entities) is reported in it, not raised; fmpy only reads what they let through.
 
     Raises
     ------
@@ -186,72 +188,91 @@ def check_fmu(path, model=None, stop_time=None, interval=None, parameters=None,
     if not os.path.isfile(path):
         raise FMUError(f"{path} does not exist")
     check = FMUCheck(path=path, tolerance=tolerance)
-    try:
-        md = read_model_description(path)
-    except Exception as exc:  # fmpy raises bare Exceptions (and zipfile's) for bad archives
-        check.problems.append(f"cannot read modelDescription.xml: {exc}")
-        return check
-    check.model, check.fmi_version = md.modelName, md.fmiVersion
-    variables = md.modelVariables
-    check.counts = {
-        "states": len(md.derivatives),
-        "inputs": sum(v.causality == "input" for v in variables),
-        "outputs": sum(v.causality == "output" for v in variables),
-        "parameters": sum(v.causality == "parameter" for v in variables),
-        "variables": len(variables)}
-    check.problems += [str(p) for p in validate_fmu(path)]
-    check.problems += _binary_problems(path, md, binary_problems)
-    exp = md.defaultExperiment
-    if stop_time is None:
-        stop_time = float(exp.stopTime) if exp is not None and exp.stopTime else 1.0
-    interval = interval or stop_time / 500
-    native, window = None, 0.0
-    if model is not None:
-        from ..simulate import reduced_model, simulate
-        rm = reduced_model(model)
-        in_fmu = {v.name for v in variables}
-        if names is None:
-            names = list(rm.names) if len(rm.names) <= 200 else list(
-                dict.fromkeys(rm.state_names + rm.output_names))
-        check.problems += [f"{n} is not a variable of the FMU" for n in names
-                           if n not in in_fmu]
-        names = [n for n in names if n in in_fmu]
-        window = event_window if event_window is not None else (
-            1e-6 * stop_time if rm.is_hybrid else 0.0)
-        ref_rtol = reference_rtol or max(rtol * 1e-2, 1e-12)
-        native = simulate(rm, stop_time=stop_time, interval=interval, rtol=ref_rtol,
-                          atol=ref_rtol * 1e-2, parameters=parameters)
-    present = {"ModelExchange": md.modelExchange, "CoSimulation": md.coSimulation}
-    for interface in interfaces:
-        if present.get(interface) is None:
-            continue
-        run = check.runs[interface] = {"points": 0, "error": None}
+    # The archive is untrusted: fmpy (its zip extraction, lxml with entities) only ever
+    # sees a folder that safe_extract wrote and XML that parse_xml accepted.
+    with tempfile.TemporaryDirectory(prefix="acausal_check_") as unpacked:
         try:
-            result = simulate_fmu(path, fmi_type=interface, stop_time=stop_time,
-                                  output_interval=interval, relative_tolerance=rtol,
-                                  start_values=dict(parameters or {}), output=names)
-        except Exception as exc:  # any failure of the binary is a failed check
-            run["error"] = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-            continue
-        run["points"] = len(result)
-        columns = [c for c in result.dtype.names if c != "time"]
-        if not all(np.all(np.isfinite(result[c])) for c in columns):
-            run["error"] = "non-finite values"
-        if native is not None:
-            check.errors[interface] = {
-                n: compare_signals(result["time"], result[n], native.time, native[n],
-                                   event_window=window)
-                for n in names}
+            safe_extract(path, unpacked)
+        except FMUError as exc:
+            check.problems.append(f"refused the archive: {exc}")
+            return check
+        description = os.path.join(unpacked, "modelDescription.xml")
+        try:
+            if not os.path.isfile(description):
+                raise FMUError(f"{path}: no modelDescription.xml in the archive")
+            with open(description, "rb") as fh:
+                parse_xml(fh.read(), f"{path}: modelDescription.xml")
+        except FMUError as exc:
+            check.problems.append(f"cannot read modelDescription.xml: {exc}")
+            return check
+        try:
+            md = read_model_description(unpacked)
+        except Exception as exc:  # fmpy raises bare Exceptions for invalid descriptions
+            check.problems.append(f"cannot read modelDescription.xml: {exc}")
+            return check
+        check.model, check.fmi_version = md.modelName, md.fmiVersion
+        variables = md.modelVariables
+        check.counts = {
+            "states": len(md.derivatives),
+            "inputs": sum(v.causality == "input" for v in variables),
+            "outputs": sum(v.causality == "output" for v in variables),
+            "parameters": sum(v.causality == "parameter" for v in variables),
+            "variables": len(variables)}
+        check.problems += [str(p) for p in validate_fmu(unpacked)]
+        check.problems += _binary_problems(unpacked, md, binary_problems)
+        exp = md.defaultExperiment
+        if stop_time is None:
+            stop_time = float(exp.stopTime) if exp is not None and exp.stopTime else 1.0
+        interval = interval or stop_time / 500
+        native, window = None, 0.0
+        if model is not None:
+            from ..simulate import reduced_model, simulate
+            rm = reduced_model(model)
+            in_fmu = {v.name for v in variables}
+            if names is None:
+                names = list(rm.names) if len(rm.names) <= 200 else list(
+                    dict.fromkeys(rm.state_names + rm.output_names))
+            check.problems += [f"{n} is not a variable of the FMU" for n in names
+                               if n not in in_fmu]
+            names = [n for n in names if n in in_fmu]
+            window = event_window if event_window is not None else (
+                1e-6 * stop_time if rm.is_hybrid else 0.0)
+            ref_rtol = reference_rtol or max(rtol * 1e-2, 1e-12)
+            native = simulate(rm, stop_time=stop_time, interval=interval, rtol=ref_rtol,
+                              atol=ref_rtol * 1e-2, parameters=parameters)
+        present = {"ModelExchange": md.modelExchange, "CoSimulation": md.coSimulation}
+        for interface in interfaces:
+            if present.get(interface) is None:
+                continue
+            run = check.runs[interface] = {"points": 0, "error": None}
+            try:
+                result = simulate_fmu(unpacked, fmi_type=interface, stop_time=stop_time,
+                                      output_interval=interval, relative_tolerance=rtol,
+                                      start_values=dict(parameters or {}), output=names)
+            except Exception as exc:  # any failure of the binary is a failed check
+                run["error"] = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+                continue
+            run["points"] = len(result)
+            columns = [c for c in result.dtype.names if c != "time"]
+            if not all(np.all(np.isfinite(result[c])) for c in columns):
+                run["error"] = "non-finite values"
+            if native is not None:
+                check.errors[interface] = {
+                    n: compare_signals(result["time"], result[n], native.time, native[n],
+                                       event_window=window)
+                    for n in names}
     return check
 
 
-def _binary_problems(path, md, binary_problems):
+def _binary_problems(unpacked, md, binary_problems):
     prefix = "fmi2" if md.fmiVersion == "2.0" else "fmi3"
     identifier = (md.coSimulation or md.modelExchange).modelIdentifier
-    with tempfile.TemporaryDirectory() as tmp, zipfile.ZipFile(path) as zf:
-        libs = [n for n in zf.namelist() if n.startswith("binaries/")
-                and os.path.basename(n).startswith(identifier + ".")]
-        problems = [] if libs else [f"no binary for {identifier} in the FMU"]
-        for name in libs:
-            problems += [f"{name}: {p}" for p in binary_problems(zf.extract(name, tmp), prefix)]
+    binaries = os.path.join(unpacked, "binaries")
+    libs = sorted(os.path.relpath(os.path.join(folder, name), unpacked)
+                  for folder, _, files in os.walk(binaries) for name in files
+                  if name.startswith(identifier + "."))
+    problems = [] if libs else [f"no binary for {identifier} in the FMU"]
+    for name in libs:
+        problems += [f"{name}: {p}"
+                     for p in binary_problems(os.path.join(unpacked, name), prefix)]
     return problems
