@@ -370,6 +370,7 @@ def model_info(model):
         "states": list(rm.state_names), "implicit": list(rm.algebraic_names),
         "parameters": {n: [float(v), rm.info[n].unit] for n, v in
                        zip(rm.parameter_names, rm.parameter_values)},
+        "bindings": dict(rm.bindings),
         "structure": stats,
         "blt": {"blocks": len(blocks), "by_kind": kinds,
                 "largest": max((s for s, _ in blocks), default=0),
@@ -408,6 +409,10 @@ def _cmd_info(args):
     print("parameters:")
     for name, (value, unit) in info["parameters"].items():
         print(f"  {name} = {value:g} {unit if unit != '1' else ''}".rstrip())
+    if info["bindings"]:
+        print("calculated parameters:")
+        for name, binding in info["bindings"].items():
+            print(f"  {name} = {binding}")
     return EXIT_OK if info["units"] == "consistent" else EXIT_FAILED
 
 

@@ -61,7 +61,12 @@ class Component:
                 raise ModelError(
                     f"{type(self).__name__}() got an unexpected argument {name!r}; "
                     f"its parameters and variables are: {known}")
-            if q.is_parameter:
+            if q.is_parameter and isinstance(value, ca.SX):
+                q.bind(value)
+                if q.binding is not None:
+                    # The equations read the parameter through this attribute.
+                    object.__setattr__(self, name, value)
+            elif q.is_parameter:
                 q.set_value(value)
             elif isinstance(value, Start):
                 if value.value is None:

@@ -199,6 +199,9 @@ class FlatModel(LazyEquations):
     variable_paths, parameter_paths : list of str
         Hierarchical names of the variables and parameters (computed once while
         flattening; ``Quantity.path`` walks the tree at every call).
+    bound_parameters, bound_paths : list
+        Parameters bound to expressions of the others (``Quantity.binding``) and their
+        names; they are not among ``parameters``: the equations use their bindings.
     symbols, parameter_symbols : casadi.SX
         Columns of the symbols of the variables and of the parameters.
     symbol_table : SymbolTable
@@ -229,6 +232,8 @@ class FlatModel(LazyEquations):
     whens: list = field(default_factory=list)
     variable_paths: list = field(default_factory=list)
     parameter_paths: list = field(default_factory=list)
+    bound_parameters: list = field(default_factory=list)
+    bound_paths: list = field(default_factory=list)
     symbols: ca.SX = field(default_factory=lambda: ca.SX(0, 1))
     parameter_symbols: ca.SX = field(default_factory=lambda: ca.SX(0, 1))
     templates: list = field(default_factory=list)

@@ -75,6 +75,7 @@ class _Collected:
     def __init__(self):
         self.variables, self.variable_paths = [], []
         self.parameters, self.parameter_paths = [], []
+        self.bound, self.bound_paths = [], []   # parameters bound to others' expressions
         self.inputs, self.outputs = [], []
         self.index = {}   # id(variable) -> its index in `variables`
         self.parameter_index = {}
@@ -86,7 +87,10 @@ class _Collected:
         # Locals: this runs once per component of a model with tens of thousands.
         variables, paths, index = self.variables, self.variable_paths, self.index
         for q in own:
-            if q.kind == "parameter":
+            if q.kind == "parameter" and q.binding is not None:
+                self.bound.append(q)
+                self.bound_paths.append(f"{path}.{q.name}")
+            elif q.kind == "parameter":
                 self.parameter_index[id(q)] = len(self.parameters)
                 self.parameters.append(q)
                 self.parameter_paths.append(f"{path}.{q.name}")
@@ -204,6 +208,7 @@ def flatten(model):
     sources = [_column(direct)] + evaluated + [connection.residuals(symbols, input_symbols)]
     residuals, position = _assemble(sources, layout)
     blocks = [t.block(position[k + 1]) for k, t in enumerate(templates.blocks)]
+    _check_bindings(found, model)
     return FlatModel(
         name=getattr(model, "model_name", type(model).__name__),
         variables=found.variables, parameters=found.parameters, inputs=found.inputs,
@@ -211,12 +216,25 @@ def flatten(model):
         initial_equations=init_eqs, initial_origins=init_origins,
         time_events=sorted(events), timed_events=timed, conditions=conditions, whens=whens,
         variable_paths=found.variable_paths, parameter_paths=found.parameter_paths,
+        bound_parameters=found.bound, bound_paths=found.bound_paths,
         symbols=symbols, parameter_symbols=parameter_symbols, templates=blocks,
         symbol_table=table, calls=_calls(direct, init_eqs, conditions, whens, found.inputs,
                                          templates.blocks),
         connections=connection.linear(position[-1], position[0][-len(loose):] if loose
                                       else position[0][:0],
                                       [found.index[id(q)] for q in loose]))
+
+
+def _check_bindings(found, model):
+    """A bound parameter may depend on the (free) parameters of this model only."""
+    for q, path in zip(found.bound, found.bound_paths):
+        for sym in ca.symvar(q.binding):
+            other = quantity_of(sym)
+            if id(other) not in found.parameter_index:
+                name = getattr(model, "model_name", type(model).__name__)
+                raise ModelError(f"{path} is bound to {q.binding}, which uses "
+                                 f"{other._what()}: not a parameter of {name} that can be "
+                                 "set")
 
 
 def _calls(direct, init_eqs, conditions, whens, inputs, blocks):

@@ -309,6 +309,8 @@ class _Unknowns:
             elif name in sidx:
                 self.slots.append(("s", sidx[name]))
                 default = rm.start_values[sidx[name]]
+            elif name in rm.bindings:
+                raise rm.bound_error(name)
             else:
                 raise ParameterError(
                     f"{name!r} is neither a parameter nor a fixed start value of {rm.name}"

@@ -100,6 +100,12 @@ class ReducedModel:
     event_handlers : list
         Of components whose events are driven from outside the equations (an imported
         FMU's event indicators and time events); see :mod:`acausal.simulate`.
+    bindings : dict of str -> str
+        Parameters bound to expressions of others (``tr.Spring(c=self.c)``), with the
+        expression in hierarchical names. They are reported variables (kind "calculated
+        parameter"), not parameters: runs set the parameters they depend on.
+    bound_expressions : casadi.SX
+        Their bindings as a column of expressions of ``p``, in the order of ``bindings``.
     """
 
     name: str
@@ -135,6 +141,8 @@ class ReducedModel:
     # Components whose events are driven from outside the equations (imported FMUs), see
     # acausal.simulate.
     event_handlers: list = field(default_factory=list)
+    bindings: dict = field(default_factory=dict)
+    bound_expressions: ca.SX = field(default_factory=lambda: ca.SX(0, 1))
     # Hybrid part (empty for continuous models): d = [event conditions; pre values;
     # initial()] is held constant by the integrator and updated at events.
     d: ca.SX = field(default_factory=lambda: ca.SX(0, 1))
@@ -207,11 +215,33 @@ class ReducedModel:
                 p[pidx[name]] = value
             elif name in sidx:
                 s[sidx[name]] = value
+            elif name in self.bindings:
+                raise self.bound_error(name)
             else:
                 raise ParameterError(
                     f"{name!r} is neither a parameter nor a fixed start value of model "
                     f"{self.name}; parameters: {', '.join(self.parameter_names[:20]) or 'none'}")
+        if self.bindings:
+            self.check_bindings(p)
         return p, s
+
+    def bound_error(self, name):
+        """The ParameterError for setting (or estimating) the bound parameter ``name``."""
+        return ParameterError(
+            f"{name} is bound to {self.bindings[name]} in its component: it is calculated "
+            "from that; set the parameters it depends on instead")
+
+    def check_bindings(self, p):
+        """Raise ParameterError when a bound parameter's value at the parameters ``p`` is
+        outside its bounds (``min``, ``max``)."""
+        fun = self.__dict__.get("_binding_function")
+        if fun is None:
+            fun = self.__dict__["_binding_function"] = ca.Function(
+                "bindings", [self.p], [self.bound_expressions])
+        for name, value in zip(self.bindings, fun(p).full().ravel()):
+            info = self.info[name]
+            check_bounds(f"{name} (= {self.bindings[name]})", float(value), info.min,
+                         info.max)
 
     def initial_state(self, p, s, u=None, t0=0.0, d=None, tol=1e-10):
         """Solve the initial system for (x0, z0) with the discrete values d held."""
@@ -581,9 +611,12 @@ def _build(model):
         k += n * n
     nx = len(idx.states)
 
-    names = flat.variable_paths + [f"der({path})" for path in state_paths]
+    # Bound parameters are reported as their bindings, expressions of p.
+    names = (flat.variable_paths + [f"der({path})" for path in state_paths]
+             + flat.bound_paths)
     names_index = {n: i for i, n in enumerate(names)}
-    var_exprs = ca.vertcat(var_exprs, ode)
+    bound_expressions = _column([q.binding for q in flat.bound_parameters])
+    var_exprs = ca.vertcat(var_exprs, ode, bound_expressions)
     conditions = ca.vertcat(start_exprs, init_exprs)
     # The initial system stays sparse: model equations + conditions over (x, w), where w
     # are all non-state unknowns. (Conditions written in x alone can be dense: with
@@ -594,6 +627,7 @@ def _build(model):
     init_system = ca.vertcat(g_idx, _rows(sparse_conditions, selected))
 
     info = _variable_info(flat, idx, state_paths)
+    bindings = _bindings(flat, info)
     init = _rows(conditions, selected)
     stats = {
         "variables": len(flat.variables), "equations": flat.residuals.numel(),
@@ -644,7 +678,8 @@ def _build(model):
         pre_sources=[names_index[path] for path in discretes_paths],
         relations=relations, crossings=crossings,
         when_conditions=when_conds, reinits=reinits, switched_blocks=switched,
-        event_handlers=_event_handlers(model))
+        event_handlers=_event_handlers(model), bindings=bindings,
+        bound_expressions=bound_expressions)
 
 
 class _PhaseClock:
@@ -792,6 +827,26 @@ def _variable_info(flat, idx, state_paths):
         info[path] = VariableInfo(path, d.unit, d.description, "parameter", q.value,
                                   True, d.min, d.max)
     return info
+
+
+def _bindings(flat, info):
+    """``{path: binding in hierarchical names}`` of the bound parameters, with their info
+    (the value at the default parameters, checked against the bounds)."""
+    if not flat.bound_parameters:
+        return {}
+    names = ca.vertcat(*[ca.SX.sym(path) for path in flat.parameter_paths])
+    values = ca.Function("bindings", [flat.parameter_symbols],
+                         [ca.vertcat(*[q.binding for q in flat.bound_parameters])])(
+        [q.value for q in flat.parameters]).full().ravel()
+    bindings = {}
+    for q, path, value in zip(flat.bound_parameters, flat.bound_paths, values):
+        text = str(ca.substitute(q.binding, flat.parameter_symbols, names))
+        d = q.decl
+        check_bounds(f"{path} (= {text})", float(value), d.min, d.max)
+        info[path] = VariableInfo(path, d.unit, d.description, "calculated parameter",
+                                  float(value), True, d.min, d.max)
+        bindings[path] = text
+    return bindings
 
 
 def _per_second(unit):

@@ -208,6 +208,9 @@ def _variants(parameters, pd):
 def _check_names(rm, names):
     known = set(rm.parameter_names) | set(rm.start_names)
     unknown = [n for n in names if n not in known]
+    for name in unknown:
+        if name in rm.bindings:
+            raise rm.bound_error(name)
     if unknown:
         raise ParameterError(
             f"{unknown} are neither parameters nor fixed start values of model {rm.name}; "

@@ -19,6 +19,7 @@ import casadi as ca
 import numpy as np
 
 from .errors import UnitError
+from .flat import Origin
 from .variable import quantity_of, time
 
 __all__ = ["Dimension", "DIMENSIONLESS", "parse_unit", "dimension_of", "check_units"]
@@ -494,11 +495,17 @@ def check_units(flat):
                 cache[h] = _or_unknown(q)
         return cache[h]
 
-    _check_declared(flat.variables + flat.parameters + flat.inputs + flat.derivatives())
+    _check_declared(flat.variables + flat.parameters + flat.bound_parameters + flat.inputs
+                    + flat.derivatives())
     rows = np.nonzero(_checked_rows(flat))[0]
     residuals = flat.residuals
     equations = ca.vertsplit(residuals[rows.tolist()]) if len(rows) else []
-    groups = ((equations, rows, flat.origins, "equation"),
+    bindings = [q.sym - q.binding for q in flat.bound_parameters]
+    binding_origins = [Origin(path.rsplit(".", 1)[0], f"{path} = {_display(q.binding, '')}")
+                       for q, path in zip(flat.bound_parameters, flat.bound_paths)]
+    # Bindings first: a mismatch there also breaks the equations that use them.
+    groups = ((bindings, range(len(bindings)), binding_origins, "binding"),
+              (equations, rows, flat.origins, "equation"),
               (flat.initial_equations, range(len(flat.initial_equations)),
                flat.initial_origins, "initial equation"))
     for equations, rows, origins, label in groups:

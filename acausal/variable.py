@@ -197,10 +197,13 @@ class Quantity:
     rate : casadi.SX or None
         For signal inputs: the expression of their time derivative, used by index reduction
         when the signal is an input of the top-level model (see :func:`input_derivative`).
+    binding : casadi.SX or None
+        For parameters: the expression of other parameters it is bound to (Modelica's
+        binding equation, ``Spring spring(c=c)``); its value is computed from theirs.
     """
 
     __slots__ = ("owner", "name", "decl", "sym", "kind", "value", "fixed", "nominal",
-                 "state_select", "base", "_der", "_pre", "rate", "__weakref__")
+                 "state_select", "base", "_der", "_pre", "rate", "binding", "__weakref__")
 
     def __init__(self, owner, name, decl, kind=None, base=None):
         self.owner = owner
@@ -211,6 +214,7 @@ class Quantity:
         self._der = None
         self._pre = None
         self.rate = None
+        self.binding = None
         self.value = None if decl.start is None else _check_real(
             decl.start, f"default of {type(owner).__name__}.{name}")
         self.fixed = bool(decl.fixed)
@@ -263,6 +267,27 @@ class Quantity:
         self.value = value
         if fixed is not None:
             self.fixed = bool(fixed)
+
+    def bind(self, expr):
+        """Bind this parameter to ``expr``, a scalar casadi expression of other parameters
+        (a composite's own, ``tr.Spring(c=self.c)``): the parameter is then calculated
+        from them, in every run, instead of being set itself."""
+        what = self._what()
+        if not isinstance(expr, ca.SX) or not expr.is_scalar():
+            raise ParameterTypeError(f"{what} must be bound to a scalar expression of "
+                                     f"parameters, got {expr!r}")
+        if expr.is_constant():
+            self.set_value(float(ca.evalf(expr)))
+            return
+        others = [s for s in ca.symvar(expr)
+                  if quantity_of(s) is None or not quantity_of(s).is_parameter]
+        if others:
+            names = ", ".join(quantity_of(s).path if quantity_of(s) is not None else str(s)
+                              for s in others)
+            raise ParameterTypeError(f"{what} is bound to {expr}, which depends on {names}: "
+                                     "a parameter can depend on parameters only")
+        self.binding = expr
+        self.value = None
 
     def set_nominal(self, nominal):
         """Set the nominal (typical magnitude, > 0) of this instance's variable."""

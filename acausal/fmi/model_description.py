@@ -20,7 +20,8 @@ value references    variables
 
 Discrete variables of a hybrid model (``rm.discrete_names``: friction ``mode``,
 ``locked``, a gap's ``contact``, ...) are Real (Float64) with variability "discrete": they
-change at events only.
+change at events only. Parameters bound to expressions of others (``rm.bindings``) are
+among ``rm.names`` with causality calculatedParameter, variability tunable.
 """
 
 import math
@@ -180,6 +181,8 @@ def fmu_layout(rm):
         info = rm.info[name]
         causality = "output" if name in outputs else "local"
         variability = "discrete" if name in discrete else "continuous"
+        if info.kind == "calculated parameter":   # a parameter bound to others
+            causality, variability = "calculatedParameter", "tunable"
         initial = start = None
         if name in start_index:
             initial, start = "exact", float(rm.start_values[start_index[name]])
@@ -230,8 +233,8 @@ def fmu_layout(rm):
     state_vrs = set(states)
     initial_unknowns = sorted(
         v.vr for v in variables
-        if (v.causality == "output" or v.vr in state_vrs or v.derivative is not None)
-        and v.initial != "exact")
+        if (v.causality in ("output", "calculatedParameter") or v.vr in state_vrs
+            or v.derivative is not None) and v.initial != "exact")
     init_deps = _initial_dependencies(rm, initial_unknowns, var_index, nv, np_)
     token = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, "acausal:" + rm.name + ":" + ",".join(
         f"{v.name}/{v.causality}/{v.initial}" for v in variables))) + "}"
