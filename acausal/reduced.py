@@ -352,7 +352,7 @@ class ReducedModel:
     # Caches of runs (functions, integrators, initial states), rebuilt on demand: a sweep's
     # workers get the model without them (a compiled function does not pickle).
     _RUN_CACHES = ("_init_cache", "_initial_states", "_simulate_setups", "_name_index",
-                   "_rates_function", "_event_time_function")
+                   "_rates_function", "_event_time_function", "_binding_function")
 
     def __getstate__(self):
         return {k: v for k, v in self.__dict__.items() if k not in self._RUN_CACHES}

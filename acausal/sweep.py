@@ -22,7 +22,9 @@ import math
 import multiprocessing
 import os
 import pickle
+import re
 import threading
+import warnings
 
 import casadi as ca
 import numpy as np
@@ -72,7 +74,9 @@ def sweep(model, parameters, outputs=None, executor=None, reduce="final", trajec
         started for this call, with ``max_workers`` workers (default: the cores available);
         ``"serial"`` this process; any ``concurrent.futures.Executor``; or a Dask
         ``distributed.Client``, to which the model is scattered once. A given executor or
-        client is left open.
+        client is left open. A model with imported FMUs (their binaries are loaded in this
+        process) runs in this process: by default one run after another, with a warning;
+        an executor is refused.
     reduce : {"final", "max", "min", "mean"} or callable
         Summary of each output over a run: the final value, extremes, the time average, or
         ``reduce(time, values) -> float``.
@@ -235,10 +239,27 @@ def _reporting(rm, outputs):
     """
     index = {n: k for k, n in enumerate(rm.names)}
     keep = [index[o] for o in outputs if o in index]
+    # What imported FMUs' event handlers read (by name) stays too.
+    read = [index[n] for h in rm.event_handlers for n in h.variables
+            if n in index and index[n] not in keep]
+    keep += list(dict.fromkeys(read))
     rows = keep + list(rm.pre_sources)
     return dataclasses.replace(
         rm, vars=rm.vars[rows] if rows else ca.SX(0, 1), names=[rm.names[k] for k in rows],
         pre_sources=list(range(len(keep), len(rows))))
+
+
+def _in_process_functions(rm):
+    """Names of the external functions the model calls (an imported FMU's binary, loaded
+    in this process): such a model cannot be shipped to other processes."""
+    exprs = [e for e in (rm.ode, rm.alg, rm.vars, rm.init_system) if e.numel()]
+    if not exprs and not rm.event_handlers:
+        return []
+    calls = ca.Function("calls", [], [ca.vertcat(*[ca.vec(e) for e in exprs])],
+                        {"allow_free": True}).get_function() if exprs else []
+    derivative = re.compile(r"(fwd|adj)\d+_")
+    return sorted({c for c in calls if not derivative.match(c)}
+                  | {h.name for h in rm.event_handlers})
 
 
 def _reducer(reduce):
@@ -334,7 +355,17 @@ def _execute(rm, runs, outputs, keep_results, options, executor, max_workers, sh
         return progress(total=len(runs), desc=f"sweep {rm.name}", unit="run",
                         enabled=show_progress)
 
-    if executor == "serial" or (executor is None and len(runs) <= 1):
+    local = [] if executor == "serial" else _in_process_functions(rm)
+    if local and executor is not None:
+        raise ParameterError(
+            f"{rm.name} calls {', '.join(local)} (imported FMUs, whose binaries are loaded "
+            "in this process): its runs cannot be shipped to other processes or machines; "
+            "use executor=None or 'serial'")
+    if local:
+        warnings.warn(f"sweep: {rm.name} calls {', '.join(local)} (imported FMUs, loaded in "
+                      "this process): the runs are simulated one after another here",
+                      stacklevel=3)
+    if executor == "serial" or local or (executor is None and len(runs) <= 1):
         records = []
         with bar() as shown:
             for run in runs:

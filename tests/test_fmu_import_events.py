@@ -319,3 +319,25 @@ def test_step_fmu_time_event_under_the_cosimulation_master(fmus, version):
     assert np.all(res["step.y"][res.time > 0.4321] == 1.0)
     after = res.time > 0.4321
     np.testing.assert_allclose(res["step.x"][after], res.time[after] - 0.4321, atol=1e-9)
+
+
+# ------------------------------------------------------------------ sweeps
+
+def test_sweep_of_a_model_with_an_event_fmu(fmus):
+    """An imported FMU lives in this process: sweep() runs it here, one run after another
+    (saying so), each run as simulate() gives it; other processes are refused by name."""
+    import concurrent.futures as cf
+
+    from acausal import ParameterError, sweep
+
+    model = ball_model(fmus["ball", "2.0"])
+    with pytest.warns(UserWarning, match="ball.*one after another here"):
+        table = sweep(model, parameters={"ball.e": [0.5, 0.8]}, outputs=["ball.v"],
+                      stop_time=1.0, interval=0.01, rtol=1e-10, atol=1e-12, reduce="max")
+    assert list(table["error"]) == [None, None]
+    for e, value in zip([0.5, 0.8], table["ball.v"]):
+        # The largest velocity: just after the first impact, e times the impact speed.
+        assert abs(value - e * impacts(1)[1][0] / E) < 1e-6
+    with cf.ThreadPoolExecutor(2) as pool, pytest.raises(
+            ParameterError, match="calls .*fmu_Ball.* cannot be shipped to other processes"):
+        sweep(model, parameters={"ball.e": [0.5, 0.8]}, outputs=["ball.v"], executor=pool)
