@@ -255,3 +255,26 @@ def test_vehicle_rolls_downhill_to_its_terminal_velocity():
     assert roll == pytest.approx(cr * mv * G * math.cos(alpha), rel=1e-12)
     assert drag == pytest.approx(-D * res["vehicle.v"][-1] ** 2, rel=1e-9)
     assert res["vehicle.inertia.w"][-1] * R == pytest.approx(res["vehicle.v"][-1], rel=1e-12)
+
+
+def test_vehicle_parameters_are_bound_into_its_parts():
+    """As MSL's final bindings: a run that sets vehicle.m (and the resistances) moves the
+    mass, the rolling resistance's weight and the grade force; the same as a vehicle built
+    with those values."""
+    def downhill(**values):
+        m = Model("Downhill")
+        m.vehicle = tr.Vehicle(A=2.2, Cd=0.3, inclinationConstant=-0.08, s=0.0, v=5.0,
+                               **values)
+        return m
+    from acausal import build
+    rm = build(downhill())
+    assert rm.bindings["vehicle.mass.m"] == "vehicle.m"
+    assert rm.bindings["vehicle.fRoll.fWeight"] == "(vehicle.m*vehicle.g)"
+    assert "vehicle.mass.m" not in rm.parameter_names
+    changed = {"vehicle.m": 1500.0, "vehicle.CrConstant": 0.02, "vehicle.rho": 1.1}
+    res = simulate(rm, stop_time=20.0, interval=0.1, rtol=1e-10, atol=1e-10,
+                   parameters=changed)
+    ref = simulate(downhill(m=1500.0, CrConstant=0.02, rho=1.1), stop_time=20.0,
+                   interval=0.1, rtol=1e-10, atol=1e-10)
+    assert np.max(np.abs(res["vehicle.v"] - ref["vehicle.v"])) < 1e-9
+    assert res["vehicle.fRoll.fWeight"][0] == pytest.approx(1500.0 * G, rel=1e-15)

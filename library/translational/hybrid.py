@@ -385,79 +385,90 @@ class Vehicle(Component):
     On the mass act ``fDrag`` (``Cd*A*rho*(v - vWind)^2/2`` against the air speed, the
     wind from ``windSpeed``), ``fRoll`` (a :class:`RollingResistance` with
     ``fWeight = m*g`` and linear regularization below ``vReg``) and ``fGrav`` (the
-    downhill force ``-m*g*sin(atan(inclination))``). The parameters are handed to the
-    sub-components when the vehicle is created (MSL has no defaults for m, J and R); a
-    run changes them there, e.g. ``"vehicle.mass.m"`` together with
-    ``"vehicle.fRoll.fWeight"`` and ``"vehicle.gravForceGain.k"``.
+    downhill force ``-m*g*sin(atan(inclination))``). As in MSL the sub-components'
+    parameters are bound to the vehicle's (``mass.m = m``, ``fRoll.fWeight = m*g``,
+    ``gravForceGain.k = -m*g``, ...): a run sets ``"vehicle.m"`` and they follow. MSL has
+    no defaults for m, J and R; these are 1000 kg, 1 kg.m2 and 0.3 m.
 
     Parameters
     ----------
-    m : float, keyword-only
+    m : float
         Total mass of vehicle [kg], >= 0.
-    g : float, keyword-only
+    g : float
         Constant gravity acceleration [m/s2] (default g_n = 9.80665).
-    J : float, keyword-only
+    J : float
         Total rotational inertia of drive train [kg.m2], >= 0.
-    R : float, keyword-only
+    R : float
         Wheel radius [m].
-    A : float, keyword-only
+    A : float
         Cross section of vehicle [m2].
-    Cd : float, keyword-only
+    Cd : float
         Drag resistance coefficient.
-    rho : float, keyword-only
+    rho : float
         Density of air [kg/m3].
     use_wind_input : bool, keyword-only
         Enable the signal input ``vWind`` [m/s]; otherwise the wind is ``vWindConstant``.
-    vWindConstant : float, keyword-only
+    vWindConstant : float
         Constant wind velocity [m/s].
     use_cr_input : bool, keyword-only
         Enable the signal input ``cr``; otherwise the coefficient is ``CrConstant``.
-    CrConstant : float, keyword-only
+    CrConstant : float
         Constant rolling resistance coefficient, >= 0.
-    vReg : float, keyword-only
+    vReg : float
         Velocity for regularization around 0 [m/s], > 0.
     use_inclination_input : bool, keyword-only
         Enable the signal input ``inclination`` (= tan(angle)); otherwise
         ``inclinationConstant``.
-    inclinationConstant : float, keyword-only
+    inclinationConstant : float
         Constant inclination = tan(angle).
 
     Variables: ``s`` position [m], ``v`` velocity [m/s] and ``a`` acceleration [m/s2] of
     the vehicle (those of ``mass``); ``Vehicle(v=20.0)`` starts it at 20 m/s.
     """
 
+    m = Parameter(1000.0, unit="kg", min=0.0, description="Total mass of vehicle")
+    g = Parameter(G_N, unit="m/s2", description="Constant gravity acceleration")
+    J = Parameter(1.0, unit="kg.m2", min=0.0, description="Total rotational inertia of drive train")
+    R = Parameter(0.3, unit="m", description="Wheel radius")
+    A = Parameter(1.0, unit="m2", description="Cross section of vehicle")
+    Cd = Parameter(0.5, description="Drag resistance coefficient")
+    rho = Parameter(1.2, unit="kg/m3", description="Density of air")
+    vWindConstant = Parameter(0.0, unit="m/s", description="Constant wind velocity")
+    CrConstant = Parameter(0.015, min=0.0, description="Constant rolling resistance coefficient")
+    vReg = Parameter(1e-3, unit="m/s", min=2.220446049250313e-16,
+                     description="Velocity for regularization around 0")
+    inclinationConstant = Parameter(0.0, description="Constant inclination = tan(angle)")
+    # MSL's protected constant vRef: a parameter here, as casadi numbers carry no unit; the
+    # drag f_nominal*(v/v_nominal)^2 does not depend on its value.
+    vRef = Parameter(1.0, unit="m/s", min=2.220446049250313e-16,
+                     description="Reference velocity for air drag")
     s = Variable(0.0, unit="m", description="Position of vehicle")
     v = Variable(0.0, unit="m/s", description="Velocity of vehicle")
     a = Variable(unit="m/s2", description="Acceleration of vehicle")
 
-    #: MSL's reference velocity for air drag (protected constant vRef) [m/s].
-    V_REF = 1.0
-
-    def __init__(self, *, m=1000.0, g=G_N, J=1.0, R=0.3, A=1.0, Cd=0.5, rho=1.2,
-                 use_wind_input=False, vWindConstant=0.0, use_cr_input=False,
-                 CrConstant=0.015, vReg=1e-3, use_inclination_input=False,
-                 inclinationConstant=0.0, **kwargs):
+    def __init__(self, *, use_wind_input=False, use_cr_input=False,
+                 use_inclination_input=False, **kwargs):
         super().__init__(**kwargs)
         self.flangeT = Flange("Translational flange")
         self.flangeR = _rotational.Flange("Rotational flange")
-        self.mass = Mass(m=m)
-        self.inertia = _rotational.Inertia(J=J)
+        self.mass = Mass(m=self.m)
+        self.inertia = _rotational.Inertia(J=self.J)
         # Imported here: library.conversion imports this package's interfaces, so a
         # module-level import would be circular when conversion is imported first.
         from ..conversion import IdealRollingWheel
-        self.idealRollingWheel = IdealRollingWheel(radius=R)
+        self.idealRollingWheel = IdealRollingWheel(radius=self.R)
         self.fDrag = QuadraticSpeedDependentForce(
-            f_nominal=-Cd * A * rho * self.V_REF ** 2 / 2, v_nominal=self.V_REF,
-            force_direction=False, use_support=True)
+            f_nominal=-self.Cd * self.A * self.rho * self.vRef ** 2 / 2,
+            v_nominal=self.vRef, force_direction=False, use_support=True)
         self.windSpeed = Speed()
         self.fRoll = RollingResistance(
-            fWeight=m * g, CrConstant=CrConstant, inclinationConstant=inclinationConstant,
-            v0=vReg, reg="Linear", use_cr_input=use_cr_input,
-            use_inclination_input=use_inclination_input)
+            fWeight=self.m * self.g, CrConstant=self.CrConstant,
+            inclinationConstant=self.inclinationConstant, v0=self.vReg, reg="Linear",
+            use_cr_input=use_cr_input, use_inclination_input=use_inclination_input)
         self.fGrav = Force()
         self.atan = _signals.Atan()
         self.sin = _signals.Sin()
-        self.gravForceGain = _signals.Gain(k=-m * g)
+        self.gravForceGain = _signals.Gain(k=-self.m * self.g)
         connect(self.flangeR, self.inertia.flange_a)
         connect(self.inertia.flange_b, self.idealRollingWheel.flangeR)
         connect(self.idealRollingWheel.flangeT, self.mass.flange_a)
@@ -473,7 +484,7 @@ class Vehicle(Component):
             self.vWind = RealInput("Wind velocity", unit="m/s")
             connect(self.vWind, self.windSpeed.v_ref)
         else:
-            self.constWindSpeed = _signals.Constant(k=vWindConstant)
+            self.constWindSpeed = _signals.Constant(k=self.vWindConstant)
             connect(self.constWindSpeed.y, self.windSpeed.v_ref)
         self.use_inclination_input = bool(use_inclination_input)
         if self.use_inclination_input:
@@ -481,7 +492,7 @@ class Vehicle(Component):
             connect(self.inclination, self.fRoll.inclination)
             connect(self.inclination, self.atan.u)
         else:
-            self.constInclination = _signals.Constant(k=inclinationConstant)
+            self.constInclination = _signals.Constant(k=self.inclinationConstant)
             connect(self.constInclination.y, self.atan.u)
         self.use_cr_input = bool(use_cr_input)
         if self.use_cr_input:
