@@ -190,6 +190,30 @@ def test_gearbox_crosses_its_backlash_in_the_free_flight_time():
     assert energy == pytest.approx(0.5 * J1 * w0 ** 2, rel=1e-8)
 
 
+def test_gearbox_parameters_are_bound_into_its_parts():
+    """gearbox.ratio, c and b set in a run reach the lossy gear and the backlash (MSL's
+    final bindings): the same run as the gearbox built with them."""
+    def model(**values):
+        m = Model("GearboxGap")
+        m.motor = rot.Inertia(J=1.0, phi=0.0, w=2.0)
+        m.gearbox = rot.Gearbox(**values)
+        m.load = rot.Inertia(J=4.0, phi=0.0, w=0.0)
+        connect(m.motor.flange_b, m.gearbox.flange_a)
+        connect(m.gearbox.flange_b, m.load.flange_a)
+        return m
+    from acausal import build
+    rm = build(model(ratio=2.0, c=1e4, b=0.1))
+    assert rm.bindings["gearbox.lossyGear.ratio"] == "gearbox.ratio"
+    assert rm.bindings["gearbox.elastoBacklash.b"] == "gearbox.b"
+    changed = {"gearbox.ratio": 3.0, "gearbox.c": 2e4, "gearbox.b": 0.05}
+    res = simulate(rm, stop_time=0.3, interval=1e-3, rtol=1e-10, atol=1e-12,
+                   parameters=changed)
+    ref = simulate(model(ratio=3.0, c=2e4, b=0.05), stop_time=0.3, interval=1e-3,
+                   rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(res.events, ref.events, rtol=0, atol=1e-12)
+    assert np.max(np.abs(res["load.w"] - ref["load.w"])) < 1e-10
+
+
 @pytest.mark.parametrize("reg", ["Exp", "Linear"])
 def test_rolling_resistance_decelerates_a_coasting_mass_at_cr_g(reg):
     # A mass rolling at v_init decelerates at Cr*g (the normal force m*g) while v > v0;

@@ -602,21 +602,21 @@ class Gearbox(PartialTwoFlanges):
     in series with an :class:`ElastoBacklash` (gear elasticity, damping and backlash).
 
     ``flange_a`` drives ``lossyGear``, whose ``flange_b`` drives ``elastoBacklash``
-    (``phi_rel0 = 0``) up to ``flange_b``. The parameters are handed to the two
-    sub-components when the gearbox is created; a run changes them as
-    ``"gearbox.lossyGear.ratio"``, ``"gearbox.elastoBacklash.c"`` etc.
+    (``phi_rel0 = 0``) up to ``flange_b``. As in MSL the sub-components' parameters are
+    bound to the gearbox's (``lossyGear.ratio = ratio``, ``elastoBacklash.c = c``, ...): a
+    run sets ``"gearbox.ratio"``, ``"gearbox.c"`` etc.
 
     Parameters
     ----------
-    ratio : float, keyword-only
-        Transmission ratio (flange_a.phi/flange_b.phi), nonzero (``lossyGear.ratio``).
+    ratio : float
+        Transmission ratio (flange_a.phi/flange_b.phi), nonzero.
     loss_table : array_like, keyword-only
         Mesh efficiencies and bearing friction depending on speed, see :class:`LossyGear`.
-    c : float, keyword-only
-        Gear elasticity (spring constant) [N.m/rad], > 0 (``elastoBacklash.c``).
-    d : float, keyword-only
+    c : float
+        Gear elasticity (spring constant) [N.m/rad], > 0.
+    d : float
         Gear damping (relative damping) [N.m.s/rad], >= 0.
-    b : float, keyword-only
+    b : float
         Total backlash [rad], >= 0.
     use_support : bool, keyword-only
         Enable the support flange, which takes the gear's reaction torque.
@@ -625,17 +625,23 @@ class Gearbox(PartialTwoFlanges):
     [rad/s], ``a_rel`` [rad/s2], preferred as states (MSL ``stateSelect=prefer``).
     """
 
+    ratio = Parameter(1.0, description="Transmission ratio (flange_a.phi/flange_b.phi)")
+    c = Parameter(1.0e5, unit="N.m/rad", min=1e-60, description="Gear elasticity (spring constant)")
+    d = Parameter(0.0, unit="N.m.s/rad", min=0.0, description="(relative) gear damping")
+    b = Parameter(0.0, unit="rad", min=0.0, description="Total backlash")
     phi_rel = Variable(0.0, unit="rad", nominal=1e-4, state_select=StateSelect.prefer, description="Relative rotation angle over gear elasticity (= flange_b.phi - lossyGear.flange_b.phi)")
     w_rel = Variable(0.0, unit="rad/s", state_select=StateSelect.prefer, description="Relative angular velocity over gear elasticity (= der(phi_rel))")
     a_rel = Variable(0.0, unit="rad/s2", description="Relative angular acceleration over gear elasticity (= der(w_rel))")
 
-    def __init__(self, *, ratio=1.0, loss_table=((0.0, 1.0, 1.0, 0.0, 0.0),), c=1.0e5, d=0.0,
-                 b=0.0, use_support=False, **kwargs):
+    def __init__(self, *, loss_table=((0.0, 1.0, 1.0, 0.0, 0.0),), use_support=False,
+                 **kwargs):
         super().__init__(**kwargs)
+        if self._quantities["ratio"].value == 0:
+            raise ParameterError("Gearbox.ratio may not be zero")
         self.use_support = bool(use_support)
-        self.lossyGear = LossyGear(ratio=ratio, loss_table=loss_table,
+        self.lossyGear = LossyGear(ratio=self.ratio, loss_table=loss_table,
                                    use_support=self.use_support)
-        self.elastoBacklash = ElastoBacklash(c=c, d=d, b=b, phi_rel0=0.0)
+        self.elastoBacklash = ElastoBacklash(c=self.c, d=self.d, b=self.b, phi_rel0=0.0)
         connect(self.flange_a, self.lossyGear.flange_a)
         connect(self.lossyGear.flange_b, self.elastoBacklash.flange_a)
         connect(self.elastoBacklash.flange_b, self.flange_b)
