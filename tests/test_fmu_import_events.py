@@ -341,3 +341,59 @@ def test_sweep_of_a_model_with_an_event_fmu(fmus):
     with cf.ThreadPoolExecutor(2) as pool, pytest.raises(
             ParameterError, match="calls .*fmu_Ball.* cannot be shipped to other processes"):
         sweep(model, parameters={"ball.e": [0.5, 0.8]}, outputs=["ball.v"], executor=pool)
+
+
+def _watcher(directory):
+    """A Co-Simulation FMU integrating its input (x' = u): something to couple to."""
+    class Integrate(Component):
+        x = Variable(0.0, fixed=True, unit="m.s", description="Integral of the input")
+
+        def __init__(self, **kwargs):
+            super().__init__(**kwargs)
+            self.u = RealInput("Input", unit="m")
+
+        def equations(self):
+            return [der(self.x) == self.u]
+    m = Model("watch")
+    m.integrate = Integrate()
+    m.u = RealInput("Watched signal", unit="m")
+    connect(m.u, m.integrate.u)
+    return export_fmu(m, Path(directory) / "watch.fmu")
+
+
+def _ball_with_output(directory):
+    """The native ball exported with its height as an output (its FMU can get and set its
+    state)."""
+    class Ball(BouncingBall):
+        def __init__(self, **kwargs):
+            super().__init__(**kwargs)
+            self.height = RealOutput("Height above the floor", unit="m")
+
+        def equations(self):
+            return super().equations() + [self.height == self.h]
+    m = Model("oball")
+    m.ball = Ball(h=H0, v=0.0)
+    m.y = RealOutput("Height", unit="m")
+    connect(m.ball.height, m.y)
+    return export_fmu(m, Path(directory) / "oball.fmu")
+
+
+def test_step_rejection_around_the_events_of_model_exchange_fmus(fmus, tmp_path):
+    """Steps near the floor change the height by more than the tolerance and are redone.
+    The exported ball restores its whole FMU state; the hand-written one (no FMU state)
+    only its continuous states, so a step in which it had an event is kept (counted), not
+    redone with the event counted twice."""
+    from acausal.fmi.cosim import cosimulate
+    watcher = _watcher(tmp_path)
+    options = dict(stop_time=3.0, step=0.01, tolerance=1e-10, rejection_tolerance=0.5,
+                   max_halvings=3)
+    kept = cosimulate({"ball": fmus["ball", "2.0"], "watch": watcher},
+                      [("ball.height", "watch.u")], interfaces={"ball": "me"}, **options)
+    assert kept.statistics["rejected"] > 0 and kept.statistics["not_rejected"] > 0
+    hits = impacts(6)[0]
+    assert kept["ball.events"][-1] == 2 * len(hits[hits < 3.0])
+    assert np.max(np.abs(kept["ball.h"] - height(kept.time))) < 1e-6
+    redone = cosimulate({"ball": _ball_with_output(tmp_path), "watch": watcher},
+                        [("ball.y", "watch.u")], interfaces={"ball": "me"}, **options)
+    assert redone.statistics["rejected"] > 0 and redone.statistics["not_rejected"] == 0
+    assert np.max(np.abs(redone["ball.ball.h"] - height(redone.time))) < 1e-6

@@ -31,8 +31,12 @@ The master advances all FMUs with a fixed communication step ``h``:
 Model Exchange FMUs take part with ``interfaces={"name": "me"}``: the master integrates them
 over each communication step with fmpy's CVode (restarted at every step, where the inputs
 change), with their events as in ``fmpy.simulate_fmu``: roots of the event indicators,
-``nextEventTime`` and step events run the FMU's event iteration. A step rejection restores
-their continuous states only (not discrete states an event inside the step changed).
+``nextEventTime`` and step events run the FMU's event iteration. To undo a step, a Model
+Exchange FMU with ``canGetAndSetFMUstate`` is restored completely (its FMU state, continuous
+states and next time event); one without it has only its continuous states restored, which
+is all of its state as long as no event happened in the step. A step over the tolerance in
+which such an FMU had an event cannot be undone: it is kept and counted in
+``statistics["not_rejected"]``.
 
 Native models take part by being exported first (:func:`acausal.export_fmu`).
 """
@@ -67,10 +71,12 @@ class _Slave:
         deps = md.dependencies
         self.feedthrough = {o: set(self.inputs) if deps.get(o, None) is None
                             else set(deps[o]) & set(self.inputs) for o in self.outputs}
-        self.can_state = (self.kind == "me" or
-                          bool((md.co_simulation or {}).get("get_set_state")))
+        interface = md.co_simulation if self.kind == "cs" else md.model_exchange
+        self.full_state = bool((interface or {}).get("get_set_state"))
+        self.can_state = self.kind == "me" or self.full_state
         self.solver, self.next_time = None, None
         self.n_indicators, self.needs_completed_step = 0, False
+        self.events = 0   # event iterations of a Model Exchange FMU so far
 
     def step(self, t, h):
         if self.kind == "cs":
@@ -112,6 +118,7 @@ class _Slave:
             self._check_terminate(terminate, t)
             time_event = self.next_time is not None and _reached(t, self.next_time)
             if state_event or time_event or step_event:
+                self.events += 1
                 inst.enter_event_mode()
                 info = inst.update_discrete_states()
                 inst.enter_continuous_time_mode()
@@ -126,19 +133,31 @@ class _Slave:
                            f"simulation at t={t:g}")
 
     def get_state(self):
-        if self.kind == "me":
-            return self.instance.get_states()
-        return self.instance.get_state()
+        """What undoing a step restores: the FMU state, and for Model Exchange also the
+        continuous states, the next time event and the event count."""
+        if self.kind == "cs":
+            return self.instance.get_state()
+        return (self.instance.get_state() if self.full_state else None,
+                self.instance.get_states(), self.next_time, self.events)
+
+    def can_restore(self, state):
+        """Whether ``state`` is all of the FMU's state now: a Model Exchange FMU without an
+        FMU state to restore must have had no event (no discrete change) since."""
+        return self.kind == "cs" or state[0] is not None or state[3] == self.events
 
     def set_state(self, state):
-        if self.kind == "me":
-            self.instance.set_states(state)
-        else:
+        if self.kind == "cs":
             self.instance.set_state(state)
+            return
+        fmu_state, x, self.next_time, self.events = state
+        if fmu_state is not None:
+            self.instance.set_state(fmu_state)
+        self.instance.set_states(x)
 
     def free_state(self, state):
-        if self.kind == "cs":
-            self.instance.free_state(state)
+        fmu_state = state if self.kind == "cs" else state[0]
+        if fmu_state is not None:
+            self.instance.free_state(fmu_state)
 
 
 def _reached(t, target):
@@ -363,7 +382,7 @@ class _Master:
         self.max_halvings = max_halvings
         self.jacobians = {}
         self.previous = None   # link values at the previous communication point
-        self.statistics = {"steps": 0, "rejected": 0}
+        self.statistics = {"steps": 0, "rejected": 0, "not_rejected": 0}
 
     def _link_values(self):
         return self.coupling.values(range(len(self.coupling.links)))
@@ -412,12 +431,19 @@ class _Master:
             if can_reject else None
         try:
             ok = self._step_all(t, h, used)
+            discarded = not ok
             if ok:
                 self.coupling.consistent(self.jacobians)
             if can_reject:
                 after = self._link_values()
                 scale = np.maximum(np.abs(after), np.abs(current)) + 1e-6
                 ok = ok and bool(np.all(np.abs(after - used) <= self.rejection * scale))
+            if not ok and can_reject and not all(
+                    s.can_restore(state) for s, state in zip(self.slaves.values(), saved[0])):
+                if not discarded:
+                    self.statistics["not_rejected"] += 1
+                    ok = True
+                can_reject = False
             if not ok and not can_reject:
                 raise FMUError(f"an FMU discarded the step from t={t:g} (h={h:g}) and step "
                                "rejection is not possible")
