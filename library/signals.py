@@ -14,7 +14,7 @@ import math
 import casadi as ca
 
 from acausal import Component, Parameter, RealInput, RealOutput, time
-from acausal.errors import ParameterError
+from acausal.errors import ModelError, ParameterError
 
 __all__ = [
     "SO", "SignalSource", "SISO", "SI2SO",
@@ -266,6 +266,9 @@ class Pulse(SignalSource):
         t0, period = self.start_time, self.period
         width = period * self.width / 100
         n = self._value("n_period")
+        if n is None:
+            raise ModelError(f"{self.path}: n_period fixes the number of time events and "
+                             "cannot be bound to other parameters; give it a number")
         periods = PULSE_EVENT_PERIODS if n < 0 else int(n)
         events = []
         for k in range(periods):
@@ -304,8 +307,10 @@ class TimeTable(SignalSource):
             raise ParameterError("TimeTable: the times in the table's first column must be "
                                  "non-decreasing")
         self.table = rows
-        self._quantities["shift_time"].set_value(
-            self._value("start_time") if shift_time is None else shift_time)
+        if shift_time is None:   # MSL's default shiftTime = startTime, bound or not
+            bound = self._quantities["start_time"].binding is not None
+            shift_time = self.start_time if bound else self._value("start_time")
+        self._apply_arguments({"shift_time": shift_time})
 
     def _interpolation(self, t):
         rows = self.table

@@ -227,3 +227,47 @@ def test_info_lists_the_calculated_parameters(capsys, monkeypatch):
     cli._cmd_info(SimpleNamespace(model="quarter", json=False))
     out = capsys.readouterr().out
     assert "calculated parameters:\n  strut.spring.c = strut.c\n" in out
+
+
+def test_bound_time_table_start_shifts_it():
+    """TimeTable's shift_time defaults to start_time, also when start_time is bound."""
+    from acausal import Parameter as P, RealOutput
+    from library import signals
+
+    class Delayed(Component):
+        delay = P(0.5, unit="s", description="When the table starts")
+
+        def __init__(self, **kwargs):
+            super().__init__(**kwargs)
+            self.y = RealOutput("Output")
+            self.table = signals.TimeTable([(0.0, 0.0), (1.0, 2.0)],
+                                           start_time=self.delay)
+            connect(self.table.y, self.y)
+
+    m = Model("delayed")
+    m.d = Delayed()
+    m.y = RealOutput("Output")
+    connect(m.d.y, m.y)
+    rm = build(m)
+    assert rm.bindings == {"d.table.start_time": "d.delay", "d.table.shift_time": "d.delay"}
+    res = simulate(rm, stop_time=2.0, interval=0.25, parameters={"d.delay": 0.75})
+    # The table shifted to start at 0.75 s (extrapolated linearly past its end, as MSL's).
+    expected = np.where(res.time < 0.75, 0.0, 2.0 * (res.time - 0.75))
+    assert np.max(np.abs(res["y"] - expected)) < 1e-12
+
+
+def test_bound_pulse_period_count_is_refused():
+    from library import signals
+
+    class Pulses(Component):
+        n = Parameter(2.0, description="Number of pulses")
+
+        def __init__(self, **kwargs):
+            super().__init__(**kwargs)
+            self.pulse = signals.Pulse(n_period=self.n)
+
+    m = Model("pulses")
+    m.p = Pulses()
+    with pytest.raises(ModelError, match=r"p\.pulse: n_period fixes the number of time "
+                                         "events and cannot be bound"):
+        build(m)
