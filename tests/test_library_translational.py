@@ -323,3 +323,31 @@ def test_parameter_metadata_follows_msl():
     assert info["src.f_nominal"].unit == "N"
     src = tr.Position()
     assert src.s_ref.unit == "m" and tr.Force().f.unit == "N"
+
+
+def test_msl_nominal_arguments_of_relative_states():
+    """MSL's s_nominal / phi_nominal set the nominal of s_rel / phi_rel (the state's scale in
+    the error test); the oscillator's response does not depend on it (rtol 1e-10)."""
+    from acausal import ParameterError, build
+    from library import rotational as rot
+
+    def oscillator(**damper):
+        m = Model("osc")
+        m.fixed = tr.Fixed()
+        m.damper = tr.Damper(d=0.4, **damper)
+        m.spring = tr.Spring(c=4.0)
+        m.mass = tr.Mass(m=0.1, s=0.1, v=0.0)
+        for c in (m.damper, m.spring):
+            connect(m.fixed.flange, c.flange_a)
+            connect(c.flange_b, m.mass.flange_a)
+        return m
+    scaled = build(oscillator(s_nominal=1e-4))
+    assert scaled.info["damper.s_rel"].nominal == 1e-4
+    assert build(oscillator()).info["damper.s_rel"].nominal is None
+    a = simulate(scaled, stop_time=2.0, rtol=1e-10, atol=1e-12)
+    b = simulate(oscillator(), stop_time=2.0, rtol=1e-10, atol=1e-12)
+    assert np.max(np.abs(a["mass.s"] - b["mass.s"])) < 1e-9
+    assert rot.SpringDamper(c=1.0, d=1.0)._quantities["phi_rel"].nominal == 1e-4
+    assert rot.SpringDamper(c=1.0, d=1.0, phi_nominal=0.01)._quantities["phi_rel"].nominal == 0.01
+    with pytest.raises(ParameterError, match="nominal of Damper.s_rel must be positive"):
+        tr.Damper(d=1.0, s_nominal=-1.0)

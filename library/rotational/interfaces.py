@@ -69,15 +69,19 @@ class PartialCompliantWithRelativeStates(PartialTwoFlanges):
     a_rel = Variable(0.0, unit="rad/s2", description="Relative angular acceleration (= der(w_rel))")
     tau = Variable(unit="N.m", description="Torque between flanges (= flange_b.tau)")
 
-    def __init__(self, *, state_select=StateSelect.prefer, **kwargs):
+    def __init__(self, *, state_select=StateSelect.prefer, phi_nominal=None, **kwargs):
         """``state_select`` is MSL's ``stateSelect`` parameter: the priority of ``phi_rel``
         and ``w_rel`` as states. Relative states around the closed loops of a network
         (a lattice) cannot all be states, and those chosen couple every loop's element
-        forces; ``StateSelect.avoid`` there lets the absolute positions be the states."""
+        forces; ``StateSelect.avoid`` there lets the absolute positions be the states.
+        ``phi_nominal`` is MSL's ``phi_nominal`` [rad]: the nominal of ``phi_rel``
+        (default 1e-4)."""
         super().__init__(**kwargs)
         for name in ("phi_rel", "w_rel"):
             self._quantities[name].set_state_select(state_select)
         self.state_select = self._quantities["phi_rel"].state_select
+        if phi_nominal is not None:
+            self._quantities["phi_rel"].set_nominal(phi_nominal)
 
     def equations(self):
         return super().equations() + [

@@ -80,15 +80,20 @@ class PartialCompliantWithRelativeStates(PartialTwoFlanges):
                      description="Relative velocity (= der(s_rel))")
     f = Variable(unit="N", description="Force between flanges (= flange_b.f)")
 
-    def __init__(self, *, state_select=StateSelect.prefer, **kwargs):
+    def __init__(self, *, state_select=StateSelect.prefer, s_nominal=None, **kwargs):
         """``state_select`` is MSL's ``stateSelect`` parameter: the priority of ``s_rel``
         and ``v_rel`` as states. Relative states around the closed loops of a network
         (a lattice) cannot all be states, and those chosen couple every loop's element
-        forces; ``StateSelect.avoid`` there lets the absolute positions be the states."""
+        forces; ``StateSelect.avoid`` there lets the absolute positions be the states.
+        ``s_nominal`` is MSL's ``s_nominal`` [m]: the nominal of ``s_rel`` (scales it in the
+        integrator's error test). MSL's default is 1e-4 m; here there is none (the
+        integrator's absolute tolerance applies as is) unless given."""
         super().__init__(**kwargs)
         for name in ("s_rel", "v_rel"):
             self._quantities[name].set_state_select(state_select)
         self.state_select = self._quantities["s_rel"].state_select
+        if s_nominal is not None:
+            self._quantities["s_rel"].set_nominal(s_nominal)
 
     def equations(self):
         return [
