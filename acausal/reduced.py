@@ -40,7 +40,7 @@ from .units import check_units
 from .structure.aliases import eliminate_aliases
 from .structure.blt import sort_and_solve
 from .structure.paths import shorten_differences
-from .structure.index import _names, priority_matching, reduce_index
+from .structure.index import _describe, _names, priority_matching, reduce_index
 from .variable import check_bounds, initial, time
 
 __all__ = ["ReducedModel", "VariableInfo", "build"]
@@ -100,6 +100,9 @@ class ReducedModel:
     event_handlers : list
         Of components whose events are driven from outside the equations (an imported
         FMU's event indicators and time events); see :mod:`acausal.simulate`.
+    algebraic_loops : list of str
+        Each nonlinear algebraic loop left to the solver: its equations and unknowns (for
+        messages when it fails).
     bindings : dict of str -> str
         Parameters bound to expressions of others (``tr.Spring(c=self.c)``), with the
         expression in hierarchical names. They are reported variables (kind "calculated
@@ -141,6 +144,7 @@ class ReducedModel:
     # Components whose events are driven from outside the equations (imported FMUs), see
     # acausal.simulate.
     event_handlers: list = field(default_factory=list)
+    algebraic_loops: list = field(default_factory=list)
     bindings: dict = field(default_factory=dict)
     bound_expressions: ca.SX = field(default_factory=lambda: ca.SX(0, 1))
     # Hybrid part (empty for continuous models): d = [event conditions; pre values;
@@ -679,6 +683,9 @@ def _build(model):
         relations=relations, crossings=crossings,
         when_conditions=when_conds, reinits=reinits, switched_blocks=switched,
         event_handlers=_event_handlers(model), bindings=bindings,
+        algebraic_loops=[
+            f"{_describe(idx.equations, idx.origins, rows)} for "
+            f"{', '.join(idx.unknowns[c].path for c in cols)}" for rows, cols in blt.loops],
         bound_expressions=bound_expressions)
 
 

@@ -457,9 +457,13 @@ class _Run:
         self.shown = done
 
     def _fail(self, ta, tb, exc):
+        loops = self.rm.algebraic_loops
+        # Where an implicit algebraic loop exists, losing its solution is the usual cause.
+        hint = (" -- a nonlinear algebraic loop solved along with the states may have no "
+                f"solution there: {' | '.join(loops)}" if loops else "")
         raise SimulationError(
             f"integration of {self.rm.name} failed between t={ta:g} and t={tb:g} "
-            f"({self.plugin}): {str(exc).splitlines()[-1]}") from None
+            f"({self.plugin}): {str(exc).splitlines()[-1]}{hint}") from None
 
     # -- continuous models ----------------------------------------------------------------
     def continuous(self, grid):

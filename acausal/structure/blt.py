@@ -37,6 +37,9 @@ class BLTResult:
         Equations of nonlinear blocks (``0 = r``) as one vector (or an empty list).
     blocks : list of (int, str)
         Size and kind ("explicit", "linear", "nonlinear") of each block, in order.
+    loops : list of (list of int, list of int)
+        Equations and unknowns (indices into the arguments) of each nonlinear block, in the
+        order of ``residuals`` (for messages about them).
     switched : list of (casadi.SX, list of int, list of int)
         Solved blocks whose Jacobian depends on the ``watch`` symbols of
         :func:`sort_and_solve` (values held between events, e.g. friction modes): the
@@ -50,6 +53,7 @@ class BLTResult:
     residuals: list
     blocks: list = field(default_factory=list)
     switched: list = field(default_factory=list)
+    loops: list = field(default_factory=list)
 
 
 def sort_and_solve(equations, origins, unknowns, watch=None, symbols=None, incidence=None):
@@ -105,7 +109,7 @@ def sort_and_solve(equations, origins, unknowns, watch=None, symbols=None, incid
     if watch is not None and watch.numel():
         rows = ca.jacobian_sparsity(pivots, watch).get_triplet()[0]
         switching[np.asarray(rows, dtype=np.int64)] = True
-    assignments, implicit, residuals, blocks, switched = [], [], [], [], []
+    assignments, implicit, residuals, blocks, switched, loops = [], [], [], [], [], []
     run = None   # (first row, first index into solved) of consecutive scalar blocks
     for b in range(nb):
         a, e = int(rowblock[b]), int(rowblock[b + 1])
@@ -128,6 +132,7 @@ def sort_and_solve(equations, origins, unknowns, watch=None, symbols=None, incid
         if kind == "nonlinear":
             implicit.extend(unknowns[c] for c in colperm[a:e])
             residuals.append(gp[a:e])
+            loops.append(([int(r) for r in rowperm[a:e]], [int(c) for c in colperm[a:e]]))
         elif watch is not None and watch.numel() and ca.depends_on(jac, watch):
             switched.append((jac, [int(r) for r in rowperm[a:e]],
                              [int(c) for c in colperm[a:e]]))
@@ -138,7 +143,7 @@ def sort_and_solve(equations, origins, unknowns, watch=None, symbols=None, incid
     v = ca.vertcat(*[zp[a:e] for a, e, _ in merged])
     vdef = ca.vertcat(*[d for _, _, d in merged])
     return BLTResult([(v, vdef)] if v.numel() else [], implicit,
-                     residuals and [ca.vertcat(*residuals)], blocks, switched)
+                     residuals and [ca.vertcat(*residuals)], blocks, switched, loops)
 
 
 def _column(items):
