@@ -326,7 +326,7 @@ class _Template:
     def add(self, own, found):
         """Record a copy; returns its layout entry's start and count."""
         with_der = [own[k] for k in self.der_at]
-        self.symbols.extend([q.sym for q in own])
+        self.symbols.extend([_input(q) for q in own])
         self.symbols.extend([q.derivative().sym for q in with_der])
         derivatives = [-1] * len(with_der)
         variable, parameter = found.index.get, found.parameter_index.get
@@ -379,7 +379,12 @@ class _Templates:
             return _direct_equations(comp, where)
         if entry is None:
             eqs = _direct_equations(comp, where)
-            self.cache[key] = _make_template(comp, eqs, own)
+            bound = [q for q in own if q.binding is not None]
+            # A template is a function of the component's own symbols, bound ones too; its
+            # copies get the bindings as those inputs.
+            written = (_unbound_equations(comp, where, bound)
+                       if bound and not (comp._conditions or comp._whens) else eqs)
+            self.cache[key] = _make_template(comp, written, own)
             return eqs
         if entry.verified:
             if entry.copies == 0:
@@ -439,9 +444,25 @@ def _make_template(comp, eqs, own):
     return _Template(function, der_mask, len(eqs))
 
 
+def _input(q):
+    """A quantity's input to its component's template: its symbol, or its binding."""
+    return q.sym if q.binding is None else q.binding
+
+
 def _instance_symbols(own, der_mask):
-    return ca.vertcat(*[q.sym for q in own],
+    return ca.vertcat(*[_input(q) for q in own],
                       *[q.derivative().sym for q, has in zip(own, der_mask) if has])
+
+
+def _unbound_equations(comp, where, bound):
+    """The component's equations written in the own symbols of its bound parameters."""
+    for q in bound:
+        object.__setattr__(comp, q.name, q.sym)
+    try:
+        return _direct_equations(comp, where)
+    finally:
+        for q in bound:
+            object.__setattr__(comp, q.name, q.binding)
 
 
 class _SetLabel:

@@ -41,7 +41,7 @@ from .structure.aliases import eliminate_aliases
 from .structure.blt import sort_and_solve
 from .structure.paths import shorten_differences
 from .structure.index import _describe, _names, priority_matching, reduce_index
-from .variable import check_bounds, initial, time
+from .variable import check_bounds, initial, quantity_of, time
 
 __all__ = ["ReducedModel", "VariableInfo", "build"]
 
@@ -841,13 +841,18 @@ def _bindings(flat, info):
     (the value at the default parameters, checked against the bounds)."""
     if not flat.bound_parameters:
         return {}
-    names = ca.vertcat(*[ca.SX.sym(path) for path in flat.parameter_paths])
-    values = ca.Function("bindings", [flat.parameter_symbols],
-                         [ca.vertcat(*[q.binding for q in flat.bound_parameters])])(
+    index = {id(q): k for k, q in enumerate(flat.parameters)}
+    exprs = ca.vertcat(*[q.binding for q in flat.bound_parameters])
+    values = ca.Function("bindings", [flat.parameter_symbols], [exprs])(
         [q.value for q in flat.parameters]).full().ravel()
+    # The bindings in hierarchical names: one substitution of the parameters they use.
+    used = ca.symvar(exprs)
+    named = ca.substitute(exprs, ca.vertcat(*used), ca.vertcat(
+        *[ca.SX.sym(flat.parameter_paths[index[id(quantity_of(s))]]) for s in used]))
     bindings = {}
-    for q, path, value in zip(flat.bound_parameters, flat.bound_paths, values):
-        text = str(ca.substitute(q.binding, flat.parameter_symbols, names))
+    for k, (q, path, value) in enumerate(zip(flat.bound_parameters, flat.bound_paths,
+                                             values)):
+        text = str(named[k])
         d = q.decl
         check_bounds(f"{path} (= {text})", float(value), d.min, d.max)
         info[path] = VariableInfo(path, d.unit, d.description, "calculated parameter",

@@ -500,9 +500,15 @@ def check_units(flat):
     rows = np.nonzero(_checked_rows(flat))[0]
     residuals = flat.residuals
     equations = ca.vertsplit(residuals[rows.tolist()]) if len(rows) else []
-    bindings = [q.sym - q.binding for q in flat.bound_parameters]
+    # Alike bindings (a composite in a loop) have alike units: each kind is checked once.
+    kinds = {}
+    for q, path in zip(flat.bound_parameters, flat.bound_paths):
+        key = (id(q.decl), str(q.binding),
+               tuple(id(quantity_of(s).decl) for s in ca.symvar(q.binding)))
+        kinds.setdefault(key, (q, path))
+    bindings = [q.sym - q.binding for q, _ in kinds.values()]
     binding_origins = [Origin(path.rsplit(".", 1)[0], f"{path} = {_display(q.binding, '')}")
-                       for q, path in zip(flat.bound_parameters, flat.bound_paths)]
+                       for q, path in kinds.values()]
     # Bindings first: a mismatch there also breaks the equations that use them.
     groups = ((bindings, range(len(bindings)), binding_origins, "binding"),
               (equations, rows, flat.origins, "equation"),

@@ -49,3 +49,39 @@ def test_numbers_read_in_python_are_not_shared_between_instances():
     assert abs(res["spring0.f"][0] - 4.0 * 0.1) < 1e-12
     assert abs(res["spring1.f"][0]) < 1e-12
     assert abs(res["spring2.f"][0] - 9.0 * 0.2 * 9.0 / 4.0) < 1e-12
+
+
+def test_bound_components_share_a_template_with_their_bindings_as_inputs():
+    """Springs bound to their struts' stiffness (a composite in a loop): one template, the
+    copies evaluated with the bindings; every equation equals the written one."""
+    from acausal import Component
+    from library.translational.interfaces import Flange
+
+    class Strut(Component):
+        c = Parameter(1.0, unit="N/m", min=0.0, description="Stiffness")
+
+        def __init__(self, **kwargs):
+            super().__init__(**kwargs)
+            self.flange_a, self.flange_b = Flange("a"), Flange("b")
+            self.spring = tr.Spring(c=2 * self.c)
+            connect(self.flange_a, self.spring.flange_a)
+            connect(self.spring.flange_b, self.flange_b)
+
+    m = Model("struts")
+    m.wall = tr.Fixed()
+    left = m.wall.flange
+    for k in range(6):
+        strut = m.add(f"strut{k}", Strut(c=1.0 + k))
+        mass = m.add(f"mass{k}", tr.Mass(m=1.0, s=0.0, v=0.0))
+        connect(left, strut.flange_a)
+        connect(strut.flange_b, mass.flange_a)
+        left = mass.flange_b
+    flat = flatten(m)
+    # Six springs: the first written, the second compared, four copies with input 2*c.
+    springs = [tb for tb in flat.templates if "(2.*c)" in str(tb.symbols)]
+    assert len(springs) == 1 and springs[0].rows.shape[0] == 4
+    k = 0
+    for comp in _walk(m):
+        for eq in _direct_equations(comp, comp.path):
+            assert ca.is_equal(flat.equations[k], eq, 64), (comp.path, eq)
+            k += 1
