@@ -34,7 +34,6 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import maximum_bipartite_matching
 
 from .errors import InitializationError, ParameterError, StructureError
-from .flat import has_calls as _has_calls  # noqa: F401  (used by fmi.export)
 from .flatten import flatten
 from .units import check_units
 from .structure.aliases import eliminate_aliases
@@ -100,6 +99,9 @@ class ReducedModel:
     event_handlers : list
         Of components whose events are driven from outside the equations (an imported
         FMU's event indicators and time events); see :mod:`acausal.simulate`.
+    external_calls : bool
+        Whether the expressions call external functions (an imported FMU's binary, loaded
+        in this process).
     algebraic_loops : list of str
         Each nonlinear algebraic loop left to the solver: its equations and unknowns (for
         messages when it fails).
@@ -144,6 +146,7 @@ class ReducedModel:
     # Components whose events are driven from outside the equations (imported FMUs), see
     # acausal.simulate.
     event_handlers: list = field(default_factory=list)
+    external_calls: bool = False
     algebraic_loops: list = field(default_factory=list)
     bindings: dict = field(default_factory=dict)
     bound_expressions: ca.SX = field(default_factory=lambda: ca.SX(0, 1))
@@ -682,7 +685,7 @@ def _build(model):
         pre_sources=[names_index[path] for path in discretes_paths],
         relations=relations, crossings=crossings,
         when_conditions=when_conds, reinits=reinits, switched_blocks=switched,
-        event_handlers=_event_handlers(model), bindings=bindings,
+        event_handlers=_event_handlers(model), bindings=bindings, external_calls=flat.calls,
         algebraic_loops=[
             f"{_describe(idx.equations, idx.origins, rows)} for "
             f"{', '.join(idx.unknowns[c].path for c in cols)}" for rows, cols in blt.loops],

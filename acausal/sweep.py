@@ -252,11 +252,11 @@ def _reporting(rm, outputs):
 def _in_process_functions(rm):
     """Names of the external functions the model calls (an imported FMU's binary, loaded
     in this process): such a model cannot be shipped to other processes."""
-    exprs = [e for e in (rm.ode, rm.alg, rm.vars, rm.init_system) if e.numel()]
-    if not exprs and not rm.event_handlers:
-        return []
-    calls = ca.Function("calls", [], [ca.vertcat(*[ca.vec(e) for e in exprs])],
-                        {"allow_free": True}).get_function() if exprs else []
+    calls = []
+    if rm.external_calls:
+        exprs = [ca.vec(e) for e in (rm.ode, rm.alg, rm.vars, rm.init_system) if e.numel()]
+        calls = ca.Function("calls", [], [ca.vertcat(*exprs)],
+                            {"allow_free": True}).get_function()
     derivative = re.compile(r"(fwd|adj)\d+_")
     return sorted({c for c in calls if not derivative.match(c)}
                   | {h.name for h in rm.event_handlers})

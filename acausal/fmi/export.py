@@ -181,8 +181,7 @@ def _refuse_imported_fmus(model):
 
 def _refuse_calls(rm):
     """The same for a ReducedModel given directly, whose components are no longer known."""
-    from ..reduced import _has_calls
-    if _has_calls([rm.ode, rm.vars]):
+    if rm.external_calls:
         raise FMUError(f"re-export is not supported: {rm.name} calls external functions "
                        "(an imported FMU); export the native parts and couple the FMUs with "
                        "acausal.fmi.cosim.cosimulate")
