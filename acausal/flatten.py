@@ -326,7 +326,8 @@ class _Template:
     def add(self, own, found):
         """Record a copy; returns its layout entry's start and count."""
         with_der = [own[k] for k in self.der_at]
-        self.symbols.extend([_input(q) for q in own])
+        # Inputs as _input() gives them, inline: this runs for every copy of a large model.
+        self.symbols.extend([q.sym if q.binding is None else q.binding for q in own])
         self.symbols.extend([q.derivative().sym for q in with_der])
         derivatives = [-1] * len(with_der)
         variable, parameter = found.index.get, found.parameter_index.get
