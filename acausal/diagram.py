@@ -66,10 +66,14 @@ def _node_id(component):
 
 
 def _changed_parameters(component, limit=3):
-    """``name=value`` for parameters set away from their declared default."""
+    """``name=value`` for parameters set away from their declared default, ``name=binding``
+    for those bound to other parameters (as a Modelica modifier, in the names the composite
+    uses)."""
     shown = []
     for q in component.quantities():
-        if q.is_parameter and q.value is not None and q.value != q.decl.start:
+        if q.is_parameter and q.binding is not None:
+            shown.append(f"{q.name}={q.binding}")
+        elif q.is_parameter and q.value is not None and q.value != q.decl.start:
             shown.append(f"{q.name}={q.value:g}")
     if len(shown) > limit:
         shown = shown[:limit] + ["..."]
