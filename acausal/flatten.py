@@ -227,6 +227,12 @@ def flatten(model):
 
 def _check_bindings(found, model):
     """A bound parameter may depend on the (free) parameters of this model only."""
+    if not found.bound:
+        return
+    # The symbols of all bindings at once; binding by binding only to name a stray one.
+    used = ca.symvar(ca.vertcat(*[q.binding for q in found.bound]))
+    if all(id(quantity_of(s)) in found.parameter_index for s in used):
+        return
     for q, path in zip(found.bound, found.bound_paths):
         for sym in ca.symvar(q.binding):
             other = quantity_of(sym)

@@ -500,12 +500,18 @@ def check_units(flat):
     rows = np.nonzero(_checked_rows(flat))[0]
     residuals = flat.residuals
     equations = ca.vertsplit(residuals[rows.tolist()]) if len(rows) else []
-    # Alike bindings (a composite in a loop) have alike units: each kind is checked once.
+    # Alike bindings (a composite in a loop) have alike units: each kind (the bound
+    # declaration, the expression, the declarations of the parameters it uses) is checked
+    # once. The parameters each binding uses: one sparsity pattern for all of them.
     kinds = {}
-    for q, path in zip(flat.bound_parameters, flat.bound_paths):
-        key = (id(q.decl), str(q.binding),
-               tuple(id(quantity_of(s).decl) for s in ca.symvar(q.binding)))
-        kinds.setdefault(key, (q, path))
+    if flat.bound_parameters:
+        column = ca.vertcat(*[q.binding for q in flat.bound_parameters])
+        rowind, cols = ca.jacobian_sparsity(column, flat.parameter_symbols).get_crs()
+        decls = [id(q.decl) for q in flat.parameters]
+        for k, (q, path) in enumerate(zip(flat.bound_parameters, flat.bound_paths)):
+            key = (id(q.decl), str(q.binding),
+                   tuple(decls[c] for c in cols[rowind[k]:rowind[k + 1]]))
+            kinds.setdefault(key, (q, path))
     bindings = [q.sym - q.binding for q, _ in kinds.values()]
     binding_origins = [Origin(path.rsplit(".", 1)[0], f"{path} = {_display(q.binding, '')}")
                        for q, path in kinds.values()]

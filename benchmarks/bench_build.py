@@ -1,9 +1,10 @@
 """Build time and peak memory of large models, phase by phase.
 
 Usage: python benchmarks/bench_build.py [MODEL ...]
-MODEL is chainN or latticeNxM (default: chain100 chain1000 chain10000 lattice10x10
-lattice30x30 lattice100x100). Each model is built in its own process so that the peak
-resident memory is that model's.
+MODEL is chainN, strutsN (the chain of composite struts with bound parameters) or latticeNxM
+(default: chain100 chain1000 chain10000 struts1000 struts10000 lattice10x10 lattice30x30
+lattice100x100). Each model is built in its own process so that the peak resident memory is
+that model's.
 """
 
 import json
@@ -12,20 +13,22 @@ import subprocess
 import sys
 import time
 
-DEFAULT = ["chain100", "chain1000", "chain10000", "lattice10x10", "lattice30x30",
-           "lattice100x100"]
+DEFAULT = ["chain100", "chain1000", "chain10000", "struts1000", "struts10000", "lattice10x10",
+           "lattice30x30", "lattice100x100"]
 PHASES = ["flatten", "units", "aliases", "index reduction", "blt", "paths", "substitution",
           "initialization and metadata"]
 
 
 def _one(spec):
     sys.path.insert(0, __file__.rsplit("/", 1)[0])
-    from models import chain, lattice
+    from models import chain, lattice, strut_chain
     from acausal import build
 
     t0 = time.perf_counter()
     if spec.startswith("chain"):
         model = chain(int(spec[5:]))
+    elif spec.startswith("struts"):
+        model = strut_chain(int(spec[6:]))
     else:
         nx, ny = (int(a) for a in spec[7:].split("x"))
         model = lattice(nx, ny)

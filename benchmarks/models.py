@@ -1,9 +1,10 @@
 """Scalable test models shared by the benchmarks: chains and 2-D lattices of masses."""
 
-from acausal import Model, StateSelect, connect
+from acausal import Component, Model, Parameter, StateSelect, connect
 from library import translational as tr
+from library.translational.interfaces import Flange
 
-__all__ = ["chain", "lattice"]
+__all__ = ["chain", "lattice", "strut_chain"]
 
 
 def chain(n, c=1e3, d=1.0, m=1.0, state_select=StateSelect.prefer):
@@ -50,4 +51,37 @@ def lattice(nx, ny, c=1e3, d=1.0, m=1.0, state_select=StateSelect.prefer):
             k += 1
             connect(flange, link.flange_a)
             connect(link.flange_b, mass.flange_a)
+    return model
+
+
+class Strut(Component):
+    """A spring and a damper in parallel whose constants are bound to the strut's own
+    parameters (Modelica's ``Spring spring(c=c)``)."""
+
+    c = Parameter(1e3, unit="N/m", min=0.0, description="Stiffness of the strut")
+    d = Parameter(1.0, unit="N.s/m", min=0.0, description="Damping of the strut")
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.flange_a = Flange("Left side")
+        self.flange_b = Flange("Right side")
+        self.spring = tr.Spring(c=self.c)
+        self.damper = tr.Damper(d=self.d)
+        for element in (self.spring, self.damper):
+            connect(self.flange_a, element.flange_a)
+            connect(element.flange_b, self.flange_b)
+
+
+def strut_chain(n, c=1e3, d=1.0, m=1.0):
+    """The chain of :func:`chain` built from n composite struts with bound parameters: the
+    same equations, one level deeper, with each strut's c and d the runs' parameters."""
+    model = Model(f"struts{n}")
+    model.fixed = tr.Fixed()
+    left = model.fixed.flange
+    for i in range(n):
+        mass = model.add(f"mass{i}", tr.Mass(m=m, s=0.01 if i == 0 else 0.0, v=0.0))
+        strut = model.add(f"strut{i}", Strut(c=c, d=d))
+        connect(left, strut.flange_a)
+        connect(strut.flange_b, mass.flange_a)
+        left = mass.flange_b
     return model

@@ -27,8 +27,10 @@ What each table measures:
 
 - **build**: `acausal.build()` of generated models (benchmarks/models.py): a chain of masses,
   each tied to its left neighbour by a spring and a damper, and a 2-D lattice of masses with
-  spring-dampers to the right and upper neighbours; seconds per compiler phase and the peak
-  resident memory of the process that built it.
+  spring-dampers to the right and upper neighbours; "struts" is the chain built from
+  composite struts whose spring and damper constants are bound to the strut's parameters
+  (the same equations, a level deeper); seconds per compiler phase and the peak resident
+  memory of the process that built it.
 - **simulate**: `simulate()` of a built chain or lattice against hand-written casadi ODEs
   of the same system, all with cvodes and its sparse LU (`linear_solver="csparse"`;
   casadi's default sparse QR is up to 15x slower on these models, so a baseline left at the
@@ -56,8 +58,8 @@ What each table measures:
 """
 
 RUNS = [
-    ("Build", ["bench_build.py"], ["bench_build.py", "chain100", "chain1000", "lattice10x10",
-                                   "lattice30x30"]),
+    ("Build", ["bench_build.py"], ["bench_build.py", "chain100", "chain1000", "struts1000",
+                                   "lattice10x10", "lattice30x30"]),
     ("Simulate", ["bench_simulate.py"], ["bench_simulate.py", "10", "100"]),
     ("FMU export and simulation", ["bench_fmu.py", "10", "100", "1000", "10000"],
      ["bench_fmu.py", "10", "100"]),
