@@ -2,7 +2,9 @@
 
 import re
 import shutil
+import sys
 import xml.etree.ElementTree as ET
+from pathlib import Path
 
 import pytest
 
@@ -148,23 +150,12 @@ def test_unknown_extension(tmp_path):
 
 
 def test_bound_parameters_show_their_binding():
-    """A spring bound to its strut's stiffness is labelled with the modifier c=(2.*c)."""
-    from acausal import Component, Parameter
-    from library.translational.interfaces import Flange
-
-    class Strut(Component):
-        c = Parameter(1.0, unit="N/m", description="Stiffness")
-
-        def __init__(self, **kwargs):
-            super().__init__(**kwargs)
-            self.flange_a, self.flange_b = Flange("a"), Flange("b")
-            self.spring = tr.Spring(c=2 * self.c)
-            connect(self.flange_a, self.spring.flange_a)
-            connect(self.spring.flange_b, self.flange_b)
+    """A spring bound to its strut's stiffness is labelled with the modifier c=c."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    from models import Strut
 
     m = Model("bound")
     m.ground = tr.Fixed()
     m.strut = Strut(c=3.0)
     connect(m.ground.flange, m.strut.flange_a)
-    text = to_dot(m)
-    assert "Spring\\nc=(2.*c)" in text
+    assert "Spring\\nc=c" in to_dot(m)

@@ -312,34 +312,10 @@ def test_failed_integration_names_the_algebraic_loop():
     """A massless node held by a saturating spring (f = f_max tanh(s/s_sat)) and pushed by
     twice an oscillator's position: the loop has no solution once |2 s(t)| > f_max = 1
     (t = asin(1/2)), and the integrator's failure names the loop's equation and unknown."""
-    import casadi as ca
+    from loops import SaturatingSpring, pushed_node
 
-    from acausal import Parameter
-    from library.translational.interfaces import PartialCompliant
-
-    class SaturatingSpring(PartialCompliant):
-        f_max = Parameter(1.0, unit="N", min=0.0, description="Largest force")
-        s_sat = Parameter(0.1, unit="m", min=0.0, description="Stretch scale")
-
-        def equations(self):
-            return super().equations() + [
-                self.f == self.f_max * ca.tanh(self.s_rel / self.s_sat)]
-
-    m = Model("saturating")
-    m.wall = tr.Fixed()
-    m.element = SaturatingSpring()
-    m.push = tr.Force()
-    m.spring = tr.Spring(c=1.0)
-    m.mass = tr.Mass(m=1.0, s=0.0, v=1.0)
-    m.sensor = tr.PositionSensor()
-    m.gain = signals.Gain(k=2.0)
-    connect(m.wall.flange, m.element.flange_a)
-    connect(m.element.flange_b, m.push.flange)
-    connect(m.wall.flange, m.spring.flange_a)
-    connect(m.spring.flange_b, m.mass.flange_a)
-    connect(m.mass.flange_b, m.sensor.flange)
-    connect(m.sensor.s, m.gain.u)
-    connect(m.gain.y, m.push.f)
+    m = pushed_node("saturating", SaturatingSpring(f_max=1.0), tr.Force(),
+                    tr.Mass(m=1.0, s=0.0, v=1.0), k=2.0)
     with pytest.raises(SimulationError, match=r"failed between t=0 and t=3 .* nonlinear "
                                               r"algebraic loop .* no solution there: "
                                               r"element: 0 = .*tanh.* for push\.s"):

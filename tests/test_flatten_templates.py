@@ -7,11 +7,12 @@ import casadi as ca
 
 from acausal import Model, Parameter, connect, simulate
 from acausal.flatten import _direct_equations, _walk, flatten
+from acausal.variable import quantity_of
 from library import translational as tr
 from library.translational.interfaces import PartialCompliant
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
-from models import chain  # noqa: E402
+from models import chain, strut_chain  # noqa: E402
 
 
 def test_templated_equations_equal_the_written_ones():
@@ -52,34 +53,16 @@ def test_numbers_read_in_python_are_not_shared_between_instances():
 
 
 def test_bound_components_share_a_template_with_their_bindings_as_inputs():
-    """Springs bound to their struts' stiffness (a composite in a loop): one template, the
-    copies evaluated with the bindings; every equation equals the written one."""
-    from acausal import Component
-    from library.translational.interfaces import Flange
-
-    class Strut(Component):
-        c = Parameter(1.0, unit="N/m", min=0.0, description="Stiffness")
-
-        def __init__(self, **kwargs):
-            super().__init__(**kwargs)
-            self.flange_a, self.flange_b = Flange("a"), Flange("b")
-            self.spring = tr.Spring(c=2 * self.c)
-            connect(self.flange_a, self.spring.flange_a)
-            connect(self.spring.flange_b, self.flange_b)
-
-    m = Model("struts")
-    m.wall = tr.Fixed()
-    left = m.wall.flange
-    for k in range(6):
-        strut = m.add(f"strut{k}", Strut(c=1.0 + k))
-        mass = m.add(f"mass{k}", tr.Mass(m=1.0, s=0.0, v=0.0))
-        connect(left, strut.flange_a)
-        connect(strut.flange_b, mass.flange_a)
-        left = mass.flange_b
+    """Springs and dampers bound to their struts' constants (a composite in a loop): one
+    template each, whose copies take the struts' parameters as inputs; every equation
+    equals the written one."""
+    m = strut_chain(6)
     flat = flatten(m)
-    # Six springs: the first written, the second compared, four copies with input 2*c.
-    springs = [tb for tb in flat.templates if "(2.*c)" in str(tb.symbols)]
-    assert len(springs) == 1 and springs[0].rows.shape[0] == 4
+    # Six of each: the first written, the second compared, four copies.
+    bound = [tb for tb in flat.templates
+             if any(type(quantity_of(s).owner).__name__ == "Strut"
+                    for s in ca.symvar(ca.vec(tb.symbols)))]
+    assert len(bound) == 2 and all(tb.rows.shape[0] == 4 for tb in bound)
     k = 0
     for comp in _walk(m):
         for eq in _direct_equations(comp, comp.path):

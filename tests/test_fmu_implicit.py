@@ -7,7 +7,6 @@ import re
 import shutil
 import zipfile
 
-import casadi as ca
 import numpy as np
 import pytest
 
@@ -21,10 +20,10 @@ from fmpy.fmi2 import FMU2Model  # noqa: E402
 from acausal import Model, Parameter, connect, start  # noqa: E402
 from acausal.fmi import check_fmu, export_fmu  # noqa: E402
 from acausal.simulate import reduced_model  # noqa: E402
-from library import signals  # noqa: E402
 from library import translational as tr  # noqa: E402
 from library.examples.textbook import HardeningSpring  # noqa: E402
 from library.translational.interfaces import PartialCompliant  # noqa: E402
+from loops import SaturatingSpring, pushed_node  # noqa: E402
 
 C_SOFT, C, C3, M, S0 = 10.0, 4.0, 400.0, 1.0, 0.2
 
@@ -44,46 +43,14 @@ def series_hardening():
     return m
 
 
-class SaturatingSpring(PartialCompliant):
-    """A spring whose force saturates: ``f = f_max tanh(s_rel / s_sat)``."""
-
-    f_max = Parameter(1.0, unit="N", min=0.0, description="Largest force")
-    s_sat = Parameter(0.1, unit="m", min=0.0, description="Stretch scale of the saturation")
-
-    def equations(self):
-        return super().equations() + [
-            self.f == self.f_max * ca.tanh(self.s_rel / self.s_sat)]
-
-
 def saturating_loop():
     """A massless node held by a saturating spring and pushed by ``k`` times the position
     of a separate oscillator: the node's position solves ``f_max tanh(x/s_sat) = k s(t)``,
     which has no solution once ``|k s(t)| >= f_max``. The oscillator starts at s = 0 with
     v = 1 and w = 1 (amplitude 1), so for k > f_max the loop loses its solution at
     t = asin(f_max / k)."""
-    return _pushed_node("saturating_loop", SaturatingSpring(f_max=F_MAX), tr.Force(),
+    return pushed_node("saturating_loop", SaturatingSpring(f_max=F_MAX), tr.Force(),
                         tr.Mass(m=1.0, s=0.0, v=1.0), k=0.5)
-
-
-def _pushed_node(name, element, push, mass, k):
-    """A node held to a wall by ``element`` and pushed by ``push`` with k times the
-    position of ``mass``, which oscillates on a unit spring (the loop's known s(t))."""
-    m = Model(name)
-    m.wall = tr.Fixed()
-    m.element = element
-    m.push = push
-    m.spring = tr.Spring(c=1.0)
-    m.mass = mass
-    m.sensor = tr.PositionSensor()
-    m.gain = signals.Gain(k=k)
-    connect(m.wall.flange, m.element.flange_a)
-    connect(m.element.flange_b, m.push.flange)
-    connect(m.wall.flange, m.spring.flange_a)
-    connect(m.spring.flange_b, m.mass.flange_a)
-    connect(m.mass.flange_b, m.sensor.flange)
-    connect(m.sensor.s, m.gain.u)
-    connect(m.gain.y, m.push.f)
-    return m
 
 
 F_MAX = 1.0
@@ -103,7 +70,7 @@ def quadratic_loop():
     s(t) = 0.5 cos(t): ``x^2 = s(t)`` loses its solution at t = pi/2, where Newton's
     iterates for a negative right-hand side wander without diverging."""
     # The push's start is a guess away from the double root at 0.
-    return _pushed_node("quadratic_loop", QuadraticSpring(), tr.Force(s=start(0.5)),
+    return pushed_node("quadratic_loop", QuadraticSpring(), tr.Force(s=start(0.5)),
                         tr.Mass(m=1.0, s=0.5, v=0.0), k=1.0)
 
 
