@@ -155,17 +155,18 @@ def solver_order(jac):
     depend on none of their own kind: the positions (``der(s_rel) = v_rel``). As many of
     them as share no Jacobian entry come first; eliminating them leaves a Schur complement on
     the others with the pattern of ``J_rr + J_rf J_fr`` (the stiffness couplings, local in
-    the model's topology), ordered by reverse Cuthill-McKee, whose narrow profile bounds the
-    fill. Measured on a 30x30 lattice with MSL's relative states: LU fill 70k (build order
-    reversed) -> 59k nonzeros, factorization 5.4 -> 2.3 ms; 1.4x (relative states) and
-    2.9x (absolute positions) faster than casadi's default sparse QR (measured before
-    structure.paths shortened the loops); in the build order the chain's LU is dense.
+    the model's topology), ordered by multiple minimum degree (SuperLU's, through scipy).
+    Measured on a 30x30 lattice, LU nonzeros of the Newton matrix: MSL's relative states
+    69k with reverse Cuthill-McKee -> 57k, integration 0.164 -> 0.129 s (the positions
+    written by hand in their natural order: 61k, 0.121 s); absolute positions 46k -> 27k;
+    100x100 lattice 1.70M -> 1.24M (ordering 0.34 s). In the build order the chain's LU is
+    dense.
 
     Returns the permutation as an integer array: solver state ``j`` is state ``order[j]``.
     Systems of fewer than SMALL_SYSTEM states keep their order (any LU of them is cheap).
     """
-    from scipy.sparse import csr_matrix
-    from scipy.sparse.csgraph import reverse_cuthill_mckee
+    from scipy.sparse import csr_matrix, identity
+    from scipy.sparse.linalg import splu
 
     n = jac.size1()
     if n < SMALL_SYSTEM:
@@ -184,8 +185,13 @@ def solver_order(jac):
     if not rest.size:
         return first
     schur = a[rest][:, rest] + a[rest][:, first] @ a[first][:, rest]
-    schur = (schur + schur.T).tocsr()
-    return np.concatenate([first, rest[reverse_cuthill_mckee(schur, symmetric_mode=True)]])
+    schur = (schur + schur.T).tocsc()
+    # SuperLU orders without looking at the values; these make its factorization (which
+    # comes with the ordering) pivot-free.
+    schur.data[:] = 1.0 / (schur.nnz + 1)
+    lu = splu((schur + identity(rest.size)).tocsc(), permc_spec="MMD_AT_PLUS_A",
+              diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+    return np.concatenate([first, rest[np.argsort(lu.perm_c)]])
 
 
 def state_order(rm):
