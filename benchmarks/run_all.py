@@ -48,7 +48,12 @@ What each table measures:
   integrator; "repeated run": both reuse it (simulate() from the reduced model's caches).
   The Result computes its variables on first access; "+ all vars" is the time to compute
   every reported variable at every output point. "compiled": `compile=True` (the dynamics
-  as C).
+  as C). Where a first run costs more than a repeated one lets expect, it is casadi building
+  the integrator's symbolic Jacobian: one forward sweep over the dynamics per colour of the
+  Jacobian's columns, at least as many as its longest row has nonzeros. The lattice in
+  absolute positions needs 6; in MSL's relative states, where a link across a loop of the
+  spanning tree measures a sum of elongations along the tree path, 74 on the 30x30 lattice
+  (0.15 s instead of 0.03 s; the hand-written ODE in the same states takes as long).
 - **FMU**: `export_fmu()` phases (C generation, compile) and size, and fmpy's ME/CS runs of
   the FMU against the native simulation.
 - **sweep**: runs per second of `sweep()` serial, on 2 processes and on a Dask LocalCluster

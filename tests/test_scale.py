@@ -172,8 +172,9 @@ def _lu_fill(rm, order):
 @pytest.mark.parametrize("make", [lambda: chain(300), lambda: lattice(12, 12)])
 def test_solver_order_keeps_the_newton_matrix_sparse(make):
     """The integrator's state order (acausal.simulate.solver_order) is a permutation under
-    which the LU of the Newton matrix stays within a few times the Jacobian's nonzeros; in
-    the build order the chain's LU fills in densely."""
+    which the LU of the Newton matrix stays within 2.5 times the Jacobian's nonzeros (1.1 on
+    the chain, 1.9 on the 12x12 lattice); in the build order the chain's LU fills in
+    densely."""
     from acausal.simulate import solver_order
 
     rm = build(make())
@@ -181,7 +182,7 @@ def test_solver_order_keeps_the_newton_matrix_sparse(make):
     order = solver_order(jac)
     assert sorted(order.tolist()) == list(range(rm.nx))
     fill = _lu_fill(rm, order)
-    assert fill <= 6 * (jac.nnz() + rm.nx)
+    assert fill <= 2.5 * (jac.nnz() + rm.nx)
     if rm.name.startswith("chain"):
         assert _lu_fill(rm, np.arange(rm.nx)) > 20 * fill
 
