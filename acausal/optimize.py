@@ -388,6 +388,46 @@ def _mx_column(items):
     return ca.vertcat(*items) if items else ca.MX(0, 1)
 
 
+def _binding_constraints(rm, unknowns, runs, theta):
+    """Constraints ``(g, lbg, ubg)`` keeping the bound parameters that depend on the
+    estimated ones within their ``min``/``max`` (a spring's ``c >= 0`` bound to a
+    composite's ``k - k0``): IPOPT's bounds hold only the estimated parameters themselves.
+    One set per run whose fixed parameters differ. Raises ParameterError when the guess
+    already puts one outside.
+    """
+    if not rm.bindings:
+        return ca.MX(0, 1), np.zeros(0), np.zeros(0)
+    estimated = [i for kind, i in unknowns.slots if kind == "p"]
+    depends = np.zeros(len(rm.bindings), dtype=bool)
+    if estimated:
+        rows, _ = ca.jacobian_sparsity(rm.bound_expressions, rm.p[estimated]).get_triplet()
+        depends[rows] = True
+    limits = [(rm.info[name].min, rm.info[name].max) for name in rm.bindings]
+    keep = [k for k, (lo, hi) in enumerate(limits)
+            if depends[k] and (lo is not None or hi is not None)]
+    if not keep:
+        return ca.MX(0, 1), np.zeros(0), np.zeros(0)
+    fun = ca.Function("bindings", [rm.p], [rm.bound_expressions[keep]])
+    # Tightened by 1e-7 relative: IPOPT relaxes bounds (bound_relax_factor 1e-8) and meets
+    # constraints to its tolerance, and a value a hair outside the model's bounds would be
+    # refused when the fitted parameters are simulated.
+    lo = np.array([-np.inf if limits[k][0] is None else
+                   limits[k][0] + 1e-7 * max(1.0, abs(limits[k][0])) for k in keep])
+    hi = np.array([np.inf if limits[k][1] is None else
+                   limits[k][1] - 1e-7 * max(1.0, abs(limits[k][1])) for k in keep])
+    parts, seen = [], set()
+    for run in runs:
+        key = np.asarray(run.p_num, dtype=float).tobytes()
+        if key in seen:
+            continue
+        seen.add(key)
+        guess, _ = unknowns.vectors(ca.DM(unknowns.guess / unknowns.scale), run.p_num,
+                                    run.s_num)
+        rm.check_bindings(ca.evalf(guess))
+        parts.append(fun(unknowns.vectors(theta, run.p_num, run.s_num)[0]))
+    return (ca.vertcat(*parts), np.tile(lo, len(parts)), np.tile(hi, len(parts)))
+
+
 class _Run:
     """One experiment's dynamics: inputs substituted, initial state and integration."""
 
@@ -859,7 +899,9 @@ def fit(model, data, parameters, *, inputs=None, overrides=None, weights=None, b
     weights : dict of str -> float or array, optional
         Residual weight per signal (``1/sigma`` of its noise); default 1.
     bounds : dict of str -> (lower, upper), optional
-        Default: the declared ``min``/``max``; ``None`` means unbounded.
+        Default: the declared ``min``/``max``; ``None`` means unbounded. Bound parameters
+        that depend on the estimated ones are kept within their own ``min``/``max`` by
+        constraints (IPOPT's), whatever these bounds.
     scale : dict of str -> float, optional
         Typical magnitude of each unknown (default ``|guess|``, else its nominal, else 1);
         IPOPT works on ``theta / scale``.
@@ -997,6 +1039,10 @@ def fit(model, data, parameters, *, inputs=None, overrides=None, weights=None, b
         w0, lbw, ubw = np.concatenate(w0), np.concatenate(lo), np.concatenate(hi)
     else:
         wvec, r_nlp, g, w0 = theta, r_ss, ca.MX(0, 1), x0s
+    g_bind, lb_bind, ub_bind = _binding_constraints(rm, unknowns, runs, theta)
+    lbg = np.concatenate([np.zeros(g.numel()), lb_bind])
+    ubg = np.concatenate([np.zeros(g.numel()), ub_bind])
+    g = ca.vertcat(g, g_bind)
     R = ca.Function("nlp_residuals", [wvec], [r_nlp], ad)
     nlp = {"x": wvec, "f": 0.5 * ca.sumsqr(R(wvec)), "g": g}
     nlp_opts = _ipopt_options(tol, max_iter, verbose, hessian, ipopt_options)
@@ -1017,7 +1063,7 @@ def fit(model, data, parameters, *, inputs=None, overrides=None, weights=None, b
                 "nlp_hess_l", [wvec, pp, lam_f, lam_g], [ca.triu(lam_f * (J.T @ J))],
                 ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
     sol, stats = _run_ipopt("fit", nlp, nlp_opts,
-                            {"x0": w0, "lbx": lbw, "ubx": ubw, "lbg": 0, "ubg": 0},
+                            {"x0": w0, "lbx": lbw, "ubx": ubw, "lbg": lbg, "ubg": ubg},
                             f"fit of {', '.join(unknowns.names)}", max_iter)
     # Model evaluations: objective and constraint calls, sensitivity runs, the rank checks
     # and the fitted results.
@@ -1247,6 +1293,8 @@ def optimize(model, objective, parameters, constraints=(), *, stop_time, start_t
     for c, e in zip(constraints, lookup[len(objective_terms):]):
         g_parts.append(e)
         lbg.append(np.full(e.numel(), c.lower)); ubg.append(np.full(e.numel(), c.upper))
+    g_bind, lb_bind, ub_bind = _binding_constraints(rm, unknowns, [run], theta)
+    g_parts.append(g_bind); lbg.append(lb_bind); ubg.append(ub_bind)
     g = ca.vertcat(*g_parts) if g_parts else ca.MX(0, 1)
     nlp = {"x": wvec, "f": f, "g": g}
     lbw = np.concatenate([unknowns.lower / unknowns.scale, np.full(len(w0) - len(x0s), -np.inf)])

@@ -33,12 +33,12 @@ class Strut(Component):
     c = Parameter(1000.0, unit="N/m", min=0.0, description="Stiffness of the strut")
     d = Parameter(50.0, unit="N.s/m", min=0.0, description="Damping of the strut")
 
-    def __init__(self, spring_c=None, **kwargs):
+    def __init__(self, spring_c=None, damper_d=None, **kwargs):
         super().__init__(**kwargs)
         self.flange_a = Flange("Body side")
         self.flange_b = Flange("Wheel side")
         self.spring = tr.Spring(c=self.c if spring_c is None else spring_c(self))
-        self.damper = tr.Damper(d=self.d)
+        self.damper = tr.Damper(d=self.d if damper_d is None else damper_d(self))
         connect(self.flange_a, self.spring.flange_a)
         connect(self.spring.flange_b, self.flange_b)
         connect(self.flange_a, self.damper.flange_a)
@@ -189,6 +189,37 @@ def test_fit_estimates_the_composite_parameter():
     est = fit(quarter(), data, ["strut.c", "strut.d"])
     assert abs(est.parameters["strut.c"] / 6.0 - 1) < 1e-4
     assert abs(est.parameters["strut.d"] / 0.3 - 1) < 1e-4
+
+
+def test_fit_keeps_bound_parameters_within_their_bounds():
+    """The data grow (damping -0.1): they are fitted exactly by strut.d = 0.4, which gives
+    the bound damper.d = strut.d - 0.5 the value -0.1, below its minimum 0. The fit stops
+    at the bound instead, and the fitted values simulate."""
+    t = np.linspace(0.0, 3.0, 120)
+    data = {"time": t, "body.s": textbook(t, c=4.0, d=-0.1)}
+    model = quarter(Strut(c=4.0, d=1.0, damper_d=lambda s: s.d - 0.5))
+    est = fit(model, data, ["strut.d"])
+    assert abs(est.parameters["strut.d"] - 0.5) < 1e-6
+    assert est.results[0]["strut.damper.d"][0] >= 0.0
+    simulate(model, stop_time=1.0, parameters=est.parameters)
+
+
+def test_optimize_keeps_bound_parameters_within_their_bounds():
+    """Least damping wanted: strut.d would go to its own minimum 0, but the bound
+    damper.d = strut.d - 0.5 must stay at or above 0."""
+    from acausal.optimize import integral, optimize
+    model = quarter(Strut(c=4.0, d=1.0, damper_d=lambda s: s.d - 0.5))
+    opt = optimize(model, -1000 * integral("body.s**2"), ["strut.d"], stop_time=2.0)
+    assert abs(opt.parameters["strut.d"] - 0.5) < 1e-6
+
+
+def test_fit_refuses_a_guess_that_puts_a_bound_parameter_outside():
+    t = np.linspace(0.0, 1.0, 20)
+    data = {"time": t, "body.s": textbook(t)}
+    model = quarter(Strut(c=4.0, d=1.0, damper_d=lambda s: s.d - 0.5))
+    with pytest.raises(ParameterError, match=r"strut\.damper\.d \(= \(strut\.d-0\.5\)\) = "
+                                             "-0.3 is below its minimum 0"):
+        fit(model, data, {"strut.d": 0.2})
 
 
 @pytest.mark.skipif(shutil.which("gcc") is None and shutil.which("cc") is None,
