@@ -327,3 +327,33 @@ def test_parameters_have_units_and_bounds():
     with pytest.raises(ParameterError, match="inertia.J"):
         run(model, 0.01, parameters={"inertia.J": -1.0})
     assert rot.Torque().tau.unit == "N.m"
+
+
+def test_relative_states_between_two_inertias():
+    """RelativeStates between two inertias makes their relative angle and speed states
+    (MSL's phi_nominal 1 rad for them) and adds no torque: a free rotor pair with a
+    torsional spring keeps its mean speed and twists harmonically, closed form (1e-8)."""
+    from acausal import build
+
+    m = Model("rotor_pair")
+    m.inertia1 = rot.Inertia(J=2.0, phi=0.0, w=3.0)
+    m.spring = rot.Spring(c=800.0)
+    m.inertia2 = rot.Inertia(J=0.5)
+    m.rel = rot.RelativeStates(phi_rel=0.01, w_rel=0.0)
+    connect(m.inertia1.flange_b, m.spring.flange_a)
+    connect(m.spring.flange_b, m.inertia2.flange_a)
+    connect(m.inertia1.flange_b, m.rel.flange_a)
+    connect(m.rel.flange_b, m.inertia2.flange_a)
+    rm = build(m)
+    assert {"rel.phi_rel", "rel.w_rel"} <= set(rm.state_names)
+    assert rm.info["rel.phi_rel"].nominal == 1.0
+    res = run(rm, 1.0)
+    # Twist q = phi2 - phi1: q'' = -c (1/J1 + 1/J2) q from q = 0.01 at rest; the centre of
+    # mass turns at the initial mean speed (both start at 3 rad/s).
+    w = np.sqrt(800.0 * (1 / 2.0 + 1 / 0.5))
+    twist = 0.01 * np.cos(w * res.time)
+    close(res["rel.phi_rel"], twist, 1e-8)
+    close(res["inertia1.phi"] * 2.0 + res["inertia2.phi"] * 0.5,
+          2.5 * 3.0 * res.time + 0.5 * 0.01, 1e-8)
+    close(res["rel.a_rel"], -w**2 * res["rel.phi_rel"], 1e-9)
+    assert np.all(res["rel.tau"] == 0.0)

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from acausal import AcausalError, Model, connect, simulate
+from acausal import AcausalError, Model, build, connect, simulate
 from library import signals
 from library import translational as tr
 
@@ -313,7 +313,7 @@ def test_sources_and_sensors_are_exported():
                  "ForceStep", "LinearSpeedDependentForce", "QuadraticSpeedDependentForce",
                  "ConstantSpeed", "SignForce", "PositionSensor", "SpeedSensor", "AccSensor",
                  "RelPositionSensor", "RelSpeedSensor", "RelAccSensor", "ForceSensor",
-                 "PowerSensor", "MultiSensor", "Mass", "Spring"):
+                 "PowerSensor", "MultiSensor", "Mass", "Spring", "RelativeStates"):
         assert name in tr.__all__ and hasattr(tr, name)
 
 
@@ -351,3 +351,36 @@ def test_msl_nominal_arguments_of_relative_states():
     assert rot.SpringDamper(c=1.0, d=1.0, phi_nominal=0.01)._quantities["phi_rel"].nominal == 0.01
     with pytest.raises(ParameterError, match="nominal of Damper.s_rel must be positive"):
         tr.Damper(d=1.0, s_nominal=-1.0)
+
+
+def test_relative_states_between_two_masses():
+    """RelativeStates between two masses makes their relative position and velocity states
+    (given their start values there) and adds no force: the two-mass oscillator
+    m x'' = -K x follows its matrix exponential (1e-8)."""
+    from scipy.linalg import expm
+
+    m = Model("two_masses")
+    m.fixed = tr.Fixed()
+    m.spring1 = tr.Spring(c=40.0)
+    m.mass1 = tr.Mass(m=1.0, s=0.0, v=0.0)
+    m.spring2 = tr.Spring(c=10.0)
+    m.mass2 = tr.Mass(m=0.5)
+    m.rel = tr.RelativeStates(s_rel=0.05, v_rel=0.0)
+    connect(m.fixed.flange, m.spring1.flange_a)
+    connect(m.spring1.flange_b, m.mass1.flange_a)
+    connect(m.mass1.flange_b, m.spring2.flange_a)
+    connect(m.spring2.flange_b, m.mass2.flange_a)
+    connect(m.mass1.flange_b, m.rel.flange_a)
+    connect(m.rel.flange_b, m.mass2.flange_a)
+    assert {"rel.s_rel", "rel.v_rel"} <= set(build(m).state_names)
+    res = run(m, 2.0)
+    k = np.array([[50.0, -10.0], [-10.0, 10.0]])
+    a = np.block([[np.zeros((2, 2)), np.eye(2)], [-k / np.array([[1.0], [0.5]]), np.zeros((2, 2))]])
+    x0 = np.array([0.0, 0.05, 0.0, 0.0])
+    expected = np.array([expm(a * t) @ x0 for t in res.time])
+    close(res["mass1.s"], expected[:, 0], 1e-8)
+    close(res["mass2.s"], expected[:, 1], 1e-8)
+    close(res["rel.s_rel"], expected[:, 1] - expected[:, 0], 1e-8)
+    rates = expected @ a.T
+    close(res["rel.a_rel"], rates[:, 3] - rates[:, 2], 1e-6)
+    assert np.all(res["rel.f"] == 0.0)

@@ -6,7 +6,7 @@ from .interfaces import (Flange, PartialCompliant, PartialCompliantWithRelativeS
                          PartialElementaryTwoFlangesAndSupport2, PartialTwoFlanges)
 
 __all__ = ["Fixed", "Inertia", "Disc", "Spring", "Damper", "SpringDamper", "IdealGear",
-           "IdealPlanetary"]
+           "IdealPlanetary", "RelativeStates"]
 
 
 class Fixed(Component):
@@ -195,3 +195,19 @@ class IdealPlanetary(Component):
             self.ring.tau == self.ratio * self.sun.tau,
             self.carrier.tau == -(1 + self.ratio) * self.sun.tau,
         ]
+
+
+class RelativeStates(PartialCompliantWithRelativeStates):
+    """Definition of relative state variables: between its two flanges, ``phi_rel`` [rad]
+    and ``w_rel`` [rad/s] are preferred as states (initial values given on them), no
+    torque acts; ``a_rel`` [rad/s2] is the relative acceleration.
+
+    ``phi_nominal`` (MSL's, default 1 rad here as in MSL's RelativeStates) scales
+    ``phi_rel`` in the integrator's error test.
+    """
+
+    def __init__(self, *, phi_nominal=1.0, **kwargs):
+        super().__init__(phi_nominal=phi_nominal, **kwargs)
+
+    def equations(self):
+        return super().equations() + [self.tau == 0]

@@ -5,7 +5,7 @@ from acausal import Component, Parameter, Variable, der
 from .interfaces import (Flange, PartialCompliant, PartialCompliantWithRelativeStates,
                          PartialRigid)
 
-__all__ = ["Fixed", "Mass", "Rod", "Spring", "Damper", "SpringDamper"]
+__all__ = ["Fixed", "Mass", "Rod", "Spring", "Damper", "SpringDamper", "RelativeStates"]
 
 
 class Fixed(Component):
@@ -125,3 +125,17 @@ class SpringDamper(PartialCompliantWithRelativeStates):
             self.f == self.f_c + self.f_d,
             self.lossPower == self.f_d * self.v_rel,
         ]
+
+
+class RelativeStates(PartialCompliantWithRelativeStates):
+    """Definition of relative state variables: between its two flanges, ``s_rel`` [m] and
+    ``v_rel`` [m/s] are preferred as states (initial values given on them), no force acts.
+
+    ``a_rel`` [m/s2] is the relative acceleration. Connected between two masses, the
+    masses' relative position and velocity are states, with one mass's absolute ones.
+    """
+
+    a_rel = Variable(0.0, unit="m/s2", description="Relative acceleration (= der(v_rel))")
+
+    def equations(self):
+        return super().equations() + [self.a_rel == der(self.v_rel), self.f == 0]
