@@ -40,7 +40,7 @@ from .structure.aliases import eliminate_aliases
 from .structure.blt import sort_and_solve
 from .structure.paths import shorten_differences
 from .structure.index import _describe, _names, priority_matching, reduce_index
-from .variable import check_bounds, initial, quantity_of, time
+from .variable import check_bounds, initial, named_text, quantity_of, time
 
 __all__ = ["ReducedModel", "VariableInfo", "build"]
 
@@ -87,6 +87,10 @@ class ReducedModel:
     redundant_starts : list of int
         Indices into ``start_names`` of initial conditions implied by the others (checked
         after initialization rather than solved for).
+    redundant_initial : list of str
+        Initial equations implied by the others (or in conflict with them), where and as
+        written; checked after initialization, ``redundant_initial_residuals`` their
+        residuals.
     time_events : list of float
         Instants at which some equation changes discontinuously, at the model's parameter
         values (:meth:`event_times` gives them for other values).
@@ -139,6 +143,8 @@ class ReducedModel:
     info: dict
     redundant_starts: list = field(default_factory=list)
     start_residuals: ca.SX = None
+    redundant_initial: list = field(default_factory=list)
+    redundant_initial_residuals: ca.SX = field(default_factory=lambda: ca.SX(0, 1))
     time_events: list = field(default_factory=list)
     fixed_time_events: list = field(default_factory=list)
     timed_events: ca.SX = field(default_factory=lambda: ca.SX(0, 1))
@@ -333,6 +339,16 @@ class ReducedModel:
         return [k for k in range(len(self.start_names)) if k not in red]
 
     def _check_redundant(self, x0, z0, u, p, s, t0, d):
+        if self.redundant_initial:
+            f = ca.Function("initial", self._args(), [self.redundant_initial_residuals])
+            r = np.array(f(t0, x0, z0, u, p, d)).ravel()
+            size = 1 + np.max(np.abs(np.concatenate([x0, z0])), initial=0.0)
+            for text, res in zip(self.redundant_initial, r):
+                if not abs(res) <= 1e-8 * size:
+                    raise InitializationError(
+                        f"conflicting initial conditions: {text} does not hold (residual "
+                        f"{res:.3g}) once the other conditions determine the initial state "
+                        f"of {self.name}; drop it or the condition it contradicts")
         if not self.redundant_starts:
             return
         f = ca.Function("starts", self._args() + [self.s], [self.start_residuals])
@@ -643,9 +659,10 @@ def _build(model):
         "states": nx, "implicit": len(blt.implicit),
         "blocks": blt.blocks, "shortened": shortened,
     }
-    # Redundant initial equations (not start values) cannot be rechecked by name; keep
-    # them in the list only when they are start values.
+    # Conditions left over are checked after the initial solve: start values by name,
+    # initial equations by where they are written.
     red_starts = [k for k in redundant if k < len(fixed)]
+    red_initial = [k - len(fixed) for k in redundant if k >= len(fixed)]
     x_syms = [q.sym for q in idx.states]
     reinit_exprs, reinit_vals = ca.vertsplit(reinit_exprs), ca.vertsplit(reinit_vals)
     reinits, k = [], 0
@@ -677,6 +694,8 @@ def _build(model):
         z_in_w=[unknown_index[id(q)] for q in blt.implicit], names=names,
         output_names=[q.path for q in flat.outputs], info=info,
         redundant_starts=red_starts, start_residuals=start_exprs,
+        redundant_initial=[_initial_text(flat, k) for k in red_initial],
+        redundant_initial_residuals=_rows(init_exprs, red_initial),
         time_events=_event_times(flat), fixed_time_events=list(
             flat.time_events), timed_events=_column(flat.timed_events), statistics=stats,
         d=_column(d_syms), d_start=np.array(d_start, dtype=float),
@@ -777,6 +796,13 @@ def _select_conditions(equations, conditions, x, w, idx, al, flat):
             f"conditions; no condition fixes {_names(missing)}. Give a fixed start value to "
             f"one variable per state, e.g. one of: {_short(related, 12)}")
     return selected, redundant
+
+
+def _initial_text(flat, k):
+    """Initial equation ``k`` of the flat model: its component, number there, residual."""
+    where = flat.initial_origins[k].where
+    n = sum(1 for o in flat.initial_origins[:k + 1] if o.where == where)
+    return f"{where}, initial equation {n}: 0 = {named_text(flat.initial_equations[k], where)}"
 
 
 def _initial_incidence(incidence, conditions, unknowns, ne):

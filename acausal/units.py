@@ -20,7 +20,7 @@ import numpy as np
 
 from .errors import UnitError
 from .flat import Origin
-from .variable import quantity_of, time
+from .variable import named_text, quantity_of, time
 
 __all__ = ["Dimension", "DIMENSIONLESS", "parse_unit", "dimension_of", "check_units"]
 
@@ -405,23 +405,6 @@ def _first_failure(equations, dims):
     return first
 
 
-def _display(expr, root):
-    """``expr`` with its symbols renamed to hierarchical names relative to ``root``."""
-    syms = ca.symvar(expr)
-    names = []
-    for s in syms:
-        q = quantity_of(s)
-        path = "time" if q is None else q.path
-        if root and path.startswith(root + "."):
-            path = path[len(root) + 1:]
-        elif root and path.startswith(f"der({root}."):
-            path = "der(" + path[len(root) + 5:]
-        names.append(ca.SX.sym(path))
-    if not syms:
-        return str(expr)
-    return str(ca.substitute(ca.vertcat(expr), ca.vertcat(*syms), ca.vertcat(*names)))
-
-
 def _or_unknown(q):
     # Causal blocks are generic in the unit of the signal they carry (as MSL's Real
     # signals): their dimensionless parameters take whatever unit the signal has.
@@ -513,7 +496,7 @@ def check_units(flat):
                    tuple(decls[c] for c in cols[rowind[k]:rowind[k + 1]]))
             kinds.setdefault(key, (q, path))
     bindings = [q.sym - q.binding for q, _ in kinds.values()]
-    binding_origins = [Origin(path.rsplit(".", 1)[0], f"{path} = {_display(q.binding, '')}")
+    binding_origins = [Origin(path.rsplit(".", 1)[0], f"{path} = {named_text(q.binding, '')}")
                        for q, path in kinds.values()]
     # Bindings first: a mismatch there also breaks the equations that use them.
     groups = ((bindings, range(len(bindings)), binding_origins, "binding"),
@@ -540,6 +523,6 @@ def check_units(flat):
 def _error(eq, origin, label, mismatch):
     root = "" if origin.where.startswith("connect(") else origin.where
     where = f"{origin.where}: {origin.text}" if origin.text else f"{origin.where}, {label}"
-    part = "" if mismatch.node is eq else f" (in {_display(mismatch.node, root)})"
-    return UnitError(f"unit mismatch in {where}: 0 = {_display(eq, root)}{part}: "
+    part = "" if mismatch.node is eq else f" (in {named_text(mismatch.node, root)})"
+    return UnitError(f"unit mismatch in {where}: 0 = {named_text(eq, root)}{part}: "
                      f"{mismatch.why}")

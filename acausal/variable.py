@@ -326,6 +326,24 @@ def quantity_of(sym):
     return _QUANTITY_OF.get(sym.element_hash())
 
 
+def named_text(expr, root=""):
+    """``expr`` as text, its symbols named by their hierarchical paths (relative to the
+    component path ``root``, if given): for messages."""
+    syms = ca.symvar(expr)
+    names = []
+    for s in syms:
+        q = quantity_of(s)
+        path = "time" if q is None else q.path
+        if root and path.startswith(root + "."):
+            path = path[len(root) + 1:]
+        elif root and path.startswith(f"der({root}."):
+            path = "der(" + path[len(root) + 5:]
+        names.append(ca.SX.sym(path))
+    if not syms:
+        return str(expr)
+    return str(ca.substitute(ca.vertcat(expr), ca.vertcat(*syms), ca.vertcat(*names)))
+
+
 def der(expr):
     """Time derivative of a variable or of an expression of variables.
 

@@ -357,3 +357,26 @@ def test_relative_states_between_two_inertias():
           2.5 * 3.0 * res.time + 0.5 * 0.01, 1e-8)
     close(res["rel.a_rel"], -w**2 * res["rel.phi_rel"], 1e-9)
     assert np.all(res["rel.tau"] == 0.0)
+
+
+def test_initialize_flange_sets_angle_speed_and_acceleration():
+    """Two inertias on a torsional spring, the second initialized by angle, speed and
+    acceleration signals, the first at rest (w = 0 fixed): the acceleration fixes the
+    first's initial angle, phi1 = phi2 + a J2 / c; the pair then follows its closed form."""
+    m = Model("initialized_pair")
+    m.inertia1 = rot.Inertia(J=2.0, w=0.0)
+    m.spring = rot.Spring(c=800.0)
+    m.inertia2 = rot.Inertia(J=0.5)
+    m.init = rot.InitializeFlange()
+    connect(m.inertia1.flange_b, m.spring.flange_a)
+    connect(m.spring.flange_b, m.inertia2.flange_a)
+    connect(m.init.flange, m.inertia2.flange_b)
+    for name, value in (("phi_start", 0.3), ("w_start", 0.0), ("a_start", 16.0)):
+        setattr(m, name, signals.Constant(k=value))
+        connect(getattr(m, name).y, getattr(m.init, name))
+    res = run(m, 0.5)
+    twist0 = 16.0 * 0.5 / 800.0                      # phi1 - phi2 at the start
+    close(res["inertia1.phi"][:1], [0.3 + twist0], 1e-10)
+    w = np.sqrt(800.0 * (1 / 2.0 + 1 / 0.5))
+    close(res["inertia1.phi"] - res["inertia2.phi"], twist0 * np.cos(w * res.time), 1e-8)
+    close(res["inertia2.a"][:1], [16.0], 1e-8)

@@ -384,3 +384,45 @@ def test_relative_states_between_two_masses():
     rates = expected @ a.T
     close(res["rel.a_rel"], rates[:, 3] - rates[:, 2], 1e-6)
     assert np.all(res["rel.f"] == 0.0)
+
+
+def _initialized_oscillator(starts, **use):
+    """A mass on a spring (c = 4 N/m, m = 1 kg) whose free start values an InitializeFlange
+    sets from constant signals ``starts`` (name -> value)."""
+    m = Model("initialized")
+    m.fixed = tr.Fixed()
+    m.spring = tr.Spring(c=4.0)
+    m.mass = tr.Mass(m=1.0)
+    m.init = tr.InitializeFlange(**use)
+    connect(m.fixed.flange, m.spring.flange_a)
+    connect(m.spring.flange_b, m.mass.flange_a)
+    connect(m.init.flange, m.mass.flange_b)
+    for name, value in starts.items():
+        setattr(m, f"{name}_signal", signals.Constant(k=value))
+        connect(getattr(m, f"{name}_signal").y, getattr(m.init, name))
+    return m
+
+
+def test_initialize_flange_sets_position_and_speed_from_signals():
+    """s(0) = 0.2, v(0) = -1 from the inputs: s = 0.2 cos 2t - 0.5 sin 2t (1e-8); the
+    element adds no force."""
+    res = run(_initialized_oscillator({"s_start": 0.2, "v_start": -1.0}, use_a_start=False),
+              1.0)
+    close(res["mass.s"], 0.2 * np.cos(2 * res.time) - 0.5 * np.sin(2 * res.time), 5e-8)
+    close(res["init.v_flange"], res["mass.v"], 1e-12)
+    assert np.all(res["init.flange.f"] == 0.0)
+
+
+def test_initialize_flange_with_an_acceleration_the_model_fixes_is_a_conflict():
+    """With MSL's default use_a_start, a mass on a spring gets three initial conditions for
+    two states: a consistent acceleration (-0.8 = -c s0 / m) passes, another is refused
+    naming the initial equation."""
+    from acausal import InitializationError
+
+    starts = {"s_start": 0.2, "v_start": -1.0}
+    res = run(_initialized_oscillator({**starts, "a_start": -0.8}), 0.5)
+    close(res["mass.a"][:1], [-0.8], 1e-10)
+    with pytest.raises(InitializationError, match=r"conflicting initial conditions: init, "
+                                                  r"initial equation 3: 0 = \(der\(v_flange\)"
+                                                  r"-a_start\) does not hold \(residual -1\.1\)"):
+        run(_initialized_oscillator({**starts, "a_start": 0.3}), 0.5)

@@ -1,12 +1,12 @@
 """Rotational components (MSL Rotational.Components): continuous elements without friction."""
 
-from acausal import Component, Parameter, Variable, der
+from acausal import Component, Parameter, RealInput, StateSelect, Variable, der
 
 from .interfaces import (Flange, PartialCompliant, PartialCompliantWithRelativeStates,
                          PartialElementaryTwoFlangesAndSupport2, PartialTwoFlanges)
 
 __all__ = ["Fixed", "Inertia", "Disc", "Spring", "Damper", "SpringDamper", "IdealGear",
-           "IdealPlanetary", "RelativeStates"]
+           "IdealPlanetary", "RelativeStates", "InitializeFlange"]
 
 
 class Fixed(Component):
@@ -211,3 +211,51 @@ class RelativeStates(PartialCompliantWithRelativeStates):
 
     def equations(self):
         return super().equations() + [self.tau == 0]
+
+
+class InitializeFlange(Component):
+    """Initializes a flange with angle, speed and angular acceleration given as input
+    signals (usually reference data from a control bus); no torque acts on the flange.
+
+    Parameters
+    ----------
+    use_phi_start, use_w_start, use_a_start : bool, keyword-only
+        Whether the initial angle (input ``phi_start`` [rad]), speed (``w_start`` [rad/s])
+        and angular acceleration (``a_start`` [rad/s2]) are given; MSL's defaults: all.
+    state_select : StateSelect, keyword-only
+        Priority of the flange's angle and speed as states.
+
+    Variables: ``phi_flange`` [rad] and ``w_flange`` [rad/s], the flange's angle and speed.
+    """
+
+    phi_flange = Variable(unit="rad", description="Flange angle")
+    w_flange = Variable(unit="rad/s", description="= der(phi_flange)")
+
+    def __init__(self, *, use_phi_start=True, use_w_start=True, use_a_start=True,
+                 state_select=StateSelect.default, **kwargs):
+        super().__init__(**kwargs)
+        self.flange = Flange("Flange that is initialized")
+        self.use_phi_start, self.use_w_start, self.use_a_start = (
+            bool(use_phi_start), bool(use_w_start), bool(use_a_start))
+        if self.use_phi_start:
+            self.phi_start = RealInput("Initial angle of flange", unit="rad")
+        if self.use_w_start:
+            self.w_start = RealInput("Initial speed of flange", unit="rad/s")
+        if self.use_a_start:
+            self.a_start = RealInput("Initial angular acceleration of flange", unit="rad/s2")
+        for name in ("phi_flange", "w_flange"):
+            self._quantities[name].set_state_select(state_select)
+
+    def equations(self):
+        return [self.phi_flange == self.flange.phi, self.w_flange == der(self.phi_flange),
+                self.flange.tau == 0]
+
+    def initial_equations(self):
+        eqs = []
+        if self.use_phi_start:
+            eqs.append(self.phi_flange == self.phi_start)
+        if self.use_w_start:
+            eqs.append(self.w_flange == self.w_start)
+        if self.use_a_start:
+            eqs.append(der(self.w_flange) == self.a_start)
+        return eqs

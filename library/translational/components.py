@@ -1,11 +1,12 @@
 """Translational components (MSL Translational.Components)."""
 
-from acausal import Component, Parameter, Variable, der
+from acausal import Component, Parameter, RealInput, StateSelect, Variable, der
 
 from .interfaces import (Flange, PartialCompliant, PartialCompliantWithRelativeStates,
                          PartialRigid)
 
-__all__ = ["Fixed", "Mass", "Rod", "Spring", "Damper", "SpringDamper", "RelativeStates"]
+__all__ = ["Fixed", "Mass", "Rod", "Spring", "Damper", "SpringDamper", "RelativeStates",
+           "InitializeFlange"]
 
 
 class Fixed(Component):
@@ -139,3 +140,51 @@ class RelativeStates(PartialCompliantWithRelativeStates):
 
     def equations(self):
         return super().equations() + [self.a_rel == der(self.v_rel), self.f == 0]
+
+
+class InitializeFlange(Component):
+    """Initializes a flange with position, speed and acceleration given as input signals
+    (usually reference data from a control bus); no force acts on the flange.
+
+    Parameters
+    ----------
+    use_s_start, use_v_start, use_a_start : bool, keyword-only
+        Whether the initial position (input ``s_start`` [m]), speed (``v_start`` [m/s]) and
+        acceleration (``a_start`` [m/s2]) are given; MSL's defaults: all three.
+    state_select : StateSelect, keyword-only
+        Priority of the flange's position and speed as states.
+
+    Variables: ``s_flange`` [m] and ``v_flange`` [m/s], the flange's position and speed.
+    """
+
+    s_flange = Variable(unit="m", description="Flange position")
+    v_flange = Variable(unit="m/s", description="= der(s_flange)")
+
+    def __init__(self, *, use_s_start=True, use_v_start=True, use_a_start=True,
+                 state_select=StateSelect.default, **kwargs):
+        super().__init__(**kwargs)
+        self.flange = Flange("Flange that is initialized")
+        self.use_s_start, self.use_v_start, self.use_a_start = (
+            bool(use_s_start), bool(use_v_start), bool(use_a_start))
+        if self.use_s_start:
+            self.s_start = RealInput("Initial position of flange", unit="m")
+        if self.use_v_start:
+            self.v_start = RealInput("Initial speed of flange", unit="m/s")
+        if self.use_a_start:
+            self.a_start = RealInput("Initial acceleration of flange", unit="m/s2")
+        for name in ("s_flange", "v_flange"):
+            self._quantities[name].set_state_select(state_select)
+
+    def equations(self):
+        return [self.s_flange == self.flange.s, self.v_flange == der(self.s_flange),
+                self.flange.f == 0]
+
+    def initial_equations(self):
+        eqs = []
+        if self.use_s_start:
+            eqs.append(self.s_flange == self.s_start)
+        if self.use_v_start:
+            eqs.append(self.v_flange == self.v_start)
+        if self.use_a_start:
+            eqs.append(der(self.v_flange) == self.a_start)
+        return eqs
