@@ -342,7 +342,7 @@ class ReducedModel:
         if self.redundant_initial:
             f = ca.Function("initial", self._args(), [self.redundant_initial_residuals])
             r = np.array(f(t0, x0, z0, u, p, d)).ravel()
-            size = 1 + np.max(np.abs(np.concatenate([x0, z0])), initial=0.0)
+            size = 1 + np.max(np.abs(x0), initial=0.0)   # as the FMU's check
             for text, res in zip(self.redundant_initial, r):
                 if not abs(res) <= 1e-8 * size:
                     raise InitializationError(

@@ -398,3 +398,28 @@ def test_directional_derivatives_match_finite_differences(fmus, tmp_path):
     assert sens_init[states.index(v["spring.s_rel"])] == pytest.approx(1.0)
     fmu.terminate()
     fmu.freeInstance()
+
+
+@pytest.mark.parametrize("version", ["2.0", "3.0"])
+def test_fmu_checks_initial_equations_left_over(tmp_path, version, capsys):
+    """An InitializeFlange gives a mass on a spring three initial conditions for two states.
+    With a consistent acceleration the FMU initializes (mass.a = -0.8, as native); with
+    another set before initialization, exitInitializationMode fails with an error naming
+    the initial equation, as native initialization does."""
+    from test_library_translational import _initialized_oscillator
+
+    model = _initialized_oscillator({"s_start": 0.2, "v_start": -1.0, "a_start": -0.8})
+    path = export_fmu(model, tmp_path / "initialized.fmu", fmi_version=version)
+    out = simulate_fmu(str(path), stop_time=0.5, output=["mass.s", "mass.a"])
+    native = simulate(model, stop_time=0.5, rtol=1e-10, atol=1e-12)
+    assert out["mass.a"][0] == pytest.approx(-0.8, abs=1e-10)
+    assert np.interp(0.5, out["time"], out["mass.s"]) == pytest.approx(native["mass.s"][-1],
+                                                                      abs=1e-6)
+    # fmpy's default logger prints the FMU's messages (a logger passed to simulate_fmu is
+    # freed while fmpy's FMI 2.0 log proxy still points at it: a later FMU's log crashes).
+    capsys.readouterr()
+    with pytest.raises(FMICallException, match="ExitInitializationMode failed with status 3"):
+        simulate_fmu(str(path), stop_time=0.5, start_values={"a_start_signal.k": 0.3})
+    text = capsys.readouterr().out
+    assert ("conflicting initial conditions: init, initial equation 3: 0 = (der(v_flange)"
+            "-a_start) does not hold (residual -1.1)") in text, text

@@ -227,6 +227,8 @@ def _model_functions(rm, implicit=None):
     starts = ca.SX.zeros(rm.s.numel(), 1)
     if rm.start_residuals is not None and rm.redundant_starts:
         starts[rm.redundant_starts] = rm.start_residuals[rm.redundant_starts]
+    # After them, the residuals of the initial equations left over by the matching.
+    starts = ca.vertcat(starts, rm.redundant_initial_residuals)
     reinit = [value for group in rm.reinits for _, value in group]
     discretes = rm.vars[list(rm.pre_sources)] if rm.pre_sources else ca.SX(0, 1)
     # The runtime's diagnosis when a function refused an unconverged Newton solution.
@@ -401,6 +403,7 @@ def _write_model_data(rm, layout, filename, implicit=None):
         for name, value in (("nx", nx), ("ny", ny), ("nu", rm.u.numel()), ("np", rm.p.numel()),
                             ("ns", rm.s.numel()), ("nv", nv),
                             ("nred", len(rm.redundant_starts)),
+                            ("nredinit", len(rm.redundant_initial)),
                             ("nev", _time_events(rm).numel()), ("jkl", jkl), ("jku", jku),
                             ("ikl", ikl), ("iku", iku), ("nd", rm.d.numel()),
                             ("nc", len(rm.condition_names)), ("npre", len(rm.pre_sources)),
@@ -426,6 +429,7 @@ def _write_model_data(rm, layout, filename, implicit=None):
         f.write(_c_array("int", "am_icol_old", icol_old, _int))
         f.write(_c_array("char *const", "am_names", names, _c_string))
         f.write(_c_array("char *const", "am_init_rows", rows, _c_string))
+        f.write(_c_array("char *const", "am_red_init", rm.redundant_initial, _c_string))
         f.write(_c_array("char *const", "am_init_cols", unknowns if nx else [], _c_string))
         f.write(_c_array("char *const", "am_loop_rows",
                          implicit.row_unknowns if implicit else [], _c_string))

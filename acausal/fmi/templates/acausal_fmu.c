@@ -50,7 +50,8 @@ AM_DECLARE(am_init)     /* (t, y, u, p, d, s) -> residual of the initial system 
 AM_DECLARE(am_init_jac) /* (t, y, u, p, d, s) -> its Jacobian d r/dy (sparse) */
 AM_DECLARE(am_vars_fwd) /* (t, x, u, p, d, dx, du, dp) -> d vars */
 AM_DECLARE(am_init_fwd) /* (t, y, u, p, d, s, dy, du, dp, ds) -> d r */
-AM_DECLARE(am_starts)   /* (t, x, u, p, d, s) -> residual of every fixed start value */
+AM_DECLARE(am_starts)   /* (t, x, u, p, d, s) -> residual of every fixed start value,
+                         * then of each left-over initial equation */
 AM_DECLARE(am_rel)      /* (t, x, u, p, d) -> truth (0/1) of each event relation */
 AM_DECLARE(am_cross)    /* (t, x, u, p, d) -> zero-crossing function of each relation */
 AM_DECLARE(am_disc)     /* (t, x, u, p, d) -> discrete variables (pre sources), when
@@ -71,6 +72,8 @@ extern const char *const am_init_rows[], *const am_init_cols[];
  * residual the variables it contains. */
 extern const int am_nz;
 extern const char *const am_loop_rows[], *const am_loop_cols[];
+extern const int am_nredinit;
+extern const char *const am_red_init[];
 extern const int am_jpos[], am_jkl, am_jku, am_irow[], am_icol[], am_icol_old[], am_ikl, am_iku;
 
 #define AM_MAGIC 0x61634631u /* "acF1": layout tag of snapshots and serialized states */
@@ -494,7 +497,7 @@ AmInstance *am_instantiate(const char *name, int co_simulation, int logging_on, 
     }
     I->zeros = take(I, (size_t)imax(am_nu, imax(am_np, am_ns)), sizeof(double));
     I->atol = take(I, (size_t)am_nx, sizeof(double));
-    I->r = take(I, (size_t)imax(am_nx, am_ns), sizeof(double));
+    I->r = take(I, (size_t)imax(am_nx, am_ns + am_nredinit), sizeof(double));
     I->dx = take(I, (size_t)am_nx, sizeof(double));
     I->du = take(I, (size_t)am_nu, sizeof(double));
     I->dp = take(I, (size_t)am_np, sizeof(double));
@@ -612,10 +615,22 @@ static void release_init_band(AmInstance *I) {
 static int check_redundant_starts(AmInstance *I) {
     const double *in[6] = {&I->st->t, I->x, I->u, I->p, I->d, I->s};
     double *out[1] = {I->r};
+    double size = 1.0;
     int k;
-    if (am_nred == 0) return AM_OK;
+    if (am_nred == 0 && am_nredinit == 0) return AM_OK;
     if (call(I, am_starts, 6, in, 1, out)) return fail(I, "%s: evaluation failed at t=%g",
                                                          "initial conditions", I->st->t);
+    for (k = 0; k < am_nx; k++) size = fmax(size, 1.0 + fabs(I->x[k]));
+    for (k = 0; k < am_nredinit; k++) {
+        double r = I->r[am_ns + k];
+        if (!(fabs(r) <= 1e-8 * size)) {
+            am_log(I, AM_ERROR,
+                   "conflicting initial conditions: %s does not hold (residual %g) once the "
+                   "other conditions determine the initial state", am_red_init[k], r);
+            I->st->mode = AM_FAILED;
+            return AM_ERROR;
+        }
+    }
     for (k = 0; k < am_nred; k++) {
         int j = am_red[k];
         if (fabs(I->r[j]) > 1e-8 * (1.0 + fabs(I->s[j]))) {
