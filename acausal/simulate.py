@@ -28,6 +28,8 @@ during the run (a handler's component may hold discrete state that the lazy eval
 after the run would not see).
 """
 
+import re
+
 import casadi as ca
 import numpy as np
 
@@ -37,6 +39,7 @@ from .errors import ModelError, ParameterError, SimulationError
 from .progress import DELAY, progress
 from .reduced import ReducedModel, build, keep
 from .result import Result
+from .solver_messages import failure_time, recording
 
 __all__ = ["simulate", "reduced_model"]
 
@@ -462,14 +465,21 @@ class _Run:
         self.bar.update(done - self.shown)
         self.shown = done
 
-    def _fail(self, ta, tb, exc):
+    def _fail(self, ta, tb, exc, messages):
         loops = self.rm.algebraic_loops
         # Where an implicit algebraic loop exists, losing its solution is the usual cause.
         hint = (" -- a nonlinear algebraic loop solved along with the states may have no "
                 f"solution there: {' | '.join(loops)}" if loops else "")
+        t = failure_time(messages)
+        lines = [line.strip() for text in messages for line in text.splitlines()
+                 if line.strip()]
+        said = f" ({lines[-1]})" if lines else ""
+        where = (f"at t={t:g}, integrating from t={ta:g} to t={tb:g}" if t is not None
+                 else f"between t={ta:g} and t={tb:g}")
+        flag = re.sub(r"^.*?\.cpp:\d+:\s*", "", str(exc).splitlines()[-1])
         raise SimulationError(
-            f"integration of {self.rm.name} failed between t={ta:g} and t={tb:g} "
-            f"({self.plugin}): {str(exc).splitlines()[-1]}{hint}") from None
+            f"integration of {self.rm.name} failed {where} ({self.plugin}): "
+            f"{flag}{said}{hint}") from None
 
     # -- continuous models ----------------------------------------------------------------
     def continuous(self, grid):
@@ -745,10 +755,11 @@ class _Run:
             buf.set_res(1, memoryview(zf[k:]))
         if start:
             xf[0], zf[0] = x_solver, z
-        try:
-            evaluate()
-        except RuntimeError as exc:
-            self._fail(ta, tb, exc)
+        with recording() as messages:
+            try:
+                evaluate()
+            except RuntimeError as exc:
+                self._fail(ta, tb, exc, messages)
         if setup.reordered:
             xf = xf[:, setup.position]
         if setup.scaled:

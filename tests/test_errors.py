@@ -5,6 +5,9 @@ Every error must derive from :class:`acausal.AcausalError` and from the builtin 
 must name the component, connector, variable or parameter concerned.
 """
 
+import re
+import sys
+
 import pytest
 
 from acausal import (AcausalError, Component, ConnectError, InitializationError, Model,
@@ -316,7 +319,25 @@ def test_failed_integration_names_the_algebraic_loop():
 
     m = pushed_node("saturating", SaturatingSpring(f_max=1.0), tr.Force(),
                     tr.Mass(m=1.0, s=0.0, v=1.0), k=2.0)
-    with pytest.raises(SimulationError, match=r"failed between t=0 and t=3 .* nonlinear "
+    with pytest.raises(SimulationError, match=r"failed at t=0\.523\d*, integrating from t=0 to "
+                                              r"t=3 \(idas\): IDASolve returned .* nonlinear "
                                               r"algebraic loop .* no solution there: "
                                               r"element: 0 = .*tanh.* for push\.s"):
         simulate(m, stop_time=3.0)
+
+
+def test_failed_integration_names_the_instant(capsys):
+    """Too few steps allowed (SUNDIALS counts them per output point: one here): the error
+    gives the instant the solver stopped at (from its message, which is still printed) and
+    the solver's reason."""
+    stream = sys.stderr
+    with pytest.raises(SimulationError) as info:
+        simulate(oscillator(s=0.1, v=0.0), stop_time=10.0, interval=10.0, max_steps=20)
+    assert sys.stderr is stream   # given back
+    text = str(info.value)
+    found = re.search(r"failed at t=(\S+), integrating from t=0 to t=10 \(cvodes\): CVode "
+                      r"returned \"CV_TOO_MUCH_WORK\"\. .*\(At t = (\S+), mxstep steps taken "
+                      r"before reaching tout\.\)", text)
+    assert found, text
+    assert 0 < float(found.group(1)) < 10 and found.group(2).startswith(found.group(1))
+    assert "mxstep steps taken" in capsys.readouterr().err
