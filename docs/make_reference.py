@@ -4,13 +4,14 @@ docstrings.
     python docs/make_reference.py [OUT.md]      (default: docs/reference.md next to this file)
 
 For every public component and connector of library.translational, library.rotational,
-library.conversion and library.signals (grouped by the module that defines it, so the hybrid
+library.conversion, library.signals and library.continuous (grouped by the module that defines it, so the hybrid
 elements and the partial models of ``interfaces`` get sections of their own) it writes the
 docstring's summary, the keyword-only options, the parameters (unit, default, bounds,
 description), the connectors (of an instance created with default arguments) and the
 variables. tests/test_docs.py checks that the committed file is what this script writes.
 """
 
+import enum
 import importlib
 import inspect
 import re
@@ -22,7 +23,7 @@ from acausal import Component, Connector
 from acausal.variable import StateSelect
 
 PACKAGES = ["library.translational", "library.rotational", "library.conversion",
-            "library.signals"]
+            "library.signals", "library.continuous"]
 SECTION = re.compile(r"^(\w[\w ]*)\n-{3,}\n", re.M)
 ROLE = re.compile(r":\w+:`(~?)([^`]+)`")
 
@@ -179,7 +180,9 @@ def document(cls, out):
         out.append("| option (keyword-only) | default | description |\n|---|---|---|")
         for name, default in options.items():
             desc = documented.get(name, ("", ""))[1]
-            shown = "" if default is inspect.Parameter.empty else repr(default)
+            shown = ("" if default is inspect.Parameter.empty else
+                     f"{type(default).__name__}.{default.name}"
+                     if isinstance(default, enum.Enum) else repr(default))
             out.append(f"| `{name}` | `{cell(shown)}` | {cell(desc)} |")
         out.append("")
 

@@ -1,0 +1,130 @@
+"""Continuous-time blocks (library.continuous) against their closed-form responses.
+
+Runs with rtol 1e-10, atol 1e-12; responses must match within 1e-7 (cvodes's global error
+is some ten times its local tolerance over these horizons).
+"""
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from acausal import InitializationError, Model, ParameterError, ParameterTypeError, connect, simulate
+from library import continuous, signals
+from library import rotational as rot
+from library.continuous import Init
+
+
+def driven(block, source, stop_time=2.0):
+    """Simulate ``block`` fed by the signal ``source``."""
+    m = Model("driven")
+    m.src = source
+    m.block = block
+    connect(m.src.y, m.block.u)
+    return simulate(m, stop_time=stop_time, interval=0.01, rtol=1e-10, atol=1e-12)
+
+
+def close(actual, expected, tol=1e-7):
+    np.testing.assert_allclose(actual, expected, rtol=0, atol=tol)
+
+
+def test_integrator_of_a_sine():
+    res = driven(continuous.Integrator(k=2.0, y_start=0.5), signals.Sine(amplitude=1.5, f=1.0))
+    w = 2 * np.pi
+    close(res["block.y"], 0.5 + 2.0 * 1.5 * (1 - np.cos(w * res.time)) / w)
+
+
+@pytest.mark.parametrize("init, y0", [(Init.InitialState, 0.3), (Init.SteadyState, 2.0 * 1.5),
+                                      (Init.InitialOutput, 0.3)])
+def test_first_order_step_response_and_initialization(init, y0):
+    """y = k u + (y0 - k u) exp(-t/T) for a constant u = 1.5; the steady state starts at
+    k u and stays."""
+    res = driven(continuous.FirstOrder(k=2.0, T=0.4, y_start=0.3, init_type=init),
+                 signals.Constant(k=1.5))
+    close(res["block.y"], 3.0 + (y0 - 3.0) * np.exp(-res.time / 0.4))
+
+
+def test_second_order_step_response():
+    """Underdamped (D = 0.2) step response from rest: k (1 - exp(-D w t) (cos wd t +
+    D w / wd sin wd t)), wd = w sqrt(1 - D^2)."""
+    k, w, d = 1.5, 10.0, 0.2
+    res = driven(continuous.SecondOrder(k=k, w=w, D=d), signals.Constant(k=1.0))
+    t, wd = res.time, w * np.sqrt(1 - d**2)
+    close(res["block.y"],
+          k * (1 - np.exp(-d * w * t) * (np.cos(wd * t) + d * w / wd * np.sin(wd * t))))
+    close(res["block.yd"], k * w**2 / wd * np.exp(-d * w * t) * np.sin(wd * t))
+
+
+def test_second_order_initial_output_starts_at_rest():
+    res = driven(continuous.SecondOrder(k=1.0, w=5.0, D=1.0, y_start=0.7,
+                                        init_type=Init.InitialOutput), signals.Constant(k=1.0))
+    t = res.time   # critically damped from y = 0.7 at rest towards 1
+    close(res["block.y"], 1 - 0.3 * (1 + 5.0 * t) * np.exp(-5.0 * t))
+
+
+def test_derivative_of_a_ramp():
+    """u = 3 t: x follows with lag T, y = k/T (u - x) = 3 k (1 - exp(-t/T))."""
+    res = driven(continuous.Derivative(k=2.0, T=0.05), signals.Ramp(height=6.0, duration=2.0))
+    close(res["block.y"], 6.0 * (1 - np.exp(-res.time / 0.05)))
+
+
+def test_pi_step_response():
+    """u = 1 from t = 0: y = k (1 + t/T) (x from 0)."""
+    res = driven(continuous.PI(k=0.8, T=0.25), signals.Constant(k=1.0))
+    close(res["block.y"], 0.8 * (1 + res.time / 0.25))
+
+
+def test_pid_on_a_ramp():
+    """u = t: y = k (t + t^2/(2 Ti) + Td (1 - exp(-t/Tf))), Tf = Td/Nd."""
+    k, ti, td, nd = 2.0, 0.5, 0.1, 10.0
+    res = driven(continuous.PID(k=k, Ti=ti, Td=td, Nd=nd), signals.Ramp(height=2.0, duration=2.0))
+    t, tf = res.time, td / nd
+    close(res["block.y"], k * (t + t**2 / (2 * ti) + td * (1 - np.exp(-t / tf))))
+
+
+def test_pid_initial_output():
+    """y(0) = y_start with the derivative block at steady state (x_d = u)."""
+    res = driven(continuous.PID(k=2.0, Ti=0.5, Td=0.1, y_start=1.0,
+                                init_type=Init.InitialOutput), signals.Constant(k=0.25))
+    assert res["block.y"][0] == pytest.approx(1.0, abs=1e-12)
+    assert res["block.x_d"][0] == pytest.approx(0.25, abs=1e-12)
+    close(res["block.y"], 1.0 + 2.0 * 0.25 * res.time / 0.5)
+
+
+def test_pi_speed_control_of_an_inertia():
+    """A PI controller drives an inertia's speed to a reference through a torque: with
+    e = w_ref - w, J w' = k (e + x), x' = e/T, a linear system solved by its matrix
+    exponential."""
+    J, k, T, w_ref = 0.5, 4.0, 0.2, 10.0
+    m = Model("speed_control")
+    m.reference = signals.Constant(k=w_ref)
+    m.error = signals.Feedback()
+    m.controller = continuous.PI(k=k, T=T)
+    m.torque = rot.Torque()
+    m.inertia = rot.Inertia(J=J, phi=0.0, w=0.0)
+    m.speed = rot.SpeedSensor()
+    connect(m.reference.y, m.error.u1)
+    connect(m.speed.w, m.error.u2)
+    connect(m.error.y, m.controller.u)
+    connect(m.controller.y, m.torque.tau)
+    connect(m.torque.flange, m.inertia.flange_a)
+    connect(m.inertia.flange_b, m.speed.flange)
+    res = simulate(m, stop_time=4.0, interval=0.01, rtol=1e-10, atol=1e-12)
+    # States (w, x): w' = k (w_ref - w + x)/J, x' = (w_ref - w)/T; affine, so augment by 1.
+    a = np.array([[-k / J, k / J, k * w_ref / J], [-1 / T, 0.0, w_ref / T], [0, 0, 0]])
+    expected = np.array([expm(a * t) @ [0.0, 0.0, 1.0] for t in res.time])
+    close(res["inertia.w"], expected[:, 0])
+    close(res["controller.x"], expected[:, 1])
+    assert abs(res["inertia.w"][-1] - w_ref) < 1e-5   # integral action: no lasting error
+
+
+def test_no_init_needs_the_model_to_fix_the_state():
+    with pytest.raises(InitializationError, match="block.y"):
+        driven(continuous.FirstOrder(init_type=Init.NoInit), signals.Constant(k=1.0))
+
+
+def test_bad_arguments_are_refused():
+    with pytest.raises(ParameterTypeError, match="FirstOrder: init_type must be a "
+                                                 "library.continuous.Init"):
+        continuous.FirstOrder(init_type="steady")
+    with pytest.raises(ParameterError, match="T"):
+        continuous.FirstOrder(T=0.0)
