@@ -98,6 +98,11 @@ class _Signal(Connector):
     def __truediv__(self, o): return self.__SX__() / o
     def __rtruediv__(self, o): return o / self.__SX__()
     def __pow__(self, o): return self.__SX__() ** o
+    def __rpow__(self, o): return o ** self.__SX__()
+    def __lt__(self, o): return self.__SX__() < o
+    def __le__(self, o): return self.__SX__() <= o
+    def __gt__(self, o): return self.__SX__() > o
+    def __ge__(self, o): return self.__SX__() >= o
     def __neg__(self): return -self.__SX__()
     def __pos__(self): return self.__SX__()
     def __abs__(self): return ca.fabs(self.__SX__())

@@ -18,8 +18,8 @@ from acausal.errors import ModelError, ParameterError
 
 __all__ = [
     "SO", "SignalSource", "SISO", "SI2SO",
-    "Constant", "Step", "Ramp", "Sine", "Cosine", "ExpSine", "Pulse", "TimeTable",
-    "Gain", "Add", "Feedback", "Sin", "Atan",
+    "Constant", "Step", "Ramp", "Sine", "Cosine", "ExpSine", "Pulse", "Trapezoid", "TimeTable",
+    "Gain", "Add", "Feedback", "Product", "Division", "Abs", "Limiter", "Sin", "Atan",
 ]
 
 #: How many pulse edges an unbounded Pulse reports as time events.
@@ -277,6 +277,62 @@ class Pulse(SignalSource):
         return tuple(events)
 
 
+class Trapezoid(SignalSource):
+    """Trapezoidal pulses: in each period the output rises from ``offset`` by ``amplitude``
+    in ``rising``, stays for ``width``, falls back in ``falling`` (MSL Blocks.Sources.Trapezoid).
+
+    Parameters
+    ----------
+    amplitude : float
+        Amplitude of trapezoid.
+    rising, width, falling : float
+        Rising duration, width duration and falling duration of trapezoid [s], >= 0.
+    period : float
+        Time for one period [s], > 0 (at least rising + width + falling).
+    n_period : float
+        Number of periods (< 0 means infinite number of periods).
+    offset, start_time : float
+        See :class:`SignalSource`.
+
+    Every corner is a time event (of an unbounded train, those of the first
+    :data:`PULSE_EVENT_PERIODS` periods, as :class:`Pulse`).
+    """
+
+    amplitude = Parameter(1.0, description="Amplitude of trapezoid")
+    rising = Parameter(0.0, unit="s", min=0.0, description="Rising duration of trapezoid")
+    width = Parameter(0.5, unit="s", min=0.0, description="Width duration of trapezoid")
+    falling = Parameter(0.0, unit="s", min=0.0, description="Falling duration of trapezoid")
+    period = Parameter(1.0, unit="s", min=1e-60, description="Time for one period")
+    n_period = Parameter(-1.0, description="Number of periods (< 0 means infinite number of periods)")
+
+    def equations(self):
+        count = ca.floor((time - self.start_time) / self.period + 1e-12)
+        tau = time - (self.start_time + count * self.period)   # time within the period
+        t1 = self.rising
+        t2, t3 = t1 + self.width, t1 + self.width + self.falling
+        # if_else does not evaluate the unselected branch: zero durations are safe.
+        shape = ca.if_else(
+            tau < t1, self.amplitude * tau / self.rising,
+            ca.if_else(tau < t2, self.amplitude,
+                       ca.if_else(tau < t3, self.amplitude * (t3 - tau) / self.falling, 0)))
+        active = ca.logic_and(time >= self.start_time,
+                              ca.logic_or(self.n_period < 0, count < self.n_period))
+        return super().equations() + [self.y == self.offset + ca.if_else(active, shape, 0)]
+
+    def time_events(self):
+        t0, period = self.start_time, self.period
+        corners = (0, self.rising, self.rising + self.width,
+                   self.rising + self.width + self.falling)
+        n = self._value("n_period")
+        if n is None:
+            raise ModelError(f"{self.path}: n_period fixes the number of time events and "
+                             "cannot be bound to other parameters; give it a number")
+        periods = PULSE_EVENT_PERIODS if n < 0 else int(n)
+        events = [t0 + k * period + c for k in range(periods) for c in corners]
+        events.append(t0 + periods * period)
+        return tuple(events)
+
+
 class TimeTable(SignalSource):
     """Linear interpolation in a table of ``(time, y)`` rows (MSL Blocks.Sources.TimeTable).
 
@@ -374,6 +430,58 @@ class Feedback(SI2SO):
 
     def equations(self):
         return super().equations() + [self.y == self.u1 - self.u2]
+
+
+class Product(SI2SO):
+    """Product of the two inputs, ``y = u1*u2``."""
+
+    def equations(self):
+        return super().equations() + [self.y == self.u1 * self.u2]
+
+
+class Division(SI2SO):
+    """Quotient of the two inputs, ``y = u1/u2`` (a zero ``u2`` gives a non-finite output,
+    reported by the simulation)."""
+
+    def equations(self):
+        return super().equations() + [self.y == self.u1 / self.u2]
+
+
+class Abs(SISO):
+    """Absolute value of the input, ``y = |u|`` (MSL Blocks.Math.Abs with
+    ``generateEvent = false``)."""
+
+    def equations(self):
+        return super().equations() + [self.y == ca.fabs(self.u)]
+
+
+class Limiter(SISO):
+    """Limit the range of the signal: ``y = min(max(u, uMin), uMax)`` (MSL
+    Blocks.Nonlinear.Limiter, which limits without events).
+
+    Parameters
+    ----------
+    uMax : float
+        Upper limits of input signals.
+    uMin : float
+        Lower limits of input signals, <= uMax (MSL's default: -uMax).
+    """
+
+    uMax = Parameter(1.0, description="Upper limits of input signals")
+    uMin = Parameter(None, description="Lower limits of input signals")
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        if self._quantities["uMin"].value is None and self._quantities["uMin"].binding is None:
+            self._apply_arguments({"uMin": -self.uMax})
+        lo, hi = self._value("uMin"), self._value("uMax")
+        if lo is not None and hi is not None and lo > hi:
+            raise ParameterError(f"{type(self).__name__}: uMin = {lo:g} is above uMax = "
+                                 f"{hi:g}")
+
+    def equations(self):
+        return super().equations() + [
+            self.y == ca.fmin(ca.fmax(self.u, self.uMin), self.uMax)]
 
 
 class Sin(SISO):

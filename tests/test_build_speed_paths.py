@@ -236,3 +236,39 @@ def test_initial_incidence_is_the_jacobian_sparsity_in_casadi_order():
     ri, ci = ca.jacobian_sparsity(ca.vertcat(idx.residuals, conditions),
                                   unknowns).get_triplet()
     assert rows.tolist() == list(ri) and cols.tolist() == list(ci)
+
+
+@pytest.mark.parametrize("general", [False, True])
+def test_piecewise_functions_of_unit_slope_are_no_aliases(general):
+    """y = |u|, max(u, 0), min(max(u, -2), 2) and if u > 0 then u else -u have slope +-1
+    wherever u is positive, but a slope that depends on u makes no alias (the alias pass
+    once read them as y = u from two random positive points). On both paths."""
+    from acausal import Component, RealInput, Variable, simulate
+    from library import signals
+
+    class Shapes(Component):
+        y_abs, y_max, y_clip, y_if = (Variable() for _ in range(4))
+
+        def __init__(self, **kwargs):
+            super().__init__(**kwargs)
+            self.u = RealInput("Input")
+
+        def equations(self):
+            u = self.u
+            return [self.y_abs == ca.fabs(u), self.y_max == ca.fmax(u, 0),
+                    self.y_clip == ca.fmin(ca.fmax(u, -2), 2),
+                    self.y_if == ca.if_else(u > 0, u, -u)]
+
+    m = Model("shapes")
+    m.sine = signals.Sine(amplitude=3.0, f=1.0)
+    m.shapes = Shapes()
+    connect(m.sine.y, m.shapes.u)
+    flat = flatten(m)
+    al = eliminate_aliases(_general(flat) if general else flat)
+    assert not {q.path for q, _ in al.aliases} & {"shapes.y_abs", "shapes.y_max",
+                                                   "shapes.y_clip", "shapes.y_if"}
+    res = simulate(m, stop_time=1.0, interval=0.01)
+    u = 3.0 * np.sin(2 * np.pi * res.time)
+    for name, expected in (("y_abs", np.abs(u)), ("y_max", np.maximum(u, 0)),
+                           ("y_clip", np.clip(u, -2, 2)), ("y_if", np.abs(u))):
+        np.testing.assert_allclose(res[f"shapes.{name}"], expected, rtol=0, atol=1e-12)

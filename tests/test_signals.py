@@ -214,3 +214,54 @@ def test_time_events_must_be_parameter_expressions():
     with pytest.raises(AcausalError, match="step: a time event depends on step.y; time events "
                        "are numbers or expressions of parameters"):
         build(model)
+
+
+def test_trapezoid_rises_holds_falls_for_n_periods():
+    trap = signals.Trapezoid(amplitude=2.0, rising=0.1, width=0.2, falling=0.15, period=0.6,
+                             n_period=2, offset=0.5, start_time=0.2)
+    events = trap.time_event_values()
+    assert np.allclose(events, [0.2, 0.3, 0.5, 0.65, 0.8, 0.9, 1.1, 1.25, 1.4])
+    res = outputs(stop_time=2.0, interval=0.005, trap=trap)
+    t = res.time
+    k = np.floor((t - 0.2) / 0.6)
+    tau = t - 0.2 - k * 0.6
+    shape = np.interp(tau, [0.0, 0.1, 0.3, 0.45, 0.6], [0.0, 2.0, 2.0, 0.0, 0.0])
+    active = (t >= 0.2) & (k < 2)
+    close(res["trap.y"], 0.5 + np.where(active, shape, 0.0), tol=1e-12)
+
+
+def test_trapezoid_with_zero_rise_and_fall_is_a_pulse_train():
+    res = outputs(stop_time=2.0, interval=0.01,
+                  trap=signals.Trapezoid(amplitude=1.0, width=0.3, period=0.5))
+    t = res.time
+    events = signals.Trapezoid(width=0.3, period=0.5).time_event_values()
+    close(res["trap.y"], np.where(t - 0.5 * np.floor(t / 0.5 + 1e-12) < 0.3, 1.0, 0.0),
+          away_from(t, events))
+
+
+def test_product_division_abs_limiter():
+    m = Model("math")
+    m.sine = signals.Sine(amplitude=3.0, f=0.5)
+    m.ramp = signals.Ramp(height=2.0, duration=2.0, offset=1.0)
+    m.product = signals.Product()
+    m.division = signals.Division()
+    m.abs = signals.Abs()
+    m.limiter = signals.Limiter(uMax=2.0)
+    m.asym = signals.Limiter(uMax=2.5, uMin=-0.5)
+    for block in (m.product, m.division):
+        connect(m.sine.y, block.u1)
+        connect(m.ramp.y, block.u2)
+    for block in (m.abs, m.limiter, m.asym):
+        connect(m.sine.y, block.u)
+    res = simulate(m, stop_time=2.0, interval=0.01)
+    u1, u2 = 3.0 * np.sin(np.pi * res.time), 1.0 + res.time
+    close(res["product.y"], u1 * u2)
+    close(res["division.y"], u1 / u2)
+    close(res["abs.y"], np.abs(u1))
+    close(res["limiter.y"], np.clip(u1, -2.0, 2.0))   # uMin defaults to -uMax
+    close(res["asym.y"], np.clip(u1, -0.5, 2.5))
+    # uMin = -uMax is a binding, as MSL's default: it follows a changed uMax.
+    changed = simulate(m, stop_time=2.0, interval=0.01, parameters={"limiter.uMax": 1.0})
+    close(changed["limiter.y"], np.clip(u1, -1.0, 1.0))
+    with pytest.raises(AcausalError, match="uMin = 3 is above uMax = 1"):
+        signals.Limiter(uMax=1.0, uMin=3.0)

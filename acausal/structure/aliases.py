@@ -567,6 +567,10 @@ def _affine_rows(g, ids, xs, present, not_constant):
             ca.jacobian_sparsity(offsets, not_constant).get_crs()[0])) == 0
     unit = _unit_coefficients(jac)
     jrow, jcol = (np.asarray(a, dtype=np.int64) for a in jac.sparsity().get_triplet())
+    # A coefficient that depends on the variables is no alias, though it may be +-1 at the
+    # random points: y = |u| has coefficient sign(u), 1 for every positive u.
+    ok &= ~_rows_depending(ca.vec(jac.nz[:]) if jac.nnz() else ca.SX(0, 1), u, jrow,
+                           len(rows))
     ok &= np.bincount(jrow, minlength=len(rows)) == counts[rows]
     ok &= np.bincount(jrow, weights=unit == 0.0, minlength=len(rows)) == 0
     numeric, symbolic = _offset_values(offsets)
