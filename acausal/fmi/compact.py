@@ -709,12 +709,16 @@ def _take(source, idx):
 def equal_at_random_points(a, b, points=2, seed=0, rtol=1e-9):
     """Whether functions ``a`` and ``b`` agree (nonzeros of every output) at random inputs.
 
-    Inputs are drawn uniformly from [0.5, 1.5] so that divisions and roots of typical
-    model expressions stay finite; non-finite values must coincide.
+    Input magnitudes are drawn uniformly from [0.5, 1.5] so that divisions of typical model
+    expressions stay finite; the first point is positive (roots finite too), the others have
+    random signs (the branches of |u|, max, if_else on a sign). Non-finite values must
+    coincide.
     """
     rng = np.random.default_rng(seed)
-    for _ in range(points):
+    for k in range(points):
         args = [rng.uniform(0.5, 1.5, a.nnz_in(i)) for i in range(a.n_in())]
+        if k:
+            args = [v * rng.choice([-1.0, 1.0], v.size) for v in args]
         ra, rb = a.call(args), b.call(args)
         for x, y in zip(ra, rb):
             if x.sparsity() == y.sparsity():
