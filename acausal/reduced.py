@@ -339,26 +339,31 @@ class ReducedModel:
         return [k for k in range(len(self.start_names)) if k not in red]
 
     def _check_redundant(self, x0, z0, u, p, s, t0, d):
-        if self.redundant_initial:
-            f = ca.Function("initial", self._args(), [self.redundant_initial_residuals])
-            r = np.array(f(t0, x0, z0, u, p, d)).ravel()
-            size = 1 + np.max(np.abs(x0), initial=0.0)   # as the FMU's check
-            for text, res in zip(self.redundant_initial, r):
-                if not abs(res) <= 1e-8 * size:
-                    raise InitializationError(
-                        f"conflicting initial conditions: {text} does not hold (residual "
-                        f"{res:.3g}) once the other conditions determine the initial state "
-                        f"of {self.name}; drop it or the condition it contradicts")
-        if not self.redundant_starts:
+        """Raise InitializationError when a left-over condition (an initial equation, a
+        fixed start value) does not hold at the solved initial state."""
+        if not (self.redundant_initial or self.redundant_starts):
             return
-        f = ca.Function("starts", self._args() + [self.s], [self.start_residuals])
-        r = np.array(f(t0, x0, z0, u, p, d, s)).ravel()
-        for k in self.redundant_starts:
-            if abs(r[k]) > 1e-8 * (1 + abs(s[k])):
+        f = self.__dict__.get("_redundant_function")
+        if f is None:
+            starts = (self.start_residuals[self.redundant_starts] if self.redundant_starts
+                      else ca.SX(0, 1))
+            f = self.__dict__["_redundant_function"] = ca.Function(
+                "redundant", self._args() + [self.s],
+                [self.redundant_initial_residuals, starts])
+        r_initial, r_starts = (np.array(a).ravel() for a in f(t0, x0, z0, u, p, d, s))
+        size = 1 + np.max(np.abs(x0), initial=0.0)   # as the FMU's check
+        for text, res in zip(self.redundant_initial, r_initial):
+            if not abs(res) <= 1e-8 * size:
+                raise InitializationError(
+                    f"conflicting initial conditions: {text} does not hold (residual "
+                    f"{res:.3g}) once the other conditions determine the initial state "
+                    f"of {self.name}; drop it or the condition it contradicts")
+        for k, res in zip(self.redundant_starts, r_starts):
+            if abs(res) > 1e-8 * (1 + abs(s[k])):
                 others = [self.start_names[j] for j in self._selected()]
                 raise InitializationError(
                     f"conflicting initial conditions: {self.start_names[k]} = {s[k]:g} "
-                    f"contradicts the other conditions (it would be {s[k] + r[k]:g} given "
+                    f"contradicts the other conditions (it would be {s[k] + res:g} given "
                     f"{_short(others) or 'the model equations alone'})")
 
     def event_times(self, p):
@@ -375,7 +380,8 @@ class ReducedModel:
     # Caches of runs (functions, integrators, initial states), rebuilt on demand: a sweep's
     # workers get the model without them (a compiled function does not pickle).
     _RUN_CACHES = ("_init_cache", "_initial_states", "_simulate_setups", "_name_index",
-                   "_rates_function", "_event_time_function", "_binding_function")
+                   "_rates_function", "_event_time_function", "_binding_function",
+                   "_redundant_function")
 
     def __getstate__(self):
         return {k: v for k, v in self.__dict__.items() if k not in self._RUN_CACHES}
