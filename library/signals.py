@@ -19,6 +19,7 @@ from acausal.errors import ModelError, ParameterError
 __all__ = [
     "SO", "SignalSource", "SISO", "SI2SO",
     "Constant", "Step", "Ramp", "Sine", "Cosine", "ExpSine", "Pulse", "Trapezoid", "TimeTable",
+    "KinematicPTP",
     "Gain", "Add", "Feedback", "Product", "Division", "Abs", "Limiter", "Sin", "Atan",
 ]
 
@@ -387,6 +388,62 @@ class TimeTable(SignalSource):
 
     def time_events(self):
         return (self.start_time,) + tuple(self.shift_time + t for t, _ in self.table)
+
+
+class KinematicPTP(SO):
+    """Acceleration of a point-to-point move as fast as the kinematic limits allow (MSL
+    Blocks.Sources.KinematicPTP, one axis): ``y = deltaq * sdd``, the path accelerating at
+    its limit, coasting at the speed limit if it reaches it, and decelerating to rest after
+    the distance ``deltaq``. Integrated twice (rot.Accelerate, tr.Accelerate) it moves a
+    flange by ``deltaq``.
+
+    Parameters
+    ----------
+    deltaq : float
+        Distance to move.
+    qd_max : float
+        Maximum velocity der(q), > 0.
+    qdd_max : float
+        Maximum acceleration der(qd), > 0.
+    start_time : float
+        Time instant at which movement starts [s].
+
+    With ``Ta = qd_max/qdd_max``: when ``Ta**2 >= |deltaq|/qdd_max`` the speed limit is not
+    reached (accelerate for ``T1 = sqrt(|deltaq|/qdd_max)``, decelerate as long); otherwise
+    accelerate for ``Ta``, coast until ``Tv = |deltaq|/qd_max``, decelerate until ``Tv + Ta``.
+    The switching instants are time events.
+    """
+
+    deltaq = Parameter(1.0, description="Distance to move")
+    qd_max = Parameter(1.0, min=1e-60, description="Maximum velocity der(q)")
+    qdd_max = Parameter(1.0, min=1e-60, description="Maximum acceleration der(qd)")
+    start_time = Parameter(0.0, unit="s", description="Time instant at which movement starts")
+
+    def _phases(self):
+        """(acceleration ends, deceleration starts, movement ends) after start_time, and
+        the path acceleration limit."""
+        distance = ca.fabs(self.deltaq)
+        sd_max = self.qd_max / distance          # path speed limit (path from 0 to 1)
+        sdd_max = self.qdd_max / distance
+        t1 = ca.sqrt(1 / sdd_max)                # accelerating all the way to half way
+        ta = sd_max / sdd_max
+        coasting = ta < t1
+        accel_end = ca.if_else(coasting, ta, t1)
+        decel_start = ca.if_else(coasting, 1 / sd_max, t1)
+        return accel_end, decel_start, decel_start + accel_end, sdd_max
+
+    def equations(self):
+        accel_end, decel_start, end, sdd_max = self._phases()
+        tau = time - self.start_time
+        sdd = ca.if_else(tau < 0, 0, ca.if_else(
+            tau < accel_end, sdd_max, ca.if_else(
+                tau < decel_start, 0, ca.if_else(tau < end, -sdd_max, 0))))
+        return super().equations() + [self.y == self.deltaq * sdd]
+
+    def time_events(self):
+        accel_end, decel_start, end, _ = self._phases()
+        t0 = self.start_time
+        return (t0, t0 + accel_end, t0 + decel_start, t0 + end)
 
 
 class Gain(SISO):

@@ -265,3 +265,35 @@ def test_product_division_abs_limiter():
     close(changed["limiter.y"], np.clip(u1, -1.0, 1.0))
     with pytest.raises(AcausalError, match="uMin = 3 is above uMax = 1"):
         signals.Limiter(uMax=1.0, uMin=3.0)
+
+
+@pytest.mark.parametrize("qd_max, coasts", [(0.8, True), (5.0, False)])
+def test_kinematic_ptp_moves_by_deltaq_within_its_limits(qd_max, coasts):
+    """KinematicPTP's acceleration integrated twice (rot.Accelerate) turns an inertia by
+    deltaq = 2 rad from rest to rest; its speed peaks at qd_max if the limit is reached (the
+    coasting phase), else at sqrt(deltaq qdd_max); closed-form times (1e-9)."""
+    from library import rotational as rot
+
+    deltaq, qdd_max, t0 = 2.0, 1.5, 0.3
+    m = Model("ptp")
+    m.ptp = signals.KinematicPTP(deltaq=deltaq, qd_max=qd_max, qdd_max=qdd_max, start_time=t0)
+    m.drive = rot.Accelerate()
+    m.inertia = rot.Inertia(J=1.0)
+    connect(m.ptp.y, m.drive.a_ref)
+    connect(m.drive.flange, m.inertia.flange_a)
+    res = simulate(m, stop_time=5.0, interval=0.01, rtol=1e-11, atol=1e-13)
+    if coasts:
+        ta, tv = qd_max / qdd_max, deltaq / qd_max
+        events, peak = (t0, t0 + ta, t0 + tv, t0 + tv + ta), qd_max
+    else:
+        t1 = np.sqrt(deltaq / qdd_max)
+        events, peak = (t0, t0 + t1, t0 + t1, t0 + 2 * t1), np.sqrt(deltaq * qdd_max)
+    assert np.allclose(m.ptp.time_event_values(), sorted(set(events)), rtol=0, atol=1e-12)
+    close(res["inertia.phi"][-1], deltaq, tol=1e-9)
+    close(res["inertia.w"][-1], 0.0, tol=1e-9)
+    assert abs(res["inertia.w"].max() - peak) < 1e-9
+    assert np.all(np.abs(res["ptp.y"]) <= qdd_max + 1e-12)
+    # Accelerating phase: phi = qdd_max (t - t0)^2 / 2.
+    t = res.time
+    first = (t > t0) & (t < events[1] - 1e-9)
+    close(res["inertia.phi"][first], qdd_max * (t[first] - t0) ** 2 / 2, tol=1e-9)
