@@ -1,4 +1,4 @@
-"""Continuous-time signal blocks (MSL Modelica.Blocks.Continuous): integrator, lags, PI/PID.
+"""Continuous-time blocks (MSL Modelica.Blocks.Continuous): integrator, lags, PI, PID, LimPID.
 
 Input ``u``, output ``y``, as :mod:`library.signals`. Each block's initialization follows
 MSL's ``initType`` (:class:`Init`): ``InitialState`` fixes the states at their start
@@ -14,12 +14,13 @@ import enum
 
 import casadi as ca
 
-from acausal import Parameter, Variable, der
-from acausal.errors import ParameterTypeError
+from acausal import Parameter, RealInput, Variable, der
+from acausal.errors import ParameterError, ParameterTypeError
 
-from .signals import SISO
+from .signals import SISO, SO
 
-__all__ = ["Init", "Integrator", "FirstOrder", "SecondOrder", "Derivative", "PI", "PID"]
+__all__ = ["Init", "SimpleController", "Integrator", "FirstOrder", "SecondOrder", "Derivative",
+           "PI", "PID", "LimPID"]
 
 #: MSL's Modelica.Constants.small: the least a time constant may be.
 SMALL = 1e-60
@@ -34,15 +35,28 @@ class Init(enum.Enum):
     InitialOutput = "the output starts at y_start"
 
 
+class SimpleController(enum.Enum):
+    """The parts of a controller (MSL Modelica.Blocks.Types.SimpleController)."""
+
+    P = "proportional"
+    PI = "proportional and integral"
+    PD = "proportional and derivative"
+    PID = "proportional, integral and derivative"
+
+
+def _checked(value, kind, owner, name):
+    if not isinstance(value, kind):
+        raise ParameterTypeError(f"{owner}: {name} must be a library.continuous."
+                                 f"{kind.__name__}, got {value!r}")
+    return value
+
+
 class _Continuous(SISO):
     """A SISO block with states and MSL's ``initType``."""
 
     def __init__(self, *, init_type=Init.InitialState, **kwargs):
         super().__init__(**kwargs)
-        if not isinstance(init_type, Init):
-            raise ParameterTypeError(f"{type(self).__name__}: init_type must be a "
-                                     f"library.continuous.Init, got {init_type!r}")
-        self.init_type = init_type
+        self.init_type = _checked(init_type, Init, type(self).__name__, "init_type")
 
     def _states(self):
         """``[(state, its start parameter)]``, in MSL's order."""
@@ -274,3 +288,118 @@ class PID(_Continuous):
             der(self.x_d) == (self.u - self.x_d) / tf,
             self.y == self.k * (self.u + self.x_i + self.Td / tf * (self.u - self.x_d)),
         ]
+
+
+class LimPID(SO):
+    """P, PI, PD or PID controller with limited output, anti-windup compensation and
+    set-point weighting (MSL Blocks.Continuous.LimPID).
+
+    Inputs ``u_s`` (set point) and ``u_m`` (measurement), output ``y``:
+    ``v = k (P + I + D)`` with ``P = wp u_s - u_m``; ``der(x_i) = (u_s - u_m + (y -
+    v)/(k Ni))/Ti``, ``I = x_i`` (the integrator is driven back while the output is
+    limited); ``der(x_d) = (wd u_s - u_m - x_d)/Tf``, ``D = Td/Tf (wd u_s - u_m - x_d)``,
+    ``Tf = max(Td/Nd, 1e-14)``; ``y = min(max(v, yMin), yMax)``.
+
+    Parameters
+    ----------
+    controller_type : SimpleController, keyword-only
+        Which parts the controller has (default PID).
+    k : float
+        Gain of controller, non-zero.
+    Ti, Td : float
+        Time constants of the integrator [s], > 0, and of the derivative block [s], >= 0.
+    yMax, yMin : float
+        Limits of the output (``yMin`` defaults to ``-yMax``, as in MSL).
+    wp, wd : float
+        Set-point weights of the proportional and derivative parts (0..1).
+    Ni : float
+        ``Ni*Ti`` is the time constant of the anti-windup compensation.
+    Nd : float
+        The higher Nd, the more ideal the derivative block.
+    xi_start, xd_start, y_start : float
+        Start values of the integrator and derivative states, and of the output.
+    init_type : Init, keyword-only
+        MSL's initialization (default ``InitialState``); ``InitialOutput`` sets
+        ``k (P + I + D) = y_start`` with the derivative block in steady state.
+
+    Variables: ``controlError`` = ``u_s - u_m``; ``x_i``, ``x_d`` the states (0 where the
+    controller has no integral or derivative part).
+    """
+
+    k = Parameter(1.0, description="Gain of controller, must be non-zero")
+    Ti = Parameter(0.5, unit="s", min=SMALL, description="Time constant of Integrator block")
+    Td = Parameter(0.1, unit="s", min=0.0, description="Time constant of Derivative block")
+    yMax = Parameter(1.0, description="Upper limit of output")
+    yMin = Parameter(None, description="Lower limit of output")
+    wp = Parameter(1.0, min=0.0, description="Set-point weight for Proportional block (0..1)")
+    wd = Parameter(0.0, min=0.0, description="Set-point weight for Derivative block (0..1)")
+    Ni = Parameter(0.9, min=100 * 2.220446049250313e-16,
+                   description="Ni*Ti is time constant of anti-windup compensation")
+    Nd = Parameter(10.0, min=100 * 2.220446049250313e-16,
+                   description="The higher Nd, the more ideal the derivative block")
+    xi_start = Parameter(0.0, description="Initial or guess value for integrator output "
+                                          "(= integrator state)")
+    xd_start = Parameter(0.0, description="Initial or guess value for state of derivative "
+                                          "block")
+    y_start = Parameter(0.0, description="Initial value of output")
+    controlError = Variable(description="Control error (set point - measurement)")
+    x_i = Variable(description="State of the integrator (0 without one)")
+    x_d = Variable(description="State of the derivative block (0 without one)")
+
+    def __init__(self, *, controller_type=SimpleController.PID, init_type=Init.InitialState,
+                 **kwargs):
+        super().__init__(**kwargs)
+        name = type(self).__name__
+        self.controller_type = _checked(controller_type, SimpleController, name,
+                                        "controller_type")
+        self.init_type = _checked(init_type, Init, name, "init_type")
+        self.u_s = RealInput("Connector of setpoint input signal")
+        self.u_m = RealInput("Connector of measurement input signal")
+        self.with_I = controller_type in (SimpleController.PI, SimpleController.PID)
+        self.with_D = controller_type in (SimpleController.PD, SimpleController.PID)
+        if self._quantities["yMin"].value is None and self._quantities["yMin"].binding is None:
+            self._apply_arguments({"yMin": -self.yMax})
+        if self._value("k") == 0:
+            raise ParameterError(f"{name}: the controller gain k must be non-zero")
+        lo, hi = self._value("yMin"), self._value("yMax")
+        if lo is not None and hi is not None and lo > hi:
+            raise ParameterError(f"{name}: yMin = {lo:g} is above yMax = {hi:g}")
+
+    def _parts(self):
+        """The unlimited output ``k (P + I + D)`` and the derivative part's rate equation."""
+        u_s, u_m = self.u_s, self.u_m
+        total, eqs = self.wp * u_s - u_m, []
+        if self.with_D:
+            tf = ca.fmax(self.Td / self.Nd, 1e-14)
+            error_d = self.wd * u_s - u_m
+            eqs.append(der(self.x_d) == (error_d - self.x_d) / tf)
+            total = total + self.Td / tf * (error_d - self.x_d)
+        else:
+            eqs.append(self.x_d == 0)
+        if self.with_I:
+            total = total + self.x_i
+        return self.k * total, eqs
+
+    def equations(self):
+        unlimited, eqs = self._parts()
+        eqs = super().equations() + eqs + [
+            self.controlError == self.u_s - self.u_m,
+            self.y == ca.fmin(ca.fmax(unlimited, self.yMin), self.yMax),
+        ]
+        eqs.append(der(self.x_i) == (self.u_s - self.u_m
+                                     + (self.y - unlimited) / (self.k * self.Ni)) / self.Ti
+                   if self.with_I else self.x_i == 0)
+        return eqs
+
+    def initial_equations(self):
+        states = ([(self.x_i, self.xi_start)] if self.with_I else []) + (
+            [(self.x_d, self.xd_start)] if self.with_D else [])
+        if self.init_type is Init.InitialState:
+            return [x == start for x, start in states]
+        if self.init_type is Init.SteadyState:
+            return [der(x) == 0 for x, _ in states]
+        if self.init_type is Init.InitialOutput:
+            unlimited, _ = self._parts()
+            return [unlimited == self.y_start] + (
+                [der(self.x_d) == 0] if self.with_D else [])
+        return []

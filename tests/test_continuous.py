@@ -128,3 +128,86 @@ def test_bad_arguments_are_refused():
         continuous.FirstOrder(init_type="steady")
     with pytest.raises(ParameterError, match="T"):
         continuous.FirstOrder(T=0.0)
+
+
+def _speed_loop(controller, w_ref=10.0, J=0.5):
+    """An inertia whose speed ``controller`` (a LimPID) drives to ``w_ref`` by a torque."""
+    m = Model("speed_loop")
+    m.reference = signals.Constant(k=w_ref)
+    m.controller = controller
+    m.torque = rot.Torque()
+    m.inertia = rot.Inertia(J=J, phi=0.0, w=0.0)
+    m.speed = rot.SpeedSensor()
+    connect(m.reference.y, m.controller.u_s)
+    connect(m.speed.w, m.controller.u_m)
+    connect(m.controller.y, m.torque.tau)
+    connect(m.torque.flange, m.inertia.flange_a)
+    connect(m.inertia.flange_b, m.speed.flange)
+    return m
+
+
+def test_lim_pid_unlimited_is_the_pid():
+    """With wide limits and both set-point weights 1, LimPID's output is PID's of the error
+    (two set points and measurements that differ)."""
+    m = Model("pids")
+    m.u_s = signals.Sine(amplitude=2.0, f=0.7)
+    m.u_m = signals.Ramp(height=1.5, duration=2.0)
+    m.error = signals.Feedback()
+    m.pid = continuous.PID(k=2.0, Ti=0.4, Td=0.05, Nd=8.0)
+    m.lim = continuous.LimPID(k=2.0, Ti=0.4, Td=0.05, Nd=8.0, wd=1.0, yMax=1e6)
+    for a, b in ((m.u_s.y, m.error.u1), (m.u_m.y, m.error.u2), (m.error.y, m.pid.u),
+                 (m.u_s.y, m.lim.u_s), (m.u_m.y, m.lim.u_m)):
+        connect(a, b)
+    res = simulate(m, stop_time=2.0, interval=0.01, rtol=1e-10, atol=1e-12)
+    close(res["lim.y"], res["pid.y"], 1e-9)
+    close(res["lim.controlError"], res["error.y"], 1e-12)
+
+
+def test_lim_pid_saturates_and_winds_back():
+    """PI speed control with the torque limited to 8 N.m: the inertia first accelerates at
+    the limit (w = 16 t exactly), and the whole run, anti-windup included, follows the
+    loop written out by hand and integrated by scipy (1e-7)."""
+    from scipy.integrate import solve_ivp
+
+    J, k, ti, ni, y_max, w_ref = 0.5, 4.0, 0.2, 0.9, 8.0, 10.0
+    ctrl = continuous.LimPID(controller_type=continuous.SimpleController.PI, k=k, Ti=ti,
+                             Ni=ni, yMax=y_max)
+    res = simulate(_speed_loop(ctrl, w_ref, J), stop_time=4.0, interval=0.01, rtol=1e-10,
+                   atol=1e-12)
+
+    def rates(t, x):
+        w, xi = x
+        e = w_ref - w
+        v = k * (e + xi)
+        y = min(max(v, -y_max), y_max)
+        return [y / J, (e + (y - v) / (k * ni)) / ti]
+
+    ref = solve_ivp(rates, (0.0, 4.0), [0.0, 0.0], t_eval=res.time, method="DOP853",
+                    rtol=1e-12, atol=1e-12)
+    close(res["inertia.w"], ref.y[0])
+    close(res["controller.x_i"], ref.y[1])
+    assert res["controller.y"].max() == pytest.approx(y_max, abs=1e-12)
+    saturated = res.time < 0.3
+    close(res["inertia.w"][saturated], 16.0 * res.time[saturated], 1e-9)
+    assert abs(res["inertia.w"][-1] - w_ref) < 1e-5   # integral action: no lasting error
+
+
+def test_lim_pid_proportional_only_and_initial_output():
+    ctrl = continuous.LimPID(controller_type=continuous.SimpleController.P, k=0.5, yMax=100.0)
+    res = simulate(_speed_loop(ctrl), stop_time=1.0, interval=0.01, rtol=1e-10, atol=1e-12)
+    # w' = k (w_ref - w)/J: w = w_ref (1 - exp(-k t / J)); no integral or derivative state.
+    close(res["inertia.w"], 10.0 * (1 - np.exp(-res.time)))
+    assert np.all(res["controller.x_i"] == 0) and np.all(res["controller.x_d"] == 0)
+    ctrl = continuous.LimPID(k=4.0, Ti=0.2, yMax=8.0, y_start=3.0, init_type=Init.InitialOutput)
+    res = simulate(_speed_loop(ctrl), stop_time=0.1, interval=0.01)
+    assert res["controller.y"][0] == pytest.approx(3.0, abs=1e-10)
+
+
+def test_lim_pid_refuses_bad_settings():
+    with pytest.raises(ParameterError, match="controller gain k must be non-zero"):
+        continuous.LimPID(k=0.0)
+    with pytest.raises(ParameterError, match="yMin = 2 is above yMax = 1"):
+        continuous.LimPID(yMax=1.0, yMin=2.0)
+    with pytest.raises(ParameterTypeError, match="controller_type must be a library."
+                                                 "continuous.SimpleController"):
+        continuous.LimPID(controller_type="PI")
