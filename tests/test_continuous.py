@@ -211,3 +211,28 @@ def test_lim_pid_refuses_bad_settings():
     with pytest.raises(ParameterTypeError, match="controller_type must be a library."
                                                  "continuous.SimpleController"):
         continuous.LimPID(controller_type="PI")
+
+
+def test_msl_pid_controller_example():
+    """Blocks.Examples.PID_Controller: the drive rests in steady state until the reference
+    starts (0.5 s): the controller holds the 10 N.m load (y = -10, spring twisted by 10/c);
+    the speed follows the reference while the torque is free, the deceleration needs 13 N.m
+    (3 kg.m2 at 1 rad/s2 against the load) and the torque saturates at -12, so the drive
+    overshoots the reference angle; it ends at rest, holding the load again."""
+    from library.examples.msl_blocks import pid_controller
+
+    res = simulate(pid_controller(), stop_time=4.0, interval=0.002, rtol=1e-10, atol=1e-12)
+    t = res.time
+    rest = t < 0.5
+    for name in ("inertia1.phi", "inertia1.w", "PI.x_i", "PI.y", "spring.phi_rel",
+                 "integrator.y"):
+        assert np.ptp(res[name][rest]) < 1e-12, name
+    assert res["PI.y"][0] == pytest.approx(-10.0, abs=1e-12)
+    assert res["spring.phi_rel"][0] == pytest.approx(10.0 / 1e4, abs=1e-15)
+    assert res["PI.y"].min() == pytest.approx(-12.0, abs=1e-12)
+    assert res["PI.y"].max() < 12.0
+    # Until the deceleration starts (2.07 s) the speed follows the reference closely.
+    tracking = (t > 0.5) & (t < 2.07)
+    assert np.max(np.abs(res["inertia1.w"] - res["integrator.y"])[tracking]) < 0.03
+    assert res["inertia1.phi"][-1] > np.pi / 2 + 0.2            # the overshoot
+    assert abs(res["inertia1.w"][-1]) < 1e-3 and abs(res["PI.y"][-1] + 10.0) < 1e-3

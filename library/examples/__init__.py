@@ -6,6 +6,8 @@
   :mod:`library.examples.msl_hybrid` its examples with events (contact, friction, stops,
   backlash, clutches), rebuilt one-to-one so their results can be compared with the MSL
   reference results (:mod:`library.examples.msl_compare`).
+- :mod:`library.examples.msl_blocks` -- Modelica.Blocks.Examples.PID_Controller, a drive
+  under LimPID speed control (no reference results given for it).
 
 Every builder returns a :class:`~acausal.Model` whose ``experiment`` attribute is an
 :class:`Experiment`; ``model.experiment.run(model)`` simulates it with those settings.
