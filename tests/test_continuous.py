@@ -27,6 +27,29 @@ def close(actual, expected, tol=1e-7):
     np.testing.assert_allclose(actual, expected, rtol=0, atol=tol)
 
 
+def _speed_loop(controller, w_ref=10.0, J=0.5):
+    """An inertia whose speed ``controller`` drives to ``w_ref`` by a torque: a LimPID
+    takes set point and measurement, a SISO controller their difference."""
+    m = Model("speed_loop")
+    m.reference = signals.Constant(k=w_ref)
+    m.controller = controller
+    m.torque = rot.Torque()
+    m.inertia = rot.Inertia(J=J, phi=0.0, w=0.0)
+    m.speed = rot.SpeedSensor()
+    if isinstance(controller, continuous.LimPID):
+        connect(m.reference.y, m.controller.u_s)
+        connect(m.speed.w, m.controller.u_m)
+    else:
+        m.error = signals.Feedback()
+        connect(m.reference.y, m.error.u1)
+        connect(m.speed.w, m.error.u2)
+        connect(m.error.y, m.controller.u)
+    connect(m.controller.y, m.torque.tau)
+    connect(m.torque.flange, m.inertia.flange_a)
+    connect(m.inertia.flange_b, m.speed.flange)
+    return m
+
+
 def test_integrator_of_a_sine():
     res = driven(continuous.Integrator(k=2.0, y_start=0.5), signals.Sine(amplitude=1.5, f=1.0))
     w = 2 * np.pi
@@ -95,20 +118,8 @@ def test_pi_speed_control_of_an_inertia():
     e = w_ref - w, J w' = k (e + x), x' = e/T, a linear system solved by its matrix
     exponential."""
     J, k, T, w_ref = 0.5, 4.0, 0.2, 10.0
-    m = Model("speed_control")
-    m.reference = signals.Constant(k=w_ref)
-    m.error = signals.Feedback()
-    m.controller = continuous.PI(k=k, T=T)
-    m.torque = rot.Torque()
-    m.inertia = rot.Inertia(J=J, phi=0.0, w=0.0)
-    m.speed = rot.SpeedSensor()
-    connect(m.reference.y, m.error.u1)
-    connect(m.speed.w, m.error.u2)
-    connect(m.error.y, m.controller.u)
-    connect(m.controller.y, m.torque.tau)
-    connect(m.torque.flange, m.inertia.flange_a)
-    connect(m.inertia.flange_b, m.speed.flange)
-    res = simulate(m, stop_time=4.0, interval=0.01, rtol=1e-10, atol=1e-12)
+    res = simulate(_speed_loop(continuous.PI(k=k, T=T), w_ref, J), stop_time=4.0,
+                   interval=0.01, rtol=1e-10, atol=1e-12)
     # States (w, x): w' = k (w_ref - w + x)/J, x' = (w_ref - w)/T; affine, so augment by 1.
     a = np.array([[-k / J, k / J, k * w_ref / J], [-1 / T, 0.0, w_ref / T], [0, 0, 0]])
     expected = np.array([expm(a * t) @ [0.0, 0.0, 1.0] for t in res.time])
@@ -128,22 +139,6 @@ def test_bad_arguments_are_refused():
         continuous.FirstOrder(init_type="steady")
     with pytest.raises(ParameterError, match="T"):
         continuous.FirstOrder(T=0.0)
-
-
-def _speed_loop(controller, w_ref=10.0, J=0.5):
-    """An inertia whose speed ``controller`` (a LimPID) drives to ``w_ref`` by a torque."""
-    m = Model("speed_loop")
-    m.reference = signals.Constant(k=w_ref)
-    m.controller = controller
-    m.torque = rot.Torque()
-    m.inertia = rot.Inertia(J=J, phi=0.0, w=0.0)
-    m.speed = rot.SpeedSensor()
-    connect(m.reference.y, m.controller.u_s)
-    connect(m.speed.w, m.controller.u_m)
-    connect(m.controller.y, m.torque.tau)
-    connect(m.torque.flange, m.inertia.flange_a)
-    connect(m.inertia.flange_b, m.speed.flange)
-    return m
 
 
 def test_lim_pid_unlimited_is_the_pid():
