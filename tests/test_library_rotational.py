@@ -380,3 +380,58 @@ def test_initialize_flange_sets_angle_speed_and_acceleration():
     w = np.sqrt(800.0 * (1 / 2.0 + 1 / 0.5))
     close(res["inertia1.phi"] - res["inertia2.phi"], twist0 * np.cos(w * res.time), 1e-8)
     close(res["inertia2.a"][:1], [16.0], 1e-8)
+
+
+def test_eddy_current_brake_decelerates_an_inertia():
+    """J w' = -2 tau_n (w/w_n)/(1 + (w/w_n)^2) separates: J (ln w + w^2/(2 w_n^2)) +
+    2 tau_n t / w_n stays constant (1e-7); at 80 degC with alpha20 = 0.004 the nominal speed
+    shifts by 1.24, and half the excitation (an input) gives a quarter of the torque."""
+    J, tau_n, w_n = 0.5, 2.0, 1.0
+    m = driven_inertia(rot.EddyCurrentTorque(tau_nominal=tau_n, w_nominal=w_n), J=J, w=3.0)
+    res = run(m, 1.0)
+    w = res["inertia.w"]
+    invariant = J * (np.log(w) + w**2 / (2 * w_n**2)) + 2 * tau_n * res.time / w_n
+    close(invariant, invariant[0], 1e-7)
+    close(res["src.lossPower"], res["src.tau"] * res["src.w"], 1e-12)
+
+    m = driven_inertia(rot.EddyCurrentTorque(tau_nominal=tau_n, w_nominal=w_n, alpha20=0.004,
+                                             T=353.15, use_excitation_input=True), J=J, w=3.0)
+    m.excitation = signals.Constant(k=0.5)
+    connect(m.excitation.y, m.src.excitation)
+    res = run(m, 1.0)
+    w_norm = res["inertia.w"] / (w_n * 1.24)
+    close(res["src.tau"], 2 * tau_n * 0.25 * w_norm / (1 + w_norm**2), 1e-12)
+    assert res["inertia.w"][-1] < 3.0
+
+
+def test_inverse_speed_dependent_torque_is_constant_power():
+    """From rest the regularized torque tau_n w_n / w0 accelerates the inertia until
+    w = w0 (at t1 = J w0^2/(tau_n w_n)); then J w w' = tau_n w_n: w^2 = w0^2 +
+    2 tau_n w_n (t - t1)/J (1e-7)."""
+    J, tau_n, w_n, w0 = 0.5, 2.0, 1.0, 0.2
+    m = driven_inertia(rot.InverseSpeedDependentTorque(tau_nominal=tau_n, w_nominal=w_n, w0=w0),
+                       J=J, w=0.0)
+    res = run(m, 1.0)
+    t = res.time
+    t1 = J * w0**2 / (tau_n * w_n)
+    expected = np.where(t < t1, tau_n * w_n / w0 * t / J,
+                        np.sqrt(w0**2 + 2 * tau_n * w_n * np.maximum(t - t1, 0) / J))
+    close(res["inertia.w"], expected, 1e-7)
+
+
+def test_inverse_speed_dependent_torque_without_torque_direction_jumps_at_w0():
+    """torque_direction=False: below w0 the torque is tau_n w/w0, so from w = 0.05 the speed
+    grows as 0.05 exp(tau_n t/(w0 J)) until w0, where the torque jumps (an event) to the
+    constant power law (1e-7)."""
+    J, tau_n, w_n, w0, start = 0.5, 2.0, 1.0, 0.2, 0.05
+    m = driven_inertia(rot.InverseSpeedDependentTorque(tau_nominal=tau_n, w_nominal=w_n,
+                                                       w0=w0, torque_direction=False),
+                       J=J, w=start)
+    res = run(m, 1.0)
+    t = res.time
+    t1 = w0 * J / tau_n * np.log(w0 / start)
+    assert any(abs(e - t1) < 1e-8 for e in res.events)
+    after = t > t1
+    close(res["inertia.w"][~after], start * np.exp(tau_n * t[~after] / (w0 * J)), 1e-7)
+    close(res["inertia.w"][after], np.sqrt(w0**2 + 2 * tau_n * w_n * (t[after] - t1) / J),
+          1e-7)

@@ -426,3 +426,18 @@ def test_initialize_flange_with_an_acceleration_the_model_fixes_is_a_conflict():
                                                   r"initial equation 3: 0 = \(der\(v_flange\)"
                                                   r"-a_start\) does not hold \(residual -1\.1\)"):
         run(_initialized_oscillator({**starts, "a_start": 0.3}), 0.5)
+
+
+def test_eddy_current_brake_and_inverse_force_on_a_mass():
+    """The translational pair: an eddy current brake decelerates a mass (m (ln v + v^2/(2
+    v_n^2)) + 2 f_n t / v_n constant, 1e-7); a force reciprocal to speed delivers constant
+    power (m v v' = f_n v_n: v^2 = v(0)^2 + 2 f_n v_n t / m)."""
+    brake = run(driven_mass(tr.EddyCurrentForce(f_nominal=2.0, v_nominal=1.0), m=0.5,
+                            starts=dict(s=0.0, v=3.0)), 1.0)
+    v = brake["mass.v"]
+    invariant = 0.5 * (np.log(v) + v**2 / 2) + 2 * 2.0 * brake.time
+    close(invariant, invariant[0], 1e-7)
+    close(brake["src.lossPower"], brake["src.f"] * brake["src.v"], 1e-12)
+    power = run(driven_mass(tr.InverseSpeedDependentForce(f_nominal=2.0, v_nominal=1.0),
+                            m=0.5, starts=dict(s=0.0, v=1.0)), 1.0)
+    close(power["mass.v"], np.sqrt(1.0 + 2 * 2.0 * power.time / 0.5), 1e-7)

@@ -19,8 +19,8 @@ from .interfaces import PartialElementaryOneFlangeAndSupport2, PartialTorque, Pa
 
 __all__ = [
     "Position", "Speed", "Accelerate", "Torque", "Torque2", "ConstantTorque", "TorqueStep",
-    "LinearSpeedDependentTorque", "QuadraticSpeedDependentTorque", "ConstantSpeed",
-    "SignTorque",
+    "LinearSpeedDependentTorque", "QuadraticSpeedDependentTorque", "InverseSpeedDependentTorque",
+    "ConstantSpeed", "SignTorque", "EddyCurrentTorque",
 ]
 
 
@@ -343,4 +343,104 @@ class SignTorque(PartialTorque):
         return super().equations() + [
             self.w == der(self.phi),
             self.tau == self.tau_nominal * _regularized_sign(self.w, self.w0, self.reg),
+        ]
+
+
+class InverseSpeedDependentTorque(_SpeedDependentTorque):
+    """Torque reciprocal to speed (constant power ``tau_nominal*w_nominal``): ``tau =
+    tau_nominal*w_nominal/|w|``, or with ``torque_direction=False``
+    ``tau_nominal*w_nominal/w``; below ``w0`` regularized as MSL,
+    ``tau_nominal*w_nominal/w0`` (``tau_nominal*w/w0``; that switch at ``|w| = w0`` is a
+    jump, and an event).
+
+    Parameters
+    ----------
+    tau_nominal : float
+        Nominal torque [N.m] (if negative, torque is acting as load).
+    w_nominal : float
+        Nominal speed [rad/s], > 0.
+    w0 : float
+        Regularization below w0 [rad/s], > 0.
+    torque_direction : bool, keyword-only
+        True (default): same direction of torque in both directions of rotation.
+    use_support : bool, keyword-only
+        Enable the support flange.
+    """
+
+    w0 = Parameter(0.1, unit="rad/s", min=2.220446049250313e-16,
+                   description="Regularization below w0")
+
+    def equations(self):
+        speed, w0 = self.w, self.w0
+        # Below w0 MSL's law is regularized; the other branch is kept finite there (the
+        # initial Newton iteration starts at speed 0).
+        if self.torque_direction:   # continuous, with a kink at w0
+            law = self.w_nominal / ca.fmax(ca.fabs(speed), w0)
+        else:                       # jumps at +-w0 (unless w_nominal = w0): an event
+            slow = self.event(ca.fabs(speed) < w0)
+            law = ca.if_else(slow, speed / w0,
+                             self.w_nominal / ca.if_else(ca.fabs(speed) < w0, w0, speed))
+        return super().equations() + [self.tau == self.tau_nominal * law]
+
+
+class EddyCurrentTorque(PartialElementaryOneFlangeAndSupport2):
+    """Eddy current brake (MSL Rotational.Sources.EddyCurrentTorque, without heat port):
+    ``tau = flange.tau = 2 tau_nominal e^2 w_n/(1 + w_n^2)`` with ``w_n = w/(w_nominal (1 +
+    alpha20 (T - TRef)))``: braking, the largest torque ``tau_nominal`` at the nominal
+    speed.
+
+    Parameters
+    ----------
+    tau_nominal : float
+        Maximum torque [N.m] (always braking).
+    w_nominal : float
+        Nominal speed (leads to maximum torque) at reference temperature [rad/s], > 0.
+    TRef : float
+        Reference temperature [K].
+    alpha20 : float
+        Temperature coefficient of material [1/K].
+    T : float
+        Fixed device temperature [K].
+    constantExcitation : float
+        Excitation ``e`` (1 reaches the maximum torque), unless given by the input.
+    use_excitation_input : bool, keyword-only
+        Excitation from the input ``excitation`` instead.
+    use_support : bool, keyword-only
+        Enable the support flange.
+
+    Variables: ``phi`` [rad], ``w`` [rad/s] relative to the support, ``tau`` [N.m] (=
+    ``flange.tau``, MSL's sign for this source), ``w_normalized``, ``lossPower`` [W].
+    """
+
+    tau_nominal = Parameter(1.0, unit="N.m", description="Maximum torque (always braking)")
+    w_nominal = Parameter(1.0, unit="rad/s", min=2.220446049250313e-16,
+                          description="Nominal speed (leads to maximum torque) at reference "
+                                      "temperature")
+    TRef = Parameter(293.15, unit="K", description="Reference temperature")
+    alpha20 = Parameter(0.0, unit="1/K", description="Temperature coefficient of material")
+    T = Parameter(293.15, unit="K", description="Fixed device temperature if useHeatPort = false")
+    constantExcitation = Parameter(1.0, description="Excitation=1 to reach maximum torque")
+    phi = Variable(unit="rad", description="Angle of flange with respect to support (= flange.phi - support.phi)")
+    tau = Variable(unit="N.m", description="Accelerating torque acting at flange (= flange.tau)")
+    w = Variable(unit="rad/s", description="Angular velocity of flange with respect to support (= der(phi))")
+    w_normalized = Variable(description="Relative speed w/w_nominal")
+    lossPower = Variable(unit="W", description="Loss power leaving component via heatPort")
+
+    def __init__(self, *, use_excitation_input=False, use_support=False, **kwargs):
+        super().__init__(use_support=use_support, **kwargs)
+        self.use_excitation_input = bool(use_excitation_input)
+        if self.use_excitation_input:
+            self.excitation = RealInput("Excitation")
+
+    def equations(self):
+        e = self.excitation if self.use_excitation_input else self.constantExcitation
+        return super().equations() + [
+            self.phi == self.flange.phi - self.phi_support,
+            self.tau == self.flange.tau,
+            self.w == der(self.phi),
+            self.w_normalized == self.w / (self.w_nominal
+                                           * (1 + self.alpha20 * (self.T - self.TRef))),
+            self.tau == 2 * self.tau_nominal * e**2 * self.w_normalized
+            / (1 + self.w_normalized * self.w_normalized),
+            self.lossPower == self.tau * self.w,
         ]

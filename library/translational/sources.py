@@ -17,8 +17,8 @@ from .interfaces import PartialElementaryOneFlangeAndSupport2, PartialForce, Par
 
 __all__ = [
     "Position", "Speed", "Accelerate", "Force", "Force2", "ConstantForce", "ForceStep",
-    "LinearSpeedDependentForce", "QuadraticSpeedDependentForce", "ConstantSpeed",
-    "SignForce",
+    "LinearSpeedDependentForce", "QuadraticSpeedDependentForce", "InverseSpeedDependentForce",
+    "ConstantSpeed", "SignForce", "EddyCurrentForce",
 ]
 
 # Coefficients of MSL's critically damped 2nd-order input filter of Position sources.
@@ -364,4 +364,97 @@ class SignForce(PartialForce):
         return super().equations() + [
             self.v == der(self.s),
             self.f == -self.f_nominal * _regularized_sign(self.v, self.v0, self.reg),
+        ]
+
+
+class InverseSpeedDependentForce(_SpeedDependentForce):
+    """Force reciprocal to speed (constant power ``f_nominal*v_nominal``): ``f =
+    -f_nominal*v_nominal/|v|``, or with ``force_direction=False`` ``-f_nominal*v_nominal/v``;
+    below ``v0`` regularized as MSL, ``-f_nominal*v_nominal/v0`` (``-f_nominal*v/v0``; that
+    switch at ``|v| = v0`` is a jump, and an event).
+
+    Parameters
+    ----------
+    f_nominal : float
+        Nominal force [N] (if negative, force is acting as load in positive direction).
+    v_nominal : float
+        Nominal speed [m/s], > 0.
+    v0 : float
+        Regularization below v0 [m/s], > 0.
+    force_direction : bool, keyword-only
+        True (default): same direction of force in both directions of motion.
+    use_support : bool, keyword-only
+        Enable the support flange.
+    """
+
+    v0 = Parameter(0.1, unit="m/s", min=2.220446049250313e-16,
+                   description="Regularization below v0")
+
+    def equations(self):
+        speed, v0 = self.v, self.v0
+        # Below v0 MSL's law is regularized; the other branch is kept finite there (the
+        # initial Newton iteration starts at speed 0).
+        if self.force_direction:   # continuous, with a kink at v0
+            law = self.v_nominal / ca.fmax(ca.fabs(speed), v0)
+        else:               # jumps at +-v0 (unless v_nominal = v0): an event
+            slow = self.event(ca.fabs(speed) < v0)
+            law = ca.if_else(slow, speed / v0,
+                             self.v_nominal / ca.if_else(ca.fabs(speed) < v0, v0, speed))
+        return super().equations() + [self.f == -self.f_nominal * law]
+
+
+class EddyCurrentForce(PartialForce):
+    """Eddy current brake (MSL Translational.Sources.EddyCurrentForce, without heat port):
+    ``f = 2 f_nominal e^2 v_n/(1 + v_n^2)`` with ``v_n = v/(v_nominal (1 + alpha20 (T -
+    TRef)))``: braking, the largest force ``f_nominal`` at the nominal speed.
+
+    Parameters
+    ----------
+    f_nominal : float
+        Maximum force [N] (always braking).
+    v_nominal : float
+        Nominal speed (leads to maximum force) at reference temperature [m/s], > 0.
+    TRef : float
+        Reference temperature [K].
+    alpha20 : float
+        Temperature coefficient of material [1/K].
+    T : float
+        Fixed device temperature [K].
+    constantExcitation : float
+        Excitation ``e`` (1 reaches the maximum force), unless given by the input.
+    use_excitation_input : bool, keyword-only
+        Excitation from the input ``excitation`` instead.
+    use_support : bool, keyword-only
+        Enable the support flange.
+
+    Variables: ``v`` [m/s], ``v_normalized``, ``lossPower`` [W] = ``f*v``.
+    """
+
+    f_nominal = Parameter(1.0, unit="N", description="Maximum force (always braking)")
+    v_nominal = Parameter(1.0, unit="m/s", min=2.220446049250313e-16,
+                          description="Nominal speed (leads to maximum force) at reference "
+                                      "temperature")
+    TRef = Parameter(293.15, unit="K", description="Reference temperature")
+    alpha20 = Parameter(0.0, unit="1/K", description="Temperature coefficient of material")
+    T = Parameter(293.15, unit="K", description="Fixed device temperature if useHeatPort = false")
+    constantExcitation = Parameter(1.0, description="Excitation=1 to reach maximum force")
+    v = Variable(unit="m/s", description="Velocity of flange with respect to support (= der(s))")
+    v_normalized = Variable(description="Relative speed v/v_nominal")
+    lossPower = Variable(unit="W", description="Loss power leaving component via heatPort")
+
+    def __init__(self, *, use_excitation_input=False, use_support=False, **kwargs):
+        super().__init__(use_support=use_support, **kwargs)
+        self.use_excitation_input = bool(use_excitation_input)
+        if self.use_excitation_input:
+            self.excitation = RealInput("Excitation")
+
+    def equations(self):
+        e = self.excitation if self.use_excitation_input else self.constantExcitation
+        return super().equations() + [
+            self.v == der(self.s),
+            self.v_normalized == self.v / (self.v_nominal
+                                           * (1 + self.alpha20 * (self.T - self.TRef))),
+            self.f == 2 * self.f_nominal * e**2 * self.v_normalized
+            / (1 + self.v_normalized * self.v_normalized),
+            self.lossPower == self.f * self.v,
         ]
