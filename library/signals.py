@@ -19,7 +19,7 @@ from acausal.errors import ModelError, ParameterError
 __all__ = [
     "SO", "SignalSource", "SISO", "SI2SO",
     "Constant", "Step", "Ramp", "Sine", "Cosine", "ExpSine", "Pulse", "Trapezoid", "TimeTable",
-    "KinematicPTP",
+    "KinematicPTP", "KinematicPTP2",
     "Gain", "Add", "Feedback", "Product", "Division", "Abs", "Limiter", "Sin", "Atan",
 ]
 
@@ -390,6 +390,21 @@ class TimeTable(SignalSource):
         return (self.start_time,) + tuple(self.shift_time + t for t, _ in self.table)
 
 
+def _ptp_phases(deltaq, qd_max, qdd_max):
+    """Of a point-to-point move over ``deltaq`` within the limits, on the path from 0 to 1:
+    (acceleration ends, deceleration starts, movement ends) after the start, and the path
+    acceleration limit."""
+    distance = ca.fabs(deltaq)
+    sd_max = qd_max / distance               # path speed limit
+    sdd_max = qdd_max / distance
+    t1 = ca.sqrt(1 / sdd_max)                # accelerating all the way to half way
+    ta = sd_max / sdd_max
+    coasting = ta < t1
+    accel_end = ca.if_else(coasting, ta, t1)
+    decel_start = ca.if_else(coasting, 1 / sd_max, t1)
+    return accel_end, decel_start, decel_start + accel_end, sdd_max
+
+
 class KinematicPTP(SO):
     """Acceleration of a point-to-point move as fast as the kinematic limits allow (MSL
     Blocks.Sources.KinematicPTP, one axis): ``y = deltaq * sdd``, the path accelerating at
@@ -420,17 +435,7 @@ class KinematicPTP(SO):
     start_time = Parameter(0.0, unit="s", description="Time instant at which movement starts")
 
     def _phases(self):
-        """(acceleration ends, deceleration starts, movement ends) after start_time, and
-        the path acceleration limit."""
-        distance = ca.fabs(self.deltaq)
-        sd_max = self.qd_max / distance          # path speed limit (path from 0 to 1)
-        sdd_max = self.qdd_max / distance
-        t1 = ca.sqrt(1 / sdd_max)                # accelerating all the way to half way
-        ta = sd_max / sdd_max
-        coasting = ta < t1
-        accel_end = ca.if_else(coasting, ta, t1)
-        decel_start = ca.if_else(coasting, 1 / sd_max, t1)
-        return accel_end, decel_start, decel_start + accel_end, sdd_max
+        return _ptp_phases(self.deltaq, self.qd_max, self.qdd_max)
 
     def equations(self):
         accel_end, decel_start, end, sdd_max = self._phases()
@@ -444,6 +449,68 @@ class KinematicPTP(SO):
         accel_end, decel_start, end, _ = self._phases()
         t0 = self.start_time
         return (t0, t0 + accel_end, t0 + decel_start, t0 + end)
+
+
+class KinematicPTP2(Component):
+    """Position, speed and acceleration of a point-to-point move from ``q_begin`` to
+    ``q_end`` as fast as the limits allow (MSL Blocks.Sources.KinematicPTP2, one axis): the
+    profile of :class:`KinematicPTP` and its integrals, in closed form. ``q`` can drive a
+    ``Position(exact=True)`` source (the index reduction differentiates it into ``qd`` and
+    ``qdd``).
+
+    Parameters
+    ----------
+    q_begin, q_end : float
+        Start and end position.
+    qd_max, qdd_max : float
+        Maximum speed and acceleration, > 0.
+    start_time : float
+        Time instant at which movement starts [s].
+
+    Outputs ``q``, ``qd``, ``qdd``; the switching instants are time events.
+    """
+
+    unit_generic = True
+
+    q_begin = Parameter(0.0, description="Start position")
+    q_end = Parameter(1.0, description="End position")
+    qd_max = Parameter(1.0, min=1e-60, description="Maximum velocity der(q)")
+    qdd_max = Parameter(1.0, min=1e-60, description="Maximum acceleration der(qd)")
+    start_time = Parameter(0.0, unit="s", description="Time instant at which movement starts")
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.q = RealOutput("Reference position of path planning")
+        self.qd = RealOutput("Reference speed of path planning")
+        self.qdd = RealOutput("Reference acceleration of path planning")
+
+    def _phases(self):
+        return _ptp_phases(self.q_end - self.q_begin, self.qd_max, self.qdd_max)
+
+    def equations(self):
+        a, b, e, sdd_max = self._phases()
+        tau = time - self.start_time
+        delta = self.q_end - self.q_begin
+
+        def piecewise(before, accelerating, coasting, decelerating, after):
+            return ca.if_else(tau < 0, before, ca.if_else(
+                tau < a, accelerating, ca.if_else(
+                    tau < b, coasting, ca.if_else(tau < e, decelerating, after))))
+
+        s = piecewise(0, sdd_max * tau**2 / 2, sdd_max * a * (tau - a / 2),
+                      1 - sdd_max * (e - tau)**2 / 2, 1)
+        sd = piecewise(0, sdd_max * tau, sdd_max * a, sdd_max * (e - tau), 0)
+        sdd = piecewise(0, sdd_max, 0, -sdd_max, 0)
+        return super().equations() + [
+            self.q == self.q_begin + delta * s,
+            self.qd == delta * sd,
+            self.qdd == delta * sdd,
+        ]
+
+    def time_events(self):
+        a, b, e, _ = self._phases()
+        t0 = self.start_time
+        return (t0, t0 + a, t0 + b, t0 + e)
 
 
 class Gain(SISO):

@@ -297,3 +297,27 @@ def test_kinematic_ptp_moves_by_deltaq_within_its_limits(qd_max, coasts):
     t = res.time
     first = (t > t0) & (t < events[1] - 1e-9)
     close(res["inertia.phi"][first], qdd_max * (t[first] - t0) ** 2 / 2, tol=1e-9)
+
+
+@pytest.mark.parametrize("qd_max", [0.8, 5.0])
+def test_kinematic_ptp2_is_the_profile_and_its_integrals(qd_max):
+    """KinematicPTP2's q drives a Position(exact=True) source: the flange's speed and
+    acceleration (q differentiated by the index reduction) are its qd and qdd (1e-12),
+    qdd is KinematicPTP's output, and q goes from q_begin to q_end."""
+    from library import rotational as rot
+
+    m = Model("ptp2")
+    m.ptp2 = signals.KinematicPTP2(q_begin=0.5, q_end=-1.5, qd_max=qd_max, qdd_max=1.5,
+                                   start_time=0.3)
+    m.ptp = signals.KinematicPTP(deltaq=-2.0, qd_max=qd_max, qdd_max=1.5, start_time=0.3)
+    m.position = rot.Position(exact=True)
+    m.inertia = rot.Inertia(J=1.0)
+    connect(m.ptp2.q, m.position.phi_ref)
+    connect(m.position.flange, m.inertia.flange_a)
+    res = simulate(m, stop_time=5.0, interval=0.01)
+    close(res["inertia.w"], res["ptp2.qd"])
+    close(res["inertia.a"], res["ptp2.qdd"], away_from(res.time, m.ptp2.time_event_values()))
+    close(res["ptp2.qdd"], res["ptp.y"])
+    close(res["ptp2.q"][0], 0.5)
+    close(res["ptp2.q"][-1], -1.5)
+    assert np.max(np.abs(res["ptp2.qd"])) <= qd_max + 1e-12
