@@ -12,9 +12,9 @@ import casadi as ca
 
 from acausal import Parameter, RealInput, StateSelect, Variable, der, time
 
-# The input filter constants and the regularised sign are shared with the translational
-# sources, which define them once.
-from ..translational.sources import _AF, _BF, _check_reg, _regularized_sign
+# The input filter constants, the regularised sign and the eddy current brake's parameters
+# and law are shared with the translational sources, which define them once.
+from ..translational.sources import _AF, _BF, _EddyCurrent, _check_reg, _regularized_sign
 from .interfaces import PartialElementaryOneFlangeAndSupport2, PartialTorque, PartialTwoFlanges
 
 __all__ = [
@@ -383,7 +383,7 @@ class InverseSpeedDependentTorque(_SpeedDependentTorque):
         return super().equations() + [self.tau == self.tau_nominal * law]
 
 
-class EddyCurrentTorque(PartialElementaryOneFlangeAndSupport2):
+class EddyCurrentTorque(_EddyCurrent, PartialElementaryOneFlangeAndSupport2):
     """Eddy current brake (MSL Rotational.Sources.EddyCurrentTorque, without heat port):
     ``tau = flange.tau = 2 tau_nominal e^2 w_n/(1 + w_n^2)`` with ``w_n = w/(w_nominal (1 +
     alpha20 (T - TRef)))``: braking, the largest torque ``tau_nominal`` at the nominal
@@ -395,14 +395,8 @@ class EddyCurrentTorque(PartialElementaryOneFlangeAndSupport2):
         Maximum torque [N.m] (always braking).
     w_nominal : float
         Nominal speed (leads to maximum torque) at reference temperature [rad/s], > 0.
-    TRef : float
-        Reference temperature [K].
-    alpha20 : float
-        Temperature coefficient of material [1/K].
-    T : float
-        Fixed device temperature [K].
-    constantExcitation : float
-        Excitation ``e`` (1 reaches the maximum torque), unless given by the input.
+    TRef, alpha20, T, constantExcitation : float
+        As :class:`library.translational.EddyCurrentForce`.
     use_excitation_input : bool, keyword-only
         Excitation from the input ``excitation`` instead.
     use_support : bool, keyword-only
@@ -416,31 +410,21 @@ class EddyCurrentTorque(PartialElementaryOneFlangeAndSupport2):
     w_nominal = Parameter(1.0, unit="rad/s", min=2.220446049250313e-16,
                           description="Nominal speed (leads to maximum torque) at reference "
                                       "temperature")
-    TRef = Parameter(293.15, unit="K", description="Reference temperature")
-    alpha20 = Parameter(0.0, unit="1/K", description="Temperature coefficient of material")
-    T = Parameter(293.15, unit="K", description="Fixed device temperature if useHeatPort = false")
-    constantExcitation = Parameter(1.0, description="Excitation=1 to reach maximum torque")
     phi = Variable(unit="rad", description="Angle of flange with respect to support (= flange.phi - support.phi)")
     tau = Variable(unit="N.m", description="Accelerating torque acting at flange (= flange.tau)")
     w = Variable(unit="rad/s", description="Angular velocity of flange with respect to support (= der(phi))")
     w_normalized = Variable(description="Relative speed w/w_nominal")
-    lossPower = Variable(unit="W", description="Loss power leaving component via heatPort")
 
     def __init__(self, *, use_excitation_input=False, use_support=False, **kwargs):
         super().__init__(use_support=use_support, **kwargs)
-        self.use_excitation_input = bool(use_excitation_input)
-        if self.use_excitation_input:
-            self.excitation = RealInput("Excitation")
+        self._add_excitation(use_excitation_input)
 
     def equations(self):
-        e = self.excitation if self.use_excitation_input else self.constantExcitation
+        normalized, law = self._braking(self.w, self.w_nominal, self.tau_nominal,
+                                        self.w_normalized)
         return super().equations() + [
             self.phi == self.flange.phi - self.phi_support,
             self.tau == self.flange.tau,
-            self.w == der(self.phi),
-            self.w_normalized == self.w / (self.w_nominal
-                                           * (1 + self.alpha20 * (self.T - self.TRef))),
-            self.tau == 2 * self.tau_nominal * e**2 * self.w_normalized
-            / (1 + self.w_normalized * self.w_normalized),
+            self.w == der(self.phi), normalized, self.tau == law,
             self.lossPower == self.tau * self.w,
         ]

@@ -403,7 +403,31 @@ class InverseSpeedDependentForce(_SpeedDependentForce):
         return super().equations() + [self.f == -self.f_nominal * law]
 
 
-class EddyCurrentForce(PartialForce):
+class _EddyCurrent:
+    """Mixin: what MSL's eddy current brakes share without heat port (a fixed temperature
+    that shifts the nominal speed, and the excitation) and their law."""
+
+    TRef = Parameter(293.15, unit="K", description="Reference temperature")
+    alpha20 = Parameter(0.0, unit="1/K", description="Temperature coefficient of material")
+    T = Parameter(293.15, unit="K", description="Fixed device temperature if useHeatPort = false")
+    constantExcitation = Parameter(1.0, description="Excitation=1 to reach maximum force or "
+                                                    "torque")
+    lossPower = Variable(unit="W", description="Loss power leaving component via heatPort")
+
+    def _add_excitation(self, use_excitation_input):
+        self.use_excitation_input = bool(use_excitation_input)
+        if self.use_excitation_input:
+            self.excitation = RealInput("Excitation")
+
+    def _braking(self, speed, speed_nominal, maximum, normalized):
+        """``(equation of the normalized speed, the braking law's value)``."""
+        e = self.excitation if self.use_excitation_input else self.constantExcitation
+        scale = speed_nominal * (1 + self.alpha20 * (self.T - self.TRef))
+        return (normalized == speed / scale,
+                2 * maximum * e**2 * normalized / (1 + normalized * normalized))
+
+
+class EddyCurrentForce(_EddyCurrent, PartialForce):
     """Eddy current brake (MSL Translational.Sources.EddyCurrentForce, without heat port):
     ``f = 2 f_nominal e^2 v_n/(1 + v_n^2)`` with ``v_n = v/(v_nominal (1 + alpha20 (T -
     TRef)))``: braking, the largest force ``f_nominal`` at the nominal speed.
@@ -434,27 +458,17 @@ class EddyCurrentForce(PartialForce):
     v_nominal = Parameter(1.0, unit="m/s", min=2.220446049250313e-16,
                           description="Nominal speed (leads to maximum force) at reference "
                                       "temperature")
-    TRef = Parameter(293.15, unit="K", description="Reference temperature")
-    alpha20 = Parameter(0.0, unit="1/K", description="Temperature coefficient of material")
-    T = Parameter(293.15, unit="K", description="Fixed device temperature if useHeatPort = false")
-    constantExcitation = Parameter(1.0, description="Excitation=1 to reach maximum force")
     v = Variable(unit="m/s", description="Velocity of flange with respect to support (= der(s))")
     v_normalized = Variable(description="Relative speed v/v_nominal")
-    lossPower = Variable(unit="W", description="Loss power leaving component via heatPort")
 
     def __init__(self, *, use_excitation_input=False, use_support=False, **kwargs):
         super().__init__(use_support=use_support, **kwargs)
-        self.use_excitation_input = bool(use_excitation_input)
-        if self.use_excitation_input:
-            self.excitation = RealInput("Excitation")
+        self._add_excitation(use_excitation_input)
 
     def equations(self):
-        e = self.excitation if self.use_excitation_input else self.constantExcitation
+        normalized, law = self._braking(self.v, self.v_nominal, self.f_nominal,
+                                        self.v_normalized)
         return super().equations() + [
-            self.v == der(self.s),
-            self.v_normalized == self.v / (self.v_nominal
-                                           * (1 + self.alpha20 * (self.T - self.TRef))),
-            self.f == 2 * self.f_nominal * e**2 * self.v_normalized
-            / (1 + self.v_normalized * self.v_normalized),
+            self.v == der(self.s), normalized, self.f == law,
             self.lossPower == self.f * self.v,
         ]
