@@ -17,7 +17,7 @@ import casadi as ca
 from acausal import Parameter, RealInput, Variable, der
 from acausal.errors import ParameterError, ParameterTypeError
 
-from .signals import SISO, SO
+from .signals import SISO, SO, _limits
 
 __all__ = ["Init", "SimpleController", "Integrator", "FirstOrder", "SecondOrder", "Derivative",
            "PI", "PID", "LimPID"]
@@ -51,12 +51,8 @@ def _checked(value, kind, owner, name):
     return value
 
 
-class _Continuous(SISO):
-    """A SISO block with states and MSL's ``initType``."""
-
-    def __init__(self, *, init_type=Init.InitialState, **kwargs):
-        super().__init__(**kwargs)
-        self.init_type = _checked(init_type, Init, type(self).__name__, "init_type")
+class _InitType:
+    """Mixin: MSL's ``initType`` (``self.init_type``) applied to the block's states."""
 
     def _states(self):
         """``[(state, its start parameter)]``, in MSL's order."""
@@ -74,6 +70,14 @@ class _Continuous(SISO):
         if self.init_type is Init.InitialOutput:
             return self._initial_output()
         return []
+
+
+class _Continuous(_InitType, SISO):
+    """A SISO block with states and MSL's ``initType``."""
+
+    def __init__(self, *, init_type=Init.InitialState, **kwargs):
+        super().__init__(**kwargs)
+        self.init_type = _checked(init_type, Init, type(self).__name__, "init_type")
 
 
 class Integrator(_Continuous):
@@ -290,7 +294,7 @@ class PID(_Continuous):
         ]
 
 
-class LimPID(SO):
+class LimPID(_InitType, SO):
     """P, PI, PD or PID controller with limited output, anti-windup compensation and
     set-point weighting (MSL Blocks.Continuous.LimPID).
 
@@ -357,13 +361,9 @@ class LimPID(SO):
         self.u_m = RealInput("Connector of measurement input signal")
         self.with_I = controller_type in (SimpleController.PI, SimpleController.PID)
         self.with_D = controller_type in (SimpleController.PD, SimpleController.PID)
-        if self._quantities["yMin"].value is None and self._quantities["yMin"].binding is None:
-            self._apply_arguments({"yMin": -self.yMax})
+        _limits(self, "yMin", "yMax")
         if self._value("k") == 0:
             raise ParameterError(f"{name}: the controller gain k must be non-zero")
-        lo, hi = self._value("yMin"), self._value("yMax")
-        if lo is not None and hi is not None and lo > hi:
-            raise ParameterError(f"{name}: yMin = {lo:g} is above yMax = {hi:g}")
 
     def _parts(self):
         """The unlimited output ``k (P + I + D)`` and the derivative part's rate equation."""
@@ -391,15 +391,11 @@ class LimPID(SO):
                    if self.with_I else self.x_i == 0)
         return eqs
 
-    def initial_equations(self):
-        states = ([(self.x_i, self.xi_start)] if self.with_I else []) + (
+    def _states(self):
+        return ([(self.x_i, self.xi_start)] if self.with_I else []) + (
             [(self.x_d, self.xd_start)] if self.with_D else [])
-        if self.init_type is Init.InitialState:
-            return [x == start for x, start in states]
-        if self.init_type is Init.SteadyState:
-            return [der(x) == 0 for x, _ in states]
-        if self.init_type is Init.InitialOutput:
-            unlimited, _ = self._parts()
-            return [unlimited == self.y_start] + (
-                [der(self.x_d) == 0] if self.with_D else [])
-        return []
+
+    def _initial_output(self):
+        # MSL: the unlimited output at y_start, the derivative block in steady state.
+        unlimited, _ = self._parts()
+        return [unlimited == self.y_start] + ([der(self.x_d) == 0] if self.with_D else [])

@@ -579,6 +579,17 @@ class Abs(SISO):
         return super().equations() + [self.y == ca.fabs(self.u)]
 
 
+def _limits(block, lower, upper):
+    """MSL's default lower limit ``lower = -upper`` (a binding: it follows the upper one)
+    when none is given, and the check ``lower <= upper`` where both are numbers."""
+    if block._quantities[lower].value is None and block._quantities[lower].binding is None:
+        block._apply_arguments({lower: -getattr(block, upper)})
+    lo, hi = block._value(lower), block._value(upper)
+    if lo is not None and hi is not None and lo > hi:
+        raise ParameterError(f"{type(block).__name__}: {lower} = {lo:g} is above {upper} = "
+                             f"{hi:g}")
+
+
 class Limiter(SISO):
     """Limit the range of the signal: ``y = min(max(u, uMin), uMax)`` (MSL
     Blocks.Nonlinear.Limiter, which limits without events).
@@ -596,12 +607,7 @@ class Limiter(SISO):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        if self._quantities["uMin"].value is None and self._quantities["uMin"].binding is None:
-            self._apply_arguments({"uMin": -self.uMax})
-        lo, hi = self._value("uMin"), self._value("uMax")
-        if lo is not None and hi is not None and lo > hi:
-            raise ParameterError(f"{type(self).__name__}: uMin = {lo:g} is above uMax = "
-                                 f"{hi:g}")
+        _limits(self, "uMin", "uMax")
 
     def equations(self):
         return super().equations() + [
