@@ -38,7 +38,7 @@ from .flatten import flatten
 from .units import check_units
 from .structure.aliases import eliminate_aliases
 from .structure.blt import sort_and_solve
-from .structure.paths import shorten_differences
+from .structure.paths import PathJacobian, shorten_differences
 from .structure.index import _describe, _names, priority_matching, reduce_index
 from .variable import check_bounds, initial, named_text, quantity_of, time
 
@@ -176,6 +176,9 @@ class ReducedModel:
     init_system: ca.SX = field(default_factory=lambda: ca.SX(0, 1))
     w_guess: np.ndarray = field(default_factory=lambda: np.zeros(0))
     z_in_w: list = field(default_factory=list)
+    # The dynamics' Jacobian through the differences the paths pass rewrote (their
+    # substituted sums make casadi's own Jacobian costly), or None.
+    path_jacobian: PathJacobian = None
 
     @property
     def nx(self):
@@ -623,12 +626,20 @@ def _build(model):
               _column(blt.residuals), _column(relations), _column(crossings),
               _column(when_conds), _column(reinit_vals), _column(reinit_exprs),
               _column([ca.vec(jac) for jac, _, _ in blt.switched])]
-    shortened = 0
+    shortened, path_jacobian = 0, None
     if blt.assignments:
         (v, vdef), = blt.assignments
-        vdef, shortened = shorten_differences(v, vdef)
+        vdef, differences = shorten_differences(v, vdef)
+        shortened = differences.shortened
         clock("paths")
+        dynamics = [pieces[0], pieces[4]]
+        if differences:
+            pieces += [differences.terms, _rows(v, differences.rows)]
         pieces = _substitute_assignments(v, vdef, pieces, flat.calls)
+        if differences:
+            values = pieces.pop()
+            path_jacobian = _path_jacobian(v, vdef, differences, dynamics, pieces.pop(),
+                                           values, ca.vertcat(x, z), flat.calls)
     (ode, var_exprs, start_exprs, init_exprs, alg, relations, crossings, when_conds,
      reinit_vals, reinit_exprs, switched_jacs) = pieces
     clock("substitution")
@@ -714,7 +725,20 @@ def _build(model):
         algebraic_loops=[
             f"{_describe(idx.equations, idx.origins, rows)} for "
             f"{', '.join(idx.unknowns[c].path for c in cols)}" for rows, cols in blt.loops],
-        bound_expressions=bound_expressions)
+        bound_expressions=bound_expressions, path_jacobian=path_jacobian)
+
+
+def _path_jacobian(v, vdef, differences, dynamics, terms, values, y, calls):
+    """The :class:`PathJacobian` of the dynamics (in the solved variables ``v``) through
+    the :class:`Differences` of chains; ``terms`` and ``values``: their terms and
+    themselves in the model's variables."""
+    h = ca.SX.sym("h", len(differences))
+    defs = ca.vertsplit(vdef)
+    for k, row in enumerate(differences.rows):
+        defs[row] = h[k]
+    exprs = _substitute_assignments(v, ca.vertcat(*defs), dynamics, calls)
+    rates = ca.mtimes(differences.coefficients, ca.jacobian(terms, y))
+    return PathJacobian(h, values, rates, exprs)
 
 
 class _PhaseClock:

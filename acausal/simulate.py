@@ -36,6 +36,7 @@ import numpy as np
 from .compiled import compiled
 from .component import Component, structure_revision
 from .errors import ModelError, ParameterError, SimulationError
+from .integrator_oracle import JacobianOracle
 from .progress import DELAY, progress
 from .reduced import ReducedModel, build, keep
 from .result import Result
@@ -125,10 +126,37 @@ class _Setup:
             self.alg = ca.substitute(alg, rm.x, x)
         # Without inputs nothing to evaluate (a Function costs a small model's set-up).
         self.u_fun = ca.Function("u", [rm.t], [u_expr]) if rm.u.numel() else None
+        self._jacobian = None      # the solver's Jacobian blocks, see jacobian()
         self.hybrid = None         # the hybrid functions, built by the first hybrid run
         self.vars_fun = None       # the reported variables at one point, built on demand
         self.integrators = {}
         self._seen = {}
+
+    def jacobian(self, rm):
+        """The Jacobian of the solver's dynamics through the reduced model's
+        :class:`~acausal.structure.paths.PathJacobian`, as the blocks ``[d ode/dxi,
+        d alg/dxi, d ode/dz, d alg/dz]`` (expressions of t, xi, z, p, d), or None without
+        one (then casadi's own costs no more). Built once."""
+        if rm.path_jacobian is None:
+            return None
+        if self._jacobian is None:
+            jo, ja = rm.path_jacobian.jacobians(ca.vertcat(rm.x, rm.z))
+            if rm.u.numel():
+                jo, ja = (ca.substitute(e, rm.u, self.u_expr) for e in (jo, ja))
+            nx = rm.nx
+            ode_x, ode_z, alg_x, alg_z = jo[:, :nx], jo[:, nx:], ja[:, :nx], ja[:, nx:]
+            if self.scaled:
+                # xi = x / nominal (in solver order): rows of rates / nominal, columns of
+                # x * nominal.
+                x = ca.DM(self.nominal) * self.xi[self.position.tolist()]
+                inverse, nominal = ca.diag(ca.DM(1.0 / self.nominal)), ca.diag(
+                    ca.DM(self.nominal))
+                ode_x, ode_z, alg_x, alg_z = (ca.substitute(e, rm.x, x) for e in (
+                    ca.mtimes([inverse, ode_x, nominal]), ca.mtimes(inverse, ode_z),
+                    ca.mtimes(alg_x, nominal), alg_z))
+            order = self.order.tolist()
+            self._jacobian = [ode_x[order, order], alg_x[:, order], ode_z[order, :], alg_z]
+        return self._jacobian
 
     def seen(self, key):
         """Whether ``key`` was asked about before (then True; remembered for the next)."""
@@ -144,6 +172,9 @@ class _Setup:
             fun = keep(self.integrators, key, make(), MAX_CACHED_INTEGRATORS)
         return fun
 
+
+#: casadi's integrator plugins that take a Jacobian from their DAE's factory.
+SUNDIALS = ("cvodes", "idas")
 
 #: Below this many states the solver keeps the model's order of states and casadi's
 #: default linear solver.
@@ -436,28 +467,53 @@ class _Run:
                 # Calling the dynamics on the values folds them (with casadi's constant
                 # simplifications) in half the time of a substitution.
                 args = [rm.t, setup.xi, rm.z, rm.p]
-                fold = ca.Function("fold", args, [setup.ode, setup.alg])
-                ode, alg = fold(rm.t, setup.xi, rm.z, ca.DM(self.p))
+                jac = self._jacobian()
+                fold = ca.Function("fold", args, [setup.ode, setup.alg] + (jac or []))
+                ode, alg, *jac = fold(rm.t, setup.xi, rm.z, ca.DM(self.p))
                 dae = {"x": setup.xi, "t": rm.t, "ode": ode}
                 if rm.nz:
                     dae.update(z=rm.z, alg=alg)
+                if jac:
+                    dae["jac"] = jac
                 return self._new_integrator(name, dae, t0, grid)
             return setup.integrator(folded_key, make), np.zeros(0)
         dae = {"x": setup.xi, "p": rm.p, "t": rm.t, "ode": setup.ode}
         if rm.nz:
             dae.update(z=rm.z, alg=setup.alg)
+        jac = self._jacobian()
+        if jac:
+            dae["jac"] = jac
         return setup.integrator(key, lambda: self._new_integrator(name, dae, t0, grid)), self.p
 
+    def _jacobian(self):
+        """The set-up's Jacobian blocks if this run's integrators take them (casadi's
+        SUNDIALS plugins, not compiled), else None."""
+        if self.compile or self.plugin not in SUNDIALS:
+            return None
+        return self.setup.jacobian(self.rm)
+
     def _new_integrator(self, name, dae, t0, grid):
+        """A casadi integrator of the DAE dict ``dae``; its entry "jac" (Jacobian blocks,
+        see :meth:`_Setup.jacobian`) goes to the integrator through a
+        :class:`JacobianOracle`, kept on the integrator as ``oracle``."""
+        jac = dae.get("jac")
+        oracle = None
         if self.compile:
             dae = compiled(_dae_function(dae))
+        elif jac and self.plugin in SUNDIALS:
+            dae = oracle = JacobianOracle(_dae_function(dae), jac)
         try:
-            return ca.integrator(name, self.plugin, dae, float(t0), list(grid), self.opts)
+            integrator = ca.integrator(name, self.plugin, dae, float(t0), list(grid),
+                                       self.opts)
         except RuntimeError as exc:
             lines = [line for line in str(exc).splitlines() if line.strip()]
             raise SimulationError(
                 f"cannot set up the integrator {self.plugin!r} for {self.rm.name}: "
                 f"{lines[-1] if lines else exc}") from None
+        # casadi holds the callback's internals only: the Python object lives with the
+        # integrator.
+        integrator.oracle = oracle
+        return integrator
 
     def _report(self, grid, t):
         """Advance the progress bar to the output intervals completed at time ``t``."""
@@ -897,6 +953,11 @@ class _HybridFunctions:
         dae = {"x": setup.xi, "p": ca.vertcat(rm.p, rm.d, ta, h), "t": tau, "ode": ode}
         if rm.nz:
             dae.update(z=rm.z, alg=alg)
+        jac = setup.jacobian(rm)
+        if jac:
+            # d/dxi and d/dz of the rates over scaled time: h times those over time.
+            jac = ca.substitute(jac, [rm.t], [ta + tau * h])
+            dae["jac"] = [h * jac[0], jac[1], h * jac[2], jac[3]]
         self.dae = dae
 
 

@@ -5,6 +5,7 @@ chains of positions; rewritten, it depends on the states around its loop only.
 """
 
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import casadi as ca
@@ -12,8 +13,10 @@ import numpy as np
 import pytest
 
 import acausal.reduced as reduced
-from acausal import build
-from acausal.structure.paths import shorten_differences
+from acausal import build, connect, simulate
+from acausal.simulate import reduced_model
+from library import translational as tr
+from acausal.structure.paths import NO_DIFFERENCES, shorten_differences
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 from models import lattice  # noqa: E402
@@ -29,8 +32,8 @@ def test_difference_of_two_branches_keeps_only_their_paths():
     a, b, c, e, d = (ca.SX.sym(n) for n in "abced")
     v = _column(a, b, c, e, d)
     vdef = _column(x1 + L, a + x2, b + x3, a - x4, c - e)
-    new, rewritten = shorten_differences(v, vdef)
-    assert rewritten == 1
+    new, differences = shorten_differences(v, vdef)
+    assert differences.shortened == 1
     assert [ca.depends_on(new[4], s) for s in (x1, x2, x3, x4, L)] == [
         False, True, True, True, False]
     # Exact: the substituted definitions agree everywhere.
@@ -48,8 +51,8 @@ def test_links_with_sign_and_scaled_terms():
     a, b, c, d = (ca.SX.sym(n) for n in "abcd")
     v = _column(a, b, c, d)
     vdef = _column(x1, x2 / 2 - a, b - 3 * x3, c - b)
-    new, rewritten = shorten_differences(v, vdef)
-    assert rewritten == 1 and not ca.depends_on(new[3], ca.vertcat(x1, x2))
+    new, differences = shorten_differences(v, vdef)
+    assert differences.shortened == 1 and not ca.depends_on(new[3], ca.vertcat(x1, x2))
     assert float(ca.substitute(new[3], x3, 1.0)) == -3.0
 
 
@@ -64,8 +67,8 @@ def test_links_with_sign_and_scaled_terms():
 def test_leaves_what_does_not_cancel(vdef_of):
     x, v = ca.SX.sym("x", 2), ca.SX.sym("v", 3)
     vdef = ca.vertcat(*vdef_of(x, v))
-    new, rewritten = shorten_differences(v, vdef)
-    assert rewritten == 0 and new is vdef
+    new, differences = shorten_differences(v, vdef)
+    assert differences.shortened == 0 and new is vdef
 
 
 def _loop_states(rm, nx, ny):
@@ -128,7 +131,7 @@ def test_lattice_dynamics_are_unchanged(monkeypatch):
     (to rounding) at random states, and its Jacobian has fewer nonzeros."""
     model = lattice(6, 5)
     short = build(model)
-    monkeypatch.setattr(reduced, "shorten_differences", lambda v, vdef: (vdef, 0))
+    monkeypatch.setattr(reduced, "shorten_differences", lambda v, vdef: (vdef, NO_DIFFERENCES))
     long = build(lattice(6, 5))
     assert short.state_names == long.state_names
     rng = np.random.default_rng(1)
@@ -144,5 +147,63 @@ def test_lattice_dynamics_are_unchanged(monkeypatch):
 def test_definitions_using_no_solved_variable():
     x = ca.SX.sym("x", 3)
     v = ca.SX.sym("v", 3)
-    new, rewritten = shorten_differences(v, 2 * x)
-    assert rewritten == 0
+    new, differences = shorten_differences(v, 2 * x)
+    assert len(differences) == 0
+
+
+def _loopy(nx=4, ny=3):
+    """A lattice with scaled relative states (``s_nominal``), a nonlinear gap across a loop
+    (events, and a Jacobian that depends on the elongations) and a force step."""
+    model = lattice(nx, ny)
+    model.gap = tr.ElastoGap(c=5e3, d=2.0, s_rel0=-0.002, n=1.5, s_nominal=1e-3)
+    connect(model.mass_0_0.flange_b, model.gap.flange_a)
+    connect(model.gap.flange_b, getattr(model, f"mass_{nx - 1}_{ny - 1}").flange_a)
+    model.push = tr.ForceStep(step_force=5.0, start_time=0.05)
+    connect(model.push.flange, getattr(model, f"mass_{nx - 2}_{ny - 1}").flange_a)
+    return model
+
+
+@pytest.mark.parametrize("make", [lambda: lattice(5, 4), _loopy], ids=["lattice", "gap"])
+def test_path_jacobian_is_the_jacobian(make):
+    """The Jacobian by the chain rule through the differences has casadi's sparsity and
+    values (to rounding) at random states."""
+    rm = build(make())
+    assert rm.path_jacobian is not None
+    y = ca.vertcat(rm.x, rm.z)
+    ours = rm.path_jacobian.jacobians(y)
+    theirs = [ca.jacobian(rm.ode, y), ca.jacobian(rm.alg, y)]
+    args = [rm.t, rm.x, rm.z, rm.u, rm.p, rm.d]
+    f = ca.Function("f", args, ours + theirs)
+    rng = np.random.default_rng(2)
+    for _ in range(4):
+        point = [rng.uniform(0, 1), rng.normal(scale=3e-3, size=rm.nx), rng.normal(
+            size=rm.nz), np.zeros(rm.u.numel()), rm.parameter_values, rm.d_start]
+        values = [np.array(m.full()) for m in f(*point)]
+        for a, b in zip(values[:2], values[2:]):
+            assert np.max(np.abs(a - b), initial=0.0) <= 1e-12 * (
+                1 + np.max(np.abs(b), initial=0.0))
+    for a, b in zip(ours, theirs):
+        assert a.sparsity() == b.sparsity()
+
+
+def _served(rm):
+    return [integrator.oracle is not None and integrator.oracle.served
+            for setup in rm._simulate_setups.values()
+            for integrator in setup.integrators.values()]
+
+
+@pytest.mark.parametrize("make", [lambda: lattice(5, 4), _loopy], ids=["lattice", "gap"])
+def test_integrators_take_the_path_jacobian(make):
+    """cvodes takes its Jacobian from the reduced model's PathJacobian in continuous and
+    hybrid runs, with parameters folded and as arguments, and simulates what it does with
+    casadi's own Jacobian (1e-10 of the range)."""
+    rm = reduced_model(make())
+    own = replace(rm, path_jacobian=None)
+    changed = {"link0.c": 2e3}
+    for parameters in (None, changed, {"link0.c": 3e3}):   # the third: p as argument
+        a, b = (simulate(m, 0.2, interval=1e-3, parameters=parameters) for m in (rm, own))
+        for name in ("mass_0_0.s", "link3.s_rel", f"mass_{3}_{2}.v"):
+            assert np.max(np.abs(a[name] - b[name])) <= 1e-10 * (1 + np.ptp(b[name])), name
+    served = _served(rm)
+    assert len(served) >= 2 and all(served)
+    assert not any(_served(own))

@@ -11,6 +11,9 @@ the tree path between ``a`` and ``b`` only, it depends on the loop: on a 30x30 l
 Jacobian of the reduced model has 18.9k nonzeros instead of 30.2k, as many as a
 hand-written ODE in the same states.
 
+The differences read (rewritten or not: those of two chains from different roots) also
+give the integrators a cheaper Jacobian, see :class:`PathJacobian`.
+
 The chains are found on the dependency pattern of the definitions (one casadi sparsity
 computation, no Python walk over the expressions): a definition that uses one earlier solved variable hangs below it; one that
 uses two, ``p`` and ``q``, is a difference candidate when they have a common ancestor
@@ -20,12 +23,14 @@ terms, which are casadi nodes compared by identity (states, parameters, subexpre
 such as ``L/2``). The sum of the deltas is exact, not a numerical simplification.
 """
 
+from dataclasses import dataclass
+
 import casadi as ca
 import numpy as np
 
-__all__ = ["shorten_differences"]
+__all__ = ["Differences", "PathJacobian", "shorten_differences"]
 
-#: Longest path (in definitions) between the two ends of a difference that is rewritten.
+#: Longest path (in definitions) between the two ends of a difference that is read.
 MAX_STEPS = 64
 #: How deep into a definition linear terms are read (a deeper subexpression is a term).
 MAX_DEPTH = 8
@@ -34,20 +39,54 @@ _CONST = ca.OP_CONST
 _SUMS = frozenset([ca.OP_ADD, ca.OP_SUB, ca.OP_NEG])
 
 
+@dataclass
+class Differences:
+    """The differences of chains :func:`shorten_differences` read, as linear
+    combinations: ``vdef[rows] == coefficients @ terms + constant``.
+
+    Those with a common part (the first ``shortened`` rows) it rewrote as the sum along the
+    rest; those of two chains from different roots (the two ends of a link across the
+    lattice's wall) are kept as written: nothing cancels, and the difference of the two
+    solved positions is one operation. Both kinds give :class:`PathJacobian` its sums.
+
+    Attributes
+    ----------
+    rows : list of int
+        Their indices in the definitions.
+    terms : casadi.SX
+        Column of the distinct terms they sum (states, parameters, subexpressions).
+    coefficients : casadi.DM
+        Sparse, ``len(rows)`` x ``terms.numel()``.
+    shortened : int
+    """
+
+    rows: list
+    terms: ca.SX
+    coefficients: ca.DM
+    shortened: int
+
+    def __len__(self):
+        return len(self.rows)
+
+
+NO_DIFFERENCES = Differences([], ca.SX(0, 1), ca.DM(0, 0), 0)
+
+
 def shorten_differences(v, vdef):
     """Rewrite the definitions ``v := vdef`` (in solving order: each uses earlier ones
     only) that are differences of two chains with a common part as the sum along the rest.
 
-    Returns ``(vdef, rewritten)``: the definitions (an SX column) and how many changed.
+    Returns ``(vdef, differences)``: the definitions (an SX column) and the
+    :class:`Differences` read (``differences.shortened`` of them rewritten).
     """
     n = v.numel()
     if n < 3:
-        return vdef, 0
+        return vdef, NO_DIFFERENCES
     # Row k of the pattern: the earlier solved variables definition k uses.
     uses = ca.jacobian_sparsity(vdef, v).T
     start, used = np.asarray(uses.colind()), np.asarray(uses.row())
     if not len(used):
-        return vdef, 0
+        return vdef, NO_DIFFERENCES
     count = np.diff(start)
     parent = np.where(count == 1, used[np.minimum(start[:-1], len(used) - 1)], -1).tolist()
     # Depth below the nearest definition that does not hang below exactly one other.
@@ -57,34 +96,51 @@ def shorten_differences(v, vdef):
             depth[k] = depth[parent[k]] + 1
     candidates = np.nonzero(count == 2)[0]
     if not len(candidates) or not any(depth):
-        return vdef, 0
-    reader = _Reader(vdef, v)
-    new = {}
+        return vdef, NO_DIFFERENCES
+    reader = _Reader(vdef, v, free=count == 0)
+    shortened, kept = {}, {}
     for k in candidates.tolist():
         p, q = used[start[k]:start[k] + 2].tolist()
         paths = _paths_to_ancestor(p, q, parent, depth)
         if paths is not None:
-            expr = reader.difference(k, p, q, *paths)
-            if expr is not None:
-                new[k] = expr
-    if not new:
-        return vdef, 0
-    defs = ca.vertsplit(vdef)
-    for k, expr in new.items():
-        defs[k] = expr
-    return ca.vertcat(*defs), len(new)
+            combination = reader.difference(k, p, q, *paths)
+            if combination is not None:
+                (kept if paths[2] is None else shortened)[k] = combination
+    if not shortened and not kept:
+        return vdef, NO_DIFFERENCES
+    if shortened:
+        defs = ca.vertsplit(vdef)
+        for k, combination in shortened.items():
+            defs[k] = _expression(combination, reader.terms)
+        vdef = ca.vertcat(*defs)
+    return vdef, _differences({**shortened, **kept}, reader.terms, len(shortened))
+
+
+def _differences(combinations, terms, shortened):
+    """The :class:`Differences` of combinations (definition -> term hash -> coefficient)."""
+    column, rows, cols, values = {}, [], [], []
+    for r, combination in enumerate(combinations.values()):
+        for h, c in combination.items():
+            if h is not None:
+                rows.append(r)
+                cols.append(column.setdefault(h, len(column)))
+                values.append(c)
+    return Differences(list(combinations), ca.vertcat(*[terms[h] for h in column]),
+                       ca.DM.triplet(rows, cols, ca.DM(values), len(combinations),
+                                     len(column)), shortened)
 
 
 def _paths_to_ancestor(p, q, parent, depth):
     """``(up_p, up_q, ancestor)``: the definitions from ``p`` and from ``q`` up to (not
-    including) their lowest common ancestor, or None if they have none within MAX_STEPS."""
+    including) their lowest common ancestor; if they hang below different roots, up to and
+    including those, and ancestor None. None if either is longer than MAX_STEPS."""
     up_p, up_q = [], []
     while p != q:
         if len(up_p) + len(up_q) > MAX_STEPS:
             return None
         if depth[p] >= depth[q]:
             if depth[p] == 0:
-                return None   # two different chains
+                return up_p + [p], up_q + [q], None
             up_p.append(p)
             p = parent[p]
         else:
@@ -96,8 +152,9 @@ def _paths_to_ancestor(p, q, parent, depth):
 class _Reader:
     """Definitions read as linear combinations (term hash -> coefficient), cached."""
 
-    def __init__(self, vdef, v):
+    def __init__(self, vdef, v, free):
         self.vdef, self.v = vdef, v
+        self.free = free      # per definition: whether it uses no solved variable
         self.terms = {}       # hash -> SX of every term seen
         self.links = {}       # definition -> (sign, delta) or None: v = sign*parent + delta
 
@@ -132,14 +189,39 @@ class _Reader:
             sign *= link[0]
         return sign, acc
 
+    def _expanded(self, path):
+        """``v[path[0]]`` as a linear combination through its chain to the root
+        ``path[-1]``, which must use no solved variable; or None."""
+        root = path[-1]
+        if not self.free[root]:
+            return None
+        along = self._along(path[:-1], path[1:]) if len(path) > 1 else (1.0, {})
+        if along is None:
+            return None
+        sign, acc = along
+        out = {}
+        _read(self.vdef[root], sign, 0, out, self.terms)
+        _add(acc, out, 1.0)
+        return acc
+
     def difference(self, k, p, q, up_p, up_q, ancestor):
-        """The definition k (= v[p] - v[q] + rest) as the sum along the paths, or None."""
+        """The definition k (= v[p] - v[q] + rest) as the linear combination along the
+        paths (to their roots if ``ancestor`` is None), or None."""
         combination = self._combination(k)
         if combination is None:
             return None
         cp, cq = combination.pop(self._hash(p), None), combination.pop(self._hash(q), None)
         if cp is None or cq is None or cp != -cq or abs(cp) != 1.0:
             return None
+        if ancestor is None:
+            along_p, along_q = self._expanded(up_p), self._expanded(up_q)
+            if along_p is None or along_q is None:
+                return None
+            if cp < 0:
+                along_p, along_q = along_q, along_p
+            _add(combination, along_p, 1.0)
+            _add(combination, along_q, -1.0)
+            return {h: c for h, c in combination.items() if c != 0.0}
         along_p = self._along(up_p, up_p[1:] + [ancestor]) if up_p else (1.0, {})
         along_q = self._along(up_q, up_q[1:] + [ancestor]) if up_q else (1.0, {})
         if along_p is None or along_q is None or along_p[0] != along_q[0]:
@@ -148,7 +230,7 @@ class _Reader:
             along_p, along_q = along_q, along_p
         _add(combination, along_p[1], 1.0)
         _add(combination, along_q[1], -1.0)
-        return _expression({h: c for h, c in combination.items() if c != 0.0}, self.terms)
+        return {h: c for h, c in combination.items() if c != 0.0}
 
 
 def _read(e, scale, depth, out, terms):
@@ -183,11 +265,50 @@ def _add(acc, delta, sign):
 
 def _expression(combination, terms):
     """The SX sum of a linear combination (term hash -> coefficient, None: constant)."""
-    constant = combination.pop(None, 0.0)
-    if not combination:
+    constant = combination.get(None, 0.0)
+    hashes = [h for h in combination if h is not None]
+    if not hashes:
         return ca.SX(constant)
     # One dot product: casadi's C++ builds the sum (one Python + per term costs ~20 us,
     # with its simplification checks) and drops the unit coefficients.
-    expr = ca.dot(ca.DM(list(combination.values())),
-                  ca.vertcat(*[terms[h] for h in combination]))
+    expr = ca.dot(ca.DM([combination[h] for h in hashes]),
+                  ca.vertcat(*[terms[h] for h in hashes]))
     return expr + constant if constant else expr
+
+
+@dataclass
+class PathJacobian:
+    """The dynamics with the :class:`Differences` left as symbols ``h``, for their
+    Jacobian by the chain rule ``J = de/dy + de/dh dh/dy`` (``y = (x, z)``).
+
+    casadi builds a Jacobian with one forward sweep over the expressions per colour of its
+    columns, at least as many as its longest row has nonzeros; a link across a loop sums
+    the states along it, so the substituted dynamics of a 30x30 lattice need 73 sweeps.
+    With the sums as symbols they need 5 (and 8 for ``de/dh``), and one sparse product with
+    ``dh/dy`` (constant for linear terms): the integrator's set-up there 0.22 -> 0.03 s,
+    the same Jacobian.
+
+    Attributes
+    ----------
+    h : casadi.SX
+        Symbols standing for the differences.
+    values : casadi.SX
+        Their expressions in the model's variables.
+    rates : casadi.SX
+        ``dh/dy``, sparse.
+    exprs : list of casadi.SX
+        The dynamics (rates of the states, residuals of the implicit algebraics) over
+        ``y``, ``h`` and the rest of the model's symbols.
+    """
+
+    h: ca.SX
+    values: ca.SX
+    rates: ca.SX
+    exprs: list
+
+    def jacobians(self, y):
+        """Each of ``exprs`` differentiated with respect to ``y``, in the model's
+        variables."""
+        out = [ca.jacobian(e, y) + ca.mtimes(ca.jacobian(e, self.h), self.rates)
+               for e in self.exprs]
+        return ca.substitute(out, [self.h], [self.values])
