@@ -38,7 +38,7 @@ from .flatten import flatten
 from .units import check_units
 from .structure.aliases import eliminate_aliases
 from .structure.blt import sort_and_solve
-from .structure.paths import PathJacobian, shorten_differences
+from .structure.paths import MIN_TERMS, PathJacobian, shorten_differences
 from .structure.index import _describe, _names, priority_matching, reduce_index
 from .variable import check_bounds, initial, named_text, quantity_of, time
 
@@ -384,7 +384,7 @@ class ReducedModel:
     # workers get the model without them (a compiled function does not pickle).
     _RUN_CACHES = ("_init_cache", "_initial_states", "_simulate_setups", "_name_index",
                    "_rates_function", "_event_time_function", "_binding_function",
-                   "_redundant_function")
+                   "_redundant_function", "_path_jacobians")
 
     def __getstate__(self):
         return {k: v for k, v in self.__dict__.items() if k not in self._RUN_CACHES}
@@ -633,10 +633,11 @@ def _build(model):
         shortened = differences.shortened
         clock("paths")
         dynamics = [pieces[0], pieces[4]]
-        if differences:
+        long_differences = differences.longest >= MIN_TERMS
+        if long_differences:
             pieces += [differences.terms, _rows(v, differences.rows)]
         pieces = _substitute_assignments(v, vdef, pieces, flat.calls)
-        if differences:
+        if long_differences:
             values = pieces.pop()
             path_jacobian = _path_jacobian(v, vdef, differences, dynamics, pieces.pop(),
                                            values, ca.vertcat(x, z), flat.calls)

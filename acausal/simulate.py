@@ -140,7 +140,7 @@ class _Setup:
         if rm.path_jacobian is None:
             return None
         if self._jacobian is None:
-            jo, ja = rm.path_jacobian.jacobians(ca.vertcat(rm.x, rm.z))
+            jo, ja = path_jacobians(rm)
             if rm.u.numel():
                 jo, ja = (ca.substitute(e, rm.u, self.u_expr) for e in (jo, ja))
             nx = rm.nx
@@ -239,6 +239,27 @@ def state_order(rm):
         position[order] = np.arange(rm.nx)
         cached = rm.__dict__["_solver_order"] = (order, position)
     return cached
+
+
+def path_jacobians(rm):
+    """``[d ode/d(x, z), d alg/d(x, z)]`` of a reduced model through its
+    :class:`~acausal.structure.paths.PathJacobian` (which must exist), built once."""
+    cached = rm.__dict__.get("_path_jacobians")
+    if cached is None:
+        cached = rm.__dict__["_path_jacobians"] = rm.path_jacobian.jacobians(
+            ca.vertcat(rm.x, rm.z))
+    return cached
+
+
+def prepare(rm):
+    """Build, once, what every simulation of a reduced model shares: the solver's order
+    of the states, the initial system's functions and the dynamics' Jacobian through its
+    differences of chains. :func:`simulate` builds each on first use; the build benchmark
+    times them together as the first run's structural set-up."""
+    state_order(rm)
+    rm._init_functions()
+    if rm.path_jacobian is not None:
+        path_jacobians(rm)
 
 
 def linear_solver_options(plugin, nx):

@@ -32,6 +32,11 @@ __all__ = ["Differences", "PathJacobian", "shorten_differences"]
 
 #: Longest path (in definitions) between the two ends of a difference that is read.
 MAX_STEPS = 64
+#: Differences of fewer terms leave casadi's colouring of the substituted dynamics as few
+#: colours as the two Jacobians of a PathJacobian need together (a chain of masses with
+#: relative states: each difference shortened to one state, 4 colours): the build makes
+#: none, and differences of chains from different roots are not read.
+MIN_TERMS = 8
 #: How deep into a definition linear terms are read (a deeper subexpression is a term).
 MAX_DEPTH = 8
 
@@ -68,6 +73,12 @@ class Differences:
     def __len__(self):
         return len(self.rows)
 
+    @property
+    def longest(self):
+        """The most terms any of them sums."""
+        counts = np.diff(np.asarray(self.coefficients.sparsity().T.colind()))
+        return int(counts.max(initial=0))
+
 
 NO_DIFFERENCES = Differences([], ca.SX(0, 1), ca.DM(0, 0), 0)
 
@@ -102,7 +113,8 @@ def shorten_differences(v, vdef):
     for k in candidates.tolist():
         p, q = used[start[k]:start[k] + 2].tolist()
         paths = _paths_to_ancestor(p, q, parent, depth)
-        if paths is not None:
+        if paths is not None and (paths[2] is not None
+                                  or len(paths[0]) + len(paths[1]) >= MIN_TERMS):
             combination = reader.difference(k, p, q, *paths)
             if combination is not None:
                 (kept if paths[2] is None else shortened)[k] = combination
