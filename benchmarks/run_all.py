@@ -30,7 +30,10 @@ What each table measures:
   spring-dampers to the right and upper neighbours; "struts" is the chain built from
   composite struts whose spring and damper constants are bound to the strut's parameters
   (the same equations, a level deeper); seconds per compiler phase and the peak resident
-  memory of the process that built it.
+  memory of the process that built it. "run set-up": what the first simulate() of the built
+  model adds once for all its runs (`acausal.simulate.prepare`: the solver's order of the
+  states, the initial system's functions, the dynamics' Jacobian through the lattice's
+  differences of chains); the simulate table's "first run" starts after it.
 - **simulate**: `simulate()` of a built chain or lattice against hand-written casadi ODEs
   of the same system, all with cvodes and its sparse LU (`linear_solver="csparse"`;
   casadi's default sparse QR is up to 15x slower on these models, so a baseline left at the
@@ -48,12 +51,14 @@ What each table measures:
   integrator; "repeated run": both reuse it (simulate() from the reduced model's caches).
   The Result computes its variables on first access; "+ all vars" is the time to compute
   every reported variable at every output point. "compiled": `compile=True` (the dynamics
-  as C). Where a first run costs more than a repeated one lets expect, it is casadi building
-  the integrator's symbolic Jacobian: one forward sweep over the dynamics per colour of the
-  Jacobian's columns, at least as many as its longest row has nonzeros. The lattice in
-  absolute positions needs 6; in MSL's relative states, where a link across a loop of the
-  spanning tree measures a sum of elongations along the tree path, 74 on the 30x30 lattice
-  (0.15 s instead of 0.03 s; the hand-written ODE in the same states takes as long).
+  as C). A first run's extra cost is mostly casadi building the integrator's machinery:
+  with its own symbolic Jacobian, one forward sweep over the dynamics per colour of the
+  Jacobian's columns, at least as many as its longest row has nonzeros: 6 for the lattice
+  in absolute positions, 73 in MSL's relative states on the 30x30 lattice, where a link
+  across a loop of the spanning tree measures a sum of elongations along the tree path.
+  simulate() hands cvodes a Jacobian built by the chain rule through those sums instead
+  (`acausal.structure.paths.PathJacobian`, 5 + 8 sweeps; the hand-written ODE in the same
+  states pays casadi's 73).
 - **FMU**: `export_fmu()` phases (C generation, compile) and size, and fmpy's ME/CS runs of
   the FMU against the native simulation.
 - **sweep**: runs per second of `sweep()` serial, on 2 processes and on a Dask LocalCluster

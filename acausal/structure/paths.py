@@ -109,15 +109,24 @@ def shorten_differences(v, vdef):
     if not len(candidates) or not any(depth):
         return vdef, NO_DIFFERENCES
     reader = _Reader(vdef, v, free=count == 0)
-    shortened, kept = {}, {}
+    shortened, kept, across, longest = {}, {}, [], 0
     for k in candidates.tolist():
         p, q = used[start[k]:start[k] + 2].tolist()
         paths = _paths_to_ancestor(p, q, parent, depth)
-        if paths is not None and (paths[2] is not None
-                                  or len(paths[0]) + len(paths[1]) >= MIN_TERMS):
-            combination = reader.difference(k, p, q, *paths)
-            if combination is not None:
-                (kept if paths[2] is None else shortened)[k] = combination
+        if paths is None:
+            continue
+        longest = max(longest, len(paths[0]) + len(paths[1]))
+        if paths[2] is None:
+            across.append((k, p, q, paths))
+            continue
+        combination = reader.difference(k, p, q, *paths)
+        if combination is not None:
+            shortened[k] = combination
+    # Differences across roots matter only to a PathJacobian, which needs long ones.
+    for k, p, q, paths in across if longest >= MIN_TERMS else ():
+        combination = reader.difference(k, p, q, *paths)
+        if combination is not None:
+            kept[k] = combination
     if not shortened and not kept:
         return vdef, NO_DIFFERENCES
     if shortened:
@@ -297,7 +306,7 @@ class PathJacobian:
     columns, at least as many as its longest row has nonzeros; a link across a loop sums
     the states along it, so the substituted dynamics of a 30x30 lattice need 73 sweeps.
     With the sums as symbols they need 5 (and 8 for ``de/dh``), and one sparse product with
-    ``dh/dy`` (constant for linear terms): the integrator's set-up there 0.22 -> 0.03 s,
+    ``dh/dy`` (constant for linear terms): 0.06 s instead of 0.32 s there, the same
     the same Jacobian.
 
     Attributes
