@@ -19,7 +19,7 @@ import casadi as ca
 
 from .errors import FMUError, SimulationError
 
-__all__ = ["compiled", "cache_folder"]
+__all__ = ["compiled", "compiled_dae", "cache_folder"]
 
 FLAGS = ("-fPIC", "-shared", "-std=c99")
 #: Straight-line C above this size is compiled at -O0: gcc's time at -O1 grows much faster
@@ -56,22 +56,63 @@ def compiled(fun, cache_dir=None):
     -------
     casadi.Function
         An external function with the same name, inputs and outputs; its Jacobian is
-        compiled too (integrators ask for it).
+        compiled too.
 
     Raises
     ------
     SimulationError
         When there is no C compiler or compiling fails (naming the function).
     """
+    return _compiled([fun, fun.jacobian()], cache_dir)
+
+
+def compiled_dae(dae, jacobian=None, cache_dir=None):
+    """A DAE function in casadi's integrator scheme compiled with the two functions
+    casadi's cvodes and idas ask it for, ``daeF`` (rates and residuals) and ``jacF`` (their
+    Jacobian blocks), from the cache if present.
+
+    casadi's external function answers those requests from its library, so the integrator
+    calls compiled code directly (through a generic external function it would wrap each
+    call in an MX function: 25 % slower than the virtual machine on a 1000-mass chain).
+
+    Parameters
+    ----------
+    dae : casadi.Function
+        SX function ``(t, x, z, p, u) -> (ode, alg, quad, zero)``.
+    jacobian : list of casadi.SX, optional
+        ``[d ode/dx, d alg/dx, d ode/dz, d alg/dz]`` over the inputs of ``dae`` (default:
+        casadi's symbolic Jacobian).
+    cache_dir : str, optional
+
+    Returns
+    -------
+    casadi.Function
+        The external ``dae``.
+    """
+    from .integrator_oracle import JACOBIAN_OUTPUTS
+    t, x, z, p, u = inputs = dae.sx_in()
+    ode, alg = dae.call(inputs)[:2]
+    if jacobian is None:
+        jacobian = [ca.jacobian(e, v) for v in (x, z) for e in (ode, alg)]
+    names = dae.name_in()
+    rates = ca.Function("daeF", inputs, [ode, alg], names, ["ode", "alg"])
+    jac = ca.Function("jacF", inputs, jacobian, names,
+                      [n.replace(":", "_") for n in JACOBIAN_OUTPUTS])
+    return _compiled([dae, rates, jac], cache_dir)
+
+
+def _compiled(funs, cache_dir):
+    """The first of ``funs`` as an external function of a library of them all."""
+    fun = funs[0]
     cc = _compiler()
     folder = cache_dir or cache_folder()
-    key = hashlib.sha256(b"\0".join([
-        fun.serialize().encode(), ca.__version__.encode(), cc.encode(),
-        " ".join(FLAGS).encode()])).hexdigest()[:32]
+    key = hashlib.sha256(b"\0".join(
+        [f.serialize().encode() for f in funs]
+        + [ca.__version__.encode(), cc.encode(), " ".join(FLAGS).encode()])).hexdigest()[:32]
     library = os.path.join(folder, f"{fun.name()}_{key}.so")
     if not os.path.isfile(library):
         os.makedirs(folder, exist_ok=True)
-        _build(fun, cc, folder, library)
+        _build(funs, cc, folder, library)
     try:
         return ca.external(fun.name(), library)
     except RuntimeError as exc:
@@ -79,27 +120,35 @@ def compiled(fun, cache_dir=None):
                               f"({str(exc).splitlines()[-1]}); delete it to rebuild") from None
 
 
-def _build(fun, cc, folder, library):
+def _build(funs, cc, folder, library):
     from .fmi.compact import compact_function
-    # Alike elements of a large model through one shared function in a loop (map), so
-    # that the C code and gcc's time grow linearly with the model.
-    parts = [compact_function(f) for f in (fun, fun.jacobian())]
-    # gcc -O1 is slow on a large unrolled body, even next to compacted code.
-    compact = all(p.is_a("MXFunction") for p in parts)
+    name = funs[0].name()
     with tempfile.TemporaryDirectory(dir=folder) as tmp:
-        source = f"{fun.name()}.c"
-        cg = ca.CodeGenerator(source, {"with_header": False})
-        for part in parts:
+        objects = []
+        for k, fun in enumerate(funs):
+            # Alike elements of a large model through one shared function in a loop (map),
+            # so that the C code and gcc's time grow linearly with the model.
+            part = compact_function(fun)
+            source = f"part{k}.c"
+            cg = ca.CodeGenerator(source, {"with_header": False})
             cg.add(part)
-        cg.generate(tmp + os.sep)
-        path = os.path.join(tmp, source)
-        level = "-O1" if compact or os.path.getsize(path) <= O1_LIMIT else "-O0"
+            cg.generate(tmp + os.sep)
+            path = os.path.join(tmp, source)
+            # gcc -O1 is slow on a large unrolled body (a Jacobian that did not compact:
+            # 14 s for a 1000-mass chain's, 0.7 s at -O0); each function is a translation
+            # unit of its own, so that the rates, called every step, keep -O1.
+            level = ("-O1" if part.is_a("MXFunction") or os.path.getsize(path) <= O1_LIMIT
+                     else "-O0")
+            objects.append(os.path.join(tmp, f"part{k}.o"))
+            _run_compiler([cc, level, *FLAGS, "-c", path, "-o", objects[-1]], name)
         partial = os.path.join(tmp, "lib.so")
-        proc = subprocess.run([cc, level, *FLAGS, path, "-o", partial, "-lm"],
-                              capture_output=True, text=True)
-        if proc.returncode != 0:
-            tail = "\n".join(proc.stderr.strip().splitlines()[-10:])
-            raise SimulationError(
-                f"compiling {fun.name()} failed (exit code {proc.returncode}):\n{tail}")
+        _run_compiler([cc, *FLAGS, *objects, "-o", partial, "-lm"], name)
         # Atomic: another process finds either no library or a complete one.
         os.replace(partial, library)
+
+
+def _run_compiler(command, name):
+    proc = subprocess.run(command, capture_output=True, text=True)
+    if proc.returncode != 0:
+        tail = "\n".join(proc.stderr.strip().splitlines()[-10:])
+        raise SimulationError(f"compiling {name} failed (exit code {proc.returncode}):\n{tail}")

@@ -33,7 +33,7 @@ import re
 import casadi as ca
 import numpy as np
 
-from .compiled import compiled
+from .compiled import compiled_dae
 from .component import Component, structure_revision
 from .errors import ModelError, ParameterError, SimulationError
 from .integrator_oracle import JacobianOracle
@@ -508,8 +508,8 @@ class _Run:
 
     def _jacobian(self):
         """The set-up's Jacobian blocks if this run's integrators take them (casadi's
-        SUNDIALS plugins, not compiled), else None."""
-        if self.compile or self.plugin not in SUNDIALS:
+        SUNDIALS plugins), else None."""
+        if self.plugin not in SUNDIALS:
             return None
         return self.setup.jacobian(self.rm)
 
@@ -520,7 +520,7 @@ class _Run:
         jac = dae.get("jac")
         oracle = None
         if self.compile:
-            dae = compiled(_dae_function(dae))
+            dae = compiled_dae(_dae_function(dae), jac or None)
         elif jac and self.plugin in SUNDIALS:
             dae = oracle = JacobianOracle(_dae_function(dae), jac)
         try:

@@ -2,6 +2,8 @@
 
 import os
 import shutil
+import sys
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -12,8 +14,13 @@ if shutil.which(os.environ.get("CC", "cc")) is None and shutil.which("gcc") is N
 
 from acausal import SimulationError, simulate  # noqa: E402
 from acausal import compiled as compiled_module  # noqa: E402
-from acausal.compiled import compiled  # noqa: E402
+from acausal.compiled import compiled, compiled_dae  # noqa: E402
+from acausal.integrator_oracle import JACOBIAN_OUTPUTS  # noqa: E402
+from acausal.simulate import reduced_model  # noqa: E402
 from library.examples import msl_hybrid, msl_rotational  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+from models import lattice  # noqa: E402
 
 
 @pytest.fixture(autouse=True)
@@ -40,6 +47,28 @@ def test_compiled_function_and_jacobian_equal_the_original(cache):
         for a, b in zip(jf(*args, out), jg(*args, out)):
             assert np.allclose(np.array(a), np.array(b), rtol=1e-14, atol=0)
     assert len(list(cache.glob("*.so"))) == 1
+
+
+def test_compiled_dae_answers_the_integrators_requests_from_its_library(cache):
+    """casadi's integrators ask the DAE for daeF and jacF: the compiled DAE has them as
+    compiled functions (not wrapped in MX), equal to the SX ones; an integrator over it
+    integrates x' = -x exactly."""
+    t, x, z, p, u = (ca.SX.sym(n, k) for n, k in (("t", 1), ("x", 2), ("z", 0), ("p", 1),
+                                                   ("u", 0)))
+    empty = ca.SX(0, 1)
+    dae = ca.Function("dae", [t, x, z, p, u], [-p * x, empty, empty, empty], ca.dyn_in(),
+                      ca.dyn_out())
+    ext = compiled_dae(dae)
+    names = ca.dyn_in()
+    rates = ext.factory("daeF", names, ["ode", "alg"])
+    jac = ext.factory("jacF", names, list(JACOBIAN_OUTPUTS))
+    assert rates.class_name() == jac.class_name() == "External"
+    args = [0.3, [1.0, -2.0], [], 2.0, []]
+    assert np.allclose(np.array(rates(*args)[0]), [[-2.0], [4.0]], rtol=1e-15)
+    assert np.allclose(np.array(jac(*args)[0]), -2.0 * np.eye(2), rtol=1e-15)
+    F = ca.integrator("F", "cvodes", ext, 0.0, [1.0], {"abstol": 1e-12, "reltol": 1e-12})
+    assert np.allclose(np.array(F(x0=[1.0, -2.0], p=0.5)["xf"]).ravel(),
+                       np.array([1.0, -2.0]) * np.exp(-0.5), rtol=1e-9)
 
 
 def test_second_use_loads_the_cached_library(cache, monkeypatch):
@@ -97,3 +126,14 @@ def test_corrupt_cached_library_is_a_simulation_error(cache):
     library.write_bytes(b"not a shared library")
     with pytest.raises(SimulationError, match="cannot load the compiled rhs.*delete it"):
         compiled(_function())
+
+
+def test_compiled_lattice_equals_the_virtual_machine(cache):
+    """A lattice in MSL's relative states, compiled with the Jacobian through its
+    differences of chains (acausal.structure.paths.PathJacobian)."""
+    model = lattice(6, 5)
+    assert reduced_model(model).path_jacobian is not None
+    ref = simulate(model, stop_time=0.2, interval=1e-3)
+    res = simulate(model, stop_time=0.2, interval=1e-3, compile=True)
+    for name in ("mass_0_0.s", "link3.s_rel", "mass_5_4.v"):
+        assert np.allclose(res[name], ref[name], rtol=1e-9, atol=1e-12), name
