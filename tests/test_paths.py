@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 import acausal.reduced as reduced
+import acausal.structure.paths as paths_module
 from acausal import build, connect, simulate
 from acausal.simulate import reduced_model
 from library import translational as tr
@@ -43,6 +44,24 @@ def test_difference_of_two_branches_keeps_only_their_paths():
     rng = np.random.default_rng(0)
     for _ in range(5):
         assert np.max(np.abs(np.array(f(rng.normal(size=5))))) < 1e-12
+
+
+def test_a_difference_beyond_max_steps_is_read_not_rewritten():
+    """a := x0; b_k := b_(k-1) + x_k (70 links); e := a - y; d := b_70 - e: the common
+    part is 71 definitions up, beyond MAX_STEPS: d stays as written, and its combination
+    (x_1 + ... + x_70 + y) is what Differences reports."""
+    n = paths_module.MAX_STEPS + 6
+    x, y = ca.SX.sym("x", n + 1), ca.SX.sym("y")
+    b, e, d = ca.SX.sym("b", n + 1), ca.SX.sym("e"), ca.SX.sym("d")
+    v = ca.vertcat(b, e, d)
+    vdef = ca.vertcat(x[0], *[b[k - 1] + x[k] for k in range(1, n + 1)], b[0] - y, b[n] - e)
+    new, differences = shorten_differences(v, vdef)
+    assert differences.shortened == 0 and differences.rows == [n + 2]
+    assert ca.is_equal(new[n + 2], vdef[n + 2])
+    combination = ca.mtimes(differences.coefficients, differences.terms)
+    point = np.arange(1.0, n + 3.0)
+    f = ca.Function("f", [ca.vertcat(x, y)], [combination])
+    assert float(f(point)) == pytest.approx(point[1:n + 1].sum() + point[-1], rel=1e-15)
 
 
 def test_links_with_sign_and_scaled_terms():

@@ -30,8 +30,11 @@ import numpy as np
 
 __all__ = ["Differences", "PathJacobian", "shorten_differences"]
 
-#: Longest path (in definitions) between the two ends of a difference that is read.
+#: Longest path (in definitions) between the two ends of a difference that is rewritten:
+#: a longer sum costs more operations than the two chains' difference saves.
 MAX_STEPS = 64
+#: Longest that is read (for a PathJacobian only): the walk up the chains is the cost.
+MAX_READ = 1024
 #: Differences of fewer terms leave casadi's colouring of the substituted dynamics as few
 #: colours as the two Jacobians of a PathJacobian need together (a chain of masses with
 #: relative states: each difference shortened to one state, 4 colours): the build makes
@@ -49,10 +52,12 @@ class Differences:
     """The differences of chains :func:`shorten_differences` read, as linear
     combinations: ``vdef[rows] == coefficients @ terms + constant``.
 
-    Those with a common part (the first ``shortened`` rows) it rewrote as the sum along the
-    rest; those of two chains from different roots (the two ends of a link across the
-    lattice's wall) are kept as written: nothing cancels, and the difference of the two
-    solved positions is one operation. Both kinds give :class:`PathJacobian` its sums.
+    Those with a common part within MAX_STEPS (the first ``shortened`` rows) it rewrote as
+    the sum along the rest; the others are kept as written, read for a
+    :class:`PathJacobian` only: those whose common part is further (up to MAX_READ), and
+    those of two chains from different roots (the two ends of a link across the lattice's
+    wall), where nothing cancels and the difference of the two solved positions is one
+    operation.
 
     Attributes
     ----------
@@ -112,17 +117,19 @@ def shorten_differences(v, vdef):
     shortened, kept, across, longest = {}, {}, [], 0
     for k in candidates.tolist():
         p, q = used[start[k]:start[k] + 2].tolist()
-        paths = _paths_to_ancestor(p, q, parent, depth)
+        paths = _paths_to_ancestor(p, q, parent, depth, MAX_READ)
         if paths is None:
             continue
-        longest = max(longest, len(paths[0]) + len(paths[1]))
-        if paths[2] is None:
+        length = len(paths[0]) + len(paths[1])
+        longest = max(longest, length)
+        if paths[2] is None or length > MAX_STEPS:
             across.append((k, p, q, paths))
             continue
         combination = reader.difference(k, p, q, *paths)
         if combination is not None:
             shortened[k] = combination
-    # Differences across roots matter only to a PathJacobian, which needs long ones.
+    # Differences across roots, or rewritten at a cost, matter only to a PathJacobian,
+    # which needs long ones.
     for k, p, q, paths in across if longest >= MIN_TERMS else ():
         combination = reader.difference(k, p, q, *paths)
         if combination is not None:
@@ -151,13 +158,14 @@ def _differences(combinations, terms, shortened):
                                      len(column)), shortened)
 
 
-def _paths_to_ancestor(p, q, parent, depth):
+def _paths_to_ancestor(p, q, parent, depth, max_steps):
     """``(up_p, up_q, ancestor)``: the definitions from ``p`` and from ``q`` up to (not
     including) their lowest common ancestor; if they hang below different roots, up to and
-    including those, and ancestor None. None if either is longer than MAX_STEPS."""
+    including those, and ancestor None. None if both together are longer than
+    ``max_steps``."""
     up_p, up_q = [], []
     while p != q:
-        if len(up_p) + len(up_q) > MAX_STEPS:
+        if len(up_p) + len(up_q) > max_steps:
             return None
         if depth[p] >= depth[q]:
             if depth[p] == 0:
