@@ -136,16 +136,22 @@ def shorten_differences(v, vdef):
             kept[k] = combination
     if not shortened and not kept:
         return vdef, NO_DIFFERENCES
+    differences, constants = _differences({**shortened, **kept}, reader.terms,
+                                          len(shortened))
     if shortened:
+        # All rewritten sums in one sparse product (casadi drops the unit coefficients).
+        n = len(shortened)
+        sums = ca.mtimes(differences.coefficients[:n, :], differences.terms) + constants[:n]
         defs = ca.vertsplit(vdef)
-        for k, combination in shortened.items():
-            defs[k] = _expression(combination, reader.terms)
+        for k, expr in zip(shortened, ca.vertsplit(sums)):
+            defs[k] = expr
         vdef = ca.vertcat(*defs)
-    return vdef, _differences({**shortened, **kept}, reader.terms, len(shortened))
+    return vdef, differences
 
 
 def _differences(combinations, terms, shortened):
-    """The :class:`Differences` of combinations (definition -> term hash -> coefficient)."""
+    """The :class:`Differences` of combinations (definition -> term hash -> coefficient)
+    and their constant parts (a DM column)."""
     column, rows, cols, values = {}, [], [], []
     for r, combination in enumerate(combinations.values()):
         for h, c in combination.items():
@@ -153,9 +159,10 @@ def _differences(combinations, terms, shortened):
                 rows.append(r)
                 cols.append(column.setdefault(h, len(column)))
                 values.append(c)
+    constants = ca.DM([c.get(None, 0.0) for c in combinations.values()])
     return Differences(list(combinations), ca.vertcat(*[terms[h] for h in column]),
                        ca.DM.triplet(rows, cols, ca.DM(values), len(combinations),
-                                     len(column)), shortened)
+                                     len(column)), shortened), constants
 
 
 def _paths_to_ancestor(p, q, parent, depth, max_steps):
@@ -182,7 +189,8 @@ class _Reader:
     """Definitions read as linear combinations (term hash -> coefficient), cached."""
 
     def __init__(self, vdef, v, free):
-        self.vdef, self.v = vdef, v
+        # Split once: indexing an SX column costs microseconds per element.
+        self.vdef, self.v = ca.vertsplit(vdef), ca.vertsplit(v)
         self.free = free      # per definition: whether it uses no solved variable
         self.terms = {}       # hash -> SX of every term seen
         self.links = {}       # definition -> (sign, delta) or None: v = sign*parent + delta
@@ -290,19 +298,6 @@ def _read(e, scale, depth, out, terms):
 def _add(acc, delta, sign):
     for h, c in delta.items():
         acc[h] = acc.get(h, 0.0) + sign * c
-
-
-def _expression(combination, terms):
-    """The SX sum of a linear combination (term hash -> coefficient, None: constant)."""
-    constant = combination.get(None, 0.0)
-    hashes = [h for h in combination if h is not None]
-    if not hashes:
-        return ca.SX(constant)
-    # One dot product: casadi's C++ builds the sum (one Python + per term costs ~20 us,
-    # with its simplification checks) and drops the unit coefficients.
-    expr = ca.dot(ca.DM([combination[h] for h in hashes]),
-                  ca.vertcat(*[terms[h] for h in hashes]))
-    return expr + constant if constant else expr
 
 
 @dataclass
