@@ -19,7 +19,7 @@ import casadi as ca
 
 from .errors import FMUError, SimulationError
 
-__all__ = ["compiled", "compiled_dae", "cache_folder"]
+__all__ = ["compiled_dae", "cache_folder"]
 
 FLAGS = ("-fPIC", "-shared", "-std=c99")
 #: Straight-line C above this size is compiled at -O0: gcc's time at -O1 grows much faster
@@ -42,30 +42,6 @@ def _compiler():
         raise SimulationError(f"compile=True needs a C compiler: {exc}") from None
 
 
-def compiled(fun, cache_dir=None):
-    """``fun`` as a compiled casadi function with its Jacobian, from the cache if present.
-
-    Parameters
-    ----------
-    fun : casadi.Function
-        An SX or MX function that casadi can generate C for.
-    cache_dir : str, optional
-        Folder of the cache (default :func:`cache_folder`).
-
-    Returns
-    -------
-    casadi.Function
-        An external function with the same name, inputs and outputs; its Jacobian is
-        compiled too.
-
-    Raises
-    ------
-    SimulationError
-        When there is no C compiler or compiling fails (naming the function).
-    """
-    return _compiled([fun, fun.jacobian()], cache_dir)
-
-
 def compiled_dae(dae, jacobian=None, cache_dir=None):
     """A DAE function in casadi's integrator scheme compiled with the two functions
     casadi's cvodes and idas ask it for, ``daeF`` (rates and residuals) and ``jacF`` (their
@@ -83,14 +59,21 @@ def compiled_dae(dae, jacobian=None, cache_dir=None):
         ``[d ode/dx, d alg/dx, d ode/dz, d alg/dz]`` over the inputs of ``dae`` (default:
         casadi's symbolic Jacobian).
     cache_dir : str, optional
+        Folder of the cache (default :func:`cache_folder`).
 
     Returns
     -------
     casadi.Function
         The external ``dae``.
+
+    Raises
+    ------
+    SimulationError
+        When there is no C compiler or compiling fails (naming the function).
     """
     from .integrator_oracle import JACOBIAN_OUTPUTS
-    t, x, z, p, u = inputs = dae.sx_in()
+    inputs = dae.sx_in()
+    x, z = inputs[1], inputs[2]
     ode, alg = dae.call(inputs)[:2]
     if jacobian is None:
         jacobian = [ca.jacobian(e, v) for v in (x, z) for e in (ode, alg)]
@@ -151,4 +134,5 @@ def _run_compiler(command, name):
     proc = subprocess.run(command, capture_output=True, text=True)
     if proc.returncode != 0:
         tail = "\n".join(proc.stderr.strip().splitlines()[-10:])
-        raise SimulationError(f"compiling {name} failed (exit code {proc.returncode}):\n{tail}")
+        raise SimulationError(
+            f"compiling {name} failed (exit code {proc.returncode}):\n{tail}")

@@ -14,7 +14,7 @@ if shutil.which(os.environ.get("CC", "cc")) is None and shutil.which("gcc") is N
 
 from acausal import SimulationError, simulate  # noqa: E402
 from acausal import compiled as compiled_module  # noqa: E402
-from acausal.compiled import compiled, compiled_dae  # noqa: E402
+from acausal.compiled import compiled_dae  # noqa: E402
 from acausal.integrator_oracle import JACOBIAN_OUTPUTS  # noqa: E402
 from acausal.simulate import reduced_model  # noqa: E402
 from library.examples import msl_hybrid, msl_rotational  # noqa: E402
@@ -29,53 +29,57 @@ def cache(tmp_path, monkeypatch):
     return tmp_path / "cache" / "compiled"
 
 
-def _function():
-    x, p, t = ca.SX.sym("x", 3), ca.SX.sym("p", 2), ca.SX.sym("t")
-    return ca.Function("rhs", [x, p, t], [ca.vertcat(x[1], -p[0] * x[0] - p[1] * x[1],
-                                                     ca.sin(t) * x[2] ** 2)])
-
-
-def test_compiled_function_and_jacobian_equal_the_original(cache):
-    f = _function()
-    g = compiled(f)
-    rng = np.random.default_rng(1)
-    for _ in range(3):
-        args = [rng.normal(size=3), rng.normal(size=2), rng.normal()]
-        assert np.allclose(np.array(g(*args)), np.array(f(*args)), rtol=1e-14, atol=0)
-        jf, jg = f.jacobian(), g.jacobian()
-        out = f(*args)
-        for a, b in zip(jf(*args, out), jg(*args, out)):
-            assert np.allclose(np.array(a), np.array(b), rtol=1e-14, atol=0)
-    assert len(list(cache.glob("*.so"))) == 1
+def _dae():
+    """x' = (x1, -p0 x0 - p1 x1, sin(t) x2^2) in casadi's integrator scheme."""
+    t, x, z, p, u = (ca.SX.sym(n, k) for n, k in (("t", 1), ("x", 3), ("z", 0), ("p", 2),
+                                                   ("u", 0)))
+    empty = ca.SX(0, 1)
+    ode = ca.vertcat(x[1], -p[0] * x[0] - p[1] * x[1], ca.sin(t) * x[2] ** 2)
+    return ca.Function("rhs", [t, x, z, p, u], [ode, empty, empty, empty], ca.dyn_in(),
+                       ca.dyn_out())
 
 
 def test_compiled_dae_answers_the_integrators_requests_from_its_library(cache):
     """casadi's integrators ask the DAE for daeF and jacF: the compiled DAE has them as
-    compiled functions (not wrapped in MX), equal to the SX ones; an integrator over it
-    integrates x' = -x exactly."""
+    compiled functions (not wrapped in MX), equal to the DAE and its Jacobian; one
+    library in the cache."""
+    f = _dae()
+    g = compiled_dae(f)
+    names = ca.dyn_in()
+    rates = g.factory("daeF", names, ["ode", "alg"])
+    jac = g.factory("jacF", names, list(JACOBIAN_OUTPUTS))
+    assert rates.class_name() == jac.class_name() == "External"
+    t, x, z, p, u = f.sx_in()
+    exact = ca.Function("exact", [t, x, p], [ca.jacobian(f(t, x, z, p, u)[0], x)])
+    rng = np.random.default_rng(1)
+    for _ in range(3):
+        t0, x0, p0 = rng.normal(), rng.normal(size=3), rng.normal(size=2)
+        args = [t0, x0, [], p0, []]
+        for out in (g(*args)[0], rates(*args)[0]):
+            assert np.allclose(np.array(out), np.array(f(*args)[0]), rtol=1e-14, atol=0)
+        assert np.allclose(np.array(jac(*args)[0]), np.array(exact(t0, x0, p0)),
+                           rtol=1e-14, atol=0)
+    assert len(list(cache.glob("*.so"))) == 1
+
+
+def test_compiled_dae_integrates_as_the_original(cache):
+    """An integrator over the compiled x' = -p x integrates it exactly."""
     t, x, z, p, u = (ca.SX.sym(n, k) for n, k in (("t", 1), ("x", 2), ("z", 0), ("p", 1),
                                                    ("u", 0)))
     empty = ca.SX(0, 1)
     dae = ca.Function("dae", [t, x, z, p, u], [-p * x, empty, empty, empty], ca.dyn_in(),
                       ca.dyn_out())
-    ext = compiled_dae(dae)
-    names = ca.dyn_in()
-    rates = ext.factory("daeF", names, ["ode", "alg"])
-    jac = ext.factory("jacF", names, list(JACOBIAN_OUTPUTS))
-    assert rates.class_name() == jac.class_name() == "External"
-    args = [0.3, [1.0, -2.0], [], 2.0, []]
-    assert np.allclose(np.array(rates(*args)[0]), [[-2.0], [4.0]], rtol=1e-15)
-    assert np.allclose(np.array(jac(*args)[0]), -2.0 * np.eye(2), rtol=1e-15)
-    F = ca.integrator("F", "cvodes", ext, 0.0, [1.0], {"abstol": 1e-12, "reltol": 1e-12})
+    F = ca.integrator("F", "cvodes", compiled_dae(dae), 0.0, [1.0],
+                      {"abstol": 1e-12, "reltol": 1e-12})
     assert np.allclose(np.array(F(x0=[1.0, -2.0], p=0.5)["xf"]).ravel(),
                        np.array([1.0, -2.0]) * np.exp(-0.5), rtol=1e-9)
 
 
 def test_second_use_loads_the_cached_library(cache, monkeypatch):
-    compiled(_function())
+    compiled_dae(_dae())
     monkeypatch.setattr(compiled_module, "_build",
                         lambda *a: pytest.fail("compiled again instead of loading the cache"))
-    compiled(_function())
+    compiled_dae(_dae())
 
 
 @pytest.mark.parametrize("make", [msl_rotational.first, msl_hybrid.brake])
@@ -100,7 +104,7 @@ def test_missing_compiler_is_a_simulation_error(monkeypatch):
 def test_failed_compile_leaves_nothing_in_the_cache(cache, monkeypatch):
     monkeypatch.setattr(compiled_module, "FLAGS", ("-fPIC", "-shared", "--no-such-flag"))
     with pytest.raises(SimulationError, match="compiling rhs failed"):
-        compiled(_function())
+        compiled_dae(_dae())
     assert not list(cache.glob("*.so")) and not list(cache.iterdir())
 
 
@@ -121,11 +125,11 @@ def test_reduced_model_pickles_without_its_run_caches(cache):
 
 
 def test_corrupt_cached_library_is_a_simulation_error(cache):
-    compiled(_function())
+    compiled_dae(_dae())
     (library,) = cache.glob("*.so")
     library.write_bytes(b"not a shared library")
     with pytest.raises(SimulationError, match="cannot load the compiled rhs.*delete it"):
-        compiled(_function())
+        compiled_dae(_dae())
 
 
 def test_compiled_lattice_equals_the_virtual_machine(cache):

@@ -11,16 +11,18 @@ the tree path between ``a`` and ``b`` only, it depends on the loop: on a 30x30 l
 Jacobian of the reduced model has 18.9k nonzeros instead of 30.2k, as many as a
 hand-written ODE in the same states.
 
-The differences read (rewritten or not: those of two chains from different roots) also
-give the integrators a cheaper Jacobian, see :class:`PathJacobian`.
+The differences read (rewritten or not: those of two chains from different roots, or
+with their common part beyond MAX_STEPS) also give the integrators a cheaper Jacobian, see
+:class:`PathJacobian`.
 
 The chains are found on the dependency pattern of the definitions (one casadi sparsity
-computation, no Python walk over the expressions): a definition that uses one earlier solved variable hangs below it; one that
-uses two, ``p`` and ``q``, is a difference candidate when they have a common ancestor
-within MAX_STEPS steps. Only the definitions on such paths are read term by term: each
-must be ``±parent + delta`` with ``delta`` a linear combination (constant coefficients) of
-terms, which are casadi nodes compared by identity (states, parameters, subexpressions
-such as ``L/2``). The sum of the deltas is exact, not a numerical simplification.
+computation, no Python walk over the expressions): a definition that uses one earlier
+solved variable hangs below it; one that uses two, ``p`` and ``q``, is a difference
+candidate, rewritten when they have a common ancestor within MAX_STEPS steps. Only the
+definitions on such paths are read term by term: each must be ``±parent + delta`` with
+``delta`` a linear combination (constant coefficients) of terms, which are casadi nodes
+compared by identity (states, parameters, subexpressions such as ``L/2``). The sum of the
+deltas is exact, not a numerical simplification.
 """
 
 from dataclasses import dataclass
@@ -310,7 +312,7 @@ class PathJacobian:
     the states along it, so the substituted dynamics of a 30x30 lattice need 73 sweeps.
     With the sums as symbols they need 5 (and 8 for ``de/dh``), and one sparse product with
     ``dh/dy`` (constant for linear terms): 0.06 s instead of 0.32 s there, the same
-    the same Jacobian.
+    Jacobian.
 
     Attributes
     ----------
