@@ -15,8 +15,9 @@ import pytest
 import acausal.reduced as reduced
 import acausal.structure.paths as paths_module
 from acausal import build, connect, simulate
-from acausal.simulate import reduced_model
+from acausal.simulate import _setup, reduced_model
 from library import translational as tr
+from library.examples.textbook import HardeningSpring
 from acausal.structure.paths import NO_DIFFERENCES, shorten_differences
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
@@ -182,7 +183,23 @@ def _loopy(nx=6, ny=5):
     return model
 
 
-@pytest.mark.parametrize("make", [lambda: lattice(5, 4), _loopy], ids=["lattice", "gap"])
+def _implicit(nx=6, ny=5):
+    """A lattice with a hardening spring in series with a linear one across it: the node
+    between them has no mass, its position an implicit algebraic variable (idas)."""
+    model = lattice(nx, ny)
+    model.soft = tr.Spring(c=2e3)
+    model.hard = HardeningSpring(c=1e3, c3=1e7)
+    connect(model.mass_0_0.flange_b, model.soft.flange_a)
+    connect(model.soft.flange_b, model.hard.flange_a)
+    connect(model.hard.flange_b, getattr(model, f"mass_{nx - 1}_{ny - 1}").flange_a)
+    return model
+
+
+MODELS = [lambda: lattice(5, 4), _loopy, _implicit]
+IDS = ["lattice", "gap", "implicit"]
+
+
+@pytest.mark.parametrize("make", MODELS, ids=IDS)
 def test_path_jacobian_is_the_jacobian(make):
     """The Jacobian by the chain rule through the differences has casadi's values (to
     rounding) at random states, and its sparsity less cancelled terms."""
@@ -212,18 +229,54 @@ def _served(rm):
             for integrator in setup.integrators.values()]
 
 
-@pytest.mark.parametrize("make", [lambda: lattice(5, 4), _loopy], ids=["lattice", "gap"])
+def _solver_daes(rm):
+    """The DAE dicts simulate() gives its integrators: continuous (parameters as
+    arguments; here also the discretes, held constant) and, for a hybrid model, over
+    scaled time (parameters, discretes, t_a, h)."""
+    setup = _setup(rm, None, ca.SX(0, 1))
+    daes = [{"x": setup.xi, "z": rm.z, "p": ca.vertcat(rm.p, rm.d), "t": rm.t,
+             "ode": setup.ode, "alg": setup.alg, "jac": setup.jacobian(rm)}]
+    if setup.hybrid is not None:
+        daes.append(dict(setup.hybrid.dae, z=rm.z, alg=setup.hybrid.dae.get("alg", rm.alg)))
+    return daes
+
+
+@pytest.mark.parametrize("make", MODELS, ids=IDS)
+def test_solver_jacobians_are_the_jacobian(make):
+    """The Jacobian blocks the integrators get (in the solver's order and scaling, over
+    scaled time for hybrid runs) equal casadi's Jacobian of the dynamics they integrate,
+    to rounding, at random points."""
+    rm = reduced_model(make())
+    simulate(rm, 0.1, interval=1e-2)   # builds the hybrid functions where there are events
+    rng = np.random.default_rng(4)
+    for dae in _solver_daes(rm):
+        x, z = dae["x"], dae["z"]
+        theirs = [ca.jacobian(e, v) for v in (x, z) for e in (dae["ode"], dae["alg"])]
+        f = ca.Function("f", [dae["t"], x, z, dae["p"]], dae["jac"] + theirs)
+        for _ in range(3):
+            point = [rng.uniform(), rng.normal(scale=3e-3, size=x.numel()),
+                     rng.normal(scale=1e-3, size=z.numel()),
+                     rng.uniform(0.5, 2.0, size=dae["p"].numel())]
+            values = [np.array(m.full()) for m in f(*point)]
+            for a, b in zip(values[:4], values[4:]):
+                assert np.max(np.abs(a - b), initial=0.0) <= 1e-12 * (
+                    1 + np.max(np.abs(b), initial=0.0))
+
+
+@pytest.mark.parametrize("make", MODELS, ids=IDS)
 def test_integrators_take_the_path_jacobian(make):
-    """cvodes takes its Jacobian from the reduced model's PathJacobian in continuous and
-    hybrid runs, with parameters folded and as arguments, and simulates what it does with
-    casadi's own Jacobian (1e-10 of the range)."""
+    """cvodes (idas with implicit algebraics) takes its Jacobian from the reduced model's
+    PathJacobian in continuous and hybrid runs, with parameters folded and as arguments,
+    and simulates what it does with casadi's own Jacobian: to 1e-10 of the range where the
+    two Jacobians agree bitwise (linear links), to the tolerances' order (rtol 1e-6) where
+    rounding differs (a cubic spring's derivative)."""
     rm = reduced_model(make())
     own = replace(rm, path_jacobian=None)
-    changed = {"link0.c": 2e3}
-    for parameters in (None, changed, {"link0.c": 3e3}):   # the third: p as argument
+    bound = 1e-5 if rm.nz else 1e-10
+    for parameters in (None, {"link0.c": 2e3}, {"link0.c": 3e3}):  # the third: p as argument
         a, b = (simulate(m, 0.2, interval=1e-3, parameters=parameters) for m in (rm, own))
-        for name in ("mass_0_0.s", "link3.s_rel", f"mass_{3}_{2}.v"):
-            assert np.max(np.abs(a[name] - b[name])) <= 1e-10 * (1 + np.ptp(b[name])), name
+        for name in ("mass_0_0.s", "link3.s_rel", "mass_3_2.v"):
+            assert np.max(np.abs(a[name] - b[name])) <= bound * (1 + np.ptp(b[name])), name
     served = _served(rm)
     assert len(served) >= 2 and all(served)
     assert not any(_served(own))
