@@ -281,7 +281,8 @@ class ReducedModel:
         sol, r = _newton(*self._init_functions(), guess, pv, tol)
         x0 = sol[:nx]
         z0 = sol[nx:][self.z_in_w] if self.z_in_w else np.zeros(0)
-        if not np.all(np.isfinite(sol)) or np.max(np.abs(r), initial=0.0) > 1e-6 * (
+        if not np.all(np.isfinite(sol)) or not np.all(np.isfinite(r)) or np.max(
+                np.abs(r), initial=0.0) > 1e-6 * (
                 1 + np.max(np.abs(sol[np.isfinite(sol)]), initial=0.0)):
             if np.all(np.isfinite(x0)):
                 self._check_finite_rates(x0, z0, u, p, t0, d)
@@ -291,10 +292,42 @@ class ReducedModel:
                 f"the initial system of {self.name} could not be solved (largest residual "
                 f"{np.nanmax(np.abs(r)):.3g} in {what}); check that the fixed start values "
                 "are consistent and the parameters physical")
+        rows, starts, signs = self.exact_starts()
+        x0[rows] = signs * s[starts]
         self._check_redundant(x0, z0, u, p, s, t0, d)
         self._check_finite_rates(x0, z0, u, p, t0, d)
         keep(known, key, (x0.copy(), z0.copy()), MAX_CACHED_INITIAL_STATES)
         return x0, z0
+
+    def exact_starts(self):
+        """The states whose fixed start value is a selected initial condition on the state
+        itself (or its negative, an alias ``a = -b``): ``(state rows, start indices,
+        signs)``. Newton's solution meets those conditions only to rounding (0.0 came out
+        as 3e-16, enough to start a gear sliding); the initial state takes them exactly."""
+        cached = self.__dict__.get("_exact_starts")
+        if cached is not None:
+            return cached
+        states = ca.vertsplit(self.x)
+        by_name = {}
+        for i, v in enumerate(states):
+            by_name.setdefault(v.name(), []).append(i)
+        rows, starts, signs = [], [], []
+        for k in self._selected():
+            e = ca.simplify(self.start_residuals[k] + self.s[k])
+            sign = 1.0
+            if e.is_op(ca.OP_NEG):
+                e, sign = e.dep(0), -1.0
+            if not e.is_symbolic():
+                continue
+            i = next((i for i in by_name.get(e.name(), ()) if ca.is_equal(states[i], e)),
+                     None)
+            if i is not None and i not in rows:
+                rows.append(i)
+                starts.append(k)
+                signs.append(sign)
+        cached = self.__dict__["_exact_starts"] = (
+            np.array(rows, dtype=int), np.array(starts, dtype=int), np.array(signs))
+        return cached
 
     def _init_functions(self):
         """Residual, sparse Jacobian and its block order of the initial system (built

@@ -36,6 +36,7 @@ import numpy as np
 from .compiled import compiled_dae
 from .component import Component, structure_revision
 from .errors import ModelError, ParameterError, SimulationError
+from .events import ChatterGuard, InconsistentModes, consistent_conditions
 from .integrator_oracle import JacobianOracle
 from .progress import DELAY, progress
 from .reduced import ReducedModel, build, keep
@@ -611,6 +612,7 @@ class _Run:
         during the run when there are event handlers, else None.
         """
         self._setup_hybrid(interval)
+        self.chatter = ChatterGuard(self.rm.name, interval)
         t0, tf = grid[0], grid[-1]
         try:
             for h, idx in zip(self.handlers, self.handler_parameters):
@@ -654,7 +656,14 @@ class _Run:
             n = self._window_length(stops, k, t, grid_index, time_events)
             if n > 1:
                 window = stops[k + 1:k + 1 + n]
-                X, Z = self._run_window(t, interval * n, x, z, d, n)
+                try:
+                    X, Z = self._run_window(t, interval * n, x, z, d, n)
+                except SimulationError:
+                    # Modes held too long can make the equations unsolvable (a contact
+                    # released inside the window): go on interval by interval, where a
+                    # failed step is cut back until the switch is located.
+                    n = 0
+            if n > 1:
                 done, cut = n, None   # cut: "event" or "stop" at window[done - 1]
                 for j in range(n):
                     if self._flipped(window[j], X[:, j], Z[:, j], d):
@@ -724,8 +733,21 @@ class _Run:
     def _advance(self, t, x, z, d, stops, k, tol, out, time_events):
         """From t (= stops[k] or an event instant before stops[k + 1]) to the next stop or
         the first event before it."""
-        t_next = stops[k + 1]
-        x1, z1 = self._step(t, t_next, x, z, d)
+        t_next, reached = stops[k + 1], stops[k + 1]
+        while True:
+            try:
+                x1, z1 = self._step(t, reached, x, z, d)
+                break
+            except SimulationError:
+                # A mode switch inside the step, with the modes held, can leave the
+                # equations without solution: halve the step until it succeeds, the
+                # switch is then located from there.
+                if reached - t <= tol:
+                    raise
+                reached = t + 0.5 * (reached - t)
+        if reached < t_next and not self._flipped(reached, x1, z1, d):
+            return reached, x1, z1, d, k
+        t_next = reached
         if not self._flipped(t_next, x1, z1, d):
             t, x, z = t_next, x1, z1
             k += 1
@@ -748,10 +770,14 @@ class _Run:
     def _event(self, t, x, z, d, out):
         """The event iteration at t (the point before it is already in ``out``)."""
         out.make_left()
-        x, z, d = self._event_iteration(t, x, z, d)
+        x, z, d1 = self._event_iteration(t, x, z, d)
         self.events.append(float(t))
-        out.add(t, x, z, d)
-        return x, z, d
+        out.add(t, x, z, d1)
+        rm, nc = self.rm, self.nc
+        changed = np.nonzero(d1[:nc + self.npre] != d[:nc + self.npre])[0]
+        self.chatter.event(t, [rm.condition_names[i] if i < nc else rm.discrete_names[i - nc]
+                               for i in changed])
+        return x, z, d1
 
     def _setup_hybrid(self, interval):
         rm, setup = self.rm, self.setup
@@ -860,27 +886,56 @@ class _Run:
         return d
 
     def _initialize(self, t0):
-        """Initial values: pre() = start values, relations iterated to a fixed point."""
+        """Initial values: pre() = start values, the initial mixed system solved for the
+        relations (the initial state depends on the modes they select), then the event
+        iteration."""
         rm = self.rm
         d = self._with(rm.d_start, init=1.0)
-        for _ in range(MAX_EVENT_ITERATIONS):
-            x, z = rm.initial_state(self.p, self.s, self._u(t0), t0, d)
-            c = self._relations(t0, x, z, d)
-            if np.array_equal(c, d[:self.nc]):
-                break
-            d = self._with(d, conditions=c)
-        else:
-            raise SimulationError(f"{rm.name}: the initial event conditions do not settle")
+        states = {}
+
+        def initial(c):
+            key = c.tobytes()
+            if key not in states:
+                states[key] = rm.initial_state(self.p, self.s, self._u(t0), t0,
+                                               self._with(d, conditions=c))
+            return states[key]
+
+        c = self._consistent(t0, initial, d)
+        d = self._with(d, conditions=c)
+        x, z = initial(c)
         pres = np.array(self.disc_fun(t0, x, z, self.p, d)).ravel()
         d = self._with(d, pres=pres, init=0.0)
         return self._event_iteration(t0, x, z, d)
 
+    def _consistent(self, t, point, d):
+        """The relations consistent with the equations at t for the pre() values of ``d``
+        (:func:`acausal.events.consistent_conditions`); ``point(c)`` is the (x, z) the
+        relations ``c`` give. Where a search is needed, the combination that changes the
+        fewest discrete values wins."""
+        pre = d[self.nc:self.nc + self.npre]
+
+        def evaluate(c):
+            return self._relations(t, *point(c), self._with(d, conditions=c))
+
+        def changes(c):
+            dc = self._with(d, conditions=c)
+            return int(np.sum(np.array(self.disc_fun(t, *point(c), self.p, dc)).ravel()
+                              != pre))
+        try:
+            return consistent_conditions(evaluate, d[:self.nc], changes,
+                                         self.rm.condition_names)
+        except InconsistentModes as exc:
+            raise InconsistentModes(f"{self.rm.name}: at t={t:g} {exc}") from None
+
     def _event_iteration(self, t, x, z, d):
-        """Update conditions, pre() values and reinit states until nothing changes."""
+        """Modelica's event iteration: the mixed system (relations consistent with the
+        equations, pre() values fixed) is solved, then every discrete value that changed
+        becomes its pre() value, fired reinits and event handlers act, until nothing
+        changes."""
         rm = self.rm
         whens_before = np.array(self.when_fun(t, x, z, self.p, d)).ravel()
         for _ in range(MAX_EVENT_ITERATIONS):
-            c = self._relations(t, x, z, d)
+            c = self._consistent(t, lambda c, point=(x, z): point, d)
             d1 = self._with(d, conditions=c)
             pres = np.array(self.disc_fun(t, x, z, self.p, d1)).ravel()
             d1 = self._with(d1, pres=pres)
@@ -896,8 +951,9 @@ class _Run:
             d = d1
         self._check_regular(t, x, z, d)
         raise SimulationError(
-            f"{rm.name}: event iteration at t={t:g} did not converge (the discrete "
-            f"variables {', '.join(rm.discrete_names[:6])} keep changing)")
+            f"{rm.name}: event iteration at t={t:g} did not converge within "
+            f"{MAX_EVENT_ITERATIONS} iterations (the discrete variables "
+            f"{', '.join(rm.discrete_names[:6])} keep changing)")
 
     def _handle_events(self, t, x, z, d):
         """Let every event handler take part in this iteration; (x, whether any acted)."""

@@ -658,6 +658,7 @@ def reduce_index(equations, origins, variables, known, max_rounds=8, rated=(),
             states.append(i)
             sders.append(g.der[i])
     state_set = set(states)
+    _check_always(g, state_set)
     others = [i for i in range(len(g.q)) if i not in state_set]
     column = np.empty(len(g.q), dtype=np.int64)
     column[others + states] = np.arange(len(g.q))
@@ -668,6 +669,18 @@ def reduce_index(equations, origins, variables, known, max_rounds=8, rated=(),
         differentiated=differentiated, incidence=(
             np.concatenate([[0], np.cumsum([len(row) for row in g.inc])]).astype(np.int64),
             column[np.fromiter((c for row in g.inc for c in row), dtype=np.int64)]))
+
+
+def _check_always(g, state_set):
+    """StateSelect.always is a requirement (Modelica 4.9.7.1): such a variable whose
+    derivative appears must be a state, else the structure is an error naming it."""
+    lost = [g.q[i] for i in range(len(g.q)) if g.base[i] < 0 and g.der[i] >= 0
+            and int(g.q[i].state_select) == 4 and i not in state_set]
+    if lost:
+        raise StructureError(
+            f"{_names(lost)} with StateSelect.always cannot be a state: the constraints "
+            "that tie it to other states make its derivative a dummy; relax it to prefer "
+            "or remove the constraint")
 
 
 def _count_error(g, n_unknown):

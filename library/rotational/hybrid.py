@@ -476,13 +476,15 @@ class LossyGear(_Units, PartialElementaryTwoFlangesAndSupport2):
     """
 
     ratio = Parameter(1.0, description="Transmission ratio (flange_a.phi/flange_b.phi)")
+    unit_angular_velocity = PartialFriction.unit_angular_velocity
     phi_a = Variable(unit="rad", description="Angle between left shaft flange and support")
     phi_b = Variable(unit="rad", description="Angle between right shaft flange and support")
     sa = Variable(0.0, description="Path parameter for acceleration and torque loss")
     w_a = Variable(unit="rad/s", description="Angular velocity of flange_a with respect to support")
     a_a = Variable(unit="rad/s2", description="Angular acceleration of flange_a with respect to support")
-    eta_mf1 = Variable(description="Mesh efficiency in case that flange_a is driving")
-    eta_mf2 = Variable(description="Mesh efficiency in case that flange_b is driving")
+    # Guessed 1 (lossless): the initial system divides by eta_mf2.
+    eta_mf1 = Variable(1.0, description="Mesh efficiency in case that flange_a is driving")
+    eta_mf2 = Variable(1.0, description="Mesh efficiency in case that flange_b is driving")
     tau_bf_a = Variable(unit="N.m", description="Bearing friction torque on flange_a side")
     tau_eta = Variable(unit="N.m", description="Torque that determines the driving side (= if forwardSliding then flange_a.tau-tau_bf_a else if backwardSliding then flange_a.tau+tau_bf_a else flange_a.tau)")
     tau_bf1 = Variable(unit="N.m", description="Absolute resultant bearing friction torque with respect to flange_a in case that flange_a is driving (= |tau_bf_a*eta_mf1 + tau_bf_b/i|)")
@@ -532,7 +534,8 @@ class LossyGear(_Units, PartialElementaryTwoFlangesAndSupport2):
         eta1_0, eta2_0 = interpolate(eta1_tab, 0.0), interpolate(eta2_tab, 0.0)
         bf1_0, bf2_0 = abs(interpolate(bf1_tab, 0.0)), abs(interpolate(bf2_tab, 0.0))
         bf_a_0 = float(ca.evalf(self._bearing_split(eta1_0, eta2_0, bf1_0, bf2_0)))
-        speed = ca.fabs(self.w_a)
+        # The table's speeds are in rad/s, its bearing torques in N.m (MSL's lossTable).
+        speed = ca.fabs(self.w_a) / self.unit_angular_velocity
         tau_a = self.flange_a.tau
         pm = pre(self.mode)
         rolling_forward = or_(self.startForward, pm == FORWARD)
@@ -543,8 +546,10 @@ class LossyGear(_Units, PartialElementaryTwoFlangesAndSupport2):
             self.ideal == ideal,
             self.eta_mf1 == (1 if self.is_ideal else interpolate(eta1_tab, speed)),
             self.eta_mf2 == (1 if self.is_ideal else interpolate(eta2_tab, speed)),
-            self.tau_bf1 == (0 if self.is_ideal else ca.fabs(interpolate(bf1_tab, speed))),
-            self.tau_bf2 == (0 if self.is_ideal else ca.fabs(interpolate(bf2_tab, speed))),
+            self.tau_bf1 == (0 if self.is_ideal
+                             else unit * ca.fabs(interpolate(bf1_tab, speed))),
+            self.tau_bf2 == (0 if self.is_ideal
+                             else unit * ca.fabs(interpolate(bf2_tab, speed))),
             self.tau_bf_a == self._bearing_split(self.eta_mf1, self.eta_mf2, self.tau_bf1,
                                                  self.tau_bf2),
             self.phi_a == self.flange_a.phi - self.phi_support,
