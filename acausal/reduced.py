@@ -279,6 +279,11 @@ class ReducedModel:
             return x0.copy(), z0.copy()
         guess = np.concatenate([self.x_guess, self.w_guess])
         sol, r = _newton(*self._init_functions(), guess, pv, tol)
+        if not np.all(np.isfinite(r)):
+            # A guess of 0 can sit on a singularity (u1/u2, 1/eta): unknowns without a
+            # start value start at 1 instead.
+            sol, r = _newton(*self._init_functions(), np.where(guess == 0, 1.0, guess), pv,
+                             tol)
         x0 = sol[:nx]
         z0 = sol[nx:][self.z_in_w] if self.z_in_w else np.zeros(0)
         if not np.all(np.isfinite(sol)) or not np.all(np.isfinite(r)) or np.max(

@@ -482,9 +482,8 @@ class LossyGear(_Units, PartialElementaryTwoFlangesAndSupport2):
     sa = Variable(0.0, description="Path parameter for acceleration and torque loss")
     w_a = Variable(unit="rad/s", description="Angular velocity of flange_a with respect to support")
     a_a = Variable(unit="rad/s2", description="Angular acceleration of flange_a with respect to support")
-    # Guessed 1 (lossless): the initial system divides by eta_mf2.
-    eta_mf1 = Variable(1.0, description="Mesh efficiency in case that flange_a is driving")
-    eta_mf2 = Variable(1.0, description="Mesh efficiency in case that flange_b is driving")
+    eta_mf1 = Variable(description="Mesh efficiency in case that flange_a is driving")
+    eta_mf2 = Variable(description="Mesh efficiency in case that flange_b is driving")
     tau_bf_a = Variable(unit="N.m", description="Bearing friction torque on flange_a side")
     tau_eta = Variable(unit="N.m", description="Torque that determines the driving side (= if forwardSliding then flange_a.tau-tau_bf_a else if backwardSliding then flange_a.tau+tau_bf_a else flange_a.tau)")
     tau_bf1 = Variable(unit="N.m", description="Absolute resultant bearing friction torque with respect to flange_a in case that flange_a is driving (= |tau_bf_a*eta_mf1 + tau_bf_b/i|)")
