@@ -39,7 +39,7 @@ from .errors import ModelError, ParameterError, SimulationError
 from .events import ChatterGuard, InconsistentModes, consistent_conditions
 from .integrator_oracle import JacobianOracle
 from .progress import DELAY, progress
-from .reduced import ReducedModel, build, keep
+from .reduced import ReducedModel, _Numeric, build, keep
 from .result import Result
 from .solver_messages import failure_time, recording
 
@@ -755,17 +755,47 @@ class _Run:
             if t in time_events or self._step_event(t, x, z, d):
                 x, z, d = self._event(t, x, z, d, out)
             return t, x, z, d, k
-        lo, hi, xh, zh = t, t_next, x1, z1
-        while hi - lo > tol:
-            mid = 0.5 * (lo + hi)
-            xm, zm = self._step(t, mid, x, z, d)
-            if self._flipped(mid, xm, zm, d):
-                hi, xh, zh = mid, xm, zm
-            else:
-                lo = mid
+        hi, xh, zh = self._locate(t, x, z, d, t_next, x1, z1, tol)
         out.add(hi, xh, zh, d)
         x, z, d = self._event(hi, xh, zh, d, out)
         return hi, x, z, d, k
+
+    def _locate(self, t, x, z, d, t1, x1, z1, tol):
+        """The first instant in (t, t1] where a relation flips, to ``tol``, and the state
+        there: the Illinois variant of regula falsi on the zero-crossing functions of the
+        relations that flipped (a dozen steps where bisection takes 35), bisection where
+        it would not shrink the bracket."""
+        flipped = np.nonzero(self._relations(t1, x1, z1, d) != d[:self.nc])[0]
+        lo, hi, xh, zh = t, t1, x1, z1
+        g_lo = self.cross_fun(lo, x, z, self.p, d)[flipped]
+        g_hi = self.cross_fun(hi, x1, z1, self.p, d)[flipped]
+        side, widths = 0, [hi - lo]
+        while hi - lo > tol:
+            mid = 0.5 * (lo + hi)
+            change = (g_lo != g_hi) & (np.sign(g_lo) != np.sign(g_hi))
+            # Bisection when the last two tries did not halve the bracket.
+            slow = len(widths) > 2 and widths[-1] > 0.5 * widths[-3]
+            if np.any(change) and not slow:
+                roots = lo - g_lo[change] * (hi - lo) / (g_hi[change] - g_lo[change])
+                guess = float(np.min(roots))
+                if np.isfinite(guess):
+                    # Half a tolerance past an end at least: a root estimated within
+                    # tol/2 of it is then bracketed to tol/2 by this one step.
+                    mid = min(max(guess, lo + 0.5 * tol), hi - 0.5 * tol)
+            xm, zm = self._step(t, mid, x, z, d)
+            g_mid = self.cross_fun(mid, xm, zm, self.p, d)[flipped]
+            if self._flipped(mid, xm, zm, d):
+                hi, xh, zh, g_hi = mid, xm, zm, g_mid
+                if side == -1:
+                    g_lo = 0.5 * g_lo   # Illinois: the end kept twice weighs half
+                side = -1
+            else:
+                lo, g_lo = mid, g_mid
+                if side == 1:
+                    g_hi = 0.5 * g_hi
+                side = 1
+            widths.append(hi - lo)
+        return hi, xh, zh
 
     def _event(self, t, x, z, d, out):
         """The event iteration at t (the point before it is already in ``out``)."""
@@ -785,6 +815,7 @@ class _Run:
             setup.hybrid = _HybridFunctions(rm, setup)
         hf = setup.hybrid
         self.rel_fun, self.when_fun, self.reinit_fun = hf.rel_fun, hf.when_fun, hf.reinit_fun
+        self.cross_fun = hf.cross_fun
         self.disc_fun, self.block_funs, self.dae = hf.disc_fun, hf.block_funs, hf.dae
         self.nc = len(rm.condition_names)
         self.npre = len(rm.pre_sources)
@@ -870,7 +901,7 @@ class _Run:
         return xf.T, zf.T
 
     def _relations(self, t, x, z, d):
-        return np.array(self.rel_fun(t, x, z, self.p, d)).ravel()
+        return self.rel_fun(t, x, z, self.p, d)
 
     def _flipped(self, t, x, z, d):
         return self.nc and np.any(self._relations(t, x, z, d) != d[:self.nc])
@@ -1014,7 +1045,12 @@ class _HybridFunctions:
     def __init__(self, rm, setup):
         args = [rm.t, rm.x, rm.z, rm.p, rm.d]
         sub = lambda e: ca.substitute(e, rm.u, setup.u_expr)  # noqa: E731
-        self.rel_fun = ca.Function("relations", args, [sub(rm.relations)])
+        # Evaluated at every output point and every step of an event's location: through
+        # numpy buffers (the DM conversions cost as much as the relations themselves).
+        self.rel_fun = _Numeric(ca.Function("relations", args,
+                                            [ca.densify(sub(rm.relations))]))
+        self.cross_fun = _Numeric(ca.Function("crossings", args,
+                                              [ca.densify(sub(rm.crossings))]))
         self.when_fun = ca.Function("whens", args, [sub(rm.when_conditions)])
         reinit = [sub(v) for group in rm.reinits for _, v in group]
         self.reinit_fun = ca.Function("reinit", args, [ca.vertcat(*reinit) if reinit
