@@ -37,6 +37,7 @@ class Component:
         object.__setattr__(self, "_connections", [])
         object.__setattr__(self, "_conditions", [])
         object.__setattr__(self, "_whens", [])
+        object.__setattr__(self, "_asserts", [])
         for name, decl in self.declarations().items():
             q = Quantity(self, name, decl)
             self._quantities[name] = q
@@ -178,6 +179,13 @@ class Component:
         cond = Condition(self, len(self._conditions), relation, crossing)
         self._conditions.append(cond)
         return cond.sym
+
+    def assert_(self, condition, message):
+        """Require ``condition`` (a relation, evaluated continuously) to hold during the
+        whole simulation, as Modelica's ``assert``: where it does not, the run stops with a
+        :class:`~acausal.errors.SimulationError` giving the time, the component and
+        ``message``. Call inside :meth:`equations`."""
+        self._asserts.append((ca.SX(condition), str(message)))
 
     def when(self, condition, reinit):
         """At the instant ``condition`` becomes true, reset states (Modelica ``when`` +

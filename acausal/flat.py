@@ -196,6 +196,8 @@ class FlatModel(LazyEquations):
         Event-generating relations (held between events, monitored for zero crossings).
     whens : list of (str, casadi.SX, list of (casadi.SX, casadi.SX))
         ``(component, condition, [(variable, value), ...])``: reinit actions.
+    asserts : list of (str, casadi.SX, str)
+        ``(component, condition, message)``: conditions that must hold throughout.
     variable_paths, parameter_paths : list of str
         Hierarchical names of the variables and parameters (computed once while
         flattening; ``Quantity.path`` walks the tree at every call).
@@ -230,6 +232,7 @@ class FlatModel(LazyEquations):
     timed_events: list = field(default_factory=list)
     conditions: list = field(default_factory=list)
     whens: list = field(default_factory=list)
+    asserts: list = field(default_factory=list)
     variable_paths: list = field(default_factory=list)
     parameter_paths: list = field(default_factory=list)
     bound_parameters: list = field(default_factory=list)

@@ -132,7 +132,7 @@ def flatten(model):
     init_eqs, init_origins = [], []
     events = set()   # time events at fixed instants
     timed = []       # ... and at instants that are expressions of parameters
-    conditions, whens = [], []
+    conditions, whens, asserts = [], [], []
     sets = _ConnectionSets()
     all_connectors = []
     templates = _Templates()
@@ -143,6 +143,7 @@ def flatten(model):
         all_connectors.extend(comp.connectors())
         comp._conditions.clear()
         comp._whens.clear()
+        comp._asserts.clear()
         eqs = templates.equations(comp, where, own, found)
         if isinstance(eqs, tuple):   # a copy, evaluated with the others after the walk
             layout.append(eqs)
@@ -155,6 +156,7 @@ def flatten(model):
             init_origins.append(Origin(where))
         conditions.extend(comp._conditions)
         whens.extend((where, cond, assignments) for cond, assignments in comp._whens)
+        asserts.extend((where, cond, message) for cond, message in comp._asserts)
         for t in comp.time_events():
             t = ca.SX(t)
             if t.is_constant():
@@ -215,6 +217,7 @@ def flatten(model):
         outputs=found.outputs, residuals=residuals, origins=origins,
         initial_equations=init_eqs, initial_origins=init_origins,
         time_events=sorted(events), timed_events=timed, conditions=conditions, whens=whens,
+        asserts=asserts,
         variable_paths=found.variable_paths, parameter_paths=found.parameter_paths,
         bound_parameters=found.bound, bound_paths=found.bound_paths,
         symbols=symbols, parameter_symbols=parameter_symbols, templates=blocks,
@@ -390,7 +393,8 @@ class _Templates:
             # A template is a function of the component's own symbols, bound ones too; its
             # copies get the bindings as those inputs.
             written = (_unbound_equations(comp, where, bound)
-                       if bound and not (comp._conditions or comp._whens) else eqs)
+                       if bound and not (comp._conditions or comp._whens or comp._asserts)
+                       else eqs)
             self.cache[key] = _make_template(comp, written, own)
             return eqs
         if entry.verified:
@@ -436,7 +440,7 @@ def _template_key(comp):
 
 def _make_template(comp, eqs, own):
     """A :class:`_Template` of the component's equations, or False."""
-    if comp._conditions or comp._whens or not eqs:
+    if comp._conditions or comp._whens or comp._asserts or not eqs:
         return False
     der_mask = [q._der is not None for q in own]
     syms = [q.sym for q in own] + [q._der.sym for q in own if q._der is not None]

@@ -167,6 +167,10 @@ class ReducedModel:
     crossings: ca.SX = field(default_factory=lambda: ca.SX(0, 1))
     when_conditions: ca.SX = field(default_factory=lambda: ca.SX(0, 1))
     reinits: list = field(default_factory=list)
+    # Conditions that must hold throughout (Component.assert_), over (t, x, z, u, p, d),
+    # and "component: message" for each.
+    assertions: ca.SX = field(default_factory=lambda: ca.SX(0, 1))
+    assertion_messages: list = field(default_factory=list)
     # Solved blocks whose Jacobian depends on d (e.g. friction modes): (Jacobian over
     # (t, x, z, u, p, d), equation origins, unknown names), checked for regularity at events.
     switched_blocks: list = field(default_factory=list)
@@ -656,6 +660,7 @@ def _build(model):
     relations = al.substitute([c.relation for c in flat.conditions])
     crossings = al.substitute([c.crossing for c in flat.conditions])
     when_conds = al.substitute([cond for _, cond, _ in flat.whens])
+    assertions = al.substitute([cond for _, cond, _ in flat.asserts])
     reinit_vars = [v for _, _, assigns in flat.whens for v, _ in assigns]
     reinit_vals = al.substitute([e for _, _, assigns in flat.whens for _, e in assigns])
     reinit_exprs = al.substitute(reinit_vars)
@@ -663,7 +668,7 @@ def _build(model):
     pieces = [table.column(idx.state_derivatives), reported, start_res, init_eqs,
               _column(blt.residuals), _column(relations), _column(crossings),
               _column(when_conds), _column(reinit_vals), _column(reinit_exprs),
-              _column([ca.vec(jac) for jac, _, _ in blt.switched])]
+              _column([ca.vec(jac) for jac, _, _ in blt.switched]), _column(assertions)]
     shortened, path_jacobian = 0, None
     if blt.assignments:
         (v, vdef), = blt.assignments
@@ -680,7 +685,7 @@ def _build(model):
             path_jacobian = _path_jacobian(v, vdef, differences, dynamics, pieces.pop(),
                                            values, ca.vertcat(x, z), flat.calls)
     (ode, var_exprs, start_exprs, init_exprs, alg, relations, crossings, when_conds,
-     reinit_vals, reinit_exprs, switched_jacs) = pieces
+     reinit_vals, reinit_exprs, switched_jacs, assertions) = pieces
     clock("substitution")
     switched, k = [], 0
     for jac, rows, cols in blt.switched:
@@ -760,6 +765,8 @@ def _build(model):
         pre_sources=[names_index[path] for path in discretes_paths],
         relations=relations, crossings=crossings,
         when_conditions=when_conds, reinits=reinits, switched_blocks=switched,
+        assertions=assertions,
+        assertion_messages=[f"{where}: {message}" for where, _, message in flat.asserts],
         event_handlers=_event_handlers(model), bindings=bindings, external_calls=flat.calls,
         algebraic_loops=[
             f"{_describe(idx.equations, idx.origins, rows)} for "

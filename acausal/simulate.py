@@ -35,7 +35,7 @@ import numpy as np
 
 from .compiled import compiled_dae
 from .component import Component, structure_revision
-from .errors import ModelError, ParameterError, SimulationError
+from .errors import InitializationError, ModelError, ParameterError, SimulationError
 from .events import ChatterGuard, InconsistentModes, consistent_conditions
 from .integrator_oracle import JacobianOracle
 from .progress import DELAY, progress
@@ -382,6 +382,7 @@ def simulate(model, stop_time=1.0, interval=None, rtol=1e-6, atol=1e-8, paramete
             values = None
     if not np.all(np.isfinite(X)):
         raise SimulationError(f"{rm.name}: the solution became non-finite")
+    run.check_assertions(t, X, Z, D)
     params = dict(zip(rm.parameter_names, p))
     statistics = rm.statistics
     if run.terminated is not None:
@@ -470,6 +471,22 @@ class _Run:
             evaluate()
             return out
         return at
+
+    def check_assertions(self, t, X, Z, D, error=SimulationError):
+        """Raise ``error`` at the first output point where an assertion of the model
+        (``Component.assert_``) does not hold."""
+        rm = self.rm
+        if not rm.assertions.numel():
+            return
+        if D.shape[1] != len(t):   # continuous runs: no held values
+            D = np.tile(rm.d_start[:, None], len(t))
+        held = np.array(self._points(rm.assertions).map(len(t))(
+            np.atleast_2d(np.asarray(t, dtype=float)), X, Z, self.p, D)) > 0.5
+        bad = np.argwhere(~held)
+        if bad.size:
+            k, i = bad[np.argmin(bad[:, 1])]
+            raise error(f"{rm.name}: assertion failed at t={t[i]:.10g}: "
+                        f"{rm.assertion_messages[k]}")
 
     def _integrator(self, name, t0, grid):
         """The integrator of a continuous run from t0 over grid, and its parameter argument.
@@ -564,6 +581,8 @@ class _Run:
         rm = self.rm
         t0, tf = grid[0], grid[-1]
         x, z = rm.initial_state(self.p, self.s, self._u(t0), t0)
+        self.check_assertions([t0], x[:, None], z[:, None], np.zeros((0, 1)),
+                              InitializationError)
         events = [e for e in rm.event_times(self.p) if t0 < e < tf]
         times, xs, zs = [], [], []
         bounds = [t0] + events + [tf]
@@ -632,6 +651,8 @@ class _Run:
     def _hybrid(self, grid, interval, t0, tf):
         rm = self.rm
         x, z, d = self._initialize(t0)
+        # An impossible start (a freewheel turning backward) fails before the run.
+        self.check_assertions([t0], x[:, None], z[:, None], d[:, None], InitializationError)
         out = _Output(self._point_function(rm.vars) if self.handlers else None)
         out.add(t0, x, z, d)
         native = [e for e in rm.event_times(self.p) if t0 < e < tf]

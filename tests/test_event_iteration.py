@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from acausal import Model, StateSelect, build, connect, simulate, start
-from acausal.errors import SimulationError, StructureError
+from acausal.errors import InitializationError, SimulationError, StructureError
 from acausal.events import (CHATTER_EVENTS, ChatterGuard, InconsistentModes,
                             consistent_conditions)
 from library import rotational as rot
@@ -254,3 +254,39 @@ def test_always_that_cannot_be_met_is_named():
     connect(m.a.flange_b, m.b.flange_a)
     with pytest.raises(StructureError, match=r"a\.v|b\.v"):
         build(m)
+
+
+# -- assertions ----------------------------------------------------------------------------
+
+def test_one_way_clutch_turning_backward_is_an_error():
+    # MSL: "initial values have to be chosen such that the relative speed of the one-way
+    # clutch >= 0. Otherwise, the configuration is physically not possible".
+    m = Model("oneway")
+    m.i1 = rot.Inertia(J=1, phi=0.0, w=0.0)
+    m.c = rot.OneWayClutch(fn_max=10)
+    m.i2 = rot.Inertia(J=1, phi=0.0, w=-1.0)
+    m.engage = signals.Constant(k=1)
+    connect(m.i1.flange_b, m.c.flange_a)
+    connect(m.c.flange_b, m.i2.flange_a)
+    connect(m.engage.y, m.c.f_normalized)
+    with pytest.raises(InitializationError, match=r"t=0: c: .*one-way clutch"):
+        simulate(m, stop_time=1.0)
+    # Forward, it slides against the clutch and locks when w_rel reaches 0.
+    res = simulate(m, stop_time=1.0, parameters={"i2.w": 1.0}, interval=1e-3)
+    assert res["c.locked"][-1] == 1 and abs(res["c.w_rel"][-1]) <= 1e-9
+
+
+class _Bounded(tr.Mass):
+    """A mass that must stay left of s_max."""
+
+    def equations(self):
+        self.assert_(self.s < 0.5, "left the guide rail (s >= 0.5 m)")
+        return super().equations()
+
+
+def test_assertion_stops_the_run_where_it_fails():
+    m = Model("rail")
+    m.mass = _Bounded(m=1.0, s=0.0, v=1.0)
+    with pytest.raises(SimulationError, match=r"failed at t=0\.5\d*: mass: left the guide"):
+        simulate(m, stop_time=1.0, interval=1e-3)
+    simulate(m, stop_time=0.4)

@@ -353,6 +353,10 @@ class OneWayClutch(_NormalForce, _Units, PartialCompliantWithRelativeStates):
 
     #: MSL's relative hysteresis eps0 of the breakaway torque.
     EPS0 = 1.0e-4
+    #: w_rel [rad/s] below which the freewheel turns backward, an error (MSL: "initial
+    #: values have to be chosen such that the relative speed >= 0"); the events leave
+    #: ~1e-12 where it locks.
+    W_TOLERANCE = 1e-8
 
     w_small = Parameter(1.0e10, unit="rad/s", min=0.0, description="Relative angular velocity near to zero if jumps due to a reinit(..) of the velocity can occur")
     unit_angular_velocity = PartialFriction.unit_angular_velocity
@@ -382,6 +386,9 @@ class OneWayClutch(_NormalForce, _Units, PartialCompliantWithRelativeStates):
                 and_(pre(self.startForward), self.event(sa_torque > self.tau0))),
                 self.event(self.w_rel > self.w_small))),
             and_(initial, self.event(self.w_rel > 0)))
+        self.assert_(self.w_rel >= -self.W_TOLERANCE,
+                     "the relative speed w_rel of a one-way clutch is negative: a freewheel "
+                     "cannot turn backward (MSL: start values must give w_rel >= 0)")
         return super().equations() + [
             self.u == self.f_normalized,
             self.free == self.event(self.u <= 0),
