@@ -418,6 +418,9 @@ def _write_model_data(rm, layout, filename, implicit=None):
         f.write(_c_array("double", "am_d0", rm.d_start, _real))
         f.write(_c_array("int", "am_reinit_state", reinit_state, _int))
         f.write(_c_array("int", "am_reinit_when", reinit_when, _int))
+        # For the messages of the event iteration: what each entry of d names.
+        f.write(_c_array("int", "am_pre_var", rm.pre_sources, _int))
+        f.write(_c_array("char *const", "am_cond_names", rm.condition_names, _c_string))
         f.write(_c_array("int", "am_var_state", var_state, _int))
         f.write(_c_array("int", "am_var_start", var_start, _int))
         f.write(_c_array("int", "am_red", rm.redundant_starts, _int))

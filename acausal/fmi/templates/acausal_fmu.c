@@ -16,14 +16,18 @@
  *
  * Hybrid models (acausal/reduced.py): every model function also takes d = [event
  * conditions; pre() values of the discrete variables; initial()], held constant between
- * events. The event iteration (acausal.simulate._Run._event_iteration) updates d: the
- * conditions from the relations (am_rel), the pre() values from the discrete variables
- * (am_disc), and fires the when-clauses that became true (reinit of states), until nothing
- * changes. Model Exchange reports the relations' zero-crossing functions (am_cross) as
- * event indicators and iterates in fmi2NewDiscreteStates / fmi3UpdateDiscreteStates.
- * Co-Simulation compares the relations after each accepted step with the held conditions
- * and, where one flipped, locates the first event by bisection on re-steps from the
- * step's start (as simulate() does with its integrator), iterates there and restarts. */
+ * events. The event iteration (acausal.simulate._Run._event_iteration, Modelica's) updates
+ * d: with the pre() values fixed, the conditions are solved to consistency with the
+ * relations they imply (the mixed system, acausal.events.consistent_conditions: fixed-point
+ * iteration, and a search where it cycles), then the pre() values become the discrete
+ * variables (am_disc) and the when-clauses that became true fire (reinit of states), until
+ * nothing changes. Model Exchange reports the relations' zero-crossing functions
+ * (am_cross) as event indicators and iterates in fmi2NewDiscreteStates /
+ * fmi3UpdateDiscreteStates. Co-Simulation compares the relations after each accepted step
+ * with the held conditions and, where one flipped, locates the first event by bisection on
+ * re-steps from the step's start (as simulate() does with its integrator), iterates there
+ * and restarts; many events in a row within one communication step are chattering, an
+ * error (acausal.events.ChatterGuard). */
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -66,6 +70,10 @@ extern const double am_wguess[];
 extern const int am_ny;
 extern const int am_var_state[], am_var_start[], am_red[], am_state_var[], am_start_var[];
 extern const int am_reinit_state[], am_reinit_when[];
+/* The variable (index into am_names) of each pre() value held in d, and the names of the
+ * event conditions, for messages. */
+extern const int am_pre_var[];
+extern const char *const am_cond_names[];
 extern const char *const am_names[];
 extern const char *const am_init_rows[], *const am_init_cols[];
 /* Implicit algebraic variables (acausal/fmi/implicit.py): how many, their names, and per
@@ -91,6 +99,12 @@ extern const int am_jpos[], am_jkl, am_jku, am_irow[], am_icol[], am_icol_old[],
  * motion, such as a free flight, grow past several events). */
 #define AM_DENSE_CHECKS 4
 #define AM_HYBRID_MAX_STEP 0.02
+/* As acausal.events: fixed-point iterations of the mixed system before its cycle is
+ * searched, the relations searched exhaustively there (2^14 evaluations at most), and the
+ * events in a row, all within one communication step, that count as chattering. */
+#define AM_MAX_MIXED_ITER 100
+#define AM_MAX_SEARCH_BITS 14
+#define AM_CHATTER_EVENTS 100
 
 /* Banded matrix in LAPACK gbtrf layout: element (i, j) at ab[kl + ku + i - j + j*ld]. */
 typedef struct {
@@ -105,8 +119,12 @@ typedef struct {
     int nx, nu, np, ns;
     int mode, ig_valid, init_dirty, stop_defined;
     int pending; /* CS: an event (state or time) at ig_t1 waits for its event iteration */
+    /* CS chattering guard: events in the current row, the first one's time (a restored
+     * state restores the row with it) */
+    int chatter_n;
+    double chatter_t0;
     double t, ig_t0, ig_t1, ig_h, rtol, t_start, t_stop;
-    double data[]; /* x, u, p, s, ig_x0, ig_f0, ig_x1, ig_f1, d */
+    double data[]; /* x, u, p, s, ig_x0, ig_f0, ig_x1, ig_f1, d, chatter */
 } Snapshot;
 
 struct AmInstance {
@@ -118,8 +136,9 @@ struct AmInstance {
     AmFree dealloc;
     Snapshot *st;
     size_t snapshot_bytes;
-    /* views into st->data */
-    double *x, *u, *p, *s, *ig_x0, *ig_f0, *ig_x1, *ig_f1, *d;
+    /* views into st->data; chatter: per condition and pre() value, how often it changed
+     * at the events of the current row */
+    double *x, *u, *p, *s, *ig_x0, *ig_f0, *ig_x1, *ig_f1, *d, *chatter;
     /* scratch, not part of the state */
     double *v, *xdot, *k[4], *ytmp, *rhs, *ft, *jnz, *atol, *r, *dx, *du, *dp, *ds, *dv;
     double *zeros;
@@ -130,6 +149,11 @@ struct AmInstance {
      * crossings, a re-stepped state, the initial guess */
     double *c, *dnew, *q, *wh, *wh0, *rv, *g, *xe, *xguess;
     int *fired;
+    /* the mixed system: its iterates (AM_MAX_MIXED_ITER + 1 vectors of nc), a candidate,
+     * its relations, the best consistent one, the relations searched; d before an event */
+    double *hist, *cand, *crel, *cbest, *dprev;
+    int *bits;
+    double window; /* CS: the communication step, the chattering guard's window */
     int v_valid;
     /* the time events at the current parameters, sorted; valid until a parameter changes */
     double *tev;
@@ -399,7 +423,7 @@ static void permuted_solve(const Band *b, const int *rowpos, const int *colpos, 
 /* ---------------------------------------------------------------- lifecycle */
 
 static size_t snapshot_doubles(void) {
-    return (size_t)(5 * am_nx + am_nu + am_np + am_ns + am_nd);
+    return (size_t)(5 * am_nx + am_nu + am_np + am_ns + am_nd + am_nc + am_npre);
 }
 
 static void bind_views(AmInstance *I) {
@@ -412,7 +436,8 @@ static void bind_views(AmInstance *I) {
     I->ig_f0 = d; d += am_nx;
     I->ig_x1 = d; d += am_nx;
     I->ig_f1 = d; d += am_nx;
-    I->d = d;
+    I->d = d; d += am_nd;
+    I->chatter = d;
 }
 
 static void set_defaults(AmInstance *I) {
@@ -431,6 +456,7 @@ static void set_defaults(AmInstance *I) {
     I->v_valid = 0;
     I->tev_valid = 0;
     I->steps = I->rejected = I->events = 0;
+    I->window = 0.0;
     I->loop_msg[0] = '\0';
 }
 
@@ -513,13 +539,20 @@ AmInstance *am_instantiate(const char *name, int co_simulation, int logging_on, 
     I->xe = take(I, (size_t)am_nx, sizeof(double));
     I->xguess = take(I, (size_t)am_nx, sizeof(double));
     I->fired = take(I, (size_t)am_nwhen, sizeof(int));
+    I->hist = take(I, (size_t)(AM_MAX_MIXED_ITER + 1) * (size_t)am_nc, sizeof(double));
+    I->cand = take(I, (size_t)am_nc, sizeof(double));
+    I->crel = take(I, (size_t)am_nc, sizeof(double));
+    I->cbest = take(I, (size_t)am_nc, sizeof(double));
+    I->dprev = take(I, (size_t)am_nd, sizeof(double));
+    I->bits = take(I, (size_t)(am_nc + am_npre), sizeof(int));
     I->loop_r = take(I, (size_t)am_nz, sizeof(double));
     I->loop_b = take(I, (size_t)am_nz, sizeof(double));
     I->loop_z = take(I, (size_t)am_nz, sizeof(double));
     I->tev = take(I, (size_t)am_nev, sizeof(double));
     I->loop_msg[0] = '\0';
     ok = I->c && I->dnew && I->q && I->wh && I->wh0 && I->rv && I->g && I->xe &&
-         I->xguess && I->fired && I->loop_r && I->loop_b && I->loop_z && I->tev && I->st &&
+         I->xguess && I->fired && I->hist && I->cand && I->crel && I->cbest && I->dprev &&
+         I->bits && I->loop_r && I->loop_b && I->loop_z && I->tev && I->st &&
          I->arg &&
          I->res && I->iw && I->work && I->v && I->xdot && I->ytmp &&
          I->rhs && I->ft && I->jnz && I->atol && I->r && I->dx && I->du && I->dp && I->ds &&
@@ -541,6 +574,7 @@ void am_free_instance(AmInstance *I) {
                       I->r, I->dx, I->du, I->dp, I->ds, I->dv, I->y, I->yt, I->yr,
                       I->ystep, I->yrhs, I->ynz, I->yzeros, I->zeros, I->w.ab, I->w.ipiv, I->ij.ab, I->ij.ipiv, I->c, I->dnew,
                       I->q, I->wh, I->wh0, I->rv, I->g, I->xe, I->xguess, I->fired,
+                      I->hist, I->cand, I->crel, I->cbest, I->dprev, I->bits,
                       I->loop_r, I->loop_b, I->loop_z, I->tev};
     size_t i;
     if (!I) return;
@@ -723,13 +757,147 @@ static int newton_initial(AmInstance *I) {
     return AM_OK;
 }
 
+/* ---------------------------------------------------------------- event iteration */
+
+static int same_conditions(const double *a, const double *b) {
+    int i;
+    for (i = 0; i < am_nc; i++)
+        if (a[i] != b[i]) return 0;
+    return 1;
+}
+
+/* Entry i of [conditions; pre() values] by name. */
+static const char *held_name(int i) {
+    return i < am_nc ? am_cond_names[i] : am_names[am_pre_var[i - am_nc]];
+}
+
+/* "a, b, c" of the held entries which[0 .. n) into buf, cut with "..." when too long. */
+static const char *list_names(char *buf, size_t size, const int *which, int n) {
+    size_t len = 0;
+    int k;
+    buf[0] = '\0';
+    for (k = 0; k < n; k++) {
+        int w = snprintf(buf + len, size - len, "%s%s", k ? ", " : "", held_name(which[k]));
+        if (w < 0 || (size_t)w >= size - len) {
+            if (size > 4) strcpy(buf + size - 4, "...");
+            break;
+        }
+        len += (size_t)w;
+    }
+    return buf;
+}
+
+static int failed_with(AmInstance *I) {
+    I->st->mode = AM_FAILED;
+    return AM_ERROR;
+}
+
+/* R(c) of the mixed system: the relations at t with the conditions held at c (copied into
+ * dt, whose pre() values and initial() stay fixed), into out. In initialization (dt is
+ * I->d, x is I->x) the initial system is first solved for c, from the same guess for every
+ * c: the initial state depends on the modes that c selects. */
+static int mixed_eval(AmInstance *I, double t, double *x, double *dt, const double *c,
+                      int initial, double *out) {
+    memcpy(dt, c, sizeof(double) * am_nc);
+    if (initial) {
+        memcpy(I->x, I->xguess, sizeof(double) * am_nx);
+        if (newton_initial(I) != AM_OK) return AM_ERROR;
+    }
+    if (am_nc > 0 && eval_rel(I, t, x, dt, out))
+        return fail(I, "%s: evaluation of the event conditions failed at t=%g", I->name, t);
+    return AM_OK;
+}
+
+/* The fixed-point iteration of the mixed system cycled through hist[from .. to): try every
+ * combination of the relations that change along the cycle (acausal.events._search, in the
+ * order of itertools.product), keep the consistent one that changes the fewest discrete
+ * values, then the one closest to the start hist[0]; ties go to the first found. */
+static int search_cycle(AmInstance *I, double t, double *x, double *dt, int initial,
+                        int from, int to) {
+    const double *base = I->hist + (size_t)from * am_nc, *start = I->hist;
+    int nb = 0, i, j, k, found = 0, best_changes = 0, best_dist = 0;
+    long m, last, best = -1;
+    char names[512];
+    for (i = 0; i < am_nc; i++)
+        for (k = from + 1; k < to; k++)
+            if (I->hist[(size_t)k * am_nc + i] != base[i]) {
+                I->bits[nb++] = i;
+                break;
+            }
+    if (nb > AM_MAX_SEARCH_BITS) {
+        am_log(I, AM_ERROR,
+               "%s: at t=%g the event iteration cycles through %d relations (%s); too many "
+               "to search for a consistent combination (at most %d)",
+               I->name, t, nb, list_names(names, sizeof names, I->bits, nb),
+               AM_MAX_SEARCH_BITS);
+        return failed_with(I);
+    }
+    last = (1L << nb) - 1;
+    for (m = 0; m <= last; m++) {
+        int changes = 0, dist = 0;
+        memcpy(I->cand, base, sizeof(double) * am_nc);
+        for (j = 0; j < nb; j++) I->cand[I->bits[j]] = (m >> (nb - 1 - j)) & 1 ? 1.0 : 0.0;
+        if (mixed_eval(I, t, x, dt, I->cand, initial, I->crel) != AM_OK) return AM_ERROR;
+        if (!same_conditions(I->crel, I->cand)) continue;
+        if (am_npre > 0) {
+            if (eval_disc(I, t, x, dt))
+                return fail(I, "%s: evaluation of the discrete variables failed at t=%g",
+                            I->name, t);
+            for (i = 0; i < am_npre; i++) changes += I->q[i] != dt[am_nc + i];
+        }
+        for (i = 0; i < am_nc; i++) dist += I->cand[i] != start[i];
+        if (!found || changes < best_changes ||
+            (changes == best_changes && dist < best_dist)) {
+            found = 1;
+            best = m;
+            best_changes = changes;
+            best_dist = dist;
+            memcpy(I->cbest, I->cand, sizeof(double) * am_nc);
+        }
+    }
+    if (!found) {
+        am_log(I, AM_ERROR,
+               "%s: at t=%g no combination of the relations %s is consistent with the "
+               "equations (each choice of modes implies another)",
+               I->name, t, list_names(names, sizeof names, I->bits, nb));
+        return failed_with(I);
+    }
+    /* dt (and in initialization x) hold the last candidate: back to the best. */
+    if (initial && best != last) return mixed_eval(I, t, x, dt, I->cbest, 1, I->crel);
+    memcpy(dt, I->cbest, sizeof(double) * am_nc);
+    return AM_OK;
+}
+
+/* The mixed system at t (acausal.events.consistent_conditions): conditions c with c = R(c)
+ * for the pre() values held in dt, by fixed-point iteration from the held conditions
+ * dt[0 .. nc); where it revisits a c, the cycle is searched. The result is left in dt, and
+ * in initialization the initial state for it in x. Iterating c and pre() together instead
+ * loops forever where two hypotheses imply each other (a clutch's start forward and start
+ * backward while it locks). */
+static int consistent(AmInstance *I, double t, double *x, double *dt, int initial) {
+    double *h = I->hist;
+    int n = 1, it, k;
+    memcpy(h, dt, sizeof(double) * am_nc);
+    for (it = 0; it < AM_MAX_MIXED_ITER; it++) {
+        double *c = h + (size_t)(n - 1) * am_nc, *c1 = c + am_nc;
+        if (mixed_eval(I, t, x, dt, c, initial, c1) != AM_OK) return AM_ERROR;
+        if (same_conditions(c1, c)) return AM_OK;
+        for (k = 0; k < n && !same_conditions(h + (size_t)k * am_nc, c1); k++) continue;
+        if (k < n) return search_cycle(I, t, x, dt, initial, k, n);
+        n++;
+    }
+    return search_cycle(I, t, x, dt, initial, n - 2, n);
+}
+
 /* The event iteration at (t, x) (x is updated in place by reinit), as
- * acausal.simulate._Run._event_iteration: conditions from the relations, pre() values from
- * the discrete variables, rising when-conditions fire their reinits; repeated until
- * neither d changes nor a when-clause fires. */
+ * acausal.simulate._Run._event_iteration: the mixed system solved for the conditions with
+ * the pre() values fixed, then the pre() values from the discrete variables, rising
+ * when-conditions fire their reinits; repeated until neither d changes nor a when-clause
+ * fires. */
 static int event_iteration(AmInstance *I, double t, double *x, int *states_changed) {
     double *d = I->d, *d1 = I->dnew;
-    int it, i;
+    int it, i, n = 0;
+    char names[512];
     *states_changed = 0;
     if (am_nd == 0) return AM_OK;
     I->v_valid = 0;
@@ -738,7 +906,7 @@ static int event_iteration(AmInstance *I, double t, double *x, int *states_chang
     for (it = 0; it < AM_MAX_EVENT_ITER; it++) {
         int fired = 0, changed = 0;
         memcpy(d1, d, sizeof(double) * am_nd);
-        if (eval_rel(I, t, x, d, d1)) goto failed; /* the conditions: d1[0 .. nc) */
+        if (consistent(I, t, x, d1, 0) != AM_OK) return AM_ERROR; /* d1[0 .. nc) */
         if (eval_disc(I, t, x, d1)) goto failed;
         memcpy(d1 + am_nc, I->q, sizeof(double) * am_npre);
         if (eval_disc(I, t, x, d1)) goto failed;
@@ -752,40 +920,37 @@ static int event_iteration(AmInstance *I, double t, double *x, int *states_chang
             *states_changed = 1;
         }
         memcpy(I->wh0, I->wh, sizeof(double) * am_nwhen);
+        n = 0;
         for (i = 0; i < am_nd; i++)
-            if (d1[i] != d[i]) changed = 1;
+            if (d1[i] != d[i]) {
+                changed = 1;
+                if (i < am_nc + am_npre) I->bits[n++] = i;
+            }
         memcpy(d, d1, sizeof(double) * am_nd);
         if (!changed && !fired) return AM_OK;
     }
-    return fail(I, "%s: the event iteration at t=%g did not converge (the discrete "
-                   "variables keep changing)", I->name, t);
+    am_log(I, AM_ERROR,
+           "%s: the event iteration at t=%g did not converge within %d iterations (%s%s)",
+           I->name, t, AM_MAX_EVENT_ITER,
+           n ? "changing at each: " : "a when-clause fires at every one",
+           list_names(names, sizeof names, I->bits, n));
+    return failed_with(I);
 failed:
     return fail(I, "%s: evaluation of the event conditions failed at t=%g", I->name, t);
 }
 
 /* Initial values (acausal.simulate._Run._initialize): initial() = 1 and pre() = start
- * values, the initial system solved and the relations iterated to a fixed point; then
- * pre() = the discrete values, initial() = 0 and the event iteration. */
+ * values, the initial mixed system solved (each candidate of the conditions solves the
+ * initial system anew); then pre() = the discrete values, initial() = 0 and the event
+ * iteration. */
 static int solve_initial(AmInstance *I) {
     double t = I->st->t;
-    int it, changed;
+    int changed;
     if (!I->st->init_dirty) return AM_OK;
     memcpy(I->d, am_d0, sizeof(double) * am_nd);
     if (has_initial_flag()) I->d[am_nd - 1] = 1.0;
     memcpy(I->xguess, I->x, sizeof(double) * am_nx);
-    for (it = 0;; it++) {
-        memcpy(I->x, I->xguess, sizeof(double) * am_nx);
-        if (newton_initial(I) != AM_OK) return AM_ERROR;
-        changed = flipped(I, t, I->x);
-        if (changed < 0)
-            return fail(I, "%s: evaluation of the event conditions failed at t=%g",
-                        I->name, t);
-        if (!changed) break;
-        if (it + 1 >= AM_MAX_EVENT_ITER)
-            return fail(I, "%s: the initial event conditions do not settle (t=%g)", I->name,
-                        t);
-        memcpy(I->d, I->c, sizeof(double) * am_nc);
-    }
+    if (consistent(I, t, I->x, I->d, 1) != AM_OK) return AM_ERROR;
     if (check_redundant_starts(I) != AM_OK) return AM_ERROR;
     if (am_nd > 0) {
         if (eval_disc(I, t, I->x, I->d))
@@ -1222,14 +1387,81 @@ static int locate_event(AmInstance *I) {
     return AM_OK;
 }
 
+/* Order of the first la and lb characters of a and b, as Python orders strings. */
+static int prefix_cmp(const char *a, size_t la, const char *b, size_t lb) {
+    int r = strncmp(a, b, la < lb ? la : lb);
+    return r ? r : (la > lb) - (la < lb);
+}
+
+/* acausal.events.ChatterGuard: the event at t just changed d from I->dprev. At
+ * AM_CHATTER_EVENTS events in a row, all within one communication step, the step fails
+ * naming the time and what changes at them (most often first), instead of stepping on
+ * between mode flips ever closer together. */
+static int chatter_guard(AmInstance *I, double t) {
+    Snapshot *st = I->st;
+    int n = am_nc + am_npre, top = 0, ncomp = 0, i, j, k;
+    const char *comp[8];
+    size_t clen[8], len = 0;
+    char names[512], comps[256];
+    if (st->chatter_n > 0 && t - st->chatter_t0 > I->window) {
+        st->chatter_n = 0;
+        memset(I->chatter, 0, sizeof(double) * n);
+    }
+    if (st->chatter_n == 0) st->chatter_t0 = t;
+    st->chatter_n++;
+    for (i = 0; i < n; i++)
+        if (I->d[i] != I->dprev[i]) I->chatter[i] += 1.0;
+    if (st->chatter_n < AM_CHATTER_EVENTS) return AM_OK;
+    for (k = 0; k < 8; k++) {
+        int b = -1;
+        for (i = 0; i < n; i++) {
+            for (j = 0; j < top && I->bits[j] != i; j++) continue;
+            if (j == top && I->chatter[i] > 0.0 && (b < 0 || I->chatter[i] > I->chatter[b]))
+                b = i;
+        }
+        if (b < 0) break;
+        I->bits[top++] = b;
+    }
+    /* Their components (the names up to the last '.'), sorted, each once. */
+    for (k = 0; k < top; k++) {
+        const char *name = held_name(I->bits[k]), *dot = strrchr(name, '.');
+        size_t l = dot ? (size_t)(dot - name) : 0;
+        if (!dot) continue;
+        for (j = 0; j < ncomp && prefix_cmp(comp[j], clen[j], name, l); j++) continue;
+        if (j < ncomp) continue;
+        for (j = ncomp++; j > 0 && prefix_cmp(comp[j - 1], clen[j - 1], name, l) > 0; j--) {
+            comp[j] = comp[j - 1];
+            clen[j] = clen[j - 1];
+        }
+        comp[j] = name;
+        clen[j] = l;
+    }
+    comps[0] = '\0';
+    for (j = 0; j < ncomp && len < sizeof comps; j++) {
+        int w = snprintf(comps + len, sizeof comps - len, "%s%.*s",
+                         j ? ", " : " (components ", (int)clen[j], comp[j]);
+        if (w < 0) break;
+        len += (size_t)w;
+    }
+    if (ncomp && len + 1 < sizeof comps) strcat(comps, ")");
+    am_log(I, AM_ERROR,
+           "%s: chattering: %d events in a row between t=%.10g and t=%.10g (less than the "
+           "communication step %g); changing at each: %s%s",
+           I->name, st->chatter_n, st->chatter_t0, t, I->window,
+           top ? list_names(names, sizeof names, I->bits, top) : "nothing", comps);
+    return failed_with(I);
+}
+
 /* The pending event at ig_t1: event iteration there, then the next step starts from it. */
 static int handle_event(AmInstance *I) {
     Snapshot *st = I->st;
     int changed;
+    memcpy(I->dprev, I->d, sizeof(double) * am_nd);
     if (event_iteration(I, st->ig_t1, I->ig_x1, &changed) != AM_OK) return AM_ERROR;
     I->events++;
     am_log(I, AM_OK, "%s: event at t=%.17g%s", I->name, st->ig_t1,
            changed ? " (states reinitialized)" : "");
+    if (chatter_guard(I, st->ig_t1) != AM_OK) return AM_ERROR;
     st->pending = 0;
     st->ig_t0 = st->ig_t1;
     if (eval_ode(I, st->ig_t1, I->ig_x1, I->ig_f1))
@@ -1354,6 +1586,7 @@ int am_do_step(AmInstance *I, double t, double h, double *reached) {
                             "%.17g", t, st->t);
         return AM_ERROR;
     }
+    I->window = h;
     if (am_nx == 0 && am_nd == 0) {
         st->t = t + h;
         I->v_valid = 0;
