@@ -151,6 +151,20 @@ class Triple(_Hypotheses):
         return [self.y1, self.y2, self.y3]
 
 
+def lossy_gear():
+    """A speed-dependent loss table (eta and bearing friction interpolated in w_a): the
+    initial system divides by eta at its guess 0, so the FMU retries from 1 as native."""
+    m = Model("lossy")
+    m.i1 = rot.Inertia(J=1, phi=0.0, w=1.0)
+    m.gear = rot.LossyGear(ratio=2, loss_table=[[0, 0.8, 0.8, 1, 1], [1, 0.7, 0.7, 2, 2]])
+    m.i2 = rot.Inertia(J=1, phi=0.0)
+    m.tau = rot.ConstantTorque(tau_constant=1.0)
+    connect(m.i1.flange_b, m.gear.flange_a)
+    connect(m.gear.flange_b, m.i2.flange_a)
+    connect(m.tau.flange, m.i1.flange_a)
+    return m
+
+
 def hypotheses():
     m = Model("hypotheses")
     m.watch_b = PairB(clock=0.0)
@@ -204,6 +218,8 @@ CASES = {   # name: model, stop time, compared variables
                            "brake.locked", "brake.free"]),
     "bearings": (bearings, 2.0, ["i1.w", "i2.w", "spring.phi_rel", "f1.tau", "f2.tau",
                                  "f1.mode", "f2.mode", "f1.locked", "f2.locked"]),
+    "lossy": (lossy_gear, 3.0, ["gear.w_a", "gear.eta_mf1", "gear.tauLoss", "gear.mode",
+                                "gear.locked"]),
 }
 MODES = ("mode", "locked", "free")
 
@@ -215,6 +231,7 @@ def fmus(tmp_path_factory):
     # The runtime is one for both versions: brake and bearings in one each.
     for key, make, versions in (("clutch", clutch, ("2.0", "3.0")),
                                 ("brake", brake, ("2.0",)), ("bearings", bearings, ("3.0",)),
+                                ("lossy", lossy_gear, ("2.0",)),
                                 ("hypotheses", hypotheses, ("3.0",)),
                                 ("thermostat", thermostat, ("2.0", "3.0")),
                                 ("counter", counter, ("2.0", "3.0"))):
@@ -333,6 +350,16 @@ def test_clutch_locked_from_the_start(fmus, fmi_type):
     assert np.all(fmu["clutch.locked"] == 1) and np.all(fmu["clutch.w_rel"] == 0.0)
     assert fmu["inertia2.phi"][-1] == pytest.approx(0.15, rel=1e-9)
     assert_as_native("clutch", fmu, params)
+
+
+@pytest.mark.parametrize("fmi_type", INTERFACES)
+def test_speed_dependent_lossy_gear_as_native(fmus, fmi_type):
+    fmu, messages, error = fmu_run(fmus["lossy", "2.0"], fmi_type, 3.0, CASES["lossy"][2])
+    assert error is None, (error, messages[-3:])
+    # Starts rolling forward exactly at w_a = 1 (the fixed start), sticks at 1.73 s.
+    assert fmu["gear.w_a"][0] == 1.0 and fmu["gear.mode"][0] == 1
+    assert fmu["gear.mode"][-1] == 0 and abs(fmu["gear.w_a"][-1]) <= 1e-9
+    assert_as_native("lossy", fmu)
 
 
 @pytest.mark.parametrize("fmi_type", INTERFACES)

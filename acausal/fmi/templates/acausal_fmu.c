@@ -70,6 +70,10 @@ extern const double am_wguess[];
 extern const int am_ny;
 extern const int am_var_state[], am_var_start[], am_red[], am_state_var[], am_start_var[];
 extern const int am_reinit_state[], am_reinit_when[];
+/* States whose fixed start is a selected initial condition on the state itself
+ * (ReducedModel.exact_starts): after Newton they take it exactly, with its sign. */
+extern const int am_nexact, am_exact_state[], am_exact_start[];
+extern const double am_exact_sign[];
 /* The variable (index into am_names) of each pre() value held in d, and the names of the
  * event conditions, for messages. */
 extern const int am_pre_var[];
@@ -684,11 +688,14 @@ static int check_redundant_starts(AmInstance *I) {
  * step is halved while the residual grows. Returns the final residual norm (NaN when an
  * evaluation failed), or -1 - k when the Jacobian is singular at column k (-1 - ny when
  * its evaluation failed). */
-static double newton_run(AmInstance *I, int damped) {
+static double newton_run(AmInstance *I, int damped, int ones) {
     double *y = I->y, *r = I->yr, *dy = I->ystep, *yt = I->yt, rn, rt;
     int it, i, converged = 0;
     memcpy(y, I->x, sizeof(double) * am_nx);
     memcpy(y + am_nx, am_wguess, sizeof(double) * (am_ny - am_nx));
+    if (ones)
+        for (i = 0; i < am_ny; i++)
+            if (y[i] == 0.0) y[i] = 1.0;
     if (init_residual(I, y, r)) return NAN;
     rn = max_abs(r, am_ny);
     for (it = 0; it < AM_NEWTON_ITER && !converged; it++) {
@@ -722,10 +729,18 @@ static double newton_run(AmInstance *I, int damped) {
  * full steps fail. */
 static int newton_initial(AmInstance *I) {
     double rn = 0.0;
-    int damped, i;
+    int damped, i, ones;
     if (am_nx > 0) {
-        for (damped = 0; damped < 2; damped++) {
-            rn = newton_run(I, damped);
+        /* As ReducedModel.initial_state: a guess whose residual is not finite or whose
+         * Jacobian is singular (0 in a divisor, 1/eta) is retried with the unknowns at 0
+         * set to 1. */
+        for (ones = 0, damped = 0; damped < 2; damped++) {
+            rn = newton_run(I, damped, ones);
+            if ((isnan(rn) || rn < 0.0) && !ones) {
+                ones = 1;
+                damped = -1;
+                continue;
+            }
             if (rn < 0.0) {
                 int col = (int)(-1.0 - rn);
                 am_log(I, AM_ERROR,
@@ -752,6 +767,8 @@ static int newton_initial(AmInstance *I) {
             return AM_ERROR;
         }
         memcpy(I->x, I->y, sizeof(double) * am_nx);
+        for (i = 0; i < am_nexact; i++)
+            I->x[am_exact_state[i]] = am_exact_sign[i] * I->s[am_exact_start[i]];
     }
     I->v_valid = 0;
     return AM_OK;
