@@ -23,18 +23,29 @@ instead of advancing by ever smaller steps between mode flips.
 
 import itertools
 
+import casadi as ca
 import numpy as np
 
 from .errors import SimulationError
 
-__all__ = ["InconsistentModes", "consistent_conditions", "ChatterGuard", "MAX_SEARCH_BITS",
-           "CHATTER_EVENTS"]
+__all__ = ["InconsistentModes", "consistent_conditions", "rounded_relations", "relation_ties",
+           "ChatterGuard",
+           "MAX_SEARCH_BITS", "CHATTER_EVENTS", "ROUNDING_ABS", "ROUNDING_REL"]
 
 #: Relations searched exhaustively when the fixed-point iteration of the mixed system
 #: cycles (2**n evaluations at most).
 MAX_SEARCH_BITS = 14
 #: Fixed-point iterations of the mixed system before its cycle is searched.
 MAX_MIXED_ITERATIONS = 100
+#: A relation ``a < b`` whose sides differ by at most ROUNDING_ABS + ROUNDING_REL*(|a| + |b|)
+#: is at its boundary up to rounding: it is read at equality (see
+#: :func:`rounded_relations`). The absolute part covers quantities that are 0 through
+#: cancellation inside the solved equations (a locked gear's torque came out as -2e-15, a
+#: speed summed from terms of size 4 as +-1e-15). Bands from the first-order rounding of
+#: each side (its Jacobian times the variables) cost 6x the event handling of
+#: CoupledClutches and found nothing the absolute part misses.
+ROUNDING_ABS = 1e-14
+ROUNDING_REL = 1e-13
 #: Events in a row, all within one output interval, that count as chattering
 #: (OpenModelica's limit: 100 state events in a row within less than the output step).
 CHATTER_EVENTS = 100
@@ -44,7 +55,52 @@ class InconsistentModes(SimulationError):
     """No combination of the held relations is consistent with the equations."""
 
 
-def consistent_conditions(evaluate, start, preference=None, names=None):
+def rounded_relations(relations):
+    """The relations as the event iteration and the flip test read them: sides equal up to
+    rounding are equal (``a < b`` is false there, ``a <= b`` true).
+
+    A torque that is exactly 0 comes out as +4e-16 or -2e-15 depending on the modes
+    assumed (LossyGearDemo3: each value of ``tau_eta >= 0`` then implies the other), and
+    a speed summed from terms of size 4 is +-1e-15 of noise near 0 (SimpleGearShift's
+    brake, whose ``w > 0`` flipped every 5e-13 s): those are not decisions. Holding the
+    previous value there instead would reuse a value decided under other modes.
+
+    Parameters
+    ----------
+    relations : casadi.SX
+        Column of relations ``a < b`` / ``a <= b`` (a model's ``ReducedModel.relations``).
+    """
+    out = []
+    for r, (a, b, band) in zip(ca.vertsplit(relations), _bands(relations)):
+        if band is not None:
+            r = a < b - band if r.is_op(ca.OP_LT) else a <= b + band
+        out.append(r)
+    return ca.vertcat(*out) if out else ca.SX(0, 1)
+
+
+def relation_ties(relations):
+    """1 where a relation's sides are equal up to rounding, else 0 (a column like
+    ``relations``; arguments as :func:`rounded_relations`): the relations a flip test does
+    not count, and the search may take either way when no combination is consistent to
+    the last bit (:func:`consistent_conditions`)."""
+    out = [ca.SX(0) if band is None else ca.fabs(b - a) <= band
+           for a, b, band in _bands(relations)]
+    return ca.vertcat(*out) if out else ca.SX(0, 1)
+
+
+def _bands(relations):
+    """(a, b, rounding band of b - a) of each relation; band None for a non-relation."""
+    out = []
+    for r in ca.vertsplit(relations):
+        if not (r.is_op(ca.OP_LT) or r.is_op(ca.OP_LE)):
+            out.append((None, None, None))
+            continue
+        a, b = r.dep(0), r.dep(1)
+        out.append((a, b, ROUNDING_ABS + ROUNDING_REL * (ca.fabs(a) + ca.fabs(b))))
+    return out
+
+
+def consistent_conditions(evaluate, start, preference=None, names=None, ties=None):
     """A Boolean vector ``c`` (0/1 floats) with ``evaluate(c) == c``.
 
     Parameters
@@ -59,6 +115,12 @@ def consistent_conditions(evaluate, start, preference=None, names=None):
         number of discrete values it changes); lower wins, then closeness to ``start``.
     names : list of str, optional
         The relations' names, for the error message.
+    ties : callable, optional
+        ``ties(c)``: a Boolean mask of the relations at their boundary up to rounding
+        under ``c``. Where no combination is consistent, one that differs from its
+        relations only there is taken: two friction elements locked on one motion (MSL's
+        LossyGearDemo2: the gear locked, its bearing at exactly its breakaway torque) have
+        no consistent mode in exact arithmetic, and their motion is the same either way.
 
     Returns
     -------
@@ -74,37 +136,55 @@ def consistent_conditions(evaluate, start, preference=None, names=None):
             return c1
         key = c1.tobytes()
         if key in seen:
-            return _search(evaluate, history[seen[key]:], start, preference, names)
+            return _search(evaluate, history[seen[key]:], start, preference, names, ties)
         seen[key] = len(history)
         history.append(c1)
         c = c1
-    return _search(evaluate, history[-2:], start, preference, names)
+    return _search(evaluate, history[-2:], start, preference, names, ties)
 
 
-def _search(evaluate, cycle, start, preference, names):
-    """The consistent relations among the combinations of those that change in ``cycle``."""
+def _search(evaluate, cycle, start, preference, names, ties=None):
+    """The consistent relations among the combinations of those that change in ``cycle``
+    (and of the relations that those combinations flip in turn)."""
     stack = np.array(cycle)
-    bits = np.nonzero(np.any(stack != stack[0], axis=0))[0]
-    involved = ", ".join(_names(names, bits))
-    if len(bits) > MAX_SEARCH_BITS:
-        raise InconsistentModes(
-            f"the event iteration cycles through {len(bits)} relations ({involved}); too "
-            f"many to search for a consistent combination (at most {MAX_SEARCH_BITS})")
+    bits = set(np.nonzero(np.any(stack != stack[0], axis=0))[0].tolist())
     start = np.asarray(start, dtype=float)
-    best, best_key = None, None
-    for values in itertools.product((0.0, 1.0), repeat=len(bits)):
-        c = stack[0].copy()
-        c[bits] = values
-        if not np.array_equal(np.asarray(evaluate(c), dtype=float), c):
-            continue
-        key = (preference(c) if preference else 0, int(np.sum(c != start)))
-        if best_key is None or key < best_key:
-            best, best_key = c, key
+    while True:
+        involved = ", ".join(_names(names, sorted(bits)))
+        if len(bits) > MAX_SEARCH_BITS:
+            raise InconsistentModes(
+                f"the event iteration cycles through {len(bits)} relations ({involved}); "
+                f"too many to search for a consistent combination (at most "
+                f"{MAX_SEARCH_BITS})")
+        best, more = _combinations(evaluate, stack[0], sorted(bits), start, preference, ties)
+        if best is not None or not more - bits:
+            break
+        bits |= more
     if best is None:
         raise InconsistentModes(
             f"no combination of the relations {involved} is consistent with the equations "
             "(each choice of modes implies another)")
     return best
+
+
+def _combinations(evaluate, base, bits, start, preference, ties):
+    """The best consistent combination of ``bits`` in ``base`` (None), and the relations
+    outside ``bits`` that the combinations flip."""
+    best, best_key, more = None, None, set()
+    for values in itertools.product((0.0, 1.0), repeat=len(bits)):
+        c = base.copy()
+        c[bits] = values
+        wrong = np.asarray(evaluate(c), dtype=float) != c
+        if np.any(wrong):
+            # Consistent up to rounding only: taken after every exact one.
+            if ties is None or np.any(wrong & ~np.asarray(ties(c), dtype=bool)):
+                more.update(np.nonzero(wrong)[0].tolist())
+                continue
+        key = (bool(np.any(wrong)), preference(c) if preference else 0,
+               int(np.sum(c != start)))
+        if best_key is None or key < best_key:
+            best, best_key = c, key
+    return best, more
 
 
 def _names(names, bits):

@@ -36,7 +36,7 @@ import numpy as np
 from .compiled import compiled_dae
 from .component import Component, structure_revision
 from .errors import InitializationError, ModelError, ParameterError, SimulationError
-from .events import ChatterGuard, InconsistentModes, consistent_conditions
+from .events import ChatterGuard, InconsistentModes, consistent_conditions, relation_ties, rounded_relations
 from .integrator_oracle import JacobianOracle
 from .progress import DELAY, progress
 from .reduced import ReducedModel, _Numeric, build, keep
@@ -836,7 +836,7 @@ class _Run:
             setup.hybrid = _HybridFunctions(rm, setup)
         hf = setup.hybrid
         self.rel_fun, self.when_fun, self.reinit_fun = hf.rel_fun, hf.when_fun, hf.reinit_fun
-        self.cross_fun = hf.cross_fun
+        self.cross_fun, self.tie_fun = hf.cross_fun, hf.tie_fun
         self.disc_fun, self.block_funs, self.dae = hf.disc_fun, hf.block_funs, hf.dae
         self.nc = len(rm.condition_names)
         self.npre = len(rm.pre_sources)
@@ -925,7 +925,12 @@ class _Run:
         return self.rel_fun(t, x, z, self.p, d)
 
     def _flipped(self, t, x, z, d):
-        return self.nc and np.any(self._relations(t, x, z, d) != d[:self.nc])
+        """Whether a relation has left its held value; one whose sides are equal up to
+        rounding has not (the event iteration may have held it either way there)."""
+        if not self.nc:
+            return False
+        changed = self._relations(t, x, z, d) != d[:self.nc]
+        return np.any(changed) and np.any(changed & (self.tie_fun(t, x, z, self.p, d) < 0.5))
 
     def _with(self, d, conditions=None, pres=None, init=None):
         d = d.copy()
@@ -973,9 +978,12 @@ class _Run:
             dc = self._with(d, conditions=c)
             return int(np.sum(np.array(self.disc_fun(t, *point(c), self.p, dc)).ravel()
                               != pre))
+
+        def ties(c):
+            return self.tie_fun(t, *point(c), self.p, self._with(d, conditions=c)) > 0.5
         try:
             return consistent_conditions(evaluate, d[:self.nc], changes,
-                                         self.rm.condition_names)
+                                         self.rm.condition_names, ties)
         except InconsistentModes as exc:
             raise InconsistentModes(f"{self.rm.name}: at t={t:g} {exc}") from None
 
@@ -1068,8 +1076,10 @@ class _HybridFunctions:
         sub = lambda e: ca.substitute(e, rm.u, setup.u_expr)  # noqa: E731
         # Evaluated at every output point and every step of an event's location: through
         # numpy buffers (the DM conversions cost as much as the relations themselves).
-        self.rel_fun = _Numeric(ca.Function("relations", args,
-                                            [ca.densify(sub(rm.relations))]))
+        self.rel_fun = _Numeric(ca.Function("relations", args, [
+            ca.densify(sub(rounded_relations(rm.relations)))]))
+        self.tie_fun = _Numeric(ca.Function("ties", args, [
+            ca.densify(sub(relation_ties(rm.relations)))]))
         self.cross_fun = _Numeric(ca.Function("crossings", args,
                                               [ca.densify(sub(rm.crossings))]))
         self.when_fun = ca.Function("whens", args, [sub(rm.when_conditions)])

@@ -68,7 +68,9 @@ def test_engaged_clutch_locks_once(J2, w2):
     assert values["clutch.locked"][-1] == 1 and values["clutch.mode"][-1] == 0
     # Momentum is shared: w = J2*w2/(J1 + J2) after the lock.
     assert values["inertia1.w"][-1] == pytest.approx(J2 * w2 / (1 + J2), rel=1e-8)
-    assert np.min(values["clutch.lossPower"]) >= -1e-9   # the event located to 1e-14 s
+    # The lock is located to 1e-14 s (1e-10 of the interval): w_rel may end up to
+    # a_rel*1e-14 past 0, at 5 N.m of torque.
+    assert np.min(values["clutch.lossPower"]) >= -5.0 * 5.0 * (1 + 1 / J2) * 2e-14
 
 
 def test_clutch_lock_closes_the_energy_balance():

@@ -138,8 +138,12 @@ def test_lossy_gear_sticks_under_small_torque_then_rolls():
     res = _lossy_gear([[0, 1, 1, Tf, Tf]], signals.Ramp(height=10 * k, duration=10), ratio,
                       J, stop_time=4.0)
     tb = Tf / k
+    rolling = (res["gear.mode"] == 1) | (res["gear.startForward"] == 1)
+    assert res.time[np.flatnonzero(rolling)[0]] == pytest.approx(tb, abs=1e-9)
+    # mode = forward once w_a > 0 beyond rounding (acausal.events.ROUNDING_ABS): w_a grows
+    # as (t - tb)^2 from the breakaway.
     first = res.time[np.flatnonzero(res["gear.mode"] == 1)[0]]
-    assert first == pytest.approx(tb, abs=1e-9)
+    assert tb < first < tb + 1e-6
     stuck = (res.time > 1e-3) & (res.time < tb - 1e-6)
     assert np.all(res["gear.mode"][stuck] == 0) and np.all(res["gear.locked"][stuck] == 1)
     assert np.max(np.abs(res["load.w"][res.time < tb])) < 1e-12

@@ -23,6 +23,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import maximum_bipartite_matching, reverse_cuthill_mckee
 
 from ..errors import FMUError
+from ..events import rounded_relations
 from ..progress import DELAY, progress
 from ..variable import quantity_of
 from .build import compile_shared_library, find_compiler, optimization_flag, platform_dirs
@@ -258,7 +259,8 @@ def _model_functions(rm, implicit=None):
         # function (> 0 where a '<' relation holds: the event indicators), and for the
         # event iteration the discrete variables whose pre() is held in d, the
         # when-conditions and the reinit values (in the order of rm.reinits).
-        ca.Function("am_rel", txupd, [ca.densify(lift(rm.relations))], names, ["c"]),
+        ca.Function("am_rel", txupd, [ca.densify(lift(rounded_relations(rm.relations)))],
+                    names, ["c"]),
         ca.Function("am_cross", txupd, [ca.densify(lift(rm.crossings))], names, ["g"]),
         ca.Function("am_disc", txupd,
                     [ca.densify(lift(discretes)), ca.densify(lift(rm.when_conditions)),
