@@ -65,6 +65,11 @@ What each table measures:
   with 2 workers.
 - **fit**: `fit()` (IPOPT, exact sensitivities) against scipy.optimize.least_squares with
   finite differences on the same model and data.
+- **events**: the hybrid MSL examples (friction, clutches, gears, stops; library.examples
+  msl_drives and CoupledClutches) at their MSL experiments: events, a repeated native run
+  and its events per second, and the FMI 2.0 Co-Simulation FMU run by fmpy (one
+  communication step per output interval) relative to it, with the largest deviation of a
+  speed from the native run relative to its range.
 """
 
 RUNS = [
@@ -75,6 +80,7 @@ RUNS = [
      ["bench_fmu.py", "10", "100"]),
     ("Sweep", ["bench_sweep.py"], ["bench_sweep.py"]),
     ("Fit", ["bench_fit.py"], ["bench_fit.py"]),
+    ("Events", ["bench_events.py"], ["bench_events.py"]),
 ]
 
 

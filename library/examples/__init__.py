@@ -5,7 +5,9 @@
   continuous examples of the Modelica Standard Library's mechanics, and
   :mod:`library.examples.msl_hybrid` its examples with events (contact, friction, stops,
   backlash, clutches), rebuilt one-to-one so their results can be compared with the MSL
-  reference results (:mod:`library.examples.msl_compare`).
+  reference results (:mod:`library.examples.msl_compare`);
+  :mod:`library.examples.msl_drives` its drive-train examples with events (lossy gears,
+  one-way clutch, clutch and brake, gear shift, rolling wheel, preloaded spool).
 - :mod:`library.examples.msl_blocks` -- Modelica.Blocks.Examples.PID_Controller, a drive
   under LimPID speed control (no reference results given for it).
 

@@ -6,7 +6,8 @@
     python -m library.examples.msl_compare --all --out results/
 
 For each example: build it (:mod:`~library.examples.msl_translational`,
-:mod:`~library.examples.msl_rotational`, :mod:`~library.examples.msl_hybrid`), simulate it
+:mod:`~library.examples.msl_rotational`, :mod:`~library.examples.msl_hybrid`,
+:mod:`~library.examples.msl_drives`), simulate it
 with its experiment, write the signals listed in the reference's ``comparisonSignals.txt``
 to ``<out>/<Example>.csv`` (columns named exactly as in the reference), and run the judge
 ``tools/msl_compare.py`` of the shared folder on it. The judge's report is printed; the exit status is 0 only when every signal of
@@ -43,6 +44,15 @@ EXAMPLES = {
     "Rotational.Backlash": ("msl_hybrid", "backlash"),
     "Rotational.CoupledClutches": ("msl_hybrid", "coupled_clutches"),
     "Rotational.GenerationOfFMUs": ("msl_fmus", "generation_of_fmus"),
+    "Rotational.RollingWheel": ("msl_drives", "rolling_wheel"),
+    "Rotational.LossyGearDemo1": ("msl_drives", "lossy_gear_demo1"),
+    "Rotational.LossyGearDemo2": ("msl_drives", "lossy_gear_demo2"),
+    "Rotational.LossyGearDemo3": ("msl_drives", "lossy_gear_demo3"),
+    "Rotational.OneWayClutch": ("msl_drives", "one_way_clutch"),
+    "Rotational.OneWayClutchDisengaged": ("msl_drives", "one_way_clutch_disengaged"),
+    "Rotational.Friction": ("msl_drives", "rotational_friction"),
+    "Rotational.SimpleGearShift": ("msl_drives", "simple_gear_shift"),
+    "Translational.PreLoad": ("msl_drives", "pre_load"),
 }
 
 _REPO = Path(__file__).resolve().parents[2]
@@ -129,6 +139,10 @@ def compare(name, out_dir=".", shared=None, tolerance=None):
             f"no shared folder with reference/msl and tools/msl_compare.py at "
             f"{shared or _REPO.parent / 'shared'}")
     reference_dir = shared_dir / "reference" / "msl" / name
+    if not reference_dir.is_dir():
+        raise FileNotFoundError(f"no reference result for {name} in {reference_dir.parent} "
+                                "(the drive-train examples are judged by their physics: "
+                                "tests/test_msl_drives.py)")
     model = build_example(name)
     result = model.experiment.run(model, tolerance=tolerance)
     out = Path(out_dir)
@@ -165,6 +179,12 @@ def main(argv=None):
     if find_shared(args.shared) is None:
         parser.error(f"no reference results: {args.shared or _REPO.parent / 'shared'} lacks "
                      "reference/msl and tools/msl_compare.py (give --shared)")
+    references = find_shared(args.shared) / "reference" / "msl"
+    missing = [n for n in names if not (references / n).is_dir()]
+    if args.all:   # the examples that have reference results
+        names = [n for n in names if n not in missing]
+    elif missing:
+        parser.error(f"no reference result for {', '.join(missing)} in {references}")
     failed = 0
     for name in names:
         verdict = compare(name, args.out, args.shared, args.tolerance)

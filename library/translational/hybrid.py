@@ -70,7 +70,12 @@ class ElastoGap(PartialCompliantWithRelativeStates):
         ratio = (self.s_rel - self.s_rel0) / self.s_ref
         return super().equations() + [
             self.contact == contact,
-            self.f_c == ca.if_else(contact, -self.c * self.s_ref * ca.fabs(ratio) ** self.n, 0),
+            # MSL's |ratio|^n, continued by 0 past the contact's end: between an output
+            # point and the event located there the contact is held, and |ratio|^n would
+            # push the separating bodies apart ever harder (PreLoad's 1e6 N/m contacts
+            # reached Inf inside a 0.1 s interval).
+            self.f_c == ca.if_else(contact, -self.c * self.s_ref * ca.fmax(-ratio, 0) ** self.n,
+                                   0),
             self.f_d2 == ca.if_else(contact, self.d * self.v_rel, 0),
             self.f_d == ca.if_else(contact, ca.fmin(ca.fmax(self.f_d2, self.f_c), -self.f_c), 0),
             self.f == self.f_c + self.f_d,
