@@ -35,6 +35,7 @@ from acausal.fmi.check import compare_signals  # noqa: E402
 from bounded import run_bounded  # noqa: E402
 from library import rotational as rot  # noqa: E402
 from library import signals  # noqa: E402
+from library.examples import msl_drives  # noqa: E402
 
 #: Seconds per run in its child process (a run takes well under one).
 LIMIT = 60.0
@@ -242,7 +243,8 @@ def fmus(tmp_path_factory):
 
 # ------------------------------------------------------------------ runs
 
-def _fmu_run(path, fmi_type, stop_time, names, start_values, logging=False):
+def _fmu_run(path, fmi_type, stop_time, names, start_values, logging=False,
+             interval=INTERVAL, rtol=RTOL):
     """fmpy's run in the child: (arrays by name, logged messages, the error or None)."""
     messages = []
 
@@ -251,7 +253,7 @@ def _fmu_run(path, fmi_type, stop_time, names, start_values, logging=False):
         messages.append(text.decode() if isinstance(text, bytes) else str(text))
     try:
         res = simulate_fmu(path, fmi_type=fmi_type, stop_time=stop_time,
-                           output_interval=INTERVAL, relative_tolerance=RTOL,
+                           output_interval=interval, relative_tolerance=rtol,
                            output=names, start_values=start_values, debug_logging=logging,
                            logger=log)
     except Exception as exc:   # a failing FMU call: its status is in the message
@@ -259,9 +261,10 @@ def _fmu_run(path, fmi_type, stop_time, names, start_values, logging=False):
     return {n: np.asarray(res[n]) for n in res.dtype.names}, messages, None
 
 
-def fmu_run(path, fmi_type, stop_time, names, start_values=None, logging=False):
+def fmu_run(path, fmi_type, stop_time, names, start_values=None, logging=False,
+            interval=INTERVAL, rtol=RTOL):
     return run_bounded(_fmu_run, os.fspath(path), fmi_type, stop_time, names,
-                       dict(start_values or {}), logging, timeout=LIMIT)
+                       dict(start_values or {}), logging, interval, rtol, timeout=LIMIT)
 
 
 def _native(key, parameters):
@@ -447,3 +450,109 @@ def test_event_iteration_that_never_settles_is_an_error(fmus, version, fmi_type)
     assert fmu is None and f"fmi{version[0]}{call} failed with status 3" in error, error
     assert messages[-1] == ("counter: the event iteration at t=1 did not converge within 50 "
                             "iterations (changing at each: c.n)"), messages
+
+
+# ------------------------------------------------------------------ MSL drive examples
+
+#: The compared signals of each example of library/examples/msl_drives.py: speeds (or the
+#: spool's position and speed), then mode signals.
+MSL = {
+    "rolling_wheel": ["inertia.w", "mass.v"],
+    "lossy_gear_demo1": ["Inertia1.w", "Inertia2.w", "gear.mode", "gear.locked"],
+    "lossy_gear_demo2": ["Inertia1.w", "Inertia2.w", "gear.mode", "gear.locked",
+                         "bearingFriction.mode", "bearingFriction.locked"],
+    "lossy_gear_demo3": ["Inertia1.w", "Inertia2.w", "gear.mode", "gear.locked"],
+    "one_way_clutch": ["inertiaIn.w", "inertiaOut.w", "oneWayClutch.locked",
+                       "oneWayClutch.free"],
+    "one_way_clutch_disengaged": ["inertiaIn.w", "inertiaOut.w", "oneWayClutch.locked",
+                                  "oneWayClutch.free"],
+    "rotational_friction": ["inertia1.w", "inertia2.w", "inertia3.w", "clutch.mode",
+                            "brake.mode"],
+    "simple_gear_shift": ["engine.w", "load.w", "clutch.mode", "brake.mode"],
+    "pre_load": ["spool.s", "spool.v", "innerContactA.contact", "outerContactA.contact"],
+}
+MSL_MODES = MODES + ("contact",)
+#: FMI 3.0 as well for these (the runtime is the same; the wrapper differs).
+MSL_FMI3 = ("lossy_gear_demo3", "one_way_clutch_disengaged", "rotational_friction")
+#: Agreement of the continuous signals with simulate(), relative to the signal's range,
+#: both at the experiment's tolerance (1e-6) with different integrators (fmpy's CVode for
+#: Model Exchange, the FMU's Rodas3 for Co-Simulation, simulate()'s IDAS): measured
+#: at most 1.5e-4 (OneWayClutch, ME), the others 1e-11 .. 7e-5.
+MSL_TOLERANCE = 1e-3
+#: Mode signals must be equal at every output point except within this many seconds (per
+#: second of the experiment) of an event: the event times of the runs differ by up to
+#: 4.4e-6 s (OneWayClutchDisengaged, ME, over 2 s).
+MSL_EVENT_WINDOW = 1e-5
+#: Known disagreements (see the report of the port): xfail, strict, so a fix shows.
+MSL_KNOWN = {
+    ("lossy_gear_demo2", "ModelExchange"):
+        "initialization fails: the initial system is singular in gear.lossPower for the "
+        "modes the FMU's initial mixed system tries (simulate() initializes)",
+    ("lossy_gear_demo2", "CoSimulation"):
+        "initialization fails: the initial system is singular in gear.lossPower for the "
+        "modes the FMU's initial mixed system tries (simulate() initializes)",
+    ("pre_load", "ModelExchange"):
+        "outerContactA opens at 3.12826 s under fmpy's CVode, 15 ms before simulate()'s "
+        "3.14373 s (speeds agree to 5e-4): the contact's deflection approaches s_rel0 at "
+        "~1e-5 m/s, so 1e-7 m of integration error moves the event that far",
+    ("pre_load", "CoSimulation"):
+        "Rodas3 steps of up to 2 s (AM_HYBRID_MAX_STEP of 100 s) on the stiff contacts: "
+        "spool.v 1e-2 m/s instead of 1e-5 before the first contact opens, that event "
+        "2 ms early",
+}
+
+
+def _msl_export(name, version, path):
+    return export_fmu(getattr(msl_drives, name)(), path, fmi_version=version)
+
+
+@pytest.fixture(scope="module")
+def msl_fmus(tmp_path_factory):
+    """Every example as FMI 2.0, a few as 3.0, exported two at a time (each export is one
+    process's work: casadi, then a compiler per file)."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+    out = tmp_path_factory.mktemp("msl_fmus")
+    jobs = [(n, "2.0") for n in MSL] + [(n, "3.0") for n in MSL_FMI3]
+    with ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("fork")) as pool:
+        paths = pool.map(_msl_export, *zip(*[(n, v, os.fspath(out / f"{n}{v[0]}.fmu"))
+                                              for n, v in jobs]))
+        return dict(zip(jobs, paths))
+
+
+def _msl_native(name):
+    m = getattr(msl_drives, name)()
+    res = simulate(m, **m.experiment.options())
+    return res.time, {n: res[n] for n in MSL[name]}, list(res.events)
+
+
+@functools.lru_cache(maxsize=None)
+def msl_native(name):
+    return run_bounded(_msl_native, name, timeout=LIMIT)
+
+
+def _msl_cases():
+    for name in MSL:
+        for version in ("2.0", "3.0") if name in MSL_FMI3 else ("2.0",):
+            for fmi_type in INTERFACES:
+                marks = ([pytest.mark.xfail(reason=MSL_KNOWN[name, fmi_type], strict=True)]
+                         if (name, fmi_type) in MSL_KNOWN else [])
+                yield pytest.param(name, version, fmi_type, marks=marks,
+                                   id=f"{name}-{version}-{fmi_type}")
+
+
+@pytest.mark.parametrize("name, version, fmi_type", list(_msl_cases()))
+def test_msl_drive_example_as_native(msl_fmus, name, version, fmi_type):
+    experiment = getattr(msl_drives, name)().experiment
+    stop = experiment.stop_time
+    fmu, messages, error = fmu_run(msl_fmus[name, version], fmi_type, stop, MSL[name],
+                                   interval=experiment.interval, rtol=experiment.tolerance)
+    assert error is None, (error, messages[-3:])
+    t, ref, _ = msl_native(name)
+    window = MSL_EVENT_WINDOW * stop
+    dev = {n: compare_signals(fmu["time"], fmu[n], t, ref[n], event_window=window)
+           for n in MSL[name]}
+    modes = {n: e for n, e in dev.items() if n.rsplit(".", 1)[1] in MSL_MODES}
+    assert all(e == 0.0 for e in modes.values()), modes
+    worst = max(dev, key=dev.get)
+    assert dev[worst] < MSL_TOLERANCE, (worst, dev[worst], dev)

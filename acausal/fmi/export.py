@@ -23,7 +23,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import maximum_bipartite_matching, reverse_cuthill_mckee
 
 from ..errors import FMUError
-from ..events import rounded_relations
+from ..events import relation_ties, rounded_relations
 from ..progress import DELAY, progress
 from ..variable import quantity_of
 from .build import compile_shared_library, find_compiler, optimization_flag, platform_dirs
@@ -255,12 +255,17 @@ def _model_functions(rm, implicit=None):
                     init_names + ["dy", "du", "dp", "ds"], ["dr"]),
         ca.Function("am_starts", txupd + [s], [lift(starts)], names + ["s"],
                     ["r"]),
-        # Hybrid part: the current truth (0/1) of each event relation, its zero-crossing
+        # Hybrid part: the current truth (0/1) of each event relation, whether it is at a
+        # tie (equal sides up to rounding), its zero-crossing
         # function (> 0 where a '<' relation holds: the event indicators), and for the
         # event iteration the discrete variables whose pre() is held in d, the
         # when-conditions and the reinit values (in the order of rm.reinits).
         ca.Function("am_rel", txupd, [ca.densify(lift(rounded_relations(rm.relations)))],
                     names, ["c"]),
+        # 1 where a relation's sides are equal up to rounding: not a flip when it differs
+        # from its held condition, and accepted as consistent by the search (last resort).
+        ca.Function("am_ties", txupd, [ca.densify(lift(relation_ties(rm.relations)))],
+                    names, ["tie"]),
         ca.Function("am_cross", txupd, [ca.densify(lift(rm.crossings))], names, ["g"]),
         ca.Function("am_disc", txupd,
                     [ca.densify(lift(discretes)), ca.densify(lift(rm.when_conditions)),

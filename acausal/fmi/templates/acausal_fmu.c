@@ -57,6 +57,8 @@ AM_DECLARE(am_init_fwd) /* (t, y, u, p, d, s, dy, du, dp, ds) -> d r */
 AM_DECLARE(am_starts)   /* (t, x, u, p, d, s) -> residual of every fixed start value,
                          * then of each left-over initial equation */
 AM_DECLARE(am_rel)      /* (t, x, u, p, d) -> truth (0/1) of each event relation */
+AM_DECLARE(am_ties)     /* (t, x, u, p, d) -> 1 where a relation's sides are equal up to
+                           rounding (acausal.events.relation_ties) */
 AM_DECLARE(am_cross)    /* (t, x, u, p, d) -> zero-crossing function of each relation */
 AM_DECLARE(am_disc)     /* (t, x, u, p, d) -> discrete variables (pre sources), when
                            conditions, reinit values */
@@ -149,14 +151,15 @@ struct AmInstance {
     /* initial system in y = (x, w): unknowns, trial point, residual, step, scratch,
      * Jacobian nonzeros, zero seeds */
     double *y, *yt, *yr, *ystep, *yrhs, *ynz, *yzeros;
-    /* hybrid scratch: relations, new d, discretes, whens (now, before), reinit values,
-     * crossings, a re-stepped state, the initial guess */
-    double *c, *dnew, *q, *wh, *wh0, *rv, *g, *xe, *xguess;
+    /* hybrid scratch: relations, their ties, new d, discretes, whens (now, before), reinit
+     * values, crossings, a re-stepped state, the initial guess */
+    double *c, *tie, *dnew, *q, *wh, *wh0, *rv, *g, *xe, *xguess;
     int *fired;
     /* the mixed system: its iterates (AM_MAX_MIXED_ITER + 1 vectors of nc), a candidate,
-     * its relations, the best consistent one, the relations searched; d before an event */
+     * its relations, the best consistent one, the relations searched, those that rejected
+     * candidates flip outside them (0/1 per relation); d before an event */
     double *hist, *cand, *crel, *cbest, *dprev;
-    int *bits;
+    int *bits, *more;
     double window; /* CS: the communication step, the chattering guard's window */
     int v_valid;
     /* the time events at the current parameters, sorted; valid until a parameter changes */
@@ -308,6 +311,13 @@ static int eval_rel(AmInstance *I, double t, const double *x, const double *d, d
     return call(I, am_rel, 5, in, 1, out);
 }
 
+static int eval_ties(AmInstance *I, double t, const double *x, const double *d,
+                     double *tie) {
+    const double *in[5] = {&t, x, I->u, I->p, d};
+    double *out[1] = {tie};
+    return call(I, am_ties, 5, in, 1, out);
+}
+
 /* The event indicators: each relation's zero-crossing function g (the relation holds
  * where g > 0, or g >= 0 for <=) moved by AM_HYSTERESIS away from the held condition, so
  * that at the root an importer locates, the relation has flipped (an importer's root can
@@ -328,13 +338,19 @@ static int eval_disc(AmInstance *I, double t, const double *x, const double *d) 
     return call(I, am_disc, 5, in, 3, out);
 }
 
-/* 1 when a relation at (t, x) differs from its held condition, 0 if none, -1 on failure. */
+/* 1 when a relation at (t, x) differs from its held condition, 0 if none, -1 on failure.
+ * One whose sides are equal up to rounding has not flipped (acausal.simulate._Run._flipped):
+ * the event iteration may have held it either way there. */
 static int flipped(AmInstance *I, double t, const double *x) {
-    int i;
+    int i, changed = 0;
     if (am_nc == 0) return 0;
     if (eval_rel(I, t, x, I->d, I->c)) return -1;
+    for (i = 0; i < am_nc && !changed; i++) changed = I->c[i] != I->d[i];
+    if (!changed) return 0;
+    /* The ties only where something changed: most checks find nothing. */
+    if (eval_ties(I, t, x, I->d, I->tie)) return -1;
     for (i = 0; i < am_nc; i++)
-        if (I->c[i] != I->d[i]) return 1;
+        if (I->c[i] != I->d[i] && !(I->tie[i] > 0.5)) return 1;
     return 0;
 }
 
@@ -500,6 +516,7 @@ AmInstance *am_instantiate(const char *name, int co_simulation, int logging_on, 
     update_work(sz, am_init_fwd_work);
     update_work(sz, am_starts_work);
     update_work(sz, am_rel_work);
+    update_work(sz, am_ties_work);
     update_work(sz, am_cross_work);
     update_work(sz, am_disc_work);
     update_work(sz, am_loop_work);
@@ -534,6 +551,7 @@ AmInstance *am_instantiate(const char *name, int co_simulation, int logging_on, 
     I->ds = take(I, (size_t)am_ns, sizeof(double));
     I->dv = take(I, (size_t)am_nv, sizeof(double));
     I->c = take(I, (size_t)am_nc, sizeof(double));
+    I->tie = take(I, (size_t)am_nc, sizeof(double));
     I->dnew = take(I, (size_t)am_nd, sizeof(double));
     I->q = take(I, (size_t)am_npre, sizeof(double));
     I->wh = take(I, (size_t)am_nwhen, sizeof(double));
@@ -549,14 +567,15 @@ AmInstance *am_instantiate(const char *name, int co_simulation, int logging_on, 
     I->cbest = take(I, (size_t)am_nc, sizeof(double));
     I->dprev = take(I, (size_t)am_nd, sizeof(double));
     I->bits = take(I, (size_t)(am_nc + am_npre), sizeof(int));
+    I->more = take(I, (size_t)am_nc, sizeof(int));
     I->loop_r = take(I, (size_t)am_nz, sizeof(double));
     I->loop_b = take(I, (size_t)am_nz, sizeof(double));
     I->loop_z = take(I, (size_t)am_nz, sizeof(double));
     I->tev = take(I, (size_t)am_nev, sizeof(double));
     I->loop_msg[0] = '\0';
-    ok = I->c && I->dnew && I->q && I->wh && I->wh0 && I->rv && I->g && I->xe &&
+    ok = I->c && I->tie && I->dnew && I->q && I->wh && I->wh0 && I->rv && I->g && I->xe &&
          I->xguess && I->fired && I->hist && I->cand && I->crel && I->cbest && I->dprev &&
-         I->bits && I->loop_r && I->loop_b && I->loop_z && I->tev && I->st &&
+         I->bits && I->more && I->loop_r && I->loop_b && I->loop_z && I->tev && I->st &&
          I->arg &&
          I->res && I->iw && I->work && I->v && I->xdot && I->ytmp &&
          I->rhs && I->ft && I->jnz && I->atol && I->r && I->dx && I->du && I->dp && I->ds &&
@@ -576,9 +595,10 @@ void am_free_instance(AmInstance *I) {
     void *blocks[] = {I->st, I->arg, I->res, I->iw, I->work, I->v, I->xdot, I->k[0],
                       I->k[1], I->k[2], I->k[3], I->ytmp, I->rhs, I->ft, I->jnz, I->atol,
                       I->r, I->dx, I->du, I->dp, I->ds, I->dv, I->y, I->yt, I->yr,
-                      I->ystep, I->yrhs, I->ynz, I->yzeros, I->zeros, I->w.ab, I->w.ipiv, I->ij.ab, I->ij.ipiv, I->c, I->dnew,
+                      I->ystep, I->yrhs, I->ynz, I->yzeros, I->zeros, I->w.ab, I->w.ipiv,
+                      I->ij.ab, I->ij.ipiv, I->c, I->tie, I->dnew,
                       I->q, I->wh, I->wh0, I->rv, I->g, I->xe, I->xguess, I->fired,
-                      I->hist, I->cand, I->crel, I->cbest, I->dprev, I->bits,
+                      I->hist, I->cand, I->crel, I->cbest, I->dprev, I->bits, I->more,
                       I->loop_r, I->loop_b, I->loop_z, I->tev};
     size_t i;
     if (!I) return;
@@ -825,37 +845,38 @@ static int mixed_eval(AmInstance *I, double t, double *x, double *dt, const doub
     return AM_OK;
 }
 
-/* The fixed-point iteration of the mixed system cycled through hist[from .. to): try every
- * combination of the relations that change along the cycle (acausal.events._search, in the
- * order of itertools.product), keep the consistent one that changes the fewest discrete
- * values, then the one closest to the start hist[0]; ties go to the first found. */
-static int search_cycle(AmInstance *I, double t, double *x, double *dt, int initial,
-                        int from, int to) {
-    const double *base = I->hist + (size_t)from * am_nc, *start = I->hist;
-    int nb = 0, i, j, k, found = 0, best_changes = 0, best_dist = 0;
-    long m, last, best = -1;
-    char names[512];
-    for (i = 0; i < am_nc; i++)
-        for (k = from + 1; k < to; k++)
-            if (I->hist[(size_t)k * am_nc + i] != base[i]) {
-                I->bits[nb++] = i;
-                break;
-            }
-    if (nb > AM_MAX_SEARCH_BITS) {
-        am_log(I, AM_ERROR,
-               "%s: at t=%g the event iteration cycles through %d relations (%s); too many "
-               "to search for a consistent combination (at most %d)",
-               I->name, t, nb, list_names(names, sizeof names, I->bits, nb),
-               AM_MAX_SEARCH_BITS);
-        return failed_with(I);
-    }
-    last = (1L << nb) - 1;
+/* One round of the search (acausal.events._combinations): every combination of the
+ * relations bits[0 .. nb) in base, in the order of itertools.product. A consistent one
+ * wins by (consistent only up to ties, discrete values it changes, distance to start),
+ * the first found on equals: one whose mismatches are all at ties is taken after every
+ * exact one (two friction elements locked on one motion have no consistent mode in exact
+ * arithmetic, and their motion is the same either way). Rejected candidates mark the
+ * relations they get wrong in I->more (entries of bits are 2 there, the others 1).
+ * *found: a winner is in I->cbest, *best its combination. */
+static int search_round(AmInstance *I, double t, double *x, double *dt, int initial,
+                        const double *base, int nb, int *found, long *best) {
+    const double *start = I->hist;
+    int i, j, best_inexact = 0, best_changes = 0, best_dist = 0;
+    long m, last = (1L << nb) - 1;
+    *found = 0;
     for (m = 0; m <= last; m++) {
-        int changes = 0, dist = 0;
+        int changes = 0, dist = 0, inexact = 0, wrong = 0;
         memcpy(I->cand, base, sizeof(double) * am_nc);
         for (j = 0; j < nb; j++) I->cand[I->bits[j]] = (m >> (nb - 1 - j)) & 1 ? 1.0 : 0.0;
         if (mixed_eval(I, t, x, dt, I->cand, initial, I->crel) != AM_OK) return AM_ERROR;
-        if (!same_conditions(I->crel, I->cand)) continue;
+        if (!same_conditions(I->crel, I->cand)) {
+            if (eval_ties(I, t, x, dt, I->tie))
+                return fail(I, "%s: evaluation of the event conditions failed at t=%g",
+                            I->name, t);
+            for (i = 0; i < am_nc; i++)
+                if (I->crel[i] != I->cand[i] && !(I->tie[i] > 0.5)) wrong = 1;
+            if (wrong) {
+                for (i = 0; i < am_nc; i++)
+                    if (I->crel[i] != I->cand[i] && !I->more[i]) I->more[i] = 1;
+                continue;
+            }
+            inexact = 1;
+        }
         if (am_npre > 0) {
             if (eval_disc(I, t, x, dt))
                 return fail(I, "%s: evaluation of the discrete variables failed at t=%g",
@@ -863,14 +884,62 @@ static int search_cycle(AmInstance *I, double t, double *x, double *dt, int init
             for (i = 0; i < am_npre; i++) changes += I->q[i] != dt[am_nc + i];
         }
         for (i = 0; i < am_nc; i++) dist += I->cand[i] != start[i];
-        if (!found || changes < best_changes ||
-            (changes == best_changes && dist < best_dist)) {
-            found = 1;
-            best = m;
+        if (!*found || inexact < best_inexact ||
+            (inexact == best_inexact &&
+             (changes < best_changes || (changes == best_changes && dist < best_dist)))) {
+            *found = 1;
+            *best = m;
+            best_inexact = inexact;
             best_changes = changes;
             best_dist = dist;
             memcpy(I->cbest, I->cand, sizeof(double) * am_nc);
         }
+    }
+    return AM_OK;
+}
+
+/* The fixed-point iteration of the mixed system cycled through hist[from .. to): search
+ * the combinations of the relations that change along the cycle (acausal.events._search;
+ * search_round for the order). Where none is consistent, the relations that the rejected
+ * combinations flip outside them join the search, and it is repeated while that adds
+ * relations: a hypothesis can be refuted by a relation that the cycle itself never
+ * moved. */
+static int search_cycle(AmInstance *I, double t, double *x, double *dt, int initial,
+                        int from, int to) {
+    const double *base = I->hist + (size_t)from * am_nc;
+    int nb = 0, i, k, found = 0, added;
+    long best = -1;
+    char names[512];
+    for (i = 0; i < am_nc; i++) {
+        I->more[i] = 0;
+        for (k = from + 1; k < to; k++)
+            if (I->hist[(size_t)k * am_nc + i] != base[i]) {
+                I->bits[nb++] = i;
+                I->more[i] = 2;
+                break;
+            }
+    }
+    for (;;) {
+        if (nb > AM_MAX_SEARCH_BITS) {
+            am_log(I, AM_ERROR,
+                   "%s: at t=%g the event iteration cycles through %d relations (%s); too "
+                   "many to search for a consistent combination (at most %d)",
+                   I->name, t, nb, list_names(names, sizeof names, I->bits, nb),
+                   AM_MAX_SEARCH_BITS);
+            return failed_with(I);
+        }
+        if (search_round(I, t, x, dt, initial, base, nb, &found, &best) != AM_OK)
+            return AM_ERROR;
+        if (found) break;
+        /* Widen to every marked relation, in index order as native sorts them. */
+        for (i = 0, added = 0, nb = 0; i < am_nc; i++) {
+            added |= I->more[i] == 1;
+            if (I->more[i]) {
+                I->more[i] = 2;
+                I->bits[nb++] = i;
+            }
+        }
+        if (!added) break;
     }
     if (!found) {
         am_log(I, AM_ERROR,
@@ -880,7 +949,8 @@ static int search_cycle(AmInstance *I, double t, double *x, double *dt, int init
         return failed_with(I);
     }
     /* dt (and in initialization x) hold the last candidate: back to the best. */
-    if (initial && best != last) return mixed_eval(I, t, x, dt, I->cbest, 1, I->crel);
+    if (initial && best != (1L << nb) - 1)
+        return mixed_eval(I, t, x, dt, I->cbest, 1, I->crel);
     memcpy(dt, I->cbest, sizeof(double) * am_nc);
     return AM_OK;
 }
