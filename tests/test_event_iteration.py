@@ -18,6 +18,7 @@ from library import signals
 from library import translational as tr
 
 from bounded import run_bounded
+from hybrid_cases import bearings, brake_release, clutch, lossy_gear
 
 LIMIT = 60.0   # seconds per run in its child process
 
@@ -37,20 +38,8 @@ def _energy_closes(res, kinetic, losses, work=(), rel=1e-6):
         assert np.min(res[n]) >= -1e-9 * scale, n
 
 
-def _clutch(J2, w2):
-    m = Model("clutch_lock")
-    m.inertia1 = rot.Inertia(J=1, phi=0.0, w=0.0)
-    m.clutch = rot.Clutch(fn_max=10)
-    m.inertia2 = rot.Inertia(J=J2, phi=0.0, w=w2)
-    m.engage = signals.Constant(k=1)
-    connect(m.inertia1.flange_b, m.clutch.flange_a)
-    connect(m.clutch.flange_b, m.inertia2.flange_a)
-    connect(m.engage.y, m.clutch.f_normalized)
-    return m
-
-
 def _run_clutch(J2, w2):
-    res = simulate(_clutch(J2, w2), stop_time=0.5, interval=1e-4, rtol=1e-8, atol=1e-10)
+    res = simulate(clutch(J2, w2), stop_time=0.5, interval=1e-4, rtol=1e-8, atol=1e-10)
     return {n: res[n] for n in ("clutch.w_rel", "clutch.locked", "clutch.mode",
                                 "clutch.lossPower", "inertia1.w", "inertia2.w")}, res.time, \
         res.events
@@ -74,7 +63,7 @@ def test_engaged_clutch_locks_once(J2, w2):
 
 
 def test_clutch_lock_closes_the_energy_balance():
-    res = simulate(_clutch(0.1, -1.0), stop_time=0.1, interval=1e-5, rtol=1e-10,
+    res = simulate(clutch(0.1, -1.0), stop_time=0.1, interval=1e-5, rtol=1e-10,
                    atol=1e-12)
     _energy_closes(res, [("inertia1.w", 1.0), ("inertia2.w", 0.1)], ["clutch.lossPower"])
 
@@ -100,12 +89,7 @@ def test_block_sliding_to_rest_alone():
 
 
 def _brake_release():
-    m = Model("brake_release")
-    m.inertia = rot.Inertia(J=0.1907, phi=0.024, w=1.67)
-    m.brake = rot.Brake(fn_max=28.89, cgeo=1.259, mu_pos=[[0.0, 0.756]])
-    m.step = signals.Step(height=-1.0, offset=1.0, start_time=0.163)
-    connect(m.inertia.flange_b, m.brake.flange_a)
-    connect(m.step.y, m.brake.f_normalized)
+    m = brake_release()
     res = simulate(m, stop_time=1.0, interval=1e-5, rtol=1e-10, atol=1e-12)
     return res.time, res.events, {n: res[n] for n in ("inertia.w", "brake.lossPower",
                                                       "brake.mode")}
@@ -123,18 +107,7 @@ def test_brake_stops_an_inertia_and_releases_it():
 
 
 def _bearings():
-    m = Model("bearings")
-    m.i1 = rot.Inertia(J=1.604, phi=0.0557, w=0.189)
-    m.i2 = rot.Inertia(J=0.1994, phi=-0.00476, w=0.0)
-    m.spring = rot.Spring(c=75.56, phi_rel0=-0.00518)
-    m.f1 = rot.BearingFriction(tau_pos=[[0, 1.336]])
-    m.f2 = rot.BearingFriction(tau_pos=[[0, 1.881]])
-    m.tau = rot.ConstantTorque(tau_constant=-1.539)
-    connect(m.i1.flange_b, m.spring.flange_a)
-    connect(m.spring.flange_b, m.i2.flange_a)
-    connect(m.f1.flange_a, m.i1.flange_a)
-    connect(m.f2.flange_a, m.i2.flange_b)
-    connect(m.tau.flange, m.i1.flange_a)
+    m = bearings()
     # Trapezoid rule on 1e-4 s: its error on the spring's power (frequency ~19 rad/s)
     # stays below 1e-7 of the energies.
     res = simulate(m, stop_time=2.0, interval=1e-4, rtol=1e-10, atol=1e-12)
@@ -162,14 +135,7 @@ def test_two_bearing_frictions_on_a_preloaded_spring():
 
 
 def test_speed_dependent_lossy_gear_table():
-    m = Model("lossy")
-    m.i1 = rot.Inertia(J=1, phi=0.0, w=1.0)
-    m.gear = rot.LossyGear(ratio=2, loss_table=[[0, 0.8, 0.8, 1, 1], [1, 0.7, 0.7, 2, 2]])
-    m.i2 = rot.Inertia(J=1, phi=0.0)
-    m.tau = rot.ConstantTorque(tau_constant=1.0)
-    connect(m.i1.flange_b, m.gear.flange_a)
-    connect(m.gear.flange_b, m.i2.flange_a)
-    connect(m.tau.flange, m.i1.flange_a)
+    m = lossy_gear()
     res = simulate(m, stop_time=3.0, interval=1e-3, rtol=1e-10, atol=1e-12)
     w = res["gear.w_a"]
     rolling = res["gear.mode"] == 1
@@ -185,15 +151,8 @@ def test_speed_dependent_lossy_gear_table():
 
 
 def test_fixed_zero_start_is_exact():
-    m = Model("equal_speeds")
-    m.i1 = rot.Inertia(J=1, phi=0.0, w=0.3)
-    m.clutch = rot.Clutch(fn_max=10)
-    m.i2 = rot.Inertia(J=2, phi=0.0, w=0.3)
-    m.engage = signals.Constant(k=1)
-    connect(m.i1.flange_b, m.clutch.flange_a)
-    connect(m.clutch.flange_b, m.i2.flange_a)
-    connect(m.engage.y, m.clutch.f_normalized)
-    res = simulate(m, stop_time=0.1)
+    # Equal speeds: w_rel = 0.3 - 0.3 starts at 0 exactly, locked.
+    res = simulate(clutch(J2=2.0, w2=0.3), stop_time=0.1, parameters={"inertia1.w": 0.3})
     assert res["clutch.w_rel"][0] == 0.0 and res["clutch.locked"][0] == 1
     assert np.all(res["clutch.w_rel"] == 0.0)
 

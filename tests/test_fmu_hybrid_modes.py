@@ -33,6 +33,8 @@ from acausal.errors import SimulationError  # noqa: E402
 from acausal.fmi import export_fmu  # noqa: E402
 from acausal.fmi.check import compare_signals  # noqa: E402
 from bounded import run_bounded  # noqa: E402
+from hybrid_cases import bearings, clutch, lossy_gear  # noqa: E402
+from hybrid_cases import brake_release as brake  # noqa: E402
 from library import rotational as rot  # noqa: E402
 from library import signals  # noqa: E402
 from library.examples import msl_drives  # noqa: E402
@@ -48,45 +50,6 @@ INTERFACES = ["ModelExchange", "CoSimulation"]
 
 
 # ------------------------------------------------------------------ models
-
-def clutch():
-    m = Model("clutch_lock")
-    m.inertia1 = rot.Inertia(J=1, phi=0.0, w=0.0)
-    m.clutch = rot.Clutch(fn_max=10)
-    m.inertia2 = rot.Inertia(J=1.0, phi=0.0, w=-1.0)
-    m.engage = signals.Constant(k=1)
-    connect(m.inertia1.flange_b, m.clutch.flange_a)
-    connect(m.clutch.flange_b, m.inertia2.flange_a)
-    connect(m.engage.y, m.clutch.f_normalized)
-    return m
-
-
-def brake():
-    """An inertia braked to rest before the Step releases the brake at 0.163 s."""
-    m = Model("brake_release")
-    m.inertia = rot.Inertia(J=0.1907, phi=0.024, w=1.67)
-    m.brake = rot.Brake(fn_max=28.89, cgeo=1.259, mu_pos=[[0.0, 0.756]])
-    m.step = signals.Step(height=-1.0, offset=1.0, start_time=0.163)
-    connect(m.inertia.flange_b, m.brake.flange_a)
-    connect(m.step.y, m.brake.f_normalized)
-    return m
-
-
-def bearings():
-    m = Model("bearings")
-    m.i1 = rot.Inertia(J=1.604, phi=0.0557, w=0.189)
-    m.i2 = rot.Inertia(J=0.1994, phi=-0.00476, w=0.0)
-    m.spring = rot.Spring(c=75.56, phi_rel0=-0.00518)
-    m.f1 = rot.BearingFriction(tau_pos=[[0, 1.336]])
-    m.f2 = rot.BearingFriction(tau_pos=[[0, 1.881]])
-    m.tau = rot.ConstantTorque(tau_constant=-1.539)
-    connect(m.i1.flange_b, m.spring.flange_a)
-    connect(m.spring.flange_b, m.i2.flange_a)
-    connect(m.f1.flange_a, m.i1.flange_a)
-    connect(m.f2.flange_a, m.i2.flange_b)
-    connect(m.tau.flange, m.i1.flange_a)
-    return m
-
 
 class _Hypotheses(Component):
     """Held relations r = event(y > 0) that, once the clock has passed 0.5 s, imply the
@@ -150,20 +113,6 @@ class Triple(_Hypotheses):
 
     def _implied(self):
         return [self.y1, self.y2, self.y3]
-
-
-def lossy_gear():
-    """A speed-dependent loss table (eta and bearing friction interpolated in w_a): the
-    initial system divides by eta at its guess 0, so the FMU retries from 1 as native."""
-    m = Model("lossy")
-    m.i1 = rot.Inertia(J=1, phi=0.0, w=1.0)
-    m.gear = rot.LossyGear(ratio=2, loss_table=[[0, 0.8, 0.8, 1, 1], [1, 0.7, 0.7, 2, 2]])
-    m.i2 = rot.Inertia(J=1, phi=0.0)
-    m.tau = rot.ConstantTorque(tau_constant=1.0)
-    connect(m.i1.flange_b, m.gear.flange_a)
-    connect(m.gear.flange_b, m.i2.flange_a)
-    connect(m.tau.flange, m.i1.flange_a)
-    return m
 
 
 def hypotheses():
