@@ -36,7 +36,8 @@ import numpy as np
 from .compiled import compiled_dae
 from .component import Component, structure_revision
 from .errors import InitializationError, ModelError, ParameterError, SimulationError
-from .events import ChatterGuard, InconsistentModes, consistent_conditions, relation_ties, rounded_relations
+from .events import (ChatterGuard, InconsistentModes, consistent_conditions, relation_ties,
+                     rounded_relations)
 from .integrator_oracle import JacobianOracle
 from .progress import DELAY, progress
 from .reduced import ReducedModel, _Numeric, build, keep

@@ -53,17 +53,20 @@ def row(name, make, folder):
     native_s, res = best(lambda: simulate(model, **settings))
     speed = _speed(res, [n for n in res.names if n.count(".") == 1])
     path = export_fmu(model, str(Path(folder) / f"{name}.fmu"), fmi_version="2.0")
-    fmu_s, fmu = best(lambda: simulate_fmu(
-        path, fmi_type="CoSimulation", stop_time=exp.stop_time,
-        output_interval=exp.interval, relative_tolerance=exp.tolerance,
-        output=[speed]), rounds=2)
+    events = len(res.events)
+    head = (f"| {name} | {exp.stop_time:g} | {events} | {native_s:.3f} | "
+            f"{events / native_s:.0f} |")
+    try:
+        fmu_s, fmu = best(lambda: simulate_fmu(
+            path, fmi_type="CoSimulation", stop_time=exp.stop_time,
+            output_interval=exp.interval, relative_tolerance=exp.tolerance,
+            output=[speed], logger=lambda *args: None), rounds=2)
+    except Exception as exc:   # a known failure is a row of the table, not the end of it
+        return f"{head} fails | | {speed} | {str(exc).splitlines()[-1][:60]} |"
     ref = np.interp(fmu["time"], res.time, res[speed])
     span = max(np.ptp(res[speed]), 1e-300)
     dev = float(np.max(np.abs(fmu[speed] - ref)) / span)
-    events = len(res.events)
-    return (f"| {name} | {exp.stop_time:g} | {events} | {native_s:.3f} | "
-            f"{events / native_s:.0f} | {fmu_s:.3f} | {fmu_s / native_s:.2f} | {speed} | "
-            f"{dev:.1e} |")
+    return f"{head} {fmu_s:.3f} | {fmu_s / native_s:.2f} | {speed} | {dev:.1e} |"
 
 
 def main(argv):
