@@ -310,32 +310,18 @@ class ReducedModel:
 
     def exact_starts(self):
         """The states whose fixed start value is a selected initial condition on the state
-        itself (or its negative, an alias ``a = -b``): ``(state rows, start indices,
-        signs)``. Newton's solution meets those conditions only to rounding (0.0 came out
-        as 3e-16, enough to start a gear sliding); the initial state takes them exactly."""
+        itself: ``(state rows, start indices, signs)``. Newton's solution meets those
+        conditions only to rounding (0.0 came out as 3e-16, enough to start a gear
+        sliding); the initial state takes them exactly. Found by name (a casadi look at
+        the reported expressions costs seconds on a 10,000-mass chain)."""
         cached = self.__dict__.get("_exact_starts")
-        if cached is not None:
-            return cached
-        states = ca.vertsplit(self.x)
-        by_name = {}
-        for i, v in enumerate(states):
-            by_name.setdefault(v.name(), []).append(i)
-        rows, starts, signs = [], [], []
-        for k in self._selected():
-            e = ca.simplify(self.start_residuals[k] + self.s[k])
-            sign = 1.0
-            if e.is_op(ca.OP_NEG):
-                e, sign = e.dep(0), -1.0
-            if not e.is_symbolic():
-                continue
-            i = next((i for i in by_name.get(e.name(), ()) if ca.is_equal(states[i], e)),
-                     None)
-            if i is not None and i not in rows:
-                rows.append(i)
-                starts.append(k)
-                signs.append(sign)
-        cached = self.__dict__["_exact_starts"] = (
-            np.array(rows, dtype=int), np.array(starts, dtype=int), np.array(signs))
+        if cached is None:
+            row_of = {n: i for i, n in enumerate(self.state_names)}
+            pairs = [(row_of[self.start_names[k]], k) for k in self._selected()
+                     if self.start_names[k] in row_of]
+            rows, starts = (list(a) for a in zip(*pairs)) if pairs else ([], [])
+            cached = self.__dict__["_exact_starts"] = (
+                np.array(rows, dtype=int), np.array(starts, dtype=int), np.ones(len(rows)))
         return cached
 
     def _init_functions(self):
