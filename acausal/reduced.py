@@ -301,8 +301,8 @@ class ReducedModel:
                 f"the initial system of {self.name} could not be solved (largest residual "
                 f"{np.nanmax(np.abs(r)):.3g} in {what}); check that the fixed start values "
                 "are consistent and the parameters physical")
-        rows, starts, signs = self.exact_starts()
-        x0[rows] = signs * s[starts]
+        rows, starts = self.exact_starts()
+        x0[rows] = s[starts]
         self._check_redundant(x0, z0, u, p, s, t0, d)
         self._check_finite_rates(x0, z0, u, p, t0, d)
         keep(known, key, (x0.copy(), z0.copy()), MAX_CACHED_INITIAL_STATES)
@@ -310,7 +310,7 @@ class ReducedModel:
 
     def exact_starts(self):
         """The states whose fixed start value is a selected initial condition on the state
-        itself: ``(state rows, start indices, signs)``. Newton's solution meets those
+        itself: ``(state rows, start indices)``. Newton's solution meets those
         conditions only to rounding (0.0 came out as 3e-16, enough to start a gear
         sliding); the initial state takes them exactly. Found by name (a casadi look at
         the reported expressions costs seconds on a 10,000-mass chain)."""
@@ -321,7 +321,7 @@ class ReducedModel:
                      if self.start_names[k] in row_of]
             rows, starts = (list(a) for a in zip(*pairs)) if pairs else ([], [])
             cached = self.__dict__["_exact_starts"] = (
-                np.array(rows, dtype=int), np.array(starts, dtype=int), np.ones(len(rows)))
+                np.array(rows, dtype=int), np.array(starts, dtype=int))
         return cached
 
     def _init_functions(self):

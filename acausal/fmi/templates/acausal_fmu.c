@@ -73,9 +73,8 @@ extern const int am_ny;
 extern const int am_var_state[], am_var_start[], am_red[], am_state_var[], am_start_var[];
 extern const int am_reinit_state[], am_reinit_when[];
 /* States whose fixed start is a selected initial condition on the state itself
- * (ReducedModel.exact_starts): after Newton they take it exactly, with its sign. */
+ * (ReducedModel.exact_starts): after Newton they take it exactly. */
 extern const int am_nexact, am_exact_state[], am_exact_start[];
-extern const double am_exact_sign[];
 /* The variable (index into am_names) of each pre() value held in d, and the names of the
  * event conditions, for messages. */
 extern const int am_pre_var[];
@@ -788,7 +787,7 @@ static int newton_initial(AmInstance *I) {
         }
         memcpy(I->x, I->y, sizeof(double) * am_nx);
         for (i = 0; i < am_nexact; i++)
-            I->x[am_exact_state[i]] = am_exact_sign[i] * I->s[am_exact_start[i]];
+            I->x[am_exact_state[i]] = I->s[am_exact_start[i]];
     }
     I->v_valid = 0;
     return AM_OK;
