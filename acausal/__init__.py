@@ -8,14 +8,14 @@ from .connector import Connector, RealInput, RealOutput
 from .errors import (AcausalError, ConnectError, FMUError, InitializationError, ModelError,
                      ParameterError, ParameterTypeError, SimulationError, StructureError,
                      UnitError)
-from .flatten import flatten
+from .flattening import flatten
 from .fmi import check_fmu, export_fmu, import_fmu
-from .optimize import (DataError, FitResult, IdentifiabilityError, OptimizationError,
+from .estimation import (DataError, FitResult, IdentifiabilityError, OptimizationError,
                        OptimizeResult, fit, optimize)
 from .reduced import ReducedModel, build
 from .result import Result
-from .simulate import simulate
-from .sweep import sweep
+from .simulation import simulate
+from .sweeps import sweep
 from .variable import (Discrete, Flow, Parameter, Potential, StateSelect, Variable, der, initial,
                        input_derivative, pre, start, time)
 

@@ -140,7 +140,8 @@ def _check_names(res, names):
 # -- simulate -------------------------------------------------------------------------------
 
 def _cmd_simulate(args):
-    from .simulate import reduced_model, simulate
+    from .reduced import reduced_model
+    from .simulation import simulate
     model = load_model(args.model)
     params = _parse_params(args.param)
     opts = _experiment_options(model, args)
@@ -245,7 +246,7 @@ def read_data(path):
 
     import numpy as np
 
-    from .optimize import DataError
+    from .estimation import DataError
     if not os.path.isfile(path):
         raise UsageError(f"--data: no such file: {path}")
     with open(path, newline="") as fh:
@@ -302,7 +303,7 @@ def fit_summary(est):
 
 
 def _cmd_fit(args):
-    from .optimize import fit
+    from .estimation import fit
     model = load_model(args.model)
     data = read_data(args.data)
     unknowns = _parse_unknowns(args.param)
@@ -335,7 +336,7 @@ def _cmd_fit(args):
 
 def model_info(model):
     """What ``acausal info`` prints, as a dict (also written by ``--json``)."""
-    from .flatten import flatten
+    from .flattening import flatten
     from .reduced import build
     from .units import check_units
     flat = flatten(model)
@@ -448,7 +449,8 @@ def _cmd_demo(args):
     import numpy as np
 
     from .progress import progress
-    from .simulate import reduced_model, simulate
+    from .reduced import reduced_model
+    from .simulation import simulate
     out = args.out
     os.makedirs(out, exist_ok=True)
     ok = True

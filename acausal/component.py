@@ -137,10 +137,29 @@ class Component:
         return list(self._children.values())
 
     def connectors(self):
+        """Connectors of this component, in the order they were added."""
         return list(self._connectors.values())
 
     def quantities(self):
+        """Declared parameters and variables of this component (its own, not its
+        sub-components')."""
         return list(self._quantities.values())
+
+    def quantity(self, name):
+        """The declared parameter or variable ``name`` of this component, or None."""
+        return self._quantities.get(name)
+
+    def connections(self):
+        """The ``(a, b)`` connector pairs connected at this level, in order."""
+        return list(self._connections)
+
+    def walk(self):
+        """This component and every component below it, parents before children."""
+        stack = [self]
+        while stack:
+            c = stack.pop()
+            yield c
+            stack.extend(reversed(c.components()))
 
     def root(self):
         node = self

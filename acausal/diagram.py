@@ -253,7 +253,7 @@ def _tree_html(component, depth=0, limit=200):
 
 def model_html(model):
     """HTML summary of a model: counts, the component tree and (with Graphviz) its diagram."""
-    from .flatten import flatten
+    from .flattening import flatten
     name = getattr(model, "model_name", None) or type(model).__name__
     n_comp = n_conn = 0
     stack = [model]

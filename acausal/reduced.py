@@ -23,9 +23,9 @@ conditions). The initial state solves ``init = 0`` together with ``alg = 0``.
 """
 
 import gc
-import threading
 import time as time_module
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import NamedTuple
 
 import casadi as ca
@@ -33,8 +33,10 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import maximum_bipartite_matching
 
-from .errors import InitializationError, ParameterError, StructureError
-from .flatten import flatten
+from .component import Component, structure_revision
+from .errors import InitializationError, ModelError, ParameterError, StructureError
+from .flattening import flatten
+from .services import MAX_CACHED_INITIAL_STATES, ModelServices, newton
 from .units import check_units
 from .structure.aliases import eliminate_aliases
 from .structure.blt import sort_and_solve
@@ -42,7 +44,7 @@ from .structure.paths import MIN_TERMS, PathJacobian, shorten_differences
 from .structure.index import _describe, _names, priority_matching, reduce_index
 from .variable import check_bounds, initial, named_text, quantity_of, time
 
-__all__ = ["ReducedModel", "VariableInfo", "build"]
+__all__ = ["ReducedModel", "VariableInfo", "build", "reduced_model"]
 
 
 class VariableInfo(NamedTuple):
@@ -102,7 +104,7 @@ class ReducedModel:
         Counts from the structural passes (for ``acausal info`` and benchmarks).
     event_handlers : list
         Of components whose events are driven from outside the equations (an imported
-        FMU's event indicators and time events); see :mod:`acausal.simulate`.
+        FMU's event indicators and time events); see :mod:`acausal.simulation`.
     external_calls : bool
         Whether the expressions call external functions (an imported FMU's binary, loaded
         in this process).
@@ -150,7 +152,7 @@ class ReducedModel:
     timed_events: ca.SX = field(default_factory=lambda: ca.SX(0, 1))
     statistics: dict = field(default_factory=dict)
     # Components whose events are driven from outside the equations (imported FMUs), see
-    # acausal.simulate.
+    # acausal.simulation.
     event_handlers: list = field(default_factory=list)
     external_calls: bool = False
     algebraic_loops: list = field(default_factory=list)
@@ -202,7 +204,15 @@ class ReducedModel:
         """True when the model has events (conditions or discrete variables)."""
         return self.d.numel() > 0
 
-    def _args(self):
+    @cached_property
+    def services(self):
+        """The model's numerical services (:class:`~acausal.services.ModelServices`):
+        Jacobian, state order, initial system and the caches of its consumers, built on
+        first use."""
+        return ModelServices(self)
+
+    def arguments(self):
+        """The symbols every expression is over: ``[t, x, z, u, p, d]``."""
         return [self.t, self.x, self.z, self.u, self.p, self.d]
 
     def function(self, which):
@@ -211,7 +221,7 @@ class ReducedModel:
         ``which`` is ``ode``, ``alg``, ``vars``, ``out``, ``init``, ``relations``,
         ``crossings`` or ``when_conditions``.
         """
-        args, names = self._args(), ["t", "x", "z", "u", "p", "d"]
+        args, names = self.arguments(), ["t", "x", "z", "u", "p", "d"]
         if which == "init":
             args, names = args + [self.s], names + ["s"]
         return ca.Function(which, args, [getattr(self, which)], names, [which])
@@ -254,10 +264,7 @@ class ReducedModel:
     def check_bindings(self, p):
         """Raise ParameterError when a bound parameter's value at the parameters ``p`` is
         outside its bounds (``min``, ``max``)."""
-        fun = self.__dict__.get("_binding_function")
-        if fun is None:
-            fun = self.__dict__["_binding_function"] = ca.Function(
-                "bindings", [self.p], [self.bound_expressions])
+        fun = self.services.binding_function
         for name, value in zip(self.bindings, fun(p).full().ravel()):
             info = self.info[name]
             check_bounds(f"{name} (= {self.bindings[name]})", float(value), info.min,
@@ -277,17 +284,16 @@ class ReducedModel:
         # The solution is a function of (t0, u, p, s, d): a repeated run (the same
         # parameters again, the event iteration's first pass) reuses it.
         key = (pv.tobytes(), tol)
-        known = self.__dict__.setdefault("_initial_states", {})
-        if key in known:
-            x0, z0 = known[key]
-            return x0.copy(), z0.copy()
+        known = self.services.lookup("initial states", key)
+        if known is not None:
+            return known[0].copy(), known[1].copy()
         guess = np.concatenate([self.x_guess, self.w_guess])
-        sol, r = _newton(*self._init_functions(), guess, pv, tol)
+        sol, r = newton(*self.services.initial_system, guess, pv, tol)
         if not np.all(np.isfinite(r)):
             # A guess of 0 can sit on a singularity (u1/u2, 1/eta): unknowns without a
             # start value start at 1 instead.
-            sol, r = _newton(*self._init_functions(), np.where(guess == 0, 1.0, guess), pv,
-                             tol)
+            sol, r = newton(*self.services.initial_system, np.where(guess == 0, 1.0, guess),
+                            pv, tol)
         x0 = sol[:nx]
         z0 = sol[nx:][self.z_in_w] if self.z_in_w else np.zeros(0)
         if not np.all(np.isfinite(sol)) or not np.all(np.isfinite(r)) or np.max(
@@ -305,7 +311,8 @@ class ReducedModel:
         x0[rows] = s[starts]
         self._check_redundant(x0, z0, u, p, s, t0, d)
         self._check_finite_rates(x0, z0, u, p, t0, d)
-        keep(known, key, (x0.copy(), z0.copy()), MAX_CACHED_INITIAL_STATES)
+        self.services.store("initial states", key, (x0.copy(), z0.copy()),
+                            MAX_CACHED_INITIAL_STATES)
         return x0, z0
 
     def exact_starts(self):
@@ -314,45 +321,21 @@ class ReducedModel:
         conditions only to rounding (0.0 came out as 3e-16, enough to start a gear
         sliding); the initial state takes them exactly. Found by name (a casadi look at
         the reported expressions costs seconds on a 10,000-mass chain)."""
-        cached = self.__dict__.get("_exact_starts")
-        if cached is None:
-            row_of = {n: i for i, n in enumerate(self.state_names)}
-            pairs = [(row_of[self.start_names[k]], k) for k in self._selected()
-                     if self.start_names[k] in row_of]
-            rows, starts = (list(a) for a in zip(*pairs)) if pairs else ([], [])
-            cached = self.__dict__["_exact_starts"] = (
-                np.array(rows, dtype=int), np.array(starts, dtype=int))
-        return cached
-
-    def _init_functions(self):
-        """Residual, sparse Jacobian and its block order of the initial system (built
-        once)."""
-        cached = self.__dict__.get("_init_cache")
-        if cached is None:
-            unknowns = ca.vertcat(self.x, self.w)
-            pars = ca.vertcat(self.t, self.u, self.p, self.s, self.d)
-            res = ca.Function("init_residual", [unknowns, pars], [self.init_system])
-            jac = ca.Function("init_jacobian", [unknowns, pars],
-                              [ca.jacobian(self.init_system, unknowns)])
-            cached = self.__dict__["_init_cache"] = (
-                _Numeric(res), _Numeric(jac), _BlockOrder(jac.sparsity_out(0)))
-        return cached
+        return self.services.exact_starts
 
     def _check_finite_rates(self, x0, z0, u, p, t0, d):
         """Name the state derivatives that are not finite at the start (e.g. a zero mass),
         before the integrator fails on them with a message of its own."""
         if not self.nx:
             return
-        f = self.__dict__.get("_rates_function")
-        if f is None:   # built once: building it costs as much as a small model's run
-            f = self.__dict__["_rates_function"] = _Numeric(
-                ca.Function("rates0", self._args(), [ca.densify(self.ode)]))
-        bad = np.nonzero(~np.isfinite(f(t0, x0, z0, u, p, d)))[0].tolist()
+        # Built once: building it costs as much as a small model's run.
+        rates = self.services.rates_function
+        bad = np.nonzero(~np.isfinite(rates(t0, x0, z0, u, p, d)))[0].tolist()
         if not bad:
             return
         rates = ca.vertcat(*[self.ode[k] for k in bad])
         # Culprits: parameters at 0 whose change to 1 alone makes those rates finite.
-        g = ca.Function("rates0_bad", self._args(), [rates])
+        g = ca.Function("rates0_bad", self.arguments(), [rates])
         zero = []
         for k, name in enumerate(self.parameter_names):
             if p[k] == 0 and ca.depends_on(rates, self.p[k]):
@@ -374,13 +357,7 @@ class ReducedModel:
         fixed start value) does not hold at the solved initial state."""
         if not (self.redundant_initial or self.redundant_starts):
             return
-        f = self.__dict__.get("_redundant_function")
-        if f is None:
-            starts = (self.start_residuals[self.redundant_starts] if self.redundant_starts
-                      else ca.SX(0, 1))
-            f = self.__dict__["_redundant_function"] = ca.Function(
-                "redundant", self._args() + [self.s],
-                [self.redundant_initial_residuals, starts])
+        f = self.services.redundant_function
         r_initial, r_starts = (np.array(a).ravel() for a in f(t0, x0, z0, u, p, d, s))
         size = 1 + np.max(np.abs(x0), initial=0.0)   # as the FMU's check
         for text, res in zip(self.redundant_initial, r_initial):
@@ -401,149 +378,19 @@ class ReducedModel:
         """The time events (sorted, distinct floats) for the parameter vector ``p``."""
         if not self.timed_events.numel():
             return self.fixed_time_events
-        f = self.__dict__.get("_event_time_function")
-        if f is None:
-            f = self.__dict__["_event_time_function"] = ca.Function(
-                "time_events", [self.p], [self.timed_events])
+        f = self.services.event_time_function
         return sorted(set(self.fixed_time_events)
                       | {float(t) for t in np.array(f(p)).ravel()})
 
-    # Caches of runs (functions, integrators, initial states), rebuilt on demand: a sweep's
-    # workers get the model without them (a compiled function does not pickle).
-    _RUN_CACHES = ("_init_cache", "_initial_states", "_simulate_setups", "_name_index",
-                   "_rates_function", "_event_time_function", "_binding_function",
-                   "_redundant_function", "_path_jacobians")
-
     def __getstate__(self):
-        return {k: v for k, v in self.__dict__.items() if k not in self._RUN_CACHES}
+        # The services (functions, integrators, initial states) are rebuilt on demand: a
+        # sweep's workers get the model without them (a compiled function does not pickle).
+        return {k: v for k, v in self.__dict__.items() if k != "services"}
 
     def __repr__(self):
         return (f"<ReducedModel {self.name}: {self.nx} states, {self.nz} implicit "
                 f"algebraics, {len(self.names)} variables, {len(self.parameter_names)} "
                 "parameters>")
-
-
-#: Largest initial system for which a singular Newton step falls back to least squares.
-_DENSE_FALLBACK = 2000
-#: Initial states kept per reduced model, by (t0, inputs, parameters, starts, discretes).
-MAX_CACHED_INITIAL_STATES = 8
-
-
-def keep(cache, key, value, limit):
-    """Store ``value`` under ``key`` in a dict used as a bounded cache (the oldest entry
-    goes when it is full); returns ``value``."""
-    if len(cache) >= limit:
-        cache.pop(next(iter(cache)))
-    cache[key] = value
-    return value
-
-
-def _newton(res, jac, order, guess, pv, tol, max_iter=50):
-    """Newton's method with a sparse LU in ``order`` (a :class:`_BlockOrder` of the
-    Jacobian): returns (solution, residual).
-
-    Full steps first (initial systems of mechanics are linear up to power terms such as
-    f*v, for which full steps converge in two iterations while a monotone line search
-    crawls); damped steps only if full steps fail to converge.
-    """
-    for damped in (False, True):
-        x, r = _newton_run(res, jac, order, np.array(guess, dtype=float), pv, tol, max_iter,
-                           damped)
-        if np.max(np.abs(r), initial=0.0) <= tol * (1 + np.max(np.abs(x), initial=0.0)):
-            break
-    return x, r
-
-
-class _Numeric:
-    """A casadi function evaluated into numpy memory through a function buffer
-    (converting DM arguments and results costs more than evaluating a small model): the
-    output's nonzeros in column-compressed order, and its sparsity as scipy wants it."""
-
-    def __init__(self, fun):
-        self.fun = fun
-        sp = fun.sparsity_out(0)
-        self.shape, self.row, self.colind = sp.shape, np.array(sp.row()), np.array(sp.colind())
-        self._args = [np.zeros(fun.nnz_in(k)) for k in range(fun.n_in())]
-        self._out = np.zeros(sp.nnz())
-        # The buffer holds no reference to fun: self.fun keeps it alive.
-        self._buf, self._evaluate = fun.buffer()
-        for k, a in enumerate(self._args):
-            self._buf.set_arg(k, memoryview(a))
-        self._buf.set_res(0, memoryview(self._out))
-        self._lock = threading.Lock()
-
-    def __call__(self, *args):
-        with self._lock:   # runs of one model in threads (a sweep) share the buffers
-            for a, value in zip(self._args, args):
-                a[:] = value
-            self._evaluate()
-            return self._out.copy()
-
-    def matrix(self, *args):
-        from scipy.sparse import csc_matrix
-        return csc_matrix((self(*args), self.row, self.colind), shape=self.shape)
-
-
-class _BlockOrder:
-    """A square sparse matrix's rows and columns in block upper triangular order (casadi's
-    Dulmage-Mendelsohn ``btf``, reversed), and its LU in that order: the LU pivots within
-    the diagonal blocks and fills nothing outside them. Initial systems of mechanics are
-    nearly all scalar blocks: the 12k unknowns of a 1000-mass chain solve in 1.3 ms, 4.5 ms
-    in SuperLU's own (COLAMD) column order."""
-
-    def __init__(self, sparsity):
-        from scipy.sparse import csc_matrix
-
-        rows, cols = sparsity.btf()[1:3]
-        self.rows, self.cols = np.array(rows[::-1]), np.array(cols[::-1])
-        self.shape = sparsity.shape
-        # Where each nonzero of the function's (column-compressed) output goes.
-        numbered = csc_matrix((np.arange(1.0, sparsity.nnz() + 1), sparsity.row(),
-                               sparsity.colind()), shape=self.shape)
-        permuted = numbered[self.rows][:, self.cols].tocsc()
-        permuted.sort_indices()
-        self.take = permuted.data.astype(int) - 1
-        self.indices, self.indptr = permuted.indices, permuted.indptr
-
-    def solve(self, nonzeros, rhs):
-        """The solution of ``A y = rhs`` for the matrix with these nonzeros."""
-        from scipy.sparse import csc_matrix
-        from scipy.sparse.linalg import splu
-
-        m = csc_matrix((nonzeros[self.take], self.indices, self.indptr), shape=self.shape)
-        y = np.empty_like(rhs)
-        y[self.cols] = splu(m, permc_spec="NATURAL").solve(rhs[self.rows])
-        return y
-
-
-def _newton_run(res, jac, order, x, pv, tol, max_iter, damped):
-    r = res(x, pv)
-    for _ in range(max_iter):
-        norm = np.max(np.abs(r), initial=0.0)
-        if norm <= tol * (1 + np.max(np.abs(x), initial=0.0)) or not np.isfinite(norm):
-            break
-        nonzeros = jac(x, pv)
-        try:
-            step = order.solve(nonzeros, -r)
-        except RuntimeError:
-            # Discrete unknowns enter the Jacobian with zero derivatives, so each step
-            # updates them from the previous iterate: a transient, inconsistent mode (e.g.
-            # two friction elements locked on one motion) can make one Jacobian singular.
-            # A least-squares step carries on to the consistent mode; for large systems
-            # the caller reports the failure through the residual.
-            if jac.shape[0] > _DENSE_FALLBACK:
-                break
-            m = jac.matrix(x, pv)
-            step = np.linalg.lstsq(m.toarray(), -r, rcond=None)[0]
-        lam = 1.0
-        trial = x + step
-        rt = res(trial, pv)
-        while damped and lam > 1e-4 and not np.max(np.abs(rt), initial=0.0) < norm:
-            lam *= 0.5
-            trial = x + lam * step
-            rt = res(trial, pv)
-        x, r = trial, rt
-    return x, r
 
 
 def _event_handlers(model):
@@ -593,6 +440,34 @@ def build(model):
     finally:
         if enabled:
             gc.enable()
+
+
+def reduced_model(model):
+    """The ReducedModel of a model, built once and cached while the model is unchanged."""
+    if isinstance(model, ReducedModel):
+        return model
+    if not isinstance(model, Component):
+        raise ModelError(f"expected a Model or ReducedModel, got {model!r}")
+    revision = structure_revision()
+    cached = getattr(model, "_reduced_cache", None)
+    if cached is not None and cached[0] == revision:
+        return cached[2]
+    # Some model of the process changed: walk this one's tree to see whether it did.
+    key = _fingerprint(model)
+    if cached is not None and cached[1] == key:
+        reduced = cached[2]
+    else:
+        reduced = build(model)
+    object.__setattr__(model, "_reduced_cache", (revision, key, reduced))
+    return reduced
+
+
+def _fingerprint(model):
+    comps = conns = 0
+    for c in model.walk():
+        comps += 1
+        conns += len(c.connections())
+    return comps, conns
 
 
 def _build(model):

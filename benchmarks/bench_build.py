@@ -5,7 +5,7 @@ MODEL is chainN, strutsN (the chain of composite struts with bound parameters) o
 (default: chain100 chain1000 chain10000 struts1000 struts10000 lattice10x10 lattice30x30
 lattice100x100). Each model is built in its own process so that the peak resident memory is
 that model's. "run set-up" is what the first simulate() of a built model adds once for all
-its runs (acausal.simulate.prepare: the solver's order of the states, the initial system's
+its runs (acausal.services.ModelServices.prepare: the solver's order of the states, the initial system's
 functions, the dynamics' Jacobian through its differences of chains); bench_simulate's "first
 run" starts from there. The peak memory includes it.
 """
@@ -26,7 +26,6 @@ def _one(spec):
     sys.path.insert(0, __file__.rsplit("/", 1)[0])
     from models import chain, lattice, strut_chain
     from acausal import build
-    from acausal.simulate import prepare
 
     t0 = time.perf_counter()
     if spec.startswith("chain"):
@@ -39,7 +38,7 @@ def _one(spec):
     t1 = time.perf_counter()
     rm = build(model)
     t2 = time.perf_counter()
-    prepare(rm)
+    rm.services.prepare()
     t3 = time.perf_counter()
     print(json.dumps({
         "model": spec, "construct": t1 - t0, "build": t2 - t1, "prepare": t3 - t2,

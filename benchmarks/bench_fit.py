@@ -21,7 +21,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from acausal import Model, connect, fit, simulate
-from acausal.simulate import reduced_model
+from acausal.reduced import reduced_model
 from library import translational as tr
 
 __all__ = ["main"]

@@ -21,7 +21,7 @@ from fmpy import simulate_fmu
 from acausal import Model, connect, simulate
 from acausal.fmi import export_fmu
 from acausal.fmi.check import compare_signals
-from acausal.simulate import reduced_model
+from acausal.reduced import reduced_model
 from library import translational as tr
 
 

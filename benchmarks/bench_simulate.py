@@ -35,7 +35,8 @@ import casadi as ca
 import numpy as np
 
 from acausal import StateSelect, simulate
-from acausal.simulate import reduced_model, solver_order
+from acausal.reduced import reduced_model
+from acausal.services import solver_order
 
 sys.path.insert(0, __file__.rsplit("/", 1)[0])
 from models import chain, lattice  # noqa: E402
@@ -168,7 +169,7 @@ def _integrator(q, v, q_rate, a, q0, first, reorder=False):
     With the linear solver simulate() uses (casadi's default, a sparse QR, is up to 15x
     slower here). csparse factors in the given order: positions before velocities, in
     which the LU of positions and velocities does not fill in; with ``reorder``, the order
-    simulate() integrates in (acausal.simulate.solver_order), for states whose natural
+    simulate() integrates in (acausal.services.solver_order), for states whose natural
     order fills in (a spanning tree's elongations: 5x slower in theirs).
     """
     grid = np.arange(1, int(round(STOP / INTERVAL)) + 1) * INTERVAL
@@ -246,8 +247,8 @@ def main(argv):
         t_compile = time.perf_counter() - t0
 
         def first_run():
-            rm.__dict__.pop("_simulate_setups", None)
-            rm.__dict__.pop("_initial_states", None)
+            rm.services.forget("simulation set-ups")
+            rm.services.forget("initial states")
             return run()
         first = {"acausal": first_run}
         again = {"acausal": run, "compiled": run_compiled, "all vars": lambda: run().values}

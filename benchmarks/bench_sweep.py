@@ -32,8 +32,8 @@ import casadi as ca
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from models import chain  # noqa: E402
 
-from acausal.simulate import reduced_model  # noqa: E402
-from acausal.sweep import sweep  # noqa: E402
+from acausal.reduced import reduced_model  # noqa: E402
+from acausal.sweeps import sweep  # noqa: E402
 
 __all__ = ["main"]
 

@@ -31,7 +31,7 @@ What each table measures:
   composite struts whose spring and damper constants are bound to the strut's parameters
   (the same equations, a level deeper); seconds per compiler phase and the peak resident
   memory of the process that built it. "run set-up": what the first simulate() of the built
-  model adds once for all its runs (`acausal.simulate.prepare`: the solver's order of the
+  model adds once for all its runs (`acausal.services.ModelServices.prepare`: the solver's order of the
   states, the initial system's functions, the dynamics' Jacobian through the lattice's
   differences of chains); the simulate table's "first run" starts after it.
 - **simulate**: `simulate()` of a built chain or lattice against hand-written casadi ODEs

@@ -22,7 +22,7 @@ from acausal import (
     simulate,
     sweep,
 )
-from acausal.optimize import fit
+from acausal.estimation import fit
 from library import translational as tr
 from library.translational.interfaces import Flange
 
@@ -207,7 +207,7 @@ def test_fit_keeps_bound_parameters_within_their_bounds():
 def test_optimize_keeps_bound_parameters_within_their_bounds():
     """Least damping wanted: strut.d would go to its own minimum 0, but the bound
     damper.d = strut.d - 0.5 must stay at or above 0."""
-    from acausal.optimize import integral, optimize
+    from acausal.estimation import integral, optimize
     model = quarter(Strut(c=4.0, d=1.0, damper_d=lambda s: s.d - 0.5))
     opt = optimize(model, -1000 * integral("body.s**2"), ["strut.d"], stop_time=2.0)
     assert abs(opt.parameters["strut.d"] - 0.5) < 1e-6

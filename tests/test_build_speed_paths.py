@@ -18,7 +18,7 @@ import pytest
 from acausal import Model, connect
 from acausal.errors import UnitError
 from acausal.flat import has_calls, join
-from acausal.flatten import flatten
+from acausal.flattening import flatten
 from acausal.reduced import _initial_incidence
 from acausal.structure.aliases import eliminate_aliases
 from acausal.structure.blt import _colour_groups, _gather, _permuted, _sparsity

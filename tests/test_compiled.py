@@ -16,7 +16,7 @@ from acausal import SimulationError, simulate  # noqa: E402
 from acausal import compiled as compiled_module  # noqa: E402
 from acausal.compiled import compiled_dae  # noqa: E402
 from acausal.integrator_oracle import JACOBIAN_OUTPUTS  # noqa: E402
-from acausal.simulate import reduced_model  # noqa: E402
+from acausal.reduced import reduced_model  # noqa: E402
 from library.examples import msl_hybrid, msl_rotational  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
@@ -113,14 +113,14 @@ def test_reduced_model_pickles_without_its_run_caches(cache):
     functions do not pickle) it still pickles, and the copy simulates the same."""
     import pickle
 
-    from acausal.simulate import reduced_model
+    from acausal.reduced import reduced_model
     rm = reduced_model(msl_rotational.first())
     ref = simulate(rm, stop_time=0.5, compile=True)
     with ca.global_pickle_context():
         payload = pickle.dumps(rm)
     with ca.global_unpickle_context():
         copy = pickle.loads(payload)
-    assert "_simulate_setups" not in copy.__dict__
+    assert "services" not in copy.__dict__
     assert np.array_equal(simulate(copy, stop_time=0.5)["inertia1.w"], ref["inertia1.w"])
 
 

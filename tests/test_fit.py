@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from acausal import AcausalError, Model, ParameterError, RealInput, connect, simulate
-from acausal.optimize import DataError, IdentifiabilityError, OptimizationError, fit
+from acausal.estimation import DataError, IdentifiabilityError, OptimizationError, fit
 from library import translational as tr
 
 TRUE = {"spring.c": 4.0, "damper.d": 0.4, "mass.m": 0.1}
@@ -272,7 +272,7 @@ def test_parameters_that_move_a_time_event_are_refused_but_fixed_ones_are_used()
 
 
 def test_large_model_integrated_in_solver_order_recovers_its_parameter(monkeypatch):
-    """From SMALL_SYSTEM states on, fit() integrates in simulate's state order with a sparse
+    """From SMALL_SYSTEM states on, fit() integrates in the Jacobian service's state order with a sparse
     LU and maps the states back: a 20-mass chain (40 states) gives the estimate of the
     model-order integration to 1e-9, near the true damping."""
     import sys
@@ -280,8 +280,10 @@ def test_large_model_integrated_in_solver_order_recovers_its_parameter(monkeypat
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
     from models import chain
 
-    sim = sys.modules["acausal.simulate"]   # the module (acausal.simulate is the function)
-    order, _ = sim.state_order(sim.reduced_model(chain(20)))
+    from acausal import services
+    from acausal.reduced import reduced_model
+
+    order = reduced_model(chain(20)).services.jacobian.order
     assert not np.array_equal(order, np.arange(40))
     res = simulate(chain(20), stop_time=0.5, interval=1e-4, rtol=1e-11, atol=1e-13,
                    parameters={"damper5.d": 2.0})
@@ -293,6 +295,6 @@ def test_large_model_integrated_in_solver_order_recovers_its_parameter(monkeypat
         return est.parameters["damper5.d"]
 
     reordered = estimate()
-    monkeypatch.setattr(sim, "SMALL_SYSTEM", 10**6)   # the model's order, casadi's QR
+    monkeypatch.setattr(services, "SMALL_SYSTEM", 10**6)   # the model's order, casadi's QR
     assert abs(reordered - estimate()) < 1e-9
     assert abs(reordered - 2.0) < 1e-2

@@ -6,7 +6,7 @@ from pathlib import Path
 import casadi as ca
 
 from acausal import Model, Parameter, connect, simulate
-from acausal.flatten import _direct_equations, _walk, flatten
+from acausal.flattening import _direct_equations, _walk, flatten
 from acausal.variable import quantity_of
 from library import translational as tr
 from library.translational.interfaces import PartialCompliant

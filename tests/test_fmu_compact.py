@@ -12,7 +12,7 @@ from acausal import Model, RealInput, RealOutput, connect
 from acausal.fmi import compact
 from acausal.fmi.compact import compact_function, equal_at_random_points
 from acausal.fmi.export import _CODEGEN_OPTIONS, _model_functions
-from acausal.simulate import reduced_model
+from acausal.reduced import reduced_model
 from library import translational as tr
 
 

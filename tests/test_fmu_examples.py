@@ -15,7 +15,7 @@ from fmpy import simulate_fmu  # noqa: E402
 
 from acausal.fmi import check_fmu, export_fmu  # noqa: E402
 from acausal.fmi.check import compare_signals  # noqa: E402
-from acausal.simulate import reduced_model  # noqa: E402
+from acausal.reduced import reduced_model  # noqa: E402
 from library.examples import msl_fmus, msl_rotational, msl_translational, textbook  # noqa: E402
 
 #: The examples without state events (time events of sources are carried by the FMU).

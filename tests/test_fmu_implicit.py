@@ -19,7 +19,7 @@ from fmpy.fmi2 import FMU2Model  # noqa: E402
 
 from acausal import Model, Parameter, connect, start  # noqa: E402
 from acausal.fmi import check_fmu, export_fmu  # noqa: E402
-from acausal.simulate import reduced_model  # noqa: E402
+from acausal.reduced import reduced_model  # noqa: E402
 from library import translational as tr  # noqa: E402
 from library.examples.textbook import HardeningSpring  # noqa: E402
 from library.translational.interfaces import PartialCompliant  # noqa: E402

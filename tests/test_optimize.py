@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from acausal import ModelError, ParameterError
-from acausal.optimize import OptimizationError, integral, optimize, path, terminal
+from acausal.estimation import OptimizationError, integral, optimize, path, terminal
 
 from test_fit import oscillator
 

@@ -15,7 +15,8 @@ import pytest
 import acausal.reduced as reduced
 import acausal.structure.paths as paths_module
 from acausal import build, connect, simulate
-from acausal.simulate import _setup, reduced_model
+from acausal.reduced import reduced_model
+from acausal.simulation import _setup
 from library import translational as tr
 from library.examples.textbook import HardeningSpring
 from acausal.structure.paths import NO_DIFFERENCES, shorten_differences
@@ -225,7 +226,7 @@ def test_path_jacobian_is_the_jacobian(make):
 
 def _served(rm):
     return [integrator.oracle is not None and integrator.oracle.served
-            for setup in rm._simulate_setups.values()
+            for setup in rm.services.entries("simulation set-ups")
             for integrator in setup.integrators.values()]
 
 

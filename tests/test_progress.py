@@ -17,7 +17,7 @@ RUNS = textwrap.dedent("""
 
     import numpy as np
     # No delay: a bar would be drawn at once if the output were a terminal.
-    for name in ("acausal.simulate", "acausal.optimize", "acausal.fmi.export"):
+    for name in ("acausal.simulation", "acausal.estimation", "acausal.fmi.export"):
         importlib.import_module(name)
         sys.modules[name].DELAY = 0.0
     from acausal import fit, simulate
@@ -92,8 +92,8 @@ def test_bars_of_simulate_and_fit_when_shown(monkeypatch, capsys):
     monkeypatch.setattr(progress_module, "progress_enabled",
                         lambda enabled=None, stream=None: enabled is not False
                         and not progress_module._open)
-    monkeypatch.setattr(sys.modules["acausal.simulate"], "DELAY", 0.0)
-    monkeypatch.setattr(sys.modules["acausal.optimize"], "DELAY", 0.0)
+    monkeypatch.setattr(sys.modules["acausal.simulation"], "DELAY", 0.0)
+    monkeypatch.setattr(sys.modules["acausal.estimation"], "DELAY", 0.0)
     res = simulate(oscillator(), stop_time=3.0, interval=1e-3)
     err = capsys.readouterr().err
     assert "simulate oscillator" in err and "interval" in err

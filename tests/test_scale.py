@@ -171,11 +171,11 @@ def _lu_fill(rm, order):
 
 @pytest.mark.parametrize("make", [lambda: chain(300), lambda: lattice(12, 12)])
 def test_solver_order_keeps_the_newton_matrix_sparse(make):
-    """The integrator's state order (acausal.simulate.solver_order) is a permutation under
+    """The integrator's state order (acausal.services.solver_order) is a permutation under
     which the LU of the Newton matrix stays within 2.5 times the Jacobian's nonzeros (1.1 on
     the chain, 1.9 on the 12x12 lattice); in the build order the chain's LU fills in
     densely."""
-    from acausal.simulate import solver_order
+    from acausal.services import solver_order
 
     rm = build(make())
     jac = ca.jacobian_sparsity(rm.ode, rm.x)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from acausal import Model, ParameterError, connect, simulate, start
-from acausal.simulate import reduced_model
+from acausal.reduced import reduced_model
 from library import translational as tr
 
 AMPLITUDE = 1e-7    # m: far below the absolute tolerance's unit scale

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from acausal import Model, ModelError, ParameterError, connect, simulate, sweep
-from acausal.simulate import reduced_model
+from acausal.reduced import reduced_model
 from library import signals
 from library import translational as tr
 

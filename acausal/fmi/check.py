@@ -226,7 +226,8 @@ def check_fmu(path, model=None, stop_time=None, interval=None, parameters=None,
         interval = interval or stop_time / 500
         native, window = None, 0.0
         if model is not None:
-            from ..simulate import reduced_model, simulate
+            from ..reduced import reduced_model
+            from ..simulation import simulate
             rm = reduced_model(model)
             in_fmu = {v.name for v in variables}
             if names is None:

@@ -25,6 +25,7 @@ from scipy.sparse.csgraph import maximum_bipartite_matching, reverse_cuthill_mck
 from ..errors import FMUError
 from ..events import relation_ties, rounded_relations
 from ..progress import DELAY, progress
+from ..reduced import reduced_model
 from ..variable import quantity_of
 from .build import compile_shared_library, find_compiler, optimization_flag, platform_dirs
 from .compact import compact_function
@@ -84,8 +85,6 @@ def export_fmu(model, path=None, fmi_version="2.0", timings=None):
 
 
 def _export(model, path, fmi_version, timings):
-    from ..simulate import reduced_model
-
     fmi_version = str(fmi_version)
     if fmi_version not in _WRAPPER:
         raise FMUError(f"fmi_version must be '2.0' or '3.0', got {fmi_version!r}")
@@ -206,8 +205,12 @@ def _model_functions(rm, implicit=None):
                             implicit.s)
         lift = implicit.lift
     ode, variables = lift(rm.ode), lift(rm.vars)
-    jac_x = ca.jacobian(ode, x)
-    if implicit is not None:
+    if implicit is None:
+        # The Jacobian the native integrators use (through the chains' differences where
+        # the paths pass rewrote them): z is empty here.
+        jac_x = rm.services.jacobian.ode_x()
+    else:
+        jac_x = ca.jacobian(ode, x)
         # In the pattern of the model data (z eliminated structurally, a superset).
         jac_x = ca.project(jac_x, ca.jacobian_sparsity(implicit.structural(rm.ode), rm.x))
     # The initial system is solved in y = (x, w), w the non-state unknowns: its equations

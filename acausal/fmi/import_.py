@@ -128,7 +128,7 @@ class FMUComponent(Component):
 
     def event_handlers(self):
         """The objects through which :func:`acausal.simulate` drives this component's
-        events (see :mod:`acausal.simulate`): its :class:`FMUEvents` when the FMU has any."""
+        events (see :mod:`acausal.simulation`): its :class:`FMUEvents` when the FMU has any."""
         return [] if self.fmu_events is None else [self.fmu_events]
 
 
@@ -347,7 +347,7 @@ class _MEIndicators(ca.Callback):
 class FMUEvents:
     """The events of an imported Model Exchange FMU, driven by :func:`acausal.simulate`.
 
-    An event handler in the sense of :mod:`acausal.simulate`: the simulator calls
+    An event handler in the sense of :mod:`acausal.simulation`: the simulator calls
     :meth:`start` before initializing the model, :meth:`handle_event` at every event of the
     model (with the FMU's states and inputs at the event), :meth:`completed_step` at
     accepted output points, and :meth:`stop` at the end of the run. The FMU is reset and

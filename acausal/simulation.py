@@ -34,17 +34,17 @@ import casadi as ca
 import numpy as np
 
 from .compiled import compiled_dae
-from .component import Component, structure_revision
-from .errors import InitializationError, ModelError, ParameterError, SimulationError
+from .errors import InitializationError, ParameterError, SimulationError
 from .events import (ChatterGuard, InconsistentModes, consistent_conditions, relation_ties,
                      rounded_relations)
 from .integrator_oracle import JacobianOracle
 from .progress import DELAY, progress
-from .reduced import ReducedModel, _Numeric, build, keep
+from .reduced import reduced_model
+from .services import Numeric, keep
 from .result import Result
 from .solver_messages import failure_time, recording
 
-__all__ = ["simulate", "reduced_model"]
+__all__ = ["simulate"]
 
 #: Event instants are located to this fraction of the output interval.
 EVENT_TIME_TOL = 1e-10
@@ -61,37 +61,6 @@ MAX_CACHED_SETUPS = 4
 SINGULAR_RCOND = 1e-12
 
 
-def _fingerprint(model):
-    comps = conns = 0
-    stack = [model]
-    while stack:
-        c = stack.pop()
-        comps += 1
-        conns += len(c._connections)
-        stack.extend(c.components())
-    return comps, conns
-
-
-def reduced_model(model):
-    """The ReducedModel of a model, built once and cached while the model is unchanged."""
-    if isinstance(model, ReducedModel):
-        return model
-    if not isinstance(model, Component):
-        raise ModelError(f"expected a Model or ReducedModel, got {model!r}")
-    revision = structure_revision()
-    cached = getattr(model, "_reduced_cache", None)
-    if cached is not None and cached[0] == revision:
-        return cached[2]
-    # Some model of the process changed: walk this one's tree to see whether it did.
-    key = _fingerprint(model)
-    if cached is not None and cached[1] == key:
-        reduced = cached[2]
-    else:
-        reduced = build(model)
-    object.__setattr__(model, "_reduced_cache", (revision, key, reduced))
-    return reduced
-
-
 class _Setup:
     """What runs of one reduced model with the same inputs share: the scaled dynamics, the
     hybrid model's functions and the integrators by their settings. Kept on the reduced
@@ -103,16 +72,14 @@ class _Setup:
         self.u_expr = u_expr
         # The solver integrates x / nominal, so that its absolute tolerance is relative to
         # each state's nominal size (a 1e-4 rad twist next to a 380 rad shaft angle).
-        self.nominal = rm.__dict__.get("_state_nominals")
-        if self.nominal is None:
-            self.nominal = rm.__dict__["_state_nominals"] = np.array(
-                [rm.info[n].nominal or 1.0 for n in rm.state_names])
+        self.nominal = rm.services.state_nominals
         ode, alg = rm.ode, rm.alg
         if rm.u.numel():
             ode, alg = (ca.substitute(e, rm.u, u_expr) for e in (ode, alg))
         # ... in an order in which the sparse LU of the Newton matrix fills in little (a
         # structural property of the reduced model, as its BLT: computed once for it).
-        self.order, self.position = state_order(rm)
+        jacobian = rm.services.jacobian
+        self.order, self.position = jacobian.order, jacobian.position
         self.scaled = not np.all(self.nominal == 1.0)
         self.reordered = not np.array_equal(self.order, np.arange(rm.nx))
         if not self.scaled:
@@ -139,10 +106,11 @@ class _Setup:
         :class:`~acausal.structure.paths.PathJacobian`, as the blocks ``[d ode/dxi,
         d alg/dxi, d ode/dz, d alg/dz]`` (expressions of t, xi, z, p, d), or None without
         one (then casadi's own costs no more). Built once."""
-        if rm.path_jacobian is None:
+        blocks = rm.services.jacobian.path_blocks
+        if blocks is None:
             return None
         if self._jacobian is None:
-            jo, ja = path_jacobians(rm)
+            jo, ja = blocks
             if rm.u.numel():
                 jo, ja = (ca.substitute(e, rm.u, self.u_expr) for e in (jo, ja))
             nx = rm.nx
@@ -178,98 +146,6 @@ class _Setup:
 #: casadi's integrator plugins that take a Jacobian from their DAE's factory.
 SUNDIALS = ("cvodes", "idas")
 
-#: Below this many states the solver keeps the model's order of states and casadi's
-#: default linear solver.
-SMALL_SYSTEM = 32
-
-
-def solver_order(jac):
-    """An order of the states in which the solver's sparse LU of its Newton matrix
-    ``I - gamma*J`` fills in little (casadi's csparse factors in the given order).
-
-    ``jac`` is the sparsity of the state Jacobian ``J``. Mechanics has states whose rates
-    depend on none of their own kind: the positions (``der(s_rel) = v_rel``). As many of
-    them as share no Jacobian entry come first; eliminating them leaves a Schur complement on
-    the others with the pattern of ``J_rr + J_rf J_fr`` (the stiffness couplings, local in
-    the model's topology), ordered by multiple minimum degree (SuperLU's, through scipy).
-    Measured on a 30x30 lattice, LU nonzeros of the Newton matrix: MSL's relative states
-    69k with reverse Cuthill-McKee -> 57k, integration 0.164 -> 0.129 s (the positions
-    written by hand in their natural order: 61k, 0.121 s); absolute positions 46k -> 27k;
-    100x100 lattice 1.70M -> 1.24M (ordering 0.34 s). In the build order the chain's LU is
-    dense.
-
-    Returns the permutation as an integer array: solver state ``j`` is state ``order[j]``.
-    Systems of fewer than SMALL_SYSTEM states keep their order (any LU of them is cheap).
-    """
-    from scipy.sparse import csr_matrix, identity
-    from scipy.sparse.linalg import splu
-
-    n = jac.size1()
-    if n < SMALL_SYSTEM:
-        return np.arange(n)
-    rows, cols = jac.get_triplet()
-    a = csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n))
-    coupled = (a + a.T).tocsr()
-    blocked = a.diagonal() != 0
-    first = []
-    for k in range(n):
-        if not blocked[k]:
-            first.append(k)
-            blocked[coupled.indices[coupled.indptr[k]:coupled.indptr[k + 1]]] = True
-    first = np.array(first, dtype=int)
-    rest = np.setdiff1d(np.arange(n), first)
-    if not rest.size:
-        return first
-    schur = a[rest][:, rest] + a[rest][:, first] @ a[first][:, rest]
-    schur = (schur + schur.T).tocsc()
-    # SuperLU orders without looking at the values; these make its factorization (which
-    # comes with the ordering) pivot-free.
-    schur.data[:] = 1.0 / (schur.nnz + 1)
-    lu = splu((schur + identity(rest.size)).tocsc(), permc_spec="MMD_AT_PLUS_A",
-              diag_pivot_thresh=0.0, options={"SymmetricMode": True})
-    return np.concatenate([first, rest[np.argsort(lu.perm_c)]])
-
-
-def state_order(rm):
-    """``(order, position)`` of a reduced model's states for its integrators: solver state
-    ``j`` is state ``order[j]``, state ``k`` is solver state ``position[k]``. A structural
-    property of the model, as its BLT: computed once for it."""
-    cached = rm.__dict__.get("_solver_order")
-    if cached is None:
-        order = solver_order(ca.jacobian_sparsity(rm.ode, rm.x))
-        position = np.empty_like(order)
-        position[order] = np.arange(rm.nx)
-        cached = rm.__dict__["_solver_order"] = (order, position)
-    return cached
-
-
-def path_jacobians(rm):
-    """``[d ode/d(x, z), d alg/d(x, z)]`` of a reduced model through its
-    :class:`~acausal.structure.paths.PathJacobian` (which must exist), built once."""
-    cached = rm.__dict__.get("_path_jacobians")
-    if cached is None:
-        cached = rm.__dict__["_path_jacobians"] = rm.path_jacobian.jacobians(
-            ca.vertcat(rm.x, rm.z))
-    return cached
-
-
-def prepare(rm):
-    """Build, once, what every simulation of a reduced model shares: the solver's order
-    of the states, the initial system's functions and the dynamics' Jacobian through its
-    differences of chains. :func:`simulate` builds each on first use; the build benchmark
-    times them together as the first run's structural set-up."""
-    state_order(rm)
-    rm._init_functions()
-    if rm.path_jacobian is not None:
-        path_jacobians(rm)
-
-
-def linear_solver_options(plugin, nx):
-    """Integrator options for the states in :func:`state_order`: with cvodes, a sparse LU
-    (casadi's csparse) from SMALL_SYSTEM states on, 1.4-2.9x faster than casadi's default
-    sparse QR on lattices; on small systems the QR is ~15 % faster."""
-    return {"linear_solver": "csparse"} if plugin == "cvodes" and nx >= SMALL_SYSTEM else {}
-
 
 def _setup(rm, inputs, u_expr):
     """The cached :class:`_Setup` of ``rm`` for these inputs (constants: cached by value;
@@ -278,11 +154,8 @@ def _setup(rm, inputs, u_expr):
     if not all(np.isscalar(v) for v in inputs.values()):
         return _Setup(rm, u_expr)
     key = tuple(sorted((n, float(v)) for n, v in inputs.items()))
-    setups = rm.__dict__.setdefault("_simulate_setups", {})
-    setup = setups.get(key)
-    if setup is None:
-        setup = keep(setups, key, _Setup(rm, u_expr), MAX_CACHED_SETUPS)
-    return setup
+    return rm.services.cached("simulation set-ups", key, lambda: _Setup(rm, u_expr),
+                              MAX_CACHED_SETUPS)
 
 
 def _input_expressions(rm, inputs):
@@ -391,11 +264,8 @@ def simulate(model, stop_time=1.0, interval=None, rtol=1e-6, atol=1e-8, paramete
     if values is None:
         # Every variable is computed from the trajectories on first access, not before.
         values = lambda: run.variables(t, X, Z, D)  # noqa: E731
-    index = rm.__dict__.get("_name_index")
-    if index is None:
-        index = rm.__dict__["_name_index"] = {n: k for k, n in enumerate(rm.names)}
     return Result(t, rm.names, values, info=rm.info, parameters=params, events=run.events,
-                  statistics=statistics, index=index)
+                  statistics=statistics, index=rm.services.name_index)
 
 
 class _Run:
@@ -410,7 +280,7 @@ class _Run:
         self.opts = {"abstol": atol, "reltol": rtol}
         if self.plugin in ("cvodes", "idas"):
             self.opts["max_num_steps"] = max_steps
-        self.opts.update(linear_solver_options(self.plugin, rm.nx))
+        self.opts.update(rm.services.jacobian.solver_options(self.plugin))
         self.events = []
         # Indices of output points that are left limits at an event (the point after it
         # has the same time): their variables are evaluated just before the event.
@@ -1077,11 +947,11 @@ class _HybridFunctions:
         sub = lambda e: ca.substitute(e, rm.u, setup.u_expr)  # noqa: E731
         # Evaluated at every output point and every step of an event's location: through
         # numpy buffers (the DM conversions cost as much as the relations themselves).
-        self.rel_fun = _Numeric(ca.Function("relations", args, [
+        self.rel_fun = Numeric(ca.Function("relations", args, [
             ca.densify(sub(rounded_relations(rm.relations)))]))
-        self.tie_fun = _Numeric(ca.Function("ties", args, [
+        self.tie_fun = Numeric(ca.Function("ties", args, [
             ca.densify(sub(relation_ties(rm.relations)))]))
-        self.cross_fun = _Numeric(ca.Function("crossings", args,
+        self.cross_fun = Numeric(ca.Function("crossings", args,
                                               [ca.densify(sub(rm.crossings))]))
         self.when_fun = ca.Function("whens", args, [sub(rm.when_conditions)])
         reinit = [sub(v) for group in rm.reinits for _, v in group]

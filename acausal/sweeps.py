@@ -31,7 +31,8 @@ import numpy as np
 
 from .errors import ModelError, ParameterError
 from .progress import progress
-from .simulate import reduced_model, simulate
+from .reduced import reduced_model
+from .simulation import simulate
 
 __all__ = ["sweep"]
 
@@ -412,7 +413,7 @@ def _process_context():
         return multiprocessing.get_context("fork")
     if "forkserver" in methods:
         context = multiprocessing.get_context("forkserver")
-        context.set_forkserver_preload(["acausal.sweep"])
+        context.set_forkserver_preload(["acausal.sweeps"])
         return context
     return multiprocessing.get_context("spawn")
 

@@ -30,7 +30,7 @@ such as ``"mass.s**2"`` (dotted names, ``time``, parameters and the functions ``
 receiving an accessor ``v`` whose ``v["mass.s"]`` (also ``v["der(mass.v)"]`` and ``v.time``)
 are casadi expressions. Terms combine with ``+`` and multiplication by numbers::
 
-    from acausal.optimize import integral, path, terminal
+    from acausal.estimation import integral, path, terminal
     est = optimize(m, integral("mass.s**2") + 0.1 * terminal("mass.v**2"), ["damper.d"],
                    constraints=[path("mass.s", lower=-0.05)], stop_time=30.0)
 
@@ -50,7 +50,7 @@ import numpy as np
 from .errors import AcausalError, ModelError, ParameterError, SimulationError
 from .progress import DELAY, progress
 from .result import Result
-from .simulate import linear_solver_options, reduced_model, state_order
+from .reduced import reduced_model
 
 __all__ = [
     "fit", "optimize", "FitResult", "OptimizeResult", "integral", "terminal", "path",
@@ -471,9 +471,10 @@ class _Run:
         return w[:self.rm.nx], w[self.rm.nx:]
 
     def _reorder(self, sym):
-        """Integrate the states in the order of simulate.state_order (in which the sparse LU
-        of the Newton matrix fills in little); :meth:`shoot` maps them back."""
-        order, position = state_order(self.rm)
+        """Integrate the states in the solver order of ``rm.services.jacobian`` (in which
+        the sparse LU of the Newton matrix fills in little); :meth:`shoot` maps them back."""
+        jacobian = self.rm.services.jacobian
+        order, position = jacobian.order, jacobian.position
         self.order = self.position = None
         if np.array_equal(order, np.arange(self.rm.nx)):
             return
@@ -610,7 +611,7 @@ def _input_function(rm, inputs):
 
 def _integrator_options(rm, integrator, rtol, atol, max_steps):
     plugin = integrator or ("cvodes" if rm.is_ode else "idas")
-    opts = {"abstol": atol, "reltol": rtol, **linear_solver_options(plugin, rm.nx)}
+    opts = {"abstol": atol, "reltol": rtol, **rm.services.jacobian.solver_options(plugin)}
     if plugin in ("cvodes", "idas"):
         opts["max_num_steps"] = max_steps
     return plugin, opts
