@@ -10,6 +10,7 @@ from .errors import (AcausalError, ConnectError, FMUError, InitializationError, 
                      UnitError)
 from .flattening import flatten
 from .fmi import check_fmu, export_fmu, import_fmu
+from .inputs import InputTable
 from .estimation import (DataError, FitResult, IdentifiabilityError, OptimizationError,
                        OptimizeResult, fit, optimize)
 from .reduced import ReducedModel, build
@@ -23,7 +24,7 @@ __all__ = [
     "Component", "Model", "connect", "Connector", "RealInput", "RealOutput",
     "Variable", "Discrete", "Parameter", "Potential", "Flow", "StateSelect", "der", "pre",
     "start", "time", "initial", "input_derivative",
-    "flatten", "build", "ReducedModel", "simulate", "Result", "export_fmu", "check_fmu", "import_fmu",
+    "flatten", "build", "ReducedModel", "simulate", "Result", "InputTable", "export_fmu", "check_fmu", "import_fmu",
     "AcausalError", "ModelError", "ConnectError", "ParameterError", "ParameterTypeError",
     "StructureError", "InitializationError", "SimulationError", "FMUError", "UnitError",
     "fit", "optimize", "FitResult", "OptimizeResult", "IdentifiabilityError", "DataError",

@@ -50,6 +50,7 @@ import numpy as np
 from .errors import AcausalError, ModelError, ParameterError, SimulationError
 from .progress import DELAY, progress
 from .result import Result
+from .inputs import InputSignals
 from .reduced import reduced_model
 
 __all__ = [
@@ -440,7 +441,9 @@ class _Run:
         # With tabulated inputs the dynamics are MX calls of the model's SX functions, so
         # that a table is a casadi interpolant (a lookup) rather than a pw_lin expression
         # whose size and evaluation cost grow with the table; otherwise plain SX.
-        self.u_of_t = _input_function(rm, inputs)
+        signals = InputSignals(rm, inputs)
+        signals.check_horizon(self.t0, self.t_end)
+        self.u_of_t = signals.function()
         sym = ca.SX if self.u_of_t.is_a("SXFunction") else ca.MX
         self.t, self.x = sym.sym("t"), sym.sym("x", rm.nx)
         self.z, self.p = sym.sym("z", rm.nz), sym.sym("p", rm.p.numel())
@@ -452,7 +455,9 @@ class _Run:
             self.dae["quad"] = self.expression(quad)
         self.nq = quad.numel() if quad is not None else 0
         self._reorder(sym)
-        self.events = [e for e in rm.event_times(self.p_num) if self.t0 < e < self.t_end]
+        # Segments end at the time events of the model and of the inputs (table jumps).
+        self.events = sorted({e for e in rm.event_times(self.p_num) if self.t0 < e < self.t_end}
+                             | set(signals.events(self.t0, self.t_end)))
         # The initial system as a differentiable function of (p, s): casadi's rootfinder
         # gives exact sensitivities of x0 by the implicit function theorem.
         w = ca.vertcat(rm.x, rm.z)
@@ -575,38 +580,6 @@ class _Run:
         return Result(times, rm.names, values, info=rm.info,
                       parameters=dict(zip(rm.parameter_names, np.array(p).ravel())),
                       events=self.events, statistics=rm.statistics)
-
-
-def _input_function(rm, inputs):
-    """Function t -> u: constants, or (times, values) tables interpolated linearly."""
-    inputs = dict(inputs or {})
-    unknown = set(inputs) - set(rm.input_names)
-    if unknown:
-        raise ParameterError(f"{sorted(unknown)} are not inputs of {rm.name}; inputs: "
-                             f"{', '.join(rm.input_names) or 'none'}")
-    tabulated = any(not np.isscalar(inputs.get(n, 0.0)) for n in rm.input_names)
-    sym = ca.MX if tabulated else ca.SX
-    t = sym.sym("t")
-    parts = []
-    for name in rm.input_names:
-        spec = inputs.get(name, 0.0)
-        if np.isscalar(spec):
-            parts.append(sym(float(spec)))
-            continue
-        tt, vv = (np.asarray(a, dtype=float).ravel() for a in spec)
-        if len(tt) != len(vv) or len(tt) < 2 or np.any(np.diff(tt) < 0):
-            raise ParameterError(f"input {name!r}: give (times, values) of equal length "
-                                 ">= 2 with non-decreasing times")
-        if not np.all(np.isfinite(tt) & np.isfinite(vv)):
-            raise DataError(f"input {name!r} has non-finite times or values")
-        # interpolant needs strictly increasing knots: a jump (repeated time) becomes a
-        # ramp over a negligible interval. Outside the table it extrapolates linearly, as
-        # pw_lin does in simulate().
-        eps = 1e-12 * max(1.0, float(np.max(np.abs(tt))))
-        for k in np.flatnonzero(np.diff(tt) <= 0) + 1:
-            tt[k] = max(tt[k], tt[k - 1] + eps)
-        parts.append(ca.interpolant(f"u_{name}", "linear", [tt.tolist()], vv.tolist())(t))
-    return ca.Function("u", [t], [ca.vertcat(*parts) if parts else sym(0, 1)])
 
 
 def _integrator_options(rm, integrator, rtol, atol, max_steps):

@@ -40,6 +40,7 @@ from .events import (ChatterGuard, InconsistentModes, consistent_conditions, rel
 from .integrator_oracle import JacobianOracle
 from .progress import DELAY, progress
 from .reduced import reduced_model
+from .inputs import InputSignals
 from .services import Numeric, keep
 from .result import Result
 from .solver_messages import failure_time, recording
@@ -147,51 +148,14 @@ class _Setup:
 SUNDIALS = ("cvodes", "idas")
 
 
-def _setup(rm, inputs, u_expr):
-    """The cached :class:`_Setup` of ``rm`` for these inputs (constants: cached by value;
-    tables: built for the run)."""
-    inputs = dict(inputs or {})
-    if not all(np.isscalar(v) for v in inputs.values()):
-        return _Setup(rm, u_expr)
-    key = tuple(sorted((n, float(v)) for n, v in inputs.items()))
-    return rm.services.cached("simulation set-ups", key, lambda: _Setup(rm, u_expr),
-                              MAX_CACHED_SETUPS)
-
-
-def _input_expressions(rm, inputs):
-    """Each input as an expression of time: a constant or a piecewise-linear table."""
-    inputs = dict(inputs or {})
-    unknown = set(inputs) - set(rm.input_names)
-    if unknown:
-        raise ParameterError(f"{sorted(unknown)} are not inputs of {rm.name}; inputs: "
-                             f"{', '.join(rm.input_names) or 'none'}")
-    exprs = []
-    for name in rm.input_names:
-        spec = inputs.get(name, 0.0)
-        if np.isscalar(spec):
-            exprs.append(ca.SX(float(spec)))
-        else:
-            tt, vv = (np.asarray(a, dtype=float).ravel() for a in spec)
-            if len(tt) != len(vv) or len(tt) < 2 or np.any(np.diff(tt) < 0):
-                raise ParameterError(f"input {name!r}: give (times, values) of equal length "
-                                     ">= 2 with non-decreasing times")
-            exprs.append(_table(name, rm.t, tt, vv))
-    return ca.vertcat(*exprs) if exprs else ca.SX(0, 1)
-
-
-def _table(name, t, tt, vv):
-    """Linear interpolation in a table, held constant outside it.
-
-    A casadi lookup table (binary search, cost independent of its length; pw_lin grows
-    with the table). A repeated time (a step) becomes a jump over 1e-12 of the horizon,
-    as the lookup table needs increasing times.
-    """
-    span = max(tt[-1] - tt[0], 1e-300)
-    tt = tt + 1e-12 * span * (np.diff(tt, prepend=-np.inf) == 0).cumsum()
-    if np.any(np.diff(tt) <= 0):
-        raise ParameterError(f"input {name!r}: times must increase (one repeat for a step)")
-    lookup = ca.interpolant(f"input_{abs(hash(name))}", "linear", [tt], vv)
-    return lookup(ca.fmin(ca.fmax(t, tt[0]), tt[-1]))
+def _setup(rm, signals):
+    """The cached :class:`_Setup` of ``rm`` for these :class:`~acausal.inputs.InputSignals`
+    (constants: cached by value; tables and functions: built for the run)."""
+    key = signals.key()
+    if key is None:
+        return _Setup(rm, signals.expression(rm.t))
+    return rm.services.cached("simulation set-ups", key,
+                              lambda: _Setup(rm, signals.expression(rm.t)), MAX_CACHED_SETUPS)
 
 
 def simulate(model, stop_time=1.0, interval=None, rtol=1e-6, atol=1e-8, parameters=None,
@@ -212,7 +176,9 @@ def simulate(model, stop_time=1.0, interval=None, rtol=1e-6, atol=1e-8, paramete
         Parameter values and fixed start values by hierarchical name, e.g.
         ``{"mass.m": 0.2, "mass.s": 0.1}``. The model is not rebuilt.
     inputs : dict, optional
-        Top-level inputs: a constant, or ``(times, values)`` interpolated linearly.
+        Top-level inputs by name: a constant, ``(times, values)`` (linear, the last value
+        held), a :class:`~acausal.InputTable` or a function of time; see
+        :mod:`acausal.inputs`.
     integrator : str, optional
         casadi integrator plugin (default ``"cvodes"`` for an ODE, ``"idas"`` for a DAE).
     max_steps : int
@@ -240,8 +206,11 @@ def simulate(model, stop_time=1.0, interval=None, rtol=1e-6, atol=1e-8, paramete
         raise ParameterError(f"rtol and atol must be positive, got rtol={rtol}, atol={atol}")
     p, s = rm.parameter_vector(parameters)
     handlers = rm.event_handlers
-    setup = _setup(rm, inputs, _input_expressions(rm, inputs))
-    run = _Run(rm, p, s, setup, integrator, rtol, atol, max_steps, handlers, compile)
+    signals = InputSignals(rm, inputs)
+    signals.check_horizon(start_time, stop_time)
+    setup = _setup(rm, signals)
+    run = _Run(rm, p, s, setup, integrator, rtol, atol, max_steps, handlers, compile,
+               signals.events(start_time, stop_time))
     n = int(round((stop_time - start_time) / interval))
     grid = start_time + interval * np.arange(n + 1)
     if grid[-1] < stop_time - 1e-12 * max(1.0, abs(stop_time)):
@@ -272,8 +241,10 @@ class _Run:
     """One simulation: integrator set-up, output collection, event handling."""
 
     def __init__(self, rm, p, s, setup, plugin, rtol, atol, max_steps, handlers=(),
-                 compile=False):
+                 compile=False, input_events=()):
         self.rm, self.p, self.s = rm, p, s
+        # The model's own time events and the inputs' (jumps of tables).
+        self.time_events = sorted(set(rm.event_times(p)) | set(input_events))
         self.setup = setup
         self.u_expr, self.nominal = setup.u_expr, setup.nominal
         self.plugin = plugin or ("cvodes" if rm.is_ode else "idas")
@@ -454,7 +425,7 @@ class _Run:
         x, z = rm.initial_state(self.p, self.s, self._u(t0), t0)
         self.check_assertions([t0], x[:, None], z[:, None], np.zeros((0, 1)),
                               InitializationError)
-        events = [e for e in rm.event_times(self.p) if t0 < e < tf]
+        events = [e for e in self.time_events if t0 < e < tf]
         times, xs, zs = [], [], []
         bounds = [t0] + events + [tf]
         for ta, tb in zip(bounds[:-1], bounds[1:]):
@@ -526,7 +497,7 @@ class _Run:
         self.check_assertions([t0], x[:, None], z[:, None], d[:, None], InitializationError)
         out = _Output(self._point_function(rm.vars) if self.handlers else None)
         out.add(t0, x, z, d)
-        native = [e for e in rm.event_times(self.p) if t0 < e < tf]
+        native = [e for e in self.time_events if t0 < e < tf]
         pending = self._pending(t0, tf)
         stops, time_events = self._stops(grid, native, pending)
         grid_index = {float(g): k for k, g in enumerate(grid)}

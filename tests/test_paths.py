@@ -16,6 +16,7 @@ import acausal.reduced as reduced
 import acausal.structure.paths as paths_module
 from acausal import build, connect, simulate
 from acausal.reduced import reduced_model
+from acausal.inputs import InputSignals
 from acausal.simulation import _setup
 from library import translational as tr
 from library.examples.textbook import HardeningSpring
@@ -234,7 +235,7 @@ def _solver_daes(rm):
     """The DAE dicts simulate() gives its integrators: continuous (parameters as
     arguments; here also the discretes, held constant) and, for a hybrid model, over
     scaled time (parameters, discretes, t_a, h)."""
-    setup = _setup(rm, None, ca.SX(0, 1))
+    setup = _setup(rm, InputSignals(rm))
     daes = [{"x": setup.xi, "z": rm.z, "p": ca.vertcat(rm.p, rm.d), "t": rm.t,
              "ode": setup.ode, "alg": setup.alg, "jac": setup.jacobian(rm)}]
     if setup.hybrid is not None:
