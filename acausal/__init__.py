@@ -11,6 +11,7 @@ from .errors import (AcausalError, ConnectError, FMUError, InitializationError, 
 from .flattening import flatten
 from .fmi import check_fmu, export_fmu, import_fmu
 from .inputs import InputTable
+from .linear import LinearModel, Modes, SteadyState, linearize, modes, steady_state
 from .estimation import (DataError, FitResult, IdentifiabilityError, OptimizationError,
                        OptimizeResult, fit, optimize)
 from .reduced import ReducedModel, build
@@ -29,4 +30,5 @@ __all__ = [
     "StructureError", "InitializationError", "SimulationError", "FMUError", "UnitError",
     "fit", "optimize", "FitResult", "OptimizeResult", "IdentifiabilityError", "DataError",
     "OptimizationError", "sweep",
+    "linearize", "modes", "steady_state", "LinearModel", "Modes", "SteadyState",
 ]
