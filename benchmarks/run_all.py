@@ -70,6 +70,9 @@ What each table measures:
   and its events per second, and the FMI 2.0 Co-Simulation FMU run by fmpy (one
   communication step per output interval) relative to it, with the largest deviation of a
   speed from the native run relative to its range.
+- **linear analysis**: `linearize()` and `modes(k=10)` of chains against `ca.jacobian` of
+  the reduced model's dynamics evaluated into a scipy sparse matrix and ARPACK's
+  shift-invert `eigs` on it (what a casadi user writes by hand).
 """
 
 RUNS = [
@@ -81,6 +84,7 @@ RUNS = [
     ("Sweep", ["bench_sweep.py"], ["bench_sweep.py"]),
     ("Fit", ["bench_fit.py"], ["bench_fit.py"]),
     ("Events", ["bench_events.py"], ["bench_events.py"]),
+    ("Linear analysis", ["bench_linear.py"], ["bench_linear.py", "100", "1000"]),
 ]
 
 
