@@ -157,6 +157,32 @@ def test_fixed_zero_start_is_exact():
     assert np.all(res["clutch.w_rel"] == 0.0)
 
 
+def test_fixed_starts_survive_newton_rounding(monkeypatch):
+    """Newton meets a fixed start only to rounding (LossyGearDemo2's w = 0 came out as
+    3e-16, enough to start the gear sliding): the initial state takes every fixed start
+    of a state exactly, whatever Newton leaves."""
+    from acausal import reduced
+    from acausal.reduced import reduced_model
+
+    rm = reduced_model(clutch(J2=2.0, w2=0.0))
+    solve = reduced.newton
+
+    def rounded(*args):
+        sol, r = solve(*args)
+        return sol + 3e-16, r
+    monkeypatch.setattr(reduced, "newton", rounded)
+    x0, _ = rm.initial_state(rm.parameter_values, rm.start_values, None, 0.0,
+                             rm.d_start)
+    rows, starts = rm.exact_starts()
+    # The states that are fixed-start variables themselves (inertia2.phi, inertia2.w;
+    # the relative states are solved from inertia1's starts).
+    assert sorted(rm.state_names[k] for k in rows) == ["inertia2.phi", "inertia2.w"]
+    assert np.array_equal(x0[rows], rm.start_values[starts])
+    assert x0[rm.state_names.index("inertia2.w")] == 0.0
+    others = np.setdiff1d(np.arange(rm.nx), rows)
+    assert np.all(x0[others] != 0.0)   # what Newton left, rounding included
+
+
 # -- the mixed system alone ----------------------------------------------------------------
 
 def test_fixed_point_of_the_mixed_system():
