@@ -3,6 +3,9 @@
 Compose components, connect their flanges, simulate natively, export FMUs, fit parameters.
 """
 
+from importlib.metadata import PackageNotFoundError
+from importlib.metadata import version as _distribution_version
+
 from .component import Component, Model, connect
 from .connector import Connector, RealInput, RealOutput
 from .errors import (AcausalError, ConnectError, FMUError, InitializationError, ModelError,
@@ -20,6 +23,11 @@ from .simulation import simulate
 from .sweeps import sweep
 from .variable import (Discrete, Flow, Parameter, Potential, StateSelect, Variable, der, initial,
                        input_derivative, pre, start, time)
+
+try:
+    __version__ = _distribution_version("acausal")
+except PackageNotFoundError:   # run from a source tree that was never installed
+    __version__ = "0+unknown"
 
 __all__ = [
     "Component", "Model", "connect", "Connector", "RealInput", "RealOutput",

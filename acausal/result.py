@@ -1,9 +1,8 @@
 """Result of a simulation: time and every variable by hierarchical name."""
 
-import os
-import tempfile
-
 import numpy as np
+
+from .atomic import atomic_path
 
 __all__ = ["Result"]
 
@@ -87,16 +86,8 @@ class Result:
         names = self.names if names is None else list(names)
         data = np.column_stack([self.time] + [self[n] for n in names])
         header = ",".join(["time"] + names)
-        directory = os.path.dirname(os.path.abspath(path))
-        fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".csv", dir=directory)
-        try:
-            with os.fdopen(fd, "w") as fh:
-                np.savetxt(fh, data, delimiter=",", header=header, comments="", fmt="%.17g")
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
+        with atomic_path(path, suffix=".csv.part") as tmp, open(tmp, "w") as fh:
+            np.savetxt(fh, data, delimiter=",", header=header, comments="", fmt="%.17g")
         return path
 
     def plot(self, names, ax=None, reference=None, filename=None):

@@ -22,6 +22,7 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import maximum_bipartite_matching, reverse_cuthill_mckee
 
+from ..atomic import atomic_path
 from ..errors import FMUError
 from ..events import relation_ties, rounded_relations
 from ..progress import DELAY, progress
@@ -466,22 +467,14 @@ def _unknown_names(rm):
 
 def _zip_atomically(root, entries, destination):
     """Zip ``entries`` of ``root`` to a temporary file beside ``destination``, then rename."""
-    fd, tmp = tempfile.mkstemp(prefix=".", suffix=".fmu.part",
-                               dir=os.path.dirname(destination))
-    os.close(fd)
-    try:
-        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
-            for entry in entries:
-                full = os.path.join(root, entry)
-                if os.path.isfile(full):
-                    zf.write(full, entry)
-                    continue
-                for dirpath, _, files in os.walk(full):
-                    for name in sorted(files):
-                        p = os.path.join(dirpath, name)
-                        zf.write(p, os.path.relpath(p, root).replace(os.sep, "/"))
-        os.replace(tmp, destination)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_path(destination, suffix=".fmu.part") as tmp, \
+            zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
+        for entry in entries:
+            full = os.path.join(root, entry)
+            if os.path.isfile(full):
+                zf.write(full, entry)
+                continue
+            for dirpath, _, files in os.walk(full):
+                for name in sorted(files):
+                    p = os.path.join(dirpath, name)
+                    zf.write(p, os.path.relpath(p, root).replace(os.sep, "/"))

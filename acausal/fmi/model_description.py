@@ -417,7 +417,7 @@ def model_description_xml(layout, fmi_version, sources=()):
                       modelName=layout.model_name)
     root.set("guid" if v2 else "instantiationToken", layout.token)
     root.set("description", layout.description)
-    root.set("generationTool", "acausal")
+    root.set("generationTool", f"acausal {_tool_version()}")
     root.set("generationDateAndTime", now)
     root.set("variableNamingConvention", "structured")
     if v2:
@@ -505,11 +505,18 @@ def _model_structure(root, layout, v2):
             ET.SubElement(ms, "EventIndicator", valueReference=str(vr))
 
 
+def _tool_version():
+    from .. import __version__
+    return __version__
+
+
 def build_description_xml(model_identifier, sources):
     """sources/buildDescription.xml of an FMI 3.0 FMU, as UTF-8 bytes."""
     root = ET.Element("fmiBuildDescription", fmiVersion="3.0")
     config = ET.SubElement(root, "BuildConfiguration", modelIdentifier=model_identifier)
-    files = ET.SubElement(config, "SourceFileSet", language="C99")
+    # Only the fmi3* functions are exported, as in the binary the exporter builds.
+    files = ET.SubElement(config, "SourceFileSet", language="C99",
+                          compilerOptions="-fvisibility=hidden")
     for name in sources:
         ET.SubElement(files, "SourceFile", name=name)
     ET.SubElement(files, "PreprocessorDefinition", name="CASADI_SYMBOL_EXPORT", value="")
