@@ -67,6 +67,10 @@ class FMUComponent(Component):
         Connector attribute name -> FMU variable name.
     state_names : list of str
         FMU states (variables of this component, in the FMU's state order).
+    local_names : list of str
+        The FMU's other continuous Real variables (locals, and outputs under their FMU
+        name when it is not a Python identifier), variables of this component computed by
+        the FMU wherever results report them (``res["plant.spring.f"]``).
     jacobian_source : dict of str -> str
         ``"fmu"`` or ``"finite differences"`` for ``"states"``, ``"inputs"``,
         ``"parameters"``.
@@ -91,6 +95,7 @@ class FMUComponent(Component):
                 self.add(ident, cls(v.description, unit=v.unit or "1"))
         object.__setattr__(self, "_function", None)
         object.__setattr__(self, "_indicators", None)
+        object.__setattr__(self, "_locals", None)
         events = None
         if self._event_info is not None:
             events = FMUEvents(self, *self._event_info)
@@ -116,6 +121,13 @@ class FMUComponent(Component):
         eqs = [der(xi) == out[i] for i, xi in enumerate(x)]
         eqs += [getattr(self, ident).__SX__() == out[len(x) + j]
                 for j, ident in enumerate(self.output_names)]
+        if self.local_names:
+            # Evaluated only where they are reported (no equation depends on them).
+            if self._locals is None:
+                object.__setattr__(self, "_locals", _MELocals(f, self.fmu.description,
+                                                              self.local_names))
+            values = self._locals(arg)
+            eqs += [getattr(self, n) == values[k] for k, n in enumerate(self.local_names)]
         if self.fmu_events is not None and self.fmu_events.n_indicators:
             if self._indicators is None:
                 object.__setattr__(self, "_indicators",
@@ -314,6 +326,33 @@ class _MEForward(ca.Callback):
 
     def eval(self, arg):
         return [ca.DM(self.fun.forward(arg[0], arg[2]))]
+
+
+class _MELocals(ca.Callback):
+    """``w = W([t; x; u; p])``: further variables of the instance of ``fun``, read with
+    getReal at the point (derivatives by finite differences, for fits to them)."""
+
+    def __init__(self, fun, md, names):
+        ca.Callback.__init__(self)
+        vr = {v.name: v.value_reference for v in md.variables}
+        self.fun, self.vr = fun, [vr[n] for n in names]
+        self.construct(f"{fun.name()}_locals", {"enable_fd": True})
+
+    def get_n_in(self):
+        return 1
+
+    def get_n_out(self):
+        return 1
+
+    def get_sparsity_in(self, i):
+        return ca.Sparsity.dense(self.fun.n_in_total, 1)
+
+    def get_sparsity_out(self, i):
+        return ca.Sparsity.dense(len(self.vr), 1)
+
+    def eval(self, arg):
+        self.fun._load(arg[0])
+        return [ca.DM(self.fun.instance.get_real(self.vr))]
 
 
 class _MEIndicators(ca.Callback):
@@ -522,6 +561,19 @@ def import_fmu(path, **parameters):
         raise
 
 
+def _local_names(md, reals, taken):
+    """The continuous Real variables of a Model Exchange FMU that become reported variables
+    of its component: all but states, derivatives, parameters, inputs and names already
+    taken (an output whose FMU name is an identifier is its RealOutput)."""
+    if md.model_exchange is None:
+        return []
+    derivatives = set(md.derivatives)
+    return [v.name for v in reals
+            if v.causality in ("local", "output") and v.variability == "continuous"
+            and v.name not in taken and v.name not in derivatives
+            and not (v.causality == "output" and v.name.isidentifier())]
+
+
 def _component(fmu, parameters):
     md = fmu.description
     reals = [v for v in md.variables if v.type == "Real"]
@@ -556,6 +608,10 @@ def _component(fmu, parameters):
         v = by_name[n]
         namespace[n] = Variable(x0.get(n, v.start or 0.0), unit=v.unit or "1",
                                 description=v.description, fixed=True, nominal=v.nominal)
+    namespace["local_names"] = _local_names(md, reals, namespace)
+    for n in namespace["local_names"]:
+        v = by_name[n]
+        namespace[n] = Variable(unit=v.unit or "1", description=v.description)
     cls = type(_identifier(md.model_name) or "FMU", (FMUComponent,), namespace)
     component = cls(**parameters)
     if instance is not None:
