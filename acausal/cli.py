@@ -14,7 +14,7 @@ import os
 import sys
 import textwrap
 
-from .errors import AcausalError
+from .errors import AcausalError, DataError
 
 __all__ = ["main", "build_parser", "load_model", "read_data", "fit_summary", "model_info",
            "UsageError", "EXIT_OK", "EXIT_FAILED", "EXIT_USAGE"]
@@ -245,8 +245,6 @@ def read_data(path):
     import csv
 
     import numpy as np
-
-    from .estimation import DataError
     if not os.path.isfile(path):
         raise UsageError(f"--data: no such file: {path}")
     with open(path, newline="") as fh:
@@ -359,7 +357,7 @@ def model_info(model):
     stats = dict(rm.statistics)
     blocks = stats.pop("blocks", [])
     kinds = {}
-    for size, kind in blocks:
+    for _size, kind in blocks:
         kinds[kind] = kinds.get(kind, 0) + 1
     return {
         "model": _model_name(model), "components": tree,
@@ -370,7 +368,7 @@ def model_info(model):
         "units": units,
         "states": list(rm.state_names), "implicit": list(rm.algebraic_names),
         "parameters": {n: [float(v), rm.info[n].unit] for n, v in
-                       zip(rm.parameter_names, rm.parameter_values)},
+                       zip(rm.parameter_names, rm.parameter_values, strict=True)},
         "bindings": dict(rm.bindings),
         "structure": stats,
         "blt": {"blocks": len(blocks), "by_kind": kinds,
@@ -428,21 +426,16 @@ def _cmd_diagram(args):
 
 # -- demo -----------------------------------------------------------------------------------
 
-def oscillator():
-    """The textbook's damped oscillator (m = 0.1 kg, c = 4 N/m, d = 0.4 N.s/m, x0 = 0.1 m)."""
-    from library import translational as tr
+#: The demo's model, found by name (the core does not import the component library).
+DEMO_MODEL = "library.examples.textbook:damped_oscillator"
 
-    from .component import Model, connect
-    m = Model("oscillator")
-    m.fixed = tr.Fixed(s0=0.0)
-    m.spring = tr.Spring(c=4.0)
-    m.damper = tr.Damper(d=0.4)
-    m.mass = tr.Mass(m=0.1, s=0.1, v=0.0)
-    connect(m.fixed.flange, m.spring.flange_a)
-    connect(m.spring.flange_b, m.mass.flange_a)
-    connect(m.fixed.flange, m.damper.flange_a)
-    connect(m.damper.flange_b, m.mass.flange_a)
-    return m
+
+def oscillator():
+    """The textbook's damped oscillator (m = 0.1 kg, c = 4 N/m, d = 0.4 N.s/m, x0 = 0.1 m):
+    :data:`DEMO_MODEL`, named "oscillator" (the demo's FMU and messages)."""
+    model = load_model(DEMO_MODEL)
+    model.model_name = "oscillator"
+    return model
 
 
 def _cmd_demo(args):
@@ -535,7 +528,7 @@ def build_parser():
                     "models, export and check FMUs, inspect and draw models.",
         epilog=textwrap.dedent("""\
             examples:
-              acausal demo                                   simulate, export and check the textbook oscillator
+              acausal demo    # simulate, export and check the textbook oscillator
               acausal simulate model.py:model --stop-time 3 --plot x.png
               acausal simulate library.examples.textbook:damped_oscillator --csv out.csv
               acausal info library.examples.msl_rotational:first

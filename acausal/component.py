@@ -102,11 +102,11 @@ class Component:
             # e.g. `model.add = signals.Add()` would hide Component.add
             raise ModelError(f"{name!r} is the name of a {type(self).__name__} method or "
                              "attribute; choose another name for the component")
-        holder = child._owner if isinstance(child, Connector) else child._parent
+        holder = child.owner if isinstance(child, Connector) else child.parent
         if holder is not None:
             raise ModelError(f"{child!r} is already part of {holder!r}")
         if isinstance(child, Connector):
-            child._owner, child._name = self, name
+            child.attach(self, name)
             self._connectors[name] = child
         else:
             object.__setattr__(child, "_parent", self)
@@ -115,6 +115,12 @@ class Component:
         object.__setattr__(self, name, child)
         _REVISION[0] += 1
         return child
+
+    def _add_connection(self, a, b):
+        # Called by connect(), which checked the pair and found this component to be the
+        # closest one that holds both.
+        self._connections.append((a, b))
+        _REVISION[0] += 1
 
     @property
     def parent(self):
@@ -153,6 +159,33 @@ class Component:
         """The ``(a, b)`` connector pairs connected at this level, in order."""
         return list(self._connections)
 
+    def conditions(self):
+        """The event-generating relations (:class:`Condition`) that the last call of
+        :meth:`equations` registered with :meth:`event`, in order."""
+        return list(self._conditions)
+
+    def whens(self):
+        """The ``(condition, [(variable, value), ...])`` clauses that the last call of
+        :meth:`equations` registered with :meth:`when`, in order."""
+        return list(self._whens)
+
+    def assertions(self):
+        """The ``(condition, message)`` pairs that the last call of :meth:`equations`
+        registered with :meth:`assert_`, in order."""
+        return list(self._asserts)
+
+    def has_events(self):
+        """True when :meth:`equations` registered a condition, a when-clause or an
+        assertion."""
+        return bool(self._conditions or self._whens or self._asserts)
+
+    def clear_events(self):
+        """Forget the conditions, when-clauses and assertions registered so far, before
+        :meth:`equations` is called again (it registers them anew)."""
+        self._conditions.clear()
+        self._whens.clear()
+        self._asserts.clear()
+
     def walk(self):
         """This component and every component below it, parents before children."""
         stack = [self]
@@ -162,9 +195,10 @@ class Component:
             stack.extend(reversed(c.components()))
 
     def root(self):
+        """The top of the tree this component belongs to (itself if it has no parent)."""
         node = self
-        while node._parent is not None:
-            node = node._parent
+        while node.parent is not None:
+            node = node.parent
         return node
 
     # -- behaviour ------------------------------------------------------------------------
@@ -255,8 +289,9 @@ class Model(Component):
         return diagram(self, path)
 
     def _repr_svg_(self):
-        from .diagram import render_svg
-        return render_svg(self)
+        # Jupyter's SVG view; None (no Graphviz) lets it show another representation.
+        from .diagram import notebook_svg
+        return notebook_svg(self)
 
     def _repr_html_(self):
         from .diagram import model_html
@@ -283,7 +318,7 @@ def _ancestors(component):
     chain = []
     while component is not None:
         chain.append(component)
-        component = component._parent
+        component = component.parent
     return chain
 
 
@@ -330,8 +365,7 @@ def connect(a, b):
         raise ConnectError(
             f"cannot connect {a.path} to {b.path}: add both components to the same model "
             "before connecting them")
-    common._connections.append((a, b))
-    _REVISION[0] += 1
+    common._add_connection(a, b)
 
 
 def _common_ancestor(x, y):

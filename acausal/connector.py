@@ -12,6 +12,7 @@ for it in equations: ``force.f`` can be used directly in an expression, as in Mo
 
 import casadi as ca
 
+from .errors import ModelError
 from .variable import Declaration, Quantity, Variable
 
 __all__ = ["Connector", "RealInput", "RealOutput"]
@@ -53,7 +54,20 @@ class Connector:
 
     @property
     def owner(self):
+        """The component that has this connector (None before it is added to one)."""
         return self._owner
+
+    @property
+    def name(self):
+        """The name under which the owner holds it (None before it is added)."""
+        return self._name
+
+    def attach(self, owner, name):
+        """Record that ``owner`` holds this connector as ``name``
+        (:meth:`Component.add <acausal.Component.add>` calls it)."""
+        if self._owner is not None:
+            raise ModelError(f"{self!r} is already part of {self._owner!r}")
+        self._owner, self._name = owner, name
 
     @property
     def path(self):
@@ -63,7 +77,12 @@ class Connector:
         return f"{prefix}.{self._name}" if prefix else self._name
 
     def quantities(self):
+        """The declared variables of this connector, in declaration order."""
         return list(self._quantities.values())
+
+    def variable(self, name):
+        """The declared variable ``name`` of this connector (a :class:`Quantity`), or None."""
+        return self._quantities.get(name)
 
     def __repr__(self):
         return f"<{type(self).__name__} {self.path}>"

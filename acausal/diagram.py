@@ -11,12 +11,13 @@ import html
 import os
 import shutil
 import subprocess
+import warnings
 
 from .component import Component
 from .errors import AcausalError, ModelError
 
 __all__ = ["DOMAIN_STYLES", "connector_domain", "to_dot", "diagram", "render_svg",
-           "model_html"]
+           "notebook_svg", "model_html"]
 
 #: Graphviz edge attributes per connection domain.
 DOMAIN_STYLES = {
@@ -83,9 +84,9 @@ def _changed_parameters(component, limit=3):
 def _right_side(connector):
     """Connectors drawn on the right of a box, as on MSL icons: ``*_b`` flanges, outputs,
     and the ``flange`` of a source driven by an input signal."""
-    if connector._name.endswith("_b") or connector.causality == "output":
+    if connector.name.endswith("_b") or connector.causality == "output":
         return True
-    return connector._name == "flange" and any(
+    return connector.name == "flange" and any(
         c.causality == "input" for c in connector.owner.connectors())
 
 
@@ -96,7 +97,7 @@ def _record_label(component):
     left = [c for c in component.connectors() if not _right_side(c)]
     right = [c for c in component.connectors() if _right_side(c)]
     # rankdir=LR turns the outer braces horizontal and the inner ones vertical.
-    fields = ["{" + "|".join(f"<{c._name}> {_record_escape(c._name)}" for c in side) + "}"
+    fields = ["{" + "|".join(f"<{c.name}> {_record_escape(c.name)}" for c in side) + "}"
               for side in (left, right)]
     return "{" + "|".join(f for f in (fields[0], head, fields[1]) if f != "{}") + "}"
 
@@ -105,9 +106,9 @@ def _endpoint(connector):
     """Where an edge attaches: a record port (on its outer side), or a composite's port node."""
     owner = connector.owner
     if owner.components():
-        return _quote(f"{_node_id(owner)}.{connector._name}")
+        return _quote(f"{_node_id(owner)}.{connector.name}")
     side = "e" if _right_side(connector) else "w"
-    return f"{_quote(_node_id(owner))}:{_quote(connector._name)}:{side}"
+    return f"{_quote(_node_id(owner))}:{_quote(connector.name)}:{side}"
 
 
 def _emit(component, lines, indent):
@@ -124,21 +125,18 @@ def _emit(component, lines, indent):
     lines.append(f"{pad}  label={_quote(label)}; style=rounded; color=\"#888888\";")
     for c in component.connectors():
         domain = connector_domain(c)
-        lines.append(f"{pad}  {_quote(f'{_node_id(component)}.{c._name}')} [shape=box, "
+        lines.append(f"{pad}  {_quote(f'{_node_id(component)}.{c.name}')} [shape=box, "
                      f"style=\"rounded,filled\", fillcolor=\"#eeeeee\", "
                      f"color={_quote(DOMAIN_STYLES[domain]['color'])}, "
-                     f"label={_quote(c._name)}];")
+                     f"label={_quote(c.name)}];")
     for child in component.components():
         _emit(child, lines, indent + 1)
     lines.append(f"{pad}}}")
 
 
 def _edges(component, lines):
-    stack = [component]
-    while stack:
-        comp = stack.pop()
-        stack.extend(comp.components())
-        for a, b in comp._connections:
+    for comp in component.walk():
+        for a, b in comp.connections():
             domain = connector_domain(a)
             style = dict(DOMAIN_STYLES[domain])
             if domain == "signal":
@@ -194,6 +192,29 @@ def render_svg(model):
     return _render(to_dot(model), "svg").decode("utf-8")
 
 
+_DOT_HINT = ("model diagrams need Graphviz's `dot` program on PATH (e.g. `apt-get install "
+             "graphviz`, `brew install graphviz`); showing the text representation instead")
+_dot_hint_given = False
+
+
+def notebook_svg(model):
+    """The diagram as SVG text for Jupyter (``Model._repr_svg_``), or None where it cannot
+    be drawn, so that Jupyter shows another representation: without Graphviz's ``dot``
+    (the first time a one-line warning says how to get diagrams) or when ``dot`` fails (a
+    warning with its message)."""
+    global _dot_hint_given
+    if shutil.which("dot") is None:
+        if not _dot_hint_given:
+            _dot_hint_given = True
+            warnings.warn(_DOT_HINT, stacklevel=3)
+        return None
+    try:
+        return render_svg(model)
+    except AcausalError as exc:
+        warnings.warn(f"the model diagram could not be drawn: {exc}", stacklevel=3)
+        return None
+
+
 def _render(dot_text, fmt):
     proc = subprocess.run([_dot_program(), f"-T{fmt}"], input=dot_text.encode("utf-8"),
                           capture_output=True, check=False)
@@ -238,7 +259,7 @@ def _tree_html(component, depth=0, limit=200):
         c, d = stack.pop()
         if c is not component:
             params = ", ".join(_changed_parameters(c))
-            conns = ", ".join(k._name for k in c.connectors())
+            conns = ", ".join(k.name for k in c.connectors())
             rows.append(
                 f"<tr><td style='text-align:left;padding-left:{0.4 + 1.2 * (d - 1):.1f}em'>"
                 f"<code>{html.escape(c.name)}</code></td><td style='text-align:left'>"
@@ -256,12 +277,9 @@ def model_html(model):
     from .flattening import flatten
     name = getattr(model, "model_name", None) or type(model).__name__
     n_comp = n_conn = 0
-    stack = [model]
-    while stack:
-        c = stack.pop()
+    for c in model.walk():
         n_comp += c is not model
-        n_conn += len(c._connections)
-        stack.extend(c.components())
+        n_conn += len(c.connections())
     try:
         flat = flatten(model)
         counts = (f"{len(flat.variables)} variables, {len(flat.equations)} equations, "

@@ -15,7 +15,11 @@ __all__ = [
     "StructureError",
     "InitializationError",
     "SimulationError",
+    "InconsistentModes",
     "FMUError",
+    "DataError",
+    "IdentifiabilityError",
+    "OptimizationError",
 ]
 
 
@@ -55,5 +59,46 @@ class SimulationError(AcausalError, RuntimeError):
     """The integrator failed."""
 
 
+class InconsistentModes(SimulationError):
+    """No combination of the held relations is consistent with the equations (the event
+    iteration's mixed system, :mod:`acausal.events`)."""
+
+
 class FMUError(AcausalError, RuntimeError):
     """An FMU could not be built, read, validated or run."""
+
+
+# -- parameter estimation and design optimization (acausal.estimation) --------------------
+
+class IdentifiabilityError(AcausalError, ValueError):
+    """The data do not determine the requested parameters (rank-deficient sensitivities).
+
+    Attributes
+    ----------
+    parameters : list of str
+        The parameters that combine in the null space of the sensitivity Jacobian.
+    directions : list of dict
+        Each null-space direction as name -> coefficient of the relative change
+        ``d(theta)/theta`` along which the model response does not change.
+    singular_values : numpy.ndarray
+        Singular values of the relative sensitivity matrix, largest first.
+    """
+
+    def __init__(self, message, parameters, directions, singular_values):
+        super().__init__(message)
+        self.parameters = parameters
+        self.directions = directions
+        self.singular_values = singular_values
+
+
+class DataError(AcausalError, ValueError):
+    """Measurement data are malformed or name something that is not a model variable."""
+
+
+class OptimizationError(AcausalError, RuntimeError):
+    """IPOPT did not converge. ``status`` holds IPOPT's return status."""
+
+    def __init__(self, message, status, stats):
+        super().__init__(message)
+        self.status = status
+        self.stats = stats

@@ -47,49 +47,22 @@ from collections.abc import Mapping
 import casadi as ca
 import numpy as np
 
-from .errors import AcausalError, ModelError, ParameterError, SimulationError
+from .errors import (
+    DataError,
+    IdentifiabilityError,
+    ModelError,
+    OptimizationError,
+    ParameterError,
+    SimulationError,
+)
 from .progress import DELAY, progress
-from .result import Result
 from .reduced import reduced_model
+from .result import Result
 
 __all__ = [
     "fit", "optimize", "FitResult", "OptimizeResult", "integral", "terminal", "path",
     "Term", "IdentifiabilityError", "DataError", "OptimizationError",
 ]
-
-
-class IdentifiabilityError(AcausalError, ValueError):
-    """The data do not determine the requested parameters (rank-deficient sensitivities).
-
-    Attributes
-    ----------
-    parameters : list of str
-        The parameters that combine in the null space of the sensitivity Jacobian.
-    directions : list of dict
-        Each null-space direction as name -> coefficient of the relative change
-        ``d(theta)/theta`` along which the model response does not change.
-    singular_values : numpy.ndarray
-        Singular values of the relative sensitivity matrix, largest first.
-    """
-
-    def __init__(self, message, parameters, directions, singular_values):
-        super().__init__(message)
-        self.parameters = parameters
-        self.directions = directions
-        self.singular_values = singular_values
-
-
-class DataError(AcausalError, ValueError):
-    """Measurement data are malformed or name something that is not a model variable."""
-
-
-class OptimizationError(AcausalError, RuntimeError):
-    """IPOPT did not converge. ``status`` holds IPOPT's return status."""
-
-    def __init__(self, message, status, stats):
-        super().__init__(message)
-        self.status = status
-        self.stats = stats
 
 
 _SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
@@ -224,8 +197,9 @@ class Term:
             try:
                 expr = eval(self.expression, {"__builtins__": {}}, _namespace(v))  # noqa: S307
             except NameError as exc:
+                unknown = str(exc).split(chr(39))[1] if chr(39) in str(exc) else ""
                 raise ModelError(f"in {self.kind}({self.expression!r}): {exc}; known "
-                                 f"names{_similar(str(exc).split(chr(39))[1] if chr(39) in str(exc) else '', v.names())}") from None
+                                 f"names{_similar(unknown, v.names())}") from None
             except SyntaxError as exc:
                 raise ModelError(f"{self.kind}({self.expression!r}) is not a valid "
                                  f"expression: {exc.msg}") from None
@@ -334,7 +308,10 @@ class _Unknowns:
             if not (np.isfinite(s) and s > 0):
                 raise ParameterError(f"scale of {name} must be positive and finite, got {s}")
             self.names.append(name)
-            guess.append(g); lower.append(lo); upper.append(hi); scl.append(float(s))
+            guess.append(g)
+            lower.append(lo)
+            upper.append(hi)
+            scl.append(float(s))
         self.guess = np.array(guess)
         self.lower = np.array(lower)
         self.upper = np.array(upper)
@@ -352,7 +329,7 @@ class _Unknowns:
         return _mx_column(p), _mx_column(s)
 
     def overrides(self, theta):
-        return dict(zip(self.names, map(float, theta)))
+        return dict(zip(self.names, map(float, theta), strict=True))
 
 
 def _refuse_state_events(rm):
@@ -483,7 +460,8 @@ class _Run:
         xs = sym.sym("x_solver", self.rm.nx)
         f = ca.Function("dae", [self.t, self.x, self.z, self.p], [self.dae[k] for k in keys])
         exprs = f(self.t, xs[self.position], self.z, self.p)
-        self.dae.update(zip(keys, exprs if isinstance(exprs, (list, tuple)) else [exprs]))
+        exprs = exprs if isinstance(exprs, (list, tuple)) else [exprs]
+        self.dae.update(zip(keys, exprs, strict=True))
         self.dae["x"], self.dae["ode"] = xs, self.dae["ode"][self.order]
 
     def boundaries(self, intervals=1):
@@ -520,7 +498,7 @@ class _Run:
             zcols.append(z0)
         x, z = x0, z0
         Q = ca.MX.zeros(self.nq, 1)
-        for k, (ta, tb) in enumerate(zip(bounds[:-1], bounds[1:])):
+        for k, (ta, tb) in enumerate(zip(bounds[:-1], bounds[1:], strict=True)):
             if k > 0 and starts is not None:
                 x, z = starts[k - 1], ca.MX(ca.DM(rm.z_guess))
             out = times[(times > ta) & (times <= tb)]
@@ -573,7 +551,7 @@ class _Run:
         if not np.all(np.isfinite(values)):
             raise SimulationError(f"{rm.name}: the solution became non-finite")
         return Result(times, rm.names, values, info=rm.info,
-                      parameters=dict(zip(rm.parameter_names, np.array(p).ravel())),
+                      parameters=dict(zip(rm.parameter_names, np.array(p).ravel(), strict=True)),
                       events=self.events, statistics=rm.statistics)
 
 
@@ -852,14 +830,14 @@ class FitResult:
             signals += [s for s in exp.signals if s not in signals]
         fig, axes = plt.subplots(len(signals), 1, sharex=True, squeeze=False,
                                  figsize=(7, 2.6 * len(signals) + 0.6))
-        for k, (exp, res) in enumerate(zip(self._experiments, self.results)):
+        for k, (exp, res) in enumerate(zip(self._experiments, self.results, strict=True)):
             tag = f" (experiment {k})" if len(self.results) > 1 else ""
             for j, name in enumerate(exp.signals):
                 ax = axes[signals.index(name), 0]
                 line, = ax.plot(res.time, res[name], label=f"model{tag}")
                 ax.plot(exp.time, exp.values[j], ".", color=line.get_color(), ms=3,
                         label=f"data{tag}")
-        for ax, name in zip(axes[:, 0], signals):
+        for ax, name in zip(axes[:, 0], signals, strict=True):
             unit = self.result.unit(name)
             ax.set_ylabel(f"{name} [{unit}]" if unit else name)
             ax.grid(True, alpha=0.3)
@@ -970,7 +948,8 @@ def fit(model, data, parameters, *, inputs=None, overrides=None, weights=None, b
         raise DataError(f"start_time: got {len(starts)} values for {n_exp} experiments")
     runs = []
     for exp, inp, ov, t0 in zip(exps, _per_experiment(inputs, n_exp, "inputs"),
-                                _per_experiment(overrides, n_exp, "overrides"), starts):
+                                _per_experiment(overrides, n_exp, "overrides"), starts,
+                                strict=True):
         clash = set(ov or {}) & set(unknowns.names)
         if clash:
             raise ParameterError(f"{sorted(clash)} are estimated and cannot also be given in "
@@ -997,7 +976,7 @@ def fit(model, data, parameters, *, inputs=None, overrides=None, weights=None, b
 
     # Single shooting residuals: the NLP's objective, and the Jacobian of the statistics.
     r_ss = ca.vertcat(*[residuals(run, exp, None, run.boundaries(1))[0]
-                        for run, exp in zip(runs, exps)])
+                        for run, exp in zip(runs, exps, strict=True)])
     ad = {"ad_weight": 0.0 if sensitivity == "forward" else 1.0,
           "ad_weight_sp": 0.0 if sensitivity == "forward" else 1.0}
     R_ss = ca.Function("residuals", [theta], [r_ss], ad)
@@ -1012,7 +991,7 @@ def fit(model, data, parameters, *, inputs=None, overrides=None, weights=None, b
     if multiple:
         w_parts, g_parts, r_parts = [theta], [], []
         w0, lo, hi = [x0s], [lbw], [ubw]
-        for run, exp in zip(runs, exps):
+        for run, exp in zip(runs, exps, strict=True):
             bk = run.boundaries(intervals)
             n_nodes = len(bk) - 2
             S = ca.MX.sym(f"nodes_{len(w_parts)}", rm.nx, n_nodes)
@@ -1103,15 +1082,16 @@ def fit(model, data, parameters, *, inputs=None, overrides=None, weights=None, b
         k += n
         with np.errstate(invalid="ignore", divide="ignore"):
             model_vals = np.where(exp.weights > 0, rk / exp.weights + exp.values, np.nan)
-        predictions.append(dict(zip(exp.signals, model_vals)))
+        predictions.append(dict(zip(exp.signals, model_vals, strict=True)))
     results = []
     for run in runs:
         p_fit, s_fit = unknowns.vectors(ca.DM(ws[:len(unknowns)]), run.p_num, run.s_num)
         results.append(run.result(ca.evalf(p_fit), ca.evalf(s_fit)))
     return FitResult(
         parameters=values, parameter_names=names,
-        standard_errors=dict(zip(names, se)),
-        confidence_intervals={n: (v - tq * e, v + tq * e) for n, v, e in zip(names, est, se)},
+        standard_errors=dict(zip(names, se, strict=True)),
+        confidence_intervals={n: (v - tq * e, v + tq * e)
+                              for n, v, e in zip(names, est, se, strict=True)},
         confidence=confidence, covariance=cov, correlation=corr, residuals=r, cost=cost,
         jacobian=J, singular_values=sv, predictions=predictions, results=results,
         status=stats["return_status"], success=bool(stats.get("success", True)),
@@ -1141,7 +1121,7 @@ def _check_rank(J, theta, unknowns, rank_tol, where):
     involved, directions = [], []
     for v in null:
         v = v / np.max(np.abs(v)) * (1 if v[np.argmax(np.abs(v))] > 0 else -1)
-        d = {n: float(c) for n, c in zip(unknowns.names, v) if abs(c) > 0.05}
+        d = {n: float(c) for n, c in zip(unknowns.names, v, strict=True) if abs(c) > 0.05}
         directions.append(d)
         involved += [n for n in d if n not in involved]
     combos = "; ".join(" + ".join(f"{c:.3g}*d({n})/{n}" for n, c in d.items())
@@ -1256,7 +1236,7 @@ def optimize(model, objective, parameters, constraints=(), *, stop_time, start_t
     bk = run.boundaries(int(intervals))
     times = np.unique(np.concatenate(
         [[run.t0]] + [np.linspace(a, b, int(path_points) + 1)[1:]
-                      for a, b in zip(bk[:-1], bk[1:])]))
+                      for a, b in zip(bk[:-1], bk[1:], strict=True)]))
     theta = ca.MX.sym("theta", len(unknowns))
     x0s = unknowns.guess / unknowns.scale
     n_nodes = len(bk) - 2
@@ -1280,22 +1260,31 @@ def optimize(model, objective, parameters, constraints=(), *, stop_time, start_t
     lookup, qk, ek = [], 0, 0
     for t in all_terms:
         if t.kind == "integral":
-            lookup.append(Q[qk]); qk += 1
+            lookup.append(Q[qk])
+            qk += 1
         elif t.kind == "terminal":
-            lookup.append(P[ek, -1]); ek += 1
+            lookup.append(P[ek, -1])
+            ek += 1
         else:
-            lookup.append(ca.vec(P[ek, :])); ek += 1
-    f = sum(t.weight * e for t, e in zip(objective_terms, lookup[:len(objective_terms)]))
+            lookup.append(ca.vec(P[ek, :]))
+            ek += 1
+    n_objective = len(objective_terms)
+    f = sum(t.weight * e
+            for t, e in zip(objective_terms, lookup[:n_objective], strict=True))
     g_parts, lbg, ubg = [], [], []
     if n_nodes:
         for j in range(n_nodes):
             g_parts.append((ends[j] - starts[j]) / ca.DM(xs))
-        lbg.append(np.zeros(rm.nx * n_nodes)); ubg.append(np.zeros(rm.nx * n_nodes))
-    for c, e in zip(constraints, lookup[len(objective_terms):]):
+        lbg.append(np.zeros(rm.nx * n_nodes))
+        ubg.append(np.zeros(rm.nx * n_nodes))
+    for c, e in zip(constraints, lookup[n_objective:], strict=True):
         g_parts.append(e)
-        lbg.append(np.full(e.numel(), c.lower)); ubg.append(np.full(e.numel(), c.upper))
+        lbg.append(np.full(e.numel(), c.lower))
+        ubg.append(np.full(e.numel(), c.upper))
     g_bind, lb_bind, ub_bind = _binding_constraints(rm, unknowns, [run], theta)
-    g_parts.append(g_bind); lbg.append(lb_bind); ubg.append(ub_bind)
+    g_parts.append(g_bind)
+    lbg.append(lb_bind)
+    ubg.append(ub_bind)
     g = ca.vertcat(*g_parts) if g_parts else ca.MX(0, 1)
     nlp = {"x": wvec, "f": f, "g": g}
     lbw = np.concatenate([unknowns.lower / unknowns.scale, np.full(len(w0) - len(x0s), -np.inf)])

@@ -26,7 +26,7 @@ import itertools
 import casadi as ca
 import numpy as np
 
-from .errors import SimulationError
+from .errors import InconsistentModes, SimulationError
 
 __all__ = ["InconsistentModes", "consistent_conditions", "rounded_relations", "relation_ties",
            "ChatterGuard",
@@ -51,10 +51,6 @@ ROUNDING_REL = 1e-13
 CHATTER_EVENTS = 100
 
 
-class InconsistentModes(SimulationError):
-    """No combination of the held relations is consistent with the equations."""
-
-
 def rounded_relations(relations):
     """The relations as the event iteration and the flip test read them: sides equal up to
     rounding are equal (``a < b`` is false there, ``a <= b`` true).
@@ -71,7 +67,7 @@ def rounded_relations(relations):
         Column of relations ``a < b`` / ``a <= b`` (a model's ``ReducedModel.relations``).
     """
     out = []
-    for r, (a, b, band) in zip(ca.vertsplit(relations), _bands(relations)):
+    for r, (a, b, band) in zip(ca.vertsplit(relations), _bands(relations), strict=True):
         if band is not None:
             r = a < b - band if r.is_op(ca.OP_LT) else a <= b + band
         out.append(r)

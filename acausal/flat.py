@@ -51,7 +51,8 @@ class SymbolTable:
 
     def __init__(self, quantities=(), column=None):
         self._quantities = list(quantities)   # keeps them alive: their ids stay unique
-        self._index = dict(zip(map(id, self._quantities), range(len(self._quantities))))
+        self._index = dict(zip(map(id, self._quantities), range(len(self._quantities)),
+                               strict=True))
         self._column = column if column is not None else _symbols(self._quantities)
 
     def column(self, quantities):
@@ -62,7 +63,7 @@ class SymbolTable:
             return ca.SX(0, 1)
         if None in position:
             new, seen = [], set()
-            for q, k in zip(quantities, position):
+            for q, k in zip(quantities, position, strict=True):
                 if k is None and id(q) not in seen:
                     seen.add(id(q))
                     new.append(q)
@@ -258,11 +259,11 @@ class FlatModel(LazyEquations):
 
     def pres(self):
         """Quantities ``pre(v)`` that appear."""
-        return [v._pre for v in self.variables if v._pre is not None]
+        return [v.used_previous for v in self.variables if v.used_previous is not None]
 
     def derivatives(self):
         """Quantities ``der(v)`` that appear, for every variable ``v`` (first order)."""
-        return [v._der for v in self.variables if v._der is not None]
+        return [v.used_derivative for v in self.variables if v.used_derivative is not None]
 
     def __repr__(self):
         return (f"<FlatModel {self.name}: {len(self.variables)} variables, "

@@ -6,8 +6,16 @@ import numpy as np
 from .component import Component, as_equation
 from .connector import Connector
 from .errors import ConnectError, ModelError
-from .flat import (FlatModel, LinearRows, Origin, SymbolTable, TemplateBlock, column_of,
-                   has_calls, join)
+from .flat import (
+    FlatModel,
+    LinearRows,
+    Origin,
+    SymbolTable,
+    TemplateBlock,
+    column_of,
+    has_calls,
+    join,
+)
 from .variable import initial, quantity_of, time
 
 __all__ = ["flatten"]
@@ -29,7 +37,7 @@ def _walk_paths(component):
         c, path = stack.pop()
         yield c, path
         prefix = f"{path}." if path else ""
-        stack.extend((child, prefix + child._name) for child in reversed(c.components()))
+        stack.extend((child, prefix + child.name) for child in reversed(c.components()))
 
 
 class _ConnectionSets:
@@ -100,7 +108,7 @@ class _Collected:
                 paths.append(f"{path}.{q.name}")
         top = comp is model
         for conn in comp.connectors():
-            cpath = f"{path}.{conn._name}" if path else conn._name
+            cpath = f"{path}.{conn.name}" if path else conn.name
             quantities = conn.quantities()
             own.extend(quantities)
             if top and conn.causality == "input":
@@ -141,9 +149,7 @@ def flatten(model):
         where = path or getattr(comp, "model_name", type(comp).__name__)
         own = found.component(comp, path, model)
         all_connectors.extend(comp.connectors())
-        comp._conditions.clear()
-        comp._whens.clear()
-        comp._asserts.clear()
+        comp.clear_events()
         eqs = templates.equations(comp, where, own, found)
         if isinstance(eqs, tuple):   # a copy, evaluated with the others after the walk
             layout.append(eqs)
@@ -154,16 +160,17 @@ def flatten(model):
         for k, eq in enumerate(comp.initial_equations()):
             init_eqs.append(as_equation(eq, f"{where}, initial equation {k + 1}"))
             init_origins.append(Origin(where))
-        conditions.extend(comp._conditions)
-        whens.extend((where, cond, assignments) for cond, assignments in comp._whens)
-        asserts.extend((where, cond, message) for cond, message in comp._asserts)
+        if comp.has_events():
+            conditions.extend(comp.conditions())
+            whens.extend((where, cond, assignments) for cond, assignments in comp.whens())
+            asserts.extend((where, cond, message) for cond, message in comp.assertions())
         for t in comp.time_events():
             t = ca.SX(t)
             if t.is_constant():
                 events.add(float(t))
             else:
                 timed.append(_event_time(t, where))
-        for a, b in comp._connections:
+        for a, b in comp.connections():
             sets.union((a, a.owner is comp), (b, b.owner is comp))
 
     groups = sets.groups()
@@ -192,18 +199,18 @@ def flatten(model):
     evaluated = [t.evaluate() for t in templates.blocks]
     inputs = [ca.vec(t.symbols) for t in templates.blocks]
     symbols = _symbol_column(found.variables, list(zip(inputs, (t.variables for t in
-                                                                templates.blocks))))
+                                                                templates.blocks), strict=True)))
     parameter_symbols = _symbol_column(found.parameters, list(zip(inputs, (
-        t.parameters for t in templates.blocks))))
-    has_der = [k for k, q in enumerate(found.variables) if q._der is not None]
-    derivatives = [found.variables[k]._der for k in has_der]
+        t.parameters for t in templates.blocks), strict=True)))
+    has_der = [k for k, q in enumerate(found.variables) if q.used_derivative is not None]
+    derivatives = [found.variables[k].used_derivative for k in has_der]
     # Position of each variable's derivative in `derivatives`; the extra last entry answers
     # the index -1 of template inputs that are no derivative.
     der_position = np.full(len(found.variables) + 1, -1, dtype=np.int64)
     der_position[has_der] = np.arange(len(has_der))
     derivative_symbols = _symbol_column(derivatives, [
         (column, der_position[np.asarray(t.derivative_of, dtype=np.int64)])
-        for column, t in zip(inputs, templates.blocks)])
+        for column, t in zip(inputs, templates.blocks, strict=True)])
     input_symbols = _column([q.sym for q in found.inputs])
     table = SymbolTable(found.variables + derivatives + found.parameters + found.inputs,
                         join([symbols, derivative_symbols, parameter_symbols, input_symbols]))
@@ -236,13 +243,13 @@ def _check_bindings(found, model):
     used = ca.symvar(ca.vertcat(*[q.binding for q in found.bound]))
     if all(id(quantity_of(s)) in found.parameter_index for s in used):
         return
-    for q, path in zip(found.bound, found.bound_paths):
+    for q, path in zip(found.bound, found.bound_paths, strict=True):
         for sym in ca.symvar(q.binding):
             other = quantity_of(sym)
             if id(other) not in found.parameter_index:
                 name = getattr(model, "model_name", type(model).__name__)
                 raise ModelError(f"{path} is bound to {q.binding}, which uses "
-                                 f"{other._what()}: not a parameter of {name} that can be "
+                                 f"{other.label}: not a parameter of {name} that can be "
                                  "set")
 
 
@@ -296,7 +303,7 @@ def _assemble(sources, layout):
     """
     sizes = np.array([s.numel() for s in sources], dtype=np.int64)
     base = np.concatenate([[0], np.cumsum(sizes)])
-    src, start, count = (np.array(a, dtype=np.int64) for a in zip(*layout))
+    src, start, count = (np.array(a, dtype=np.int64) for a in zip(*layout, strict=True))
     ends = np.cumsum(count)
     total = int(ends[-1])
     gather = np.repeat(base[src] + start - (ends - count), count) + np.arange(total)
@@ -393,7 +400,7 @@ class _Templates:
             # A template is a function of the component's own symbols, bound ones too; its
             # copies get the bindings as those inputs.
             written = (_unbound_equations(comp, where, bound)
-                       if bound and not (comp._conditions or comp._whens or comp._asserts)
+                       if bound and not comp.has_events()
                        else eqs)
             self.cache[key] = _make_template(comp, written, own)
             return eqs
@@ -405,7 +412,8 @@ class _Templates:
         eqs = ca.vertsplit(entry.function(_instance_symbols(own, entry.der_mask), time,
                                           initial))
         direct = _direct_equations(comp, where)
-        if len(direct) == len(eqs) and all(ca.is_equal(a, b, 64) for a, b in zip(direct, eqs)):
+        if len(direct) == len(eqs) and all(ca.is_equal(a, b, 64)
+                                           for a, b in zip(direct, eqs, strict=True)):
             entry.verified = True
         else:
             self.cache[key] = False
@@ -435,16 +443,17 @@ def _template_key(comp):
             return None
         attrs.append((name, value))
     values = tuple((q.name, q.value, q.fixed) for q in comp.quantities())
-    return (type(comp), tuple(comp._connectors), tuple(sorted(attrs)), values)
+    return (type(comp), tuple(c.name for c in comp.connectors()), tuple(sorted(attrs)), values)
 
 
 def _make_template(comp, eqs, own):
     """A :class:`_Template` of the component's equations, or False."""
-    if comp._conditions or comp._whens or comp._asserts or not eqs:
+    if comp.has_events() or not eqs:
         return False
-    der_mask = [q._der is not None for q in own]
-    syms = [q.sym for q in own] + [q._der.sym for q in own if q._der is not None]
-    if any(q._der is not None and q._der._der is not None for q in own):
+    ders = [q.used_derivative for q in own]
+    der_mask = [d is not None for d in ders]
+    syms = [q.sym for q in own] + [d.sym for d in ders if d is not None]
+    if any(d is not None and d.used_derivative is not None for d in ders):
         return False   # higher derivatives: built as written
     known = {s.element_hash() for s in syms} | {time.element_hash(), initial.element_hash()}
     residuals = ca.vertcat(*eqs)
@@ -462,7 +471,7 @@ def _input(q):
 
 def _instance_symbols(own, der_mask):
     return ca.vertcat(*[_input(q) for q in own],
-                      *[q.derivative().sym for q, has in zip(own, der_mask) if has])
+                      *[q.derivative().sym for q, has in zip(own, der_mask, strict=False) if has])
 
 
 def _unbound_equations(comp, where, bound):
@@ -510,8 +519,8 @@ class _ConnectionOrigin(Origin):
         if self._member is None:
             return f"0 = sum of {self._name}"
         group = self._set.group
-        return (f"{group[self._member][0]._quantities[self._name].path} = "
-                f"{group[0][0]._quantities[self._name].path}")
+        return (f"{group[self._member][0].variable(self._name).path} = "
+                f"{group[0][0].variable(self._name).path}")
 
 
 class _Connections:
@@ -529,12 +538,13 @@ class _Connections:
         shapes = {}
         for group in groups:
             first = group[0][0]
-            names = tuple(first._quantities)
+            names = tuple(q.name for q in first.quantities())
             label = _SetLabel(group)
             base = len(columns)
             for conn, _ in group:
-                for name in names:
-                    q = conn._quantities[name]
+                # Connected connectors have the same declarations (connect() checks their
+                # signatures), so their quantities come in the order of `names`.
+                for q in conn.quantities():
                     k = index.get(id(q))
                     # Column in [variables; inputs].
                     columns.append(k if k is not None else n + inputs[id(q)])
@@ -592,7 +602,7 @@ def _set_shape(first, names, group):
     rows, cols, signs, origins = [], [], [], []
     width = len(names)
     for j, name in enumerate(names):
-        if first._quantities[name].kind == "flow":
+        if first.variable(name).kind == "flow":
             for m, (_, outside) in enumerate(group):
                 rows.append(len(origins))
                 cols.append(m * width + j)

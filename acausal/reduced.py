@@ -36,12 +36,13 @@ from scipy.sparse.csgraph import maximum_bipartite_matching
 from .component import Component, structure_revision
 from .errors import InitializationError, ModelError, ParameterError, StructureError
 from .flattening import flatten
+from .listing import equation_listing, listing, quantity_listing
 from .services import MAX_CACHED_INITIAL_STATES, ModelServices, newton
-from .units import check_units
 from .structure.aliases import eliminate_aliases
 from .structure.blt import sort_and_solve
+from .structure.index import priority_matching, reduce_index
 from .structure.paths import MIN_TERMS, PathJacobian, shorten_differences
-from .structure.index import _describe, _names, priority_matching, reduce_index
+from .units import check_units
 from .variable import check_bounds, initial, named_text, quantity_of, time
 
 __all__ = ["ReducedModel", "VariableInfo", "build", "reduced_model"]
@@ -238,7 +239,8 @@ class ReducedModel:
             try:
                 value = float(value)
             except (TypeError, ValueError):
-                raise ParameterError(f"value for {name!r} must be a real number, got {value!r}") from None
+                raise ParameterError(f"value for {name!r} must be a real number, "
+                                     f"got {value!r}") from None
             if name in pidx:
                 info = self.info[name]
                 check_bounds(name, value, info.min, info.max)
@@ -265,7 +267,7 @@ class ReducedModel:
         """Raise ParameterError when a bound parameter's value at the parameters ``p`` is
         outside its bounds (``min``, ``max``)."""
         fun = self.services.binding_function
-        for name, value in zip(self.bindings, fun(p).full().ravel()):
+        for name, value in zip(self.bindings, fun(p).full().ravel(), strict=True):
             info = self.info[name]
             check_bounds(f"{name} (= {self.bindings[name]})", float(value), info.min,
                          info.max)
@@ -343,9 +345,9 @@ class ReducedModel:
                 trial[k] = 1.0
                 if np.all(np.isfinite(np.array(g(t0, x0, z0, u, trial, d)))):
                     zero.append(name)
-        hint = f" because {_short(zero)} = 0" if zero else ""
+        hint = f" because {listing(zero, 8)} = 0" if zero else ""
         raise InitializationError(
-            f"{self.name}: {_short([f'der({self.state_names[k]})' for k in bad])} "
+            f"{self.name}: {listing([f'der({self.state_names[k]})' for k in bad], 8)} "
             f"not finite at t={t0:g}{hint}")
 
     def _selected(self):
@@ -360,19 +362,19 @@ class ReducedModel:
         f = self.services.redundant_function
         r_initial, r_starts = (np.array(a).ravel() for a in f(t0, x0, z0, u, p, d, s))
         size = 1 + np.max(np.abs(x0), initial=0.0)   # as the FMU's check
-        for text, res in zip(self.redundant_initial, r_initial):
+        for text, res in zip(self.redundant_initial, r_initial, strict=True):
             if not abs(res) <= 1e-8 * size:
                 raise InitializationError(
                     f"conflicting initial conditions: {text} does not hold (residual "
                     f"{res:.3g}) once the other conditions determine the initial state "
                     f"of {self.name}; drop it or the condition it contradicts")
-        for k, res in zip(self.redundant_starts, r_starts):
+        for k, res in zip(self.redundant_starts, r_starts, strict=True):
             if abs(res) > 1e-8 * (1 + abs(s[k])):
                 others = [self.start_names[j] for j in self._selected()]
                 raise InitializationError(
                     f"conflicting initial conditions: {self.start_names[k]} = {s[k]:g} "
                     f"contradicts the other conditions (it would be {s[k] + res:g} given "
-                    f"{_short(others) or 'the model equations alone'})")
+                    f"{listing(others, 8) or 'the model equations alone'})")
 
     def event_times(self, p):
         """The time events (sorted, distinct floats) for the parameter vector ``p``."""
@@ -394,14 +396,13 @@ class ReducedModel:
 
 
 def _event_handlers(model):
-    """The event handlers of a model's components (their ``event_handlers()``)."""
-    handlers, stack = [], [model]
-    while stack:
-        c = stack.pop()
+    """The event handlers of a model's components (their ``event_handlers()``), parents
+    before children, children in the order they were added."""
+    handlers = []
+    for c in model.walk():
         method = getattr(c, "event_handlers", None)
         if method is not None:
             handlers.extend(method())
-        stack.extend(c.components())
     return handlers
 
 
@@ -413,10 +414,6 @@ def _event_times(flat):
         values = [q.value for q in flat.parameters]
         times |= {float(t) for t in np.array(f(values)).ravel()}
     return sorted(times)
-
-
-def _short(names, k=8):
-    return ", ".join(names[:k]) + (f" and {len(names) - k} more" if len(names) > k else "")
 
 
 def _column(items):
@@ -506,7 +503,7 @@ def _build(model):
     # Reported variables: every flat variable (aliases by their values), and the
     # derivative of every state.
     reported = al.reported()
-    path_of = dict(zip(map(id, flat.variables), flat.variable_paths))
+    path_of = dict(zip(map(id, flat.variables), flat.variable_paths, strict=True))
     state_paths = [path_of.get(id(q)) or q.path for q in idx.states]
     # Fixed starts become initial conditions s_k; initial equations are added as written.
     fixed_rows = [k for k, q in enumerate(flat.variables) if q.fixed and q.kind != "discrete"]
@@ -630,7 +627,7 @@ def _build(model):
         assertion_messages=[f"{where}: {message}" for where, _, message in flat.asserts],
         event_handlers=_event_handlers(model), bindings=bindings, external_calls=flat.calls,
         algebraic_loops=[
-            f"{_describe(idx.equations, idx.origins, rows)} for "
+            f"{equation_listing(idx.equations, idx.origins, rows)} for "
             f"{', '.join(idx.unknowns[c].path for c in cols)}" for rows, cols in blt.loops],
         bound_expressions=bound_expressions, path_jacobian=path_jacobian)
 
@@ -684,7 +681,7 @@ def _reinit_target(where, var, var_expr, value, x, x_syms):
             ca.substitute(var_expr, x, ca.DM.zeros(x.shape)), x):
         raise StructureError(f"{where}: reinit({var}) needs a state variable, but {var} is "
                              "not a state of the reduced model (states: "
-                             f"{_short([str(s) for s in x_syms])})")
+                             f"{listing([str(s) for s in x_syms], 8)})")
     i = int(ci[0])
     a = float(jac.nz[0])
     rest = ca.substitute(var_expr, x[i], 0)
@@ -730,8 +727,8 @@ def _select_conditions(equations, conditions, x, w, idx, al, flat):
         related = _related_names(missing, al)
         raise InitializationError(
             f"{flat.name}: {nx} states but only {len(selected)} independent initial "
-            f"conditions; no condition fixes {_names(missing)}. Give a fixed start value to "
-            f"one variable per state, e.g. one of: {_short(related, 12)}")
+            f"conditions; no condition fixes {quantity_listing(missing)}. Give a fixed start "
+            f"value to one variable per state, e.g. one of: {listing(related, 12)}")
     return selected, redundant
 
 
@@ -776,7 +773,7 @@ def _variable_info(flat, idx, state_paths):
     # description are the connector's).
     declared = {}
     make = tuple.__new__
-    for q, path in zip(flat.variables, flat.variable_paths):
+    for q, path in zip(flat.variables, flat.variable_paths, strict=True):
         d = q.decl
         key = (id(d), id(q.owner)) if q.kind == "signal" or not d.description else id(d)
         fields = declared.get(key)
@@ -795,7 +792,7 @@ def _variable_info(flat, idx, state_paths):
     for q in flat.inputs:
         info[q.path] = VariableInfo(q.path, getattr(q.owner, "unit", "1"),
                                     q.owner.description, "input", 0.0)
-    for q, path in zip(flat.parameters, flat.parameter_paths):
+    for q, path in zip(flat.parameters, flat.parameter_paths, strict=True):
         d = q.decl
         info[path] = VariableInfo(path, d.unit, d.description, "parameter", q.value,
                                   True, d.min, d.max)
@@ -817,7 +814,7 @@ def _bindings(flat, info):
         *[ca.SX.sym(flat.parameter_paths[index[id(quantity_of(s))]]) for s in used]))
     bindings = {}
     for k, (q, path, value) in enumerate(zip(flat.bound_parameters, flat.bound_paths,
-                                             values)):
+                                             values, strict=True)):
         text = str(named[k])
         d = q.decl
         check_bounds(f"{path} (= {text})", float(value), d.min, d.max)

@@ -131,7 +131,7 @@ class Result:
             a.plot(self.time, self[n], label=n)
             if reference is not None and n in reference:
                 a.plot(reference["time"], reference[n], "--", label=f"{n} (reference)")
-        for a, u in zip(axes, units):
+        for a, u in zip(axes, units, strict=True):
             a.set_ylabel(f"[{u}]" if u else "")
             a.grid(True, alpha=0.3)
             a.legend(loc="best", fontsize="small")

@@ -91,7 +91,7 @@ class ModelServices:
         red = set(rm.redundant_starts)
         pairs = [(row_of[name], k) for k, name in enumerate(rm.start_names)
                  if k not in red and name in row_of]
-        rows, starts = (list(a) for a in zip(*pairs)) if pairs else ([], [])
+        rows, starts = (list(a) for a in zip(*pairs, strict=True)) if pairs else ([], [])
         return np.array(rows, dtype=int), np.array(starts, dtype=int)
 
     @cached_property
@@ -156,10 +156,11 @@ class ModelServices:
         states, the initial system's functions and the dynamics' Jacobian through its
         differences of chains (the build benchmark times them as the first run's
         structural set-up)."""
-        self.jacobian.order
-        self.initial_system
+        # Each property is built and cached on first access.
+        _ = self.jacobian.order
+        _ = self.initial_system
         if self.rm.path_jacobian is not None:
-            self.jacobian.path_blocks
+            _ = self.jacobian.path_blocks
 
 
 class DynamicsJacobian:
@@ -319,7 +320,7 @@ class Numeric:
 
     def __call__(self, *args):
         with self._lock:   # runs of one model in threads (a sweep) share the buffers
-            for a, value in zip(self._args, args):
+            for a, value in zip(self._args, args, strict=False):
                 a[:] = value
             self._evaluate()
             return self._out.copy()

@@ -35,13 +35,18 @@ import numpy as np
 
 from .compiled import compiled_dae
 from .errors import InitializationError, ParameterError, SimulationError
-from .events import (ChatterGuard, InconsistentModes, consistent_conditions, relation_ties,
-                     rounded_relations)
+from .events import (
+    ChatterGuard,
+    InconsistentModes,
+    consistent_conditions,
+    relation_ties,
+    rounded_relations,
+)
 from .integrator_oracle import JacobianOracle
 from .progress import DELAY, progress
 from .reduced import reduced_model
-from .services import Numeric, keep
 from .result import Result
+from .services import Numeric, keep
 from .solver_messages import failure_time, recording
 
 __all__ = ["simulate"]
@@ -257,7 +262,7 @@ def simulate(model, stop_time=1.0, interval=None, rtol=1e-6, atol=1e-8, paramete
     if not np.all(np.isfinite(X)):
         raise SimulationError(f"{rm.name}: the solution became non-finite")
     run.check_assertions(t, X, Z, D)
-    params = dict(zip(rm.parameter_names, p))
+    params = dict(zip(rm.parameter_names, p, strict=True))
     statistics = rm.statistics
     if run.terminated is not None:
         statistics = {**statistics, "terminated": run.terminated}
@@ -457,7 +462,7 @@ class _Run:
         events = [e for e in rm.event_times(self.p) if t0 < e < tf]
         times, xs, zs = [], [], []
         bounds = [t0] + events + [tf]
-        for ta, tb in zip(bounds[:-1], bounds[1:]):
+        for ta, tb in zip(bounds[:-1], bounds[1:], strict=True):
             out = grid[(grid > ta + 1e-14) & (grid < tb - 1e-14)]
             out = np.append(out, tb)
             first = not times   # the first window's arrays start with the initial point
@@ -505,7 +510,7 @@ class _Run:
         self.chatter = ChatterGuard(self.rm.name, interval)
         t0, tf = grid[0], grid[-1]
         try:
-            for h, idx in zip(self.handlers, self.handler_parameters):
+            for h, idx in zip(self.handlers, self.handler_parameters, strict=True):
                 h.start(t0, tf, self.p[idx])
             arrays = self._hybrid(grid, interval, t0, tf)
         except BaseException:
@@ -618,7 +623,7 @@ class _Run:
             return False
         values = self.handler_fun(t, x, z, d)
         requested = False
-        for h, sl in zip(self.handlers, self.handler_slices):
+        for h, sl in zip(self.handlers, self.handler_slices, strict=True):
             requested = h.completed_step(t, values[sl]) or requested
         return requested
 
@@ -892,7 +897,7 @@ class _Run:
             return x, False
         values = self.handler_fun(t, x, z, d)
         acted = False
-        for h, sl, idx in zip(self.handlers, self.handler_slices, self.handler_states):
+        for h, sl, idx in zip(self.handlers, self.handler_slices, self.handler_states, strict=True):
             new = h.handle_event(t, values[sl])
             if new is not None:
                 x = x.copy()
@@ -904,7 +909,8 @@ class _Run:
         """Raise when a block of mode-dependent equations is singular in the current mode
         (e.g. two friction elements locked on the same motion: their forces are then not
         determined), instead of integrating with undefined values."""
-        for fun, (_, origins, unknowns) in zip(self.block_funs, self.rm.switched_blocks):
+        blocks = zip(self.block_funs, self.rm.switched_blocks, strict=True)
+        for fun, (_, origins, unknowns) in blocks:
             jac = np.atleast_2d(np.array(fun(t, x, z, self.p, d)))
             if np.all(np.isfinite(jac)):
                 sv = np.linalg.svd(jac, compute_uv=False)

@@ -132,8 +132,8 @@ def sweep(model, parameters, outputs=None, executor=None, reduce="final", trajec
     records = _execute(shipped, list(enumerate(runs)), outputs, keep_results, options,
                        executor, max_workers, show_progress)
 
-    defaults = dict(zip(rm.parameter_names, rm.parameter_values))
-    defaults.update(zip(rm.start_names, rm.start_values))
+    defaults = dict(zip(rm.parameter_names, rm.parameter_values, strict=True))
+    defaults.update(zip(rm.start_names, rm.start_values, strict=True))
     table = {n: [run.get(n, defaults[n]) for run in runs] for n in names}
     summary = {o: np.full(len(runs), np.nan) for o in outputs}
     errors = [None] * len(runs)
@@ -202,7 +202,7 @@ def _variants(parameters, pd):
         if empty:
             raise ParameterError(f"no values given for {empty}")
         keys = [name for name, _ in axes]
-        return [dict(zip(keys, combo)) for combo in
+        return [dict(zip(keys, combo, strict=True)) for combo in
                 itertools.product(*(values for _, values in axes))]
     if isinstance(parameters, (list, tuple)) and all(isinstance(p, dict) for p in parameters):
         return [dict(p) for p in parameters]
@@ -331,7 +331,7 @@ def _simulate_runs(rm, runs, outputs, keep_results, options):
             if keep_results:
                 # Evaluated here, so that the Result travels as arrays (simulate() may
                 # compute variables lazily, from objects that do not pickle).
-                res.values
+                _ = res.values
             records.append((index, None, res.time, values, res if keep_results else None))
     return records
 

@@ -65,11 +65,11 @@ class Dimension:
 
     def __mul__(self, other):
         return self._cached("*", other, lambda: (
-            a + b for a, b in zip(self.exponents, other.exponents)))
+            a + b for a, b in zip(self.exponents, other.exponents, strict=True)))
 
     def __truediv__(self, other):
         return self._cached("/", other, lambda: (
-            a - b for a, b in zip(self.exponents, other.exponents)))
+            a - b for a, b in zip(self.exponents, other.exponents, strict=True)))
 
     def __pow__(self, k):
         k = Fraction(k).limit_denominator(1000)
@@ -89,7 +89,7 @@ class Dimension:
         """The dimension in SI base units, Modelica syntax (``"kg.m/s2"``, ``"1"``)."""
         def factors(sign):
             out = []
-            for sym, e in zip(_BASE, self.exponents):
+            for sym, e in zip(_BASE, self.exponents, strict=True):
                 e = e * sign
                 if e > 0:
                     out.append(sym if e == 1 else f"{sym}{_exp(e)}")
@@ -491,7 +491,7 @@ def check_units(flat):
         column = ca.vertcat(*[q.binding for q in flat.bound_parameters])
         rowind, cols = ca.jacobian_sparsity(column, flat.parameter_symbols).get_crs()
         decls = [id(q.decl) for q in flat.parameters]
-        for k, (q, path) in enumerate(zip(flat.bound_parameters, flat.bound_paths)):
+        for k, (q, path) in enumerate(zip(flat.bound_parameters, flat.bound_paths, strict=True)):
             key = (id(q.decl), str(q.binding),
                    tuple(decls[c] for c in cols[rowind[k]:rowind[k + 1]]))
             kinds.setdefault(key, (q, path))

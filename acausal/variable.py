@@ -245,6 +245,12 @@ class Quantity:
                                  base=self)
         return self._der
 
+    @property
+    def used_derivative(self):
+        """The Quantity of ``der(self)`` if an expression has used it (:meth:`derivative`
+        created it), else None."""
+        return self._der
+
     def previous(self):
         """The Quantity of ``pre(self)``, created on first use."""
         if self.kind != "discrete":
@@ -254,13 +260,21 @@ class Quantity:
                                  base=self)
         return self._pre
 
-    def _what(self):
-        # While a component is being constructed it has no name yet: say "Mass.m".
+    @property
+    def used_previous(self):
+        """The Quantity of ``pre(self)`` if an expression has used it (:meth:`previous`
+        created it), else None."""
+        return self._pre
+
+    @property
+    def label(self):
+        """Its name in messages: the :attr:`path`, or while its component is being
+        constructed (it has no name yet) ``Class.name``, e.g. ``"Mass.m"``."""
         return self.path if self.owner.path else f"{type(self.owner).__name__}.{self.name}"
 
     def set_value(self, value, fixed=None):
         """Set the parameter value or start value, checking type and bounds."""
-        what = self._what()
+        what = self.label
         value = _check_real(value, what)
         if self.is_parameter:
             check_bounds(what, value, self.decl.min, self.decl.max)
@@ -272,7 +286,7 @@ class Quantity:
         """Bind this parameter to ``expr``, a scalar casadi expression of other parameters
         (a composite's own, ``tr.Spring(c=self.c)``): the parameter is then calculated
         from them, in every run, instead of being set itself."""
-        what = self._what()
+        what = self.label
         if not isinstance(expr, ca.SX) or not expr.is_scalar():
             raise ParameterTypeError(f"{what} must be bound to a scalar expression of "
                                      f"parameters, got {expr!r}")
@@ -291,7 +305,7 @@ class Quantity:
 
     def set_nominal(self, nominal):
         """Set the nominal (typical magnitude, > 0) of this instance's variable."""
-        what = self._what()
+        what = self.label
         nominal = _check_real(nominal, f"nominal of {what}")
         if nominal <= 0:
             raise ParameterError(f"nominal of {what} must be positive, got {nominal:g}")
@@ -303,7 +317,7 @@ class Quantity:
             self.state_select = StateSelect(state_select)
         except ValueError:
             raise ParameterError(
-                f"state_select of {self._what()} must be a StateSelect "
+                f"state_select of {self.label} must be a StateSelect "
                 f"(never, avoid, default, prefer, always), got {state_select!r}") from None
 
     def __repr__(self):

@@ -12,9 +12,8 @@ unknowns ``a_relfric``, ``sa`` and the friction force form one linear block whos
 coefficients depend on the held mode variables.
 """
 
-import numpy as np
-
 import casadi as ca
+import numpy as np
 
 from acausal import initial, pre
 from acausal.errors import ParameterError

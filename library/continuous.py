@@ -17,7 +17,7 @@ import casadi as ca
 from acausal import Parameter, RealInput, Variable, der
 from acausal.errors import ParameterError, ParameterTypeError
 
-from .signals import SISO, SO, _limits
+from .signals import SISO, SO
 
 __all__ = ["Init", "SimpleController", "Integrator", "FirstOrder", "SecondOrder", "Derivative",
            "PI", "PID", "LimPID"]
@@ -361,7 +361,7 @@ class LimPID(_InitType, SO):
         self.u_m = RealInput("Connector of measurement input signal")
         self.with_I = controller_type in (SimpleController.PI, SimpleController.PID)
         self.with_D = controller_type in (SimpleController.PD, SimpleController.PID)
-        _limits(self, "yMin", "yMax")
+        self._limits("yMin", "yMax")
         if self._value("k") == 0:
             raise ParameterError(f"{name}: the controller gain k must be non-zero")
 

@@ -9,10 +9,8 @@ import casadi as ca
 
 from acausal import Component, Parameter
 
-from .rotational.interfaces import Flange as RotationalFlange
-from .rotational.interfaces import Support as RotationalSupport
-from .translational.interfaces import Flange as TranslationalFlange
-from .translational.interfaces import Support as TranslationalSupport
+from .rotational.interfaces import Flange as RotationalFlange, Support as RotationalSupport
+from .translational.interfaces import Flange as TranslationalFlange, Support as TranslationalSupport
 
 __all__ = ["PartialElementaryRotationalToTranslational", "IdealGearR2T", "IdealRollingWheel"]
 
@@ -87,7 +85,8 @@ class IdealGearR2T(PartialElementaryRotationalToTranslational):
 
 
 class IdealRollingWheel(PartialElementaryRotationalToTranslational):
-    """Ideal rolling wheel without inertia: ``(flangeR.phi - supportR.phi)*radius = flangeT.s - supportT.s``.
+    """Ideal rolling wheel without inertia:
+    ``(flangeR.phi - supportR.phi)*radius = flangeT.s - supportT.s``.
 
     Torque balance ``0 = radius*flangeT.f + flangeR.tau``.
 

@@ -9,6 +9,7 @@ Blocks whose output jumps or has a corner at a known time report it from
 Those times are taken from the parameter values the block was created with.
 """
 
+import itertools
 import math
 
 import casadi as ca
@@ -39,7 +40,18 @@ class SO(Component):
 
     def _value(self, name):
         """Current numeric value of one of this block's parameters."""
-        return self._quantities[name].value
+        return self.quantity(name).value
+
+    def _limits(self, lower, upper):
+        """MSL's default lower limit ``lower = -upper`` (a binding: it follows the upper
+        one) when none is given, and the check ``lower <= upper`` where both are numbers."""
+        q = self.quantity(lower)
+        if q.value is None and q.binding is None:
+            self._apply_arguments({lower: -getattr(self, upper)})
+        lo, hi = self._value(lower), self._value(upper)
+        if lo is not None and hi is not None and lo > hi:
+            raise ParameterError(f"{type(self).__name__}: {lower} = {lo:g} is above {upper} = "
+                                 f"{hi:g}")
 
 
 class SignalSource(SO):
@@ -124,7 +136,8 @@ class Ramp(SignalSource):
     """
 
     height = Parameter(1.0, description="Height of ramp")
-    duration = Parameter(2.0, unit="s", min=0.0, description="Duration of ramp (= 0.0 gives a Step)")
+    duration = Parameter(2.0, unit="s", min=0.0,
+                         description="Duration of ramp (= 0.0 gives a Step)")
 
     def equations(self):
         t0, t1 = self.start_time, self.start_time + self.duration
@@ -250,7 +263,8 @@ class Pulse(SignalSource):
     amplitude = Parameter(1.0, description="Amplitude of pulse")
     width = Parameter(50.0, min=1e-60, max=100.0, description="Width of pulse in % of period")
     period = Parameter(1.0, unit="s", min=1e-60, description="Time for one period")
-    n_period = Parameter(-1.0, description="Number of periods (< 0 means infinite number of periods)")
+    n_period = Parameter(-1.0,
+                         description="Number of periods (< 0 means infinite number of periods)")
 
     def equations(self):
         # A tiny guard keeps (k*period)/period from rounding down to k - 1 at an edge.
@@ -304,7 +318,8 @@ class Trapezoid(SignalSource):
     width = Parameter(0.5, unit="s", min=0.0, description="Width duration of trapezoid")
     falling = Parameter(0.0, unit="s", min=0.0, description="Falling duration of trapezoid")
     period = Parameter(1.0, unit="s", min=1e-60, description="Time for one period")
-    n_period = Parameter(-1.0, description="Number of periods (< 0 means infinite number of periods)")
+    n_period = Parameter(-1.0,
+                         description="Number of periods (< 0 means infinite number of periods)")
 
     def equations(self):
         count = ca.floor((time - self.start_time) / self.period + 1e-12)
@@ -360,18 +375,18 @@ class TimeTable(SignalSource):
         rows = [(float(t), float(v)) for t, v in table]
         if not rows:
             raise ParameterError("TimeTable: the table needs at least one (time, y) row")
-        if any(b[0] < a[0] for a, b in zip(rows, rows[1:])):
+        if any(b[0] < a[0] for a, b in itertools.pairwise(rows)):
             raise ParameterError("TimeTable: the times in the table's first column must be "
                                  "non-decreasing")
         self.table = rows
         if shift_time is None:   # MSL's default shiftTime = startTime, bound or not
-            bound = self._quantities["start_time"].binding is not None
+            bound = self.quantity("start_time").binding is not None
             shift_time = self.start_time if bound else self._value("start_time")
         self._apply_arguments({"shift_time": shift_time})
 
     def _interpolation(self, t):
         rows = self.table
-        segments = [(a, b) for a, b in zip(rows, rows[1:]) if b[0] > a[0]]
+        segments = [(a, b) for a, b in itertools.pairwise(rows) if b[0] > a[0]]
         if not segments:
             # One row, or all rows at one instant: the last value holds.
             return ca.SX(rows[-1][1])
@@ -579,17 +594,6 @@ class Abs(SISO):
         return super().equations() + [self.y == ca.fabs(self.u)]
 
 
-def _limits(block, lower, upper):
-    """MSL's default lower limit ``lower = -upper`` (a binding: it follows the upper one)
-    when none is given, and the check ``lower <= upper`` where both are numbers."""
-    if block._quantities[lower].value is None and block._quantities[lower].binding is None:
-        block._apply_arguments({lower: -getattr(block, upper)})
-    lo, hi = block._value(lower), block._value(upper)
-    if lo is not None and hi is not None and lo > hi:
-        raise ParameterError(f"{type(block).__name__}: {lower} = {lo:g} is above {upper} = "
-                             f"{hi:g}")
-
-
 class Limiter(SISO):
     """Limit the range of the signal: ``y = min(max(u, uMin), uMax)`` (MSL
     Blocks.Nonlinear.Limiter, which limits without events).
@@ -607,7 +611,7 @@ class Limiter(SISO):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        _limits(self, "uMin", "uMax")
+        self._limits("uMin", "uMax")
 
     def equations(self):
         return super().equations() + [

@@ -141,8 +141,12 @@ def _dispatch(environment, instance_name, status, category, message):
 def _fmi2_callbacks(instance, fmpy):
     from ctypes import byref, c_void_p
 
-    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                           fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+    from fmpy.fmi2 import (
+        fmi2CallbackAllocateMemoryTYPE,
+        fmi2CallbackFreeMemoryTYPE,
+        fmi2CallbackFunctions,
+        fmi2CallbackLoggerTYPE,
+    )
     global _FMI2_LOGGER
     if _FMI2_LOGGER is None:
         _FMI2_LOGGER = fmi2CallbackLoggerTYPE(_dispatch)

@@ -115,7 +115,7 @@ def compile_shared_library(sources, output, include_dir, jobs=None):
         return obj, time.perf_counter() - t0
 
     with ThreadPoolExecutor(max_workers=jobs or os.cpu_count() or 1) as pool:
-        for (src, _), (obj, dt) in zip(sources, pool.map(compile_one, sources)):
+        for (src, _), (obj, dt) in zip(sources, pool.map(compile_one, sources), strict=True):
             objects.append(obj)
             times[os.path.basename(src)] = dt
     t0 = time.perf_counter()

@@ -573,7 +573,7 @@ def _stepper(name, g, plan, unit):
         outside.append(ca.SX.sym(f"u{len(outside)}"))
         return outside[-1]
 
-    for r, refs in zip(unit.steps[0], unit.layout):
+    for r, refs in zip(unit.steps[0], unit.layout, strict=False):
         values.append(_tree(plan, g, r, functools.partial(leaf, iter(refs)), _build))
     return ca.Function(name, [x] + outside,
                        [ca.vertcat(*[values[i] for i in unit.carried])] + values)
@@ -720,7 +720,7 @@ def equal_at_random_points(a, b, points=2, seed=0, rtol=1e-9):
         if k:
             args = [v * rng.choice([-1.0, 1.0], v.size) for v in args]
         ra, rb = a.call(args), b.call(args)
-        for x, y in zip(ra, rb):
+        for x, y in zip(ra, rb, strict=False):
             if x.sparsity() == y.sparsity():
                 x, y = np.asarray(x.nonzeros()), np.asarray(y.nonzeros())
             elif x.shape == y.shape and x.numel() <= 10**6:

@@ -88,8 +88,7 @@ class _Slave:
         info = self.instance.exit_initialization()
         if self.kind != "me":
             return
-        from .import_ import _event_attributes
-        self.n_indicators, self.needs_completed_step = _event_attributes(self.fmu)
+        self.n_indicators, self.needs_completed_step = self.fmu.description.model_exchange_events
         self.next_time = info.next_event_time
         self._check_terminate(info.terminate, t0)
         self.solver = self.instance.cvode(self.n_indicators, t0, rtol, (tf - t0) / 50)
@@ -254,7 +253,7 @@ class _Coupling:
             [self.links[k][0].vr[self.links[k][1]]])[0] for k in ks])
 
     def _set(self, loop, u):
-        for k, value in zip(loop, u):
+        for k, value in zip(loop, u, strict=False):
             _, _, d, inp = self.links[k]
             d.instance.set_real([d.vr[inp]], [value])
 
@@ -388,7 +387,7 @@ class _Master:
         return self.coupling.values(range(len(self.coupling.links)))
 
     def _set_inputs(self, values):
-        for (_, _, d, inp), y in zip(self.coupling.links, values):
+        for (_, _, d, inp), y in zip(self.coupling.links, values, strict=True):
             d.instance.set_real([d.vr[inp]], [y])
 
     def _record(self, t, rows, times):
@@ -439,7 +438,8 @@ class _Master:
                 scale = np.maximum(np.abs(after), np.abs(current)) + 1e-6
                 ok = ok and bool(np.all(np.abs(after - used) <= self.rejection * scale))
             if not ok and can_reject and not all(
-                    s.can_restore(state) for s, state in zip(self.slaves.values(), saved[0])):
+                    s.can_restore(state)
+                    for s, state in zip(self.slaves.values(), saved[0], strict=True)):
                 if not discarded:
                     self.statistics["not_rejected"] += 1
                     ok = True
@@ -450,7 +450,7 @@ class _Master:
             if not ok:
                 self.statistics["rejected"] += 1
                 states, self.previous = saved
-                for s, state in zip(self.slaves.values(), states):
+                for s, state in zip(self.slaves.values(), states, strict=True):
                     s.set_state(state)
                 self._set_inputs(current)
                 self._advance(t, h / 2, depth + 1)
@@ -458,7 +458,7 @@ class _Master:
                 return
         finally:
             if saved is not None:
-                for s, state in zip(self.slaves.values(), saved[0]):
+                for s, state in zip(self.slaves.values(), saved[0], strict=True):
                     s.free_state(state)
         self.previous = (current, h)
         self.statistics["steps"] += 1

@@ -24,12 +24,13 @@ from scipy.sparse.csgraph import maximum_bipartite_matching, reverse_cuthill_mck
 
 from ..errors import FMUError
 from ..events import relation_ties, rounded_relations
+from ..listing import listing
 from ..progress import DELAY, progress
 from ..reduced import reduced_model
 from ..variable import quantity_of
 from .build import compile_shared_library, find_compiler, optimization_flag, platform_dirs
 from .compact import compact_function
-from .implicit import ImplicitModel, StructuralView, _listing
+from .implicit import ImplicitModel, StructuralView
 from .model_description import build_description_xml, fmu_layout, model_description_xml
 
 __all__ = ["export_fmu"]
@@ -165,12 +166,8 @@ def _refuse_imported_fmus(model):
     from .import_ import FMUComponent
     if not isinstance(model, Component):
         return
-    found, stack = [], [model]
-    while stack:
-        c = stack.pop()
-        if isinstance(c, FMUComponent):
-            found.append(f"{c.path or type(c).__name__} (imported from {c.fmu.path})")
-        stack.extend(c.components())
+    found = [f"{c.path or type(c).__name__} (imported from {c.fmu.path})"
+             for c in model.walk() if isinstance(c, FMUComponent)]
     if found:
         name = getattr(model, "model_name", None) or type(model).__name__
         raise FMUError(f"re-export is not supported: {name} contains the imported "
@@ -402,7 +399,7 @@ def _write_model_data(rm, layout, filename, implicit=None):
                 rows.append(f"initial condition on {rm.start_names[deps[0]]}")
                 continue
             among = [unknowns[c] for c in ini.indices[ini.indptr[i]:ini.indptr[i + 1]]]
-            rows.append(f"equation {i + 1} of the initial system (in {_listing(among, 3)})")
+            rows.append(f"equation {i + 1} of the initial system (in {listing(among, 3)})")
     names = [v.name for v in layout.variables]
     reinit_state = [i for group in rm.reinits for i, _ in group]
     reinit_when = [w for w, group in enumerate(rm.reinits) for _ in group]

@@ -21,6 +21,8 @@ unknown that diverged, or the residual that failed and the unknowns it contains.
 
 import casadi as ca
 
+from ..listing import listing
+
 __all__ = ["ImplicitModel", "StructuralView"]
 
 #: Newton iterations per evaluation; the residuals are solved to 1e-12 (absolute).
@@ -74,8 +76,8 @@ class ImplicitModel:
                                 [r, b, z], ["t", "x", "u", "p", "d"], ["r", "bound", "z"])
         rows = ca.jacobian_sparsity(rm.alg, rm.z)
         rowind, col = rows.get_crs()
-        self.row_unknowns = [_listing([rm.algebraic_names[c]
-                                       for c in col[rowind[i]:rowind[i + 1]]])
+        self.row_unknowns = [listing([rm.algebraic_names[c]
+                                      for c in col[rowind[i]:rowind[i + 1]]], 4)
                              for i in range(rm.nz)]
         # Every known the residuals depend on: z may depend on each of them.
         cols = sorted(set(ca.jacobian_sparsity(rm.alg, known).get_col()))
@@ -98,11 +100,6 @@ class ImplicitModel:
         rm = self.rm
         return ca.substitute(expr, rm.z, ca.repmat(self._surrogate, rm.nz, 1))
 
-
-def _listing(names, most=4):
-    """Up to ``most`` names, then how many more."""
-    more = f" and {len(names) - most} more" if len(names) > most else ""
-    return ", ".join(names[:most]) + more
 
 
 class StructuralView:

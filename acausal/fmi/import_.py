@@ -382,7 +382,7 @@ class FMUEvents:
     def states(self):
         """The FMU's states, which :meth:`handle_event` may re-initialize."""
         comp = self.component
-        return [comp._quantities[n].path for n in comp.state_names]
+        return [comp.quantity(n).path for n in comp.state_names]
 
     @property
     def variables(self):
@@ -393,7 +393,7 @@ class FMUEvents:
     @property
     def parameters(self):
         comp = self.component
-        return [comp._quantities[v.name].path for v in comp._parameters]
+        return [comp.quantity(v.name).path for v in comp._parameters]
 
     # -- the protocol ---------------------------------------------------------------------
     def start(self, t0, tf, parameters):
@@ -484,13 +484,6 @@ def _me_instance(fmu, params, values):
         raise
 
 
-def _event_attributes(fmu):
-    """(number of event indicators, completedIntegratorStep needed) of the Model Exchange
-    interface, as checked by :func:`~acausal.fmi.safety.read_model_description`."""
-    md = fmu.description
-    return md.event_indicators, md.model_exchange["needs_completed_integrator_step"]
-
-
 def import_fmu(path, **parameters):
     """Import an FMU (FMI 2.0 or 3.0) as a component.
 
@@ -540,8 +533,8 @@ def _component(fmu, parameters):
         # The FMU's own initialization gives the initial states (at these parameter values).
         instance, info = _me_instance(fmu, params,
                                       [parameters.get(v.name, v.start) for v in params])
-        x0 = dict(zip(states, instance.get_states()))
-        n_indicators, completed_step = _event_attributes(fmu)
+        x0 = dict(zip(states, instance.get_states(), strict=False))
+        n_indicators, completed_step = md.model_exchange_events
         discrete = any(v.variability == "discrete" and v.causality != "parameter"
                        for v in md.variables)
         if n_indicators or discrete or info.next_event_time is not None:

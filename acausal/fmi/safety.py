@@ -34,8 +34,8 @@ from dataclasses import dataclass, field
 
 from ..errors import FMUError
 
-__all__ = ["MAX_UNCOMPRESSED", "MAX_ENTRIES", "MAX_EVENT_INDICATORS", "safe_extract", "parse_xml", "ScalarVariable",
-           "ModelDescription", "read_model_description"]
+__all__ = ["MAX_UNCOMPRESSED", "MAX_ENTRIES", "MAX_EVENT_INDICATORS", "safe_extract", "parse_xml",
+           "ScalarVariable", "ModelDescription", "read_model_description"]
 
 #: Refuse archives that would unpack to more than this many bytes.
 MAX_UNCOMPRESSED = 2 * 1024**3
@@ -234,6 +234,12 @@ class ModelDescription:
 
     def by_causality(self, causality):
         return [v for v in self.variables if v.causality == causality]
+
+    @property
+    def model_exchange_events(self):
+        """``(number of event indicators, completedIntegratorStep needed)`` of the Model
+        Exchange interface."""
+        return self.event_indicators, self.model_exchange["needs_completed_integrator_step"]
 
     @property
     def states(self):

@@ -67,7 +67,7 @@ class AliasResult(LazyEquations):
         """Each eliminated variable and its value: list of (Quantity, casadi.SX)."""
         if self._aliases is None:
             values = ca.vertsplit(self.values) if self.members.size else []
-            self._aliases = list(zip(self.member_quantities, values))
+            self._aliases = list(zip(self.member_quantities, values, strict=True))
         return self._aliases
 
     def reported(self):
@@ -329,7 +329,7 @@ class _Forms:
             rows = np.repeat(conn.rows, np.diff(conn.indptr))
             self.kind[conn.rows] = _LINEAR
             known[conn.rows] = True
-            for part, values in zip(lin, (rows, conn.cols, conn.coefs)):
+            for part, values in zip(lin, (rows, conn.cols, conn.coefs), strict=True):
                 part.append(values)
             inc[0].append(rows)
             inc[1].append(conn.cols)
@@ -453,7 +453,7 @@ def _rows_depending(expr, syms, rows_of_entries, m):
 def _priorities(flat):
     """One integer per variable: derivative used, state priority, fixed start, short name."""
     variables, n = flat.variables, len(flat.variables)
-    der = np.fromiter((q._der is not None for q in variables), dtype=np.int64, count=n)
+    der = np.fromiter((q.used_derivative is not None for q in variables), dtype=np.int64, count=n)
     # map with attrgetter, bool and len loops in C (StateSelect is an IntEnum).
     select = np.fromiter(map(attrgetter("state_select"), variables), dtype=np.int64, count=n)
     fixed = np.fromiter(map(bool, map(attrgetter("fixed"), variables)), dtype=np.int64,
@@ -495,11 +495,11 @@ def _linear_candidates(forms, rows, state):
                       off_terms.data.tolist())
     for k in take.tolist():
         start, end = indptr[k], indptr[k + 1]
-        found = list(zip(cols[start:end], data[start:end]))
+        found = list(zip(cols[start:end], data[start:end], strict=True))
         off = oc[k]
         if off_terms is not None and tp[k + 1] > tp[k]:
             lo, hi = tp[k], tp[k + 1]
-            off = _Offset(off, dict(zip(ti[lo:hi], tv[lo:hi])))
+            off = _Offset(off, dict(zip(ti[lo:hi], tv[lo:hi], strict=True)))
         out.append((rows_list[k], found, off))
     return out
 
@@ -709,14 +709,14 @@ def _with_derivatives(flat, members, best, k, old, new):
     member of the constant's class) for the members whose derivative appears."""
     variables = flat.variables
     members, best = members.tolist(), best.tolist()
-    at = [t for t, i in enumerate(members) if variables[i]._der is not None]
+    at = [t for t, i in enumerate(members) if variables[i].used_derivative is not None]
     if not at:
         return old, new
     to_var = [t for t in at if best[t] >= 0]
     # Creates der(best) where only a member's derivative was used.
     targets = [variables[best[t]].derivative() for t in to_var]
     table = flat.symbol_table
-    der_old = table.column([variables[members[t]]._der for t in at])
+    der_old = table.column([variables[members[t]].used_derivative for t in at])
     der_new = ca.SX.zeros(len(at), 1)
     if to_var:
         row = {t: r for r, t in enumerate(at)}

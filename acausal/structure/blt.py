@@ -14,7 +14,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import maximum_bipartite_matching
 
 from ..errors import StructureError
-from .index import _describe, _names
+from ..listing import equation_listing, quantity_listing
 
 __all__ = ["BLTResult", "sort_and_solve"]
 
@@ -243,8 +243,9 @@ def _solve_block(ge, zs, jac, assignments, a, e):
 
 def _singular_block(equations, origins, unknowns, rows, cols):
     raise StructureError(
-        f"singular algebraic loop: the equations {_describe(equations, origins, list(rows))} "
-        f"do not determine {_names([unknowns[c] for c in cols])} (their Jacobian is singular)")
+        "singular algebraic loop: the equations "
+        f"{equation_listing(equations, origins, list(rows))} do not determine "
+        f"{quantity_listing([unknowns[c] for c in cols])} (their Jacobian is singular)")
 
 
 def _singular(sp, equations, origins, unknowns):
@@ -257,4 +258,5 @@ def _singular(sp, equations, origins, unknowns):
     free = [unknowns[c] for c in range(n) if c not in matched]
     raise StructureError(
         "structurally singular after index reduction: "
-        f"{_describe(equations, origins, rows)} cannot be solved; undetermined: {_names(free)}")
+        f"{equation_listing(equations, origins, rows)} cannot be solved; undetermined: "
+        f"{quantity_listing(free)}")

@@ -28,11 +28,14 @@ from scipy.sparse.csgraph import connected_components, maximum_bipartite_matchin
 
 from ..errors import StructureError
 from ..flat import LazyEquations, Origin, SymbolTable, join
+from ..listing import (
+    MAX_LISTED as _MAX_LIST,
+    equation_listing as _describe,
+    quantity_listing as _names,
+)
 from ..variable import quantity_of, time
 
 __all__ = ["IndexResult", "reduce_index", "structural_check"]
-
-_MAX_LIST = 12
 
 
 @dataclass
@@ -72,19 +75,6 @@ class IndexResult(LazyEquations):
 
 def _column(items):
     return ca.vertcat(*items) if len(items) else ca.SX(0, 1)
-
-
-def _names(quantities):
-    names = [q.path for q in quantities]
-    more = len(names) - _MAX_LIST
-    text = ", ".join(names[:_MAX_LIST])
-    return text + (f" and {more} more" if more > 0 else "")
-
-
-def _describe(equations, origins, rows):
-    shown = [origins[r].describe(equations[r]) for r in rows[:_MAX_LIST]]
-    more = len(rows) - _MAX_LIST
-    return "; ".join(shown) + (f"; and {more} more" if more > 0 else "")
 
 
 def _incidence(equations, syms):
@@ -136,7 +126,8 @@ def structural_check(equations, origins, variables, incidence=None):
 def _undetermined(variables, rowind, cols, n_eq, skip):
     """Unknowns (not states) that no equation outside ``skip`` can be matched to."""
     present = {q.sym.element_hash() for q in variables}
-    highest = np.array([q._der is None or q._der.sym.element_hash() not in present
+    highest = np.array([q.used_derivative is None
+                        or q.used_derivative.sym.element_hash() not in present
                         for q in variables])
     keep = np.ones(n_eq, dtype=bool)
     keep[list(skip)] = False
@@ -234,8 +225,8 @@ class _Graph:
         self.der = [-1] * len(self.q)
         self.base = [-1] * len(self.q)
         for i, q in enumerate(self.q):
-            if q._der is not None and id(q._der) in self.pos:
-                j = self.pos[id(q._der)]
+            if q.used_derivative is not None and id(q.used_derivative) in self.pos:
+                j = self.pos[id(q.used_derivative)]
                 self.der[i], self.base[j] = j, i
         self.table = table
         self.syms = table.column(self.q)   # extended when derivatives are formed
@@ -303,7 +294,7 @@ class _Graph:
         sp = ca.jacobian_sparsity(deqs, self.syms[cand])
         rowind, cols = sp.get_crs()
         self.eqs.add(rows, deqs)
-        for n, (k, r) in enumerate(zip(rows, bases)):
+        for n, (k, r) in enumerate(zip(rows, bases, strict=True)):
             self.origins[k] = _DerivativeOrigin(self.origins[r], self.eqs, r)
             self.inc[k] = [cand[c] for c in cols[rowind[n]:rowind[n + 1]]]
 
@@ -403,7 +394,7 @@ def _numeric_jacobian(g, rows, cols, known):
         k = g.pos.get(id(q)) if q is not None else None
         if k is None:
             if given is None:
-                given = dict(zip((s.element_hash() for s in known[0]), known[1]))
+                given = dict(zip((s.element_hash() for s in known[0]), known[1], strict=True))
             vals.append(given.get(s.element_hash(), 0.0))
         else:
             v = g.q[k].value
@@ -481,7 +472,7 @@ def _sparse_selection(jac, levels, rank):
     m = jac.shape[0]
     csr = jac.tocsr()
     data, indices, indptr = csr.data.tolist(), csr.indices.tolist(), csr.indptr.tolist()
-    rows = [dict(zip(indices[indptr[r]:indptr[r + 1]], data[indptr[r]:indptr[r + 1]]))
+    rows = [dict(zip(indices[indptr[r]:indptr[r + 1]], data[indptr[r]:indptr[r + 1]], strict=True))
             for r in range(m)]
     at = [set() for _ in range(jac.shape[1])]   # column -> unpivoted rows containing it
     for r, row in enumerate(rows):
@@ -641,10 +632,10 @@ def reduce_index(equations, origins, variables, known, max_rounds=8, rated=(),
         equations = _column(equations)
     quantities = list(variables)
     for q in variables:
-        d = q._der
+        d = q.used_derivative
         while d is not None:
             quantities.append(d)
-            d = d._der
+            d = d.used_derivative
     g = _Graph(quantities, equations, origins, symbols or SymbolTable())
     structural_check(g.eqs, g.origins, g.q, (g.rowind, g.cols))
     n_unknown = sum(1 for d in g.der if d < 0)
@@ -653,7 +644,7 @@ def reduce_index(equations, origins, variables, known, max_rounds=8, rated=(),
     differentiated = _pantelides(g, max_rounds, rated)
     dummies = _select_dummies(g, known) if differentiated else set()
     states, sders = [], []
-    for i, q in enumerate(g.q):
+    for i in range(len(g.q)):
         if g.der[i] >= 0 and g.der[i] not in dummies:
             states.append(i)
             sders.append(g.der[i])

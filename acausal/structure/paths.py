@@ -145,7 +145,7 @@ def shorten_differences(v, vdef):
         n = len(shortened)
         sums = ca.mtimes(differences.coefficients[:n, :], differences.terms) + constants[:n]
         defs = ca.vertsplit(vdef)
-        for k, expr in zip(shortened, ca.vertsplit(sums)):
+        for k, expr in zip(shortened, ca.vertsplit(sums), strict=True):
             defs[k] = expr
         vdef = ca.vertcat(*defs)
     return vdef, differences
@@ -220,7 +220,7 @@ class _Reader:
     def _along(self, path, parents):
         """``v[path[0]] = sign * v[ancestor] + delta`` accumulated up a path."""
         acc, sign = {}, 1.0
-        for k, up in zip(path, parents):
+        for k, up in zip(path, parents, strict=True):
             link = self.link(k, up)
             if link is None:
                 return None

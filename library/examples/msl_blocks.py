@@ -7,8 +7,7 @@ Instance names, parameters, start values and connections as in MSL; MSL's top-le
 import math
 
 from acausal import Model, connect, der, start
-from library import continuous, signals
-from library import rotational as rot
+from library import continuous, rotational as rot, signals
 
 from .experiment import with_experiment
 

@@ -10,8 +10,8 @@ For each example: build it (:mod:`~library.examples.msl_translational`,
 :mod:`~library.examples.msl_drives`), simulate it
 with its experiment, write the signals listed in the reference's ``comparisonSignals.txt``
 to ``<out>/<Example>.csv`` (columns named exactly as in the reference), and run the judge
-``tools/msl_compare.py`` of the shared folder on it. The judge's report is printed; the exit status is 0 only when every signal of
-every example passed.
+``tools/msl_compare.py`` of the shared folder on it. The judge's report is printed; the exit
+status is 0 only when every signal of every example passed.
 
 The shared folder (holding ``reference/msl`` and ``tools/msl_compare.py``) is given with
 ``--shared`` or found as ``<repository>/../shared``.

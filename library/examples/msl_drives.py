@@ -11,10 +11,7 @@ the tolerance is 1e-6, MSL's default, as none of these examples gives one).
 import math
 
 from acausal import Model, connect, start
-from library import conversion
-from library import rotational as rot
-from library import signals
-from library import translational as tr
+from library import conversion, rotational as rot, signals, translational as tr
 
 from .experiment import with_experiment
 

@@ -23,8 +23,7 @@ into the monolithic model as Model Exchange components (:func:`acausal.import_fm
 import os
 
 from acausal import Model, RealInput, RealOutput, connect
-from library import rotational as rot
-from library import signals
+from library import rotational as rot, signals
 
 from .experiment import with_experiment
 

@@ -13,9 +13,7 @@ import math
 import numpy as np
 
 from acausal import Model, connect, start
-from library import rotational as rot
-from library import signals
-from library import translational as tr
+from library import rotational as rot, signals, translational as tr
 
 from .experiment import with_experiment
 

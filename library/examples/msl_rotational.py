@@ -8,8 +8,7 @@ the builder with MSL's defaults.
 """
 
 from acausal import Model, connect, start
-from library import rotational as rot
-from library import signals
+from library import rotational as rot, signals
 
 from .experiment import with_experiment
 

@@ -9,8 +9,7 @@ tolerance 1e-6).
 """
 
 from acausal import Model, connect
-from library import signals
-from library import translational as tr
+from library import signals, translational as tr
 
 from .experiment import with_experiment
 

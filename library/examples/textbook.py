@@ -30,8 +30,7 @@ import casadi as ca
 
 from acausal import Model, Parameter, Variable, connect
 from library import translational as tr
-from library.translational.interfaces import (PartialCompliant,
-                                              PartialCompliantWithRelativeStates)
+from library.translational.interfaces import PartialCompliant, PartialCompliantWithRelativeStates
 
 from .experiment import with_experiment
 
@@ -196,8 +195,7 @@ def rolling_cylinder(m=2.0, R=0.25, F=3.0):
     F : float
         Force at the axle [N].
     """
-    from library import conversion
-    from library import rotational as rot
+    from library import conversion, rotational as rot
 
     model = Model("rolling_cylinder")
     model.inertia = rot.Inertia(J=m * R ** 2 / 2, phi=0.0, w=0.0)

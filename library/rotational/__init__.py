@@ -12,4 +12,5 @@ from .sensors import __all__ as _sensors
 from .sources import *  # noqa: F401,F403
 from .sources import __all__ as _sources
 
-__all__ = ["Flange", "Flange_a", "Flange_b", "Support", *_components, *_adaptors, *_hybrid, *_sources, *_sensors]
+__all__ = ["Flange", "Flange_a", "Flange_b", "Support", *_components, *_adaptors, *_hybrid,
+           *_sources, *_sensors]

@@ -2,8 +2,13 @@
 
 from acausal import Component, Parameter, RealInput, StateSelect, Variable, der
 
-from .interfaces import (Flange, PartialCompliant, PartialCompliantWithRelativeStates,
-                         PartialElementaryTwoFlangesAndSupport2, PartialTwoFlanges)
+from .interfaces import (
+    Flange,
+    PartialCompliant,
+    PartialCompliantWithRelativeStates,
+    PartialElementaryTwoFlangesAndSupport2,
+    PartialTwoFlanges,
+)
 
 __all__ = ["Fixed", "Inertia", "Disc", "Spring", "Damper", "SpringDamper", "IdealGear",
            "IdealPlanetary", "RelativeStates", "InitializeFlange"]
@@ -41,8 +46,10 @@ class Inertia(PartialTwoFlanges):
 
     J = Parameter(1.0, unit="kg.m2", min=0.0, description="Moment of inertia")
     phi = Variable(0.0, unit="rad", description="Absolute rotation angle of component")
-    w = Variable(0.0, unit="rad/s", description="Absolute angular velocity of component (= der(phi))")
-    a = Variable(0.0, unit="rad/s2", description="Absolute angular acceleration of component (= der(w))")
+    w = Variable(0.0, unit="rad/s",
+                 description="Absolute angular velocity of component (= der(phi))")
+    a = Variable(0.0, unit="rad/s2",
+                 description="Absolute angular acceleration of component (= der(w))")
 
     def equations(self):
         return super().equations() + [
@@ -64,7 +71,9 @@ class Disc(PartialTwoFlanges):
         (= flange_b.phi - flange_a.phi) [rad] (MSL ``deltaPhi``).
     """
 
-    delta_phi = Parameter(0.0, unit="rad", description="Fixed rotation of left flange with respect to right flange (= flange_b.phi - flange_a.phi)")
+    delta_phi = Parameter(0.0, unit="rad",
+                          description="Fixed rotation of left flange with respect to right "
+                                      "flange (= flange_b.phi - flange_a.phi)")
     phi = Variable(unit="rad", description="Absolute rotation angle of component")
 
     def equations(self):
@@ -144,7 +153,8 @@ class SpringDamper(PartialCompliantWithRelativeStates):
 
 
 class IdealGear(PartialElementaryTwoFlangesAndSupport2):
-    """Ideal gear without inertia: ``phi_a = ratio*phi_b``, ``0 = ratio*flange_a.tau + flange_b.tau``.
+    """Ideal gear without inertia: ``phi_a = ratio*phi_b``,
+    ``0 = ratio*flange_a.tau + flange_b.tau``.
 
     Angles are relative to the support (or to the ground if ``use_support=False``).
 
@@ -244,7 +254,7 @@ class InitializeFlange(Component):
         if self.use_a_start:
             self.a_start = RealInput("Initial angular acceleration of flange", unit="rad/s2")
         for name in ("phi_flange", "w_flange"):
-            self._quantities[name].set_state_select(state_select)
+            self.quantity(name).set_state_select(state_select)
 
     def equations(self):
         return [self.phi_flange == self.flange.phi, self.w_flange == der(self.phi_flange),

@@ -8,18 +8,40 @@ before initialization); the Booleans ``startForward``, ``startBackward``, ``lock
 ``free`` are reported as 0/1.
 """
 
+import casadi as ca
 import numpy as np
 
-import casadi as ca
-
-from acausal import (Component, Discrete, Parameter, RealInput, StateSelect, Variable, connect,
-                     der, initial, pre)
+from acausal import (
+    Component,
+    Discrete,
+    Parameter,
+    RealInput,
+    StateSelect,
+    Variable,
+    connect,
+    der,
+    initial,
+    pre,
+)
 from acausal.errors import ParameterError
 
-from .._friction import (BACKWARD, FORWARD, FREE, STUCK, UNKNOWN, friction_table, interpolate,
-                         mode_machine, sliding_value)
-from .interfaces import (PartialCompliantWithRelativeStates,
-                         PartialElementaryTwoFlangesAndSupport2, PartialTwoFlanges, Support)
+from .._friction import (
+    BACKWARD,
+    FORWARD,
+    FREE,
+    STUCK,
+    UNKNOWN,
+    friction_table,
+    interpolate,
+    mode_machine,
+    sliding_value,
+)
+from .interfaces import (
+    PartialCompliantWithRelativeStates,
+    PartialElementaryTwoFlangesAndSupport2,
+    PartialTwoFlanges,
+    Support,
+)
 
 __all__ = ["ElastoBacklash", "ElastoBacklash2", "PartialFriction", "BearingFriction",
            "Brake", "Clutch", "OneWayClutch", "LossyGear", "Gearbox"]
@@ -129,7 +151,8 @@ class _Units:
     only carry the units of the path parameter ``sa``)."""
 
     unit_torque = Parameter(1.0, unit="N.m", min=1.0, max=1.0, description="Unit torque (constant)")
-    unit_angular_acceleration = Parameter(1.0, unit="rad/s2", min=1.0, max=1.0, description="Unit angular acceleration (constant)")
+    unit_angular_acceleration = Parameter(1.0, unit="rad/s2", min=1.0, max=1.0,
+                                          description="Unit angular acceleration (constant)")
 
 
 class PartialFriction(Component):
@@ -149,20 +172,30 @@ class PartialFriction(Component):
         1e10 disables this; set it low only where such impulses occur.
     """
 
-    w_small = Parameter(1.0e10, unit="rad/s", min=0.0, description="Relative angular velocity near to zero if jumps due to a reinit(..) of the velocity can occur")
+    w_small = Parameter(1.0e10, unit="rad/s", min=0.0,
+                        description="Relative angular velocity near to zero if jumps due to a "
+                                    "reinit(..) of the velocity can occur")
     unit_torque = _Units.unit_torque
     unit_angular_acceleration = _Units.unit_angular_acceleration
-    unit_angular_velocity = Parameter(1.0, unit="rad/s", min=1.0, max=1.0, description="Unit angular velocity (constant: friction tables take w in rad/s)")
-    w_relfric = Variable(unit="rad/s", description="Relative angular velocity between frictional surfaces")
-    a_relfric = Variable(unit="rad/s2", description="Relative angular acceleration between frictional surfaces")
+    unit_angular_velocity = Parameter(1.0, unit="rad/s", min=1.0, max=1.0,
+                                      description="Unit angular velocity (constant: friction "
+                                                  "tables take w in rad/s)")
+    w_relfric = Variable(unit="rad/s",
+                         description="Relative angular velocity between frictional surfaces")
+    a_relfric = Variable(unit="rad/s2",
+                         description="Relative angular acceleration between frictional surfaces")
     tau0 = Variable(unit="N.m", description="Friction torque for w_relfric=0 and forward sliding")
-    tau0_max = Variable(unit="N.m", description="Maximum friction torque for w_relfric=0 and locked")
+    tau0_max = Variable(unit="N.m",
+                        description="Maximum friction torque for w_relfric=0 and locked")
     free = Discrete(0.0, description="= true, if frictional element is not active")
     sa = Variable(0.0, description="Path parameter of friction characteristic tau = f(a_relfric)")
     startForward = Discrete(0.0, description="= true, if w_relfric=0 and start of forward sliding")
-    startBackward = Discrete(0.0, description="= true, if w_relfric=0 and start of backward sliding")
+    startBackward = Discrete(0.0,
+                             description="= true, if w_relfric=0 and start of backward sliding")
     locked = Discrete(0.0, description="= true, if w_rel=0 and not sliding")
-    mode = Discrete(float(UNKNOWN), min=-1, max=3, description="Mode of friction (-1: backward sliding, 0: stuck, 1: forward sliding, 2: inactive, 3: unknown)")
+    mode = Discrete(float(UNKNOWN), min=-1, max=3,
+                    description="Mode of friction (-1: backward sliding, 0: stuck, 1: forward "
+                                "sliding, 2: inactive, 3: unknown)")
 
     def equations(self):
         return super().equations() + mode_machine(
@@ -173,9 +206,11 @@ class PartialFriction(Component):
 class _SupportFriction(PartialFriction, PartialElementaryTwoFlangesAndSupport2):
     """Friction between the rigidly coupled flanges and the support."""
 
-    phi = Variable(unit="rad", description="Angle between shaft flanges (flange_a, flange_b) and support")
+    phi = Variable(unit="rad",
+                   description="Angle between shaft flanges (flange_a, flange_b) and support")
     w = Variable(unit="rad/s", description="Absolute angular velocity of flange_a and flange_b")
-    a = Variable(unit="rad/s2", description="Absolute angular acceleration of flange_a and flange_b")
+    a = Variable(unit="rad/s2",
+                 description="Absolute angular acceleration of flange_a and flange_b")
     lossPower = Variable(unit="W", description="Loss power leaving component via heatPort")
 
     def equations(self):
@@ -208,7 +243,9 @@ class BearingFriction(_SupportFriction):
         Enable the support flange (otherwise grounded).
     """
 
-    peak = Parameter(1.0, min=1.0, description="Peak for maximum friction torque at w==0 (tau0_max = peak*tau_pos[1,2])")
+    peak = Parameter(1.0, min=1.0,
+                     description="Peak for maximum friction torque at w==0 (tau0_max = "
+                                 "peak*tau_pos[1,2])")
     tau = Variable(unit="N.m", description="Friction torque")
 
     def __init__(self, *, tau_pos=((0.0, 1.0),), **kwargs):
@@ -228,10 +265,13 @@ class BearingFriction(_SupportFriction):
 class _NormalForce:
     """Mixin: friction coefficient table ``mu_pos`` and normal force ``fn_max*f_normalized``."""
 
-    peak = Parameter(1.0, min=1.0, description="Peak for maximum value of mu at w==0 (mu0_max = peak*mu_pos[1,2])")
+    peak = Parameter(1.0, min=1.0,
+                     description="Peak for maximum value of mu at w==0 (mu0_max = "
+                                 "peak*mu_pos[1,2])")
     # MSL declares cgeo without a unit; torque = cgeo*mu*fn makes it a length (an
     # effective friction radius).
-    cgeo = Parameter(1.0, unit="m", min=0.0, description="Geometry constant containing friction distribution assumption")
+    cgeo = Parameter(1.0, unit="m", min=0.0,
+                     description="Geometry constant containing friction distribution assumption")
     fn_max = Parameter(1.0, unit="N", min=0.0, description="Maximum normal force")
     mu = Variable(description="Friction coefficient")
     fn = Variable(unit="N", description="Normal force (=fn_max*f_normalized)")
@@ -358,14 +398,18 @@ class OneWayClutch(_NormalForce, _Units, PartialCompliantWithRelativeStates):
     #: ~1e-12 where it locks.
     W_TOLERANCE = 1e-8
 
-    w_small = Parameter(1.0e10, unit="rad/s", min=0.0, description="Relative angular velocity near to zero if jumps due to a reinit(..) of the velocity can occur")
+    w_small = Parameter(1.0e10, unit="rad/s", min=0.0,
+                        description="Relative angular velocity near to zero if jumps due to a "
+                                    "reinit(..) of the velocity can occur")
     unit_angular_velocity = PartialFriction.unit_angular_velocity
     u = Variable(description="Normalized force input signal (0..1)")
     tau0 = Variable(unit="N.m", description="Friction torque for w=0 and sliding")
     tau0_max = Variable(unit="N.m", description="Maximum friction torque for w=0 and locked")
     sa = Variable(0.0, description="Path parameter of tau = f(a_rel) Friction characteristic")
     free = Discrete(0.0, description="= true, if frictional element is not active")
-    startForward = Discrete(0.0, description="= true, if w_rel=0 and start of forward sliding or w_rel > w_small")
+    startForward = Discrete(0.0,
+                            description="= true, if w_rel=0 and start of forward sliding or "
+                                        "w_rel > w_small")
     locked = Discrete(0.0, description="= true, if w_rel=0 and not sliding")
     stuck = Discrete(0.0, description="w_rel=0 (locked or start forward sliding)")
     lossPower = Variable(unit="W", description="Loss power leaving component via heatPort")
@@ -488,33 +532,59 @@ class LossyGear(_Units, PartialElementaryTwoFlangesAndSupport2):
     phi_b = Variable(unit="rad", description="Angle between right shaft flange and support")
     sa = Variable(0.0, description="Path parameter for acceleration and torque loss")
     w_a = Variable(unit="rad/s", description="Angular velocity of flange_a with respect to support")
-    a_a = Variable(unit="rad/s2", description="Angular acceleration of flange_a with respect to support")
+    a_a = Variable(unit="rad/s2",
+                   description="Angular acceleration of flange_a with respect to support")
     eta_mf1 = Variable(description="Mesh efficiency in case that flange_a is driving")
     eta_mf2 = Variable(description="Mesh efficiency in case that flange_b is driving")
     tau_bf_a = Variable(unit="N.m", description="Bearing friction torque on flange_a side")
-    tau_eta = Variable(unit="N.m", description="Torque that determines the driving side (= if forwardSliding then flange_a.tau-tau_bf_a else if backwardSliding then flange_a.tau+tau_bf_a else flange_a.tau)")
-    tau_bf1 = Variable(unit="N.m", description="Absolute resultant bearing friction torque with respect to flange_a in case that flange_a is driving (= |tau_bf_a*eta_mf1 + tau_bf_b/i|)")
-    tau_bf2 = Variable(unit="N.m", description="Absolute resultant bearing friction torque with respect to flange_a in case that flange_b is driving (= |tau_bf_a/eta_mf2 + tau_bf_b/i|)")
+    tau_eta = Variable(unit="N.m",
+                       description="Torque that determines the driving side (= if forwardSliding "
+                                   "then flange_a.tau-tau_bf_a else if backwardSliding then "
+                                   "flange_a.tau+tau_bf_a else flange_a.tau)")
+    tau_bf1 = Variable(unit="N.m",
+                       description="Absolute resultant bearing friction torque with respect to "
+                                   "flange_a in case that flange_a is driving (= "
+                                   "|tau_bf_a*eta_mf1 + tau_bf_b/i|)")
+    tau_bf2 = Variable(unit="N.m",
+                       description="Absolute resultant bearing friction torque with respect to "
+                                   "flange_a in case that flange_b is driving (= "
+                                   "|tau_bf_a/eta_mf2 + tau_bf_b/i|)")
     quadrant1 = Variable(unit="N.m", description="Torque loss if w_a > 0 and flange_a.tau >= 0")
     quadrant2 = Variable(unit="N.m", description="Torque loss if w_a > 0 and flange_a.tau < 0")
     quadrant3 = Variable(unit="N.m", description="Torque loss if w_a < 0 and flange_a.tau >= 0")
     quadrant4 = Variable(unit="N.m", description="Torque loss if w_a < 0 and flange_a.tau < 0")
-    quadrant1_p = Variable(unit="N.m", description="Torque loss at w_a = 0+ to determine driving side (flange_a.tau >= 0)")
-    quadrant2_p = Variable(unit="N.m", description="Torque loss at w_a = 0+ to determine driving side (flange_a.tau < 0)")
-    quadrant3_m = Variable(unit="N.m", description="Torque loss at w_a = 0- to determine driving side (flange_a.tau >=0)")
-    quadrant4_m = Variable(unit="N.m", description="Torque loss at w_a = 0- to determine driving side (flange_a.tau < 0)")
-    tauLoss = Variable(unit="N.m", description="Torque loss due to friction in the gear teeth and in the bearings")
+    quadrant1_p = Variable(unit="N.m",
+                           description="Torque loss at w_a = 0+ to determine driving side "
+                                       "(flange_a.tau >= 0)")
+    quadrant2_p = Variable(unit="N.m",
+                           description="Torque loss at w_a = 0+ to determine driving side "
+                                       "(flange_a.tau < 0)")
+    quadrant3_m = Variable(unit="N.m",
+                           description="Torque loss at w_a = 0- to determine driving side "
+                                       "(flange_a.tau >=0)")
+    quadrant4_m = Variable(unit="N.m",
+                           description="Torque loss at w_a = 0- to determine driving side "
+                                       "(flange_a.tau < 0)")
+    tauLoss = Variable(unit="N.m",
+                       description="Torque loss due to friction in the gear teeth and in the "
+                                   "bearings")
     tauLossMax = Variable(unit="N.m", description="Torque loss for positive speed")
     tauLossMin = Variable(unit="N.m", description="Torque loss for negative speed")
     tauLossMax_p = Variable(unit="N.m", description="Torque loss for positive speed")
     tauLossMin_m = Variable(unit="N.m", description="Torque loss for negative speed")
-    tau_aPos = Discrete(1.0, description="Only for backwards compatibility (was previously: true, if torque of flange_a is not negative)")
+    tau_aPos = Discrete(1.0,
+                        description="Only for backwards compatibility (was previously: true, if "
+                                    "torque of flange_a is not negative)")
     tau_etaPos = Discrete(1.0, description="= true, if torque tau_eta is not negative")
     startForward = Discrete(0.0, description="= true, if starting to roll forward")
     startBackward = Discrete(0.0, description="= true, if starting to roll backward")
     locked = Discrete(0.0, description="= true, if gear is locked")
-    ideal = Discrete(0.0, description="= true, if losses are neglected (that is lossTable = [0, 1, 1, 0, 0])")
-    mode = Discrete(float(FREE), min=-1, max=3, description="Mode of friction element (unknown, not active, forward/backward rolling, stuck)")
+    ideal = Discrete(0.0,
+                     description="= true, if losses are neglected (that is lossTable = [0, 1, 1, "
+                                 "0, 0])")
+    mode = Discrete(float(FREE), min=-1, max=3,
+                    description="Mode of friction element (unknown, not active, forward/backward "
+                                "rolling, stuck)")
     tau_eta_p = Variable(unit="N.m", description="tau_eta assuming positive omega")
     tau_eta_m = Variable(unit="N.m", description="tau_eta assuming negative omega")
     lossPower = Variable(unit="W", description="Loss power leaving component via heatPort")
@@ -522,7 +592,7 @@ class LossyGear(_Units, PartialElementaryTwoFlangesAndSupport2):
     def __init__(self, *, loss_table=((0.0, 1.0, 1.0, 0.0, 0.0),), use_support=False,
                  **kwargs):
         super().__init__(use_support=use_support, **kwargs)
-        if self._quantities["ratio"].value == 0:
+        if self.quantity("ratio").value == 0:
             raise ParameterError("LossyGear.ratio may not be zero")
         self.is_ideal, self.loss_columns = _loss_columns(loss_table)
 
@@ -640,14 +710,19 @@ class Gearbox(PartialTwoFlanges):
     c = Parameter(1.0e5, unit="N.m/rad", min=1e-60, description="Gear elasticity (spring constant)")
     d = Parameter(0.0, unit="N.m.s/rad", min=0.0, description="(relative) gear damping")
     b = Parameter(0.0, unit="rad", min=0.0, description="Total backlash")
-    phi_rel = Variable(0.0, unit="rad", nominal=1e-4, state_select=StateSelect.prefer, description="Relative rotation angle over gear elasticity (= flange_b.phi - lossyGear.flange_b.phi)")
-    w_rel = Variable(0.0, unit="rad/s", state_select=StateSelect.prefer, description="Relative angular velocity over gear elasticity (= der(phi_rel))")
-    a_rel = Variable(0.0, unit="rad/s2", description="Relative angular acceleration over gear elasticity (= der(w_rel))")
+    phi_rel = Variable(0.0, unit="rad", nominal=1e-4, state_select=StateSelect.prefer,
+                       description="Relative rotation angle over gear elasticity (= flange_b.phi "
+                                   "- lossyGear.flange_b.phi)")
+    w_rel = Variable(0.0, unit="rad/s", state_select=StateSelect.prefer,
+                     description="Relative angular velocity over gear elasticity (= der(phi_rel))")
+    a_rel = Variable(0.0, unit="rad/s2",
+                     description="Relative angular acceleration over gear elasticity (= "
+                                 "der(w_rel))")
 
     def __init__(self, *, loss_table=((0.0, 1.0, 1.0, 0.0, 0.0),), use_support=False,
                  **kwargs):
         super().__init__(**kwargs)
-        if self._quantities["ratio"].value == 0:
+        if self.quantity("ratio").value == 0:
             raise ParameterError("Gearbox.ratio may not be zero")
         self.use_support = bool(use_support)
         self.lossyGear = LossyGear(ratio=self.ratio, loss_table=loss_table,

@@ -43,9 +43,11 @@ class PartialTwoFlanges(Component):
 
 
 class PartialCompliant(PartialTwoFlanges):
-    """Compliant connection: ``phi_rel = flange_b.phi - flange_a.phi``, torque ``tau`` at flange_b."""
+    """Compliant connection: ``phi_rel = flange_b.phi - flange_a.phi``, torque ``tau`` at
+    flange_b."""
 
-    phi_rel = Variable(0.0, unit="rad", description="Relative rotation angle (= flange_b.phi - flange_a.phi)")
+    phi_rel = Variable(0.0, unit="rad",
+                       description="Relative rotation angle (= flange_b.phi - flange_a.phi)")
     tau = Variable(unit="N.m", description="Torque between flanges (= flange_b.tau)")
 
     def equations(self):
@@ -78,10 +80,10 @@ class PartialCompliantWithRelativeStates(PartialTwoFlanges):
         (default 1e-4)."""
         super().__init__(**kwargs)
         for name in ("phi_rel", "w_rel"):
-            self._quantities[name].set_state_select(state_select)
-        self.state_select = self._quantities["phi_rel"].state_select
+            self.quantity(name).set_state_select(state_select)
+        self.state_select = self.quantity("phi_rel").state_select
         if phi_nominal is not None:
-            self._quantities["phi_rel"].set_nominal(phi_nominal)
+            self.quantity("phi_rel").set_nominal(phi_nominal)
 
     def equations(self):
         return super().equations() + [
@@ -139,7 +141,9 @@ class PartialElementaryTwoFlangesAndSupport2(_OptionalSupport, PartialTwoFlanges
 class PartialTorque(PartialElementaryOneFlangeAndSupport2):
     """Torque source: ``tau`` accelerates the flange (``flange.tau = -tau``)."""
 
-    phi = Variable(unit="rad", description="Angle of flange with respect to support (= flange.phi - support.phi)")
+    phi = Variable(unit="rad",
+                   description="Angle of flange with respect to support (= flange.phi - "
+                               "support.phi)")
     tau = Variable(unit="N.m", description="Accelerating torque acting at flange (= -flange.tau)")
 
     def equations(self):

@@ -69,7 +69,9 @@ class RelAngleSensor(PartialRelativeSensor):
 class RelSpeedSensor(PartialRelativeSensor):
     """Relative angular velocity ``w_rel = der(phi_rel)`` [rad/s] as output."""
 
-    phi_rel = Variable(unit="rad", description="Relative angle between two flanges (flange_b.phi - flange_a.phi)")
+    phi_rel = Variable(unit="rad",
+                       description="Relative angle between two flanges (flange_b.phi - "
+                                   "flange_a.phi)")
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -88,7 +90,9 @@ class RelSpeedSensor(PartialRelativeSensor):
 class RelAccSensor(PartialRelativeSensor):
     """Relative angular acceleration ``a_rel = der(w_rel)`` [rad/s2] as output."""
 
-    phi_rel = Variable(unit="rad", description="Relative angle between two flanges (flange_b.phi - flange_a.phi)")
+    phi_rel = Variable(unit="rad",
+                       description="Relative angle between two flanges (flange_b.phi - "
+                                   "flange_a.phi)")
     w_rel = Variable(unit="rad/s", description="Relative angular velocity between two flanges")
 
     def __init__(self, **kwargs):

@@ -12,9 +12,13 @@ import casadi as ca
 
 from acausal import Parameter, RealInput, StateSelect, Variable, der, time
 
-# The input filter constants, the regularised sign and the eddy current brake's parameters
-# and law are shared with the translational sources, which define them once.
-from ..translational.sources import _AF, _BF, _EddyCurrent, _check_reg, _regularized_sign
+from .._sources import (
+    FILTER_AF,
+    FILTER_BF,
+    PartialEddyCurrentBrake,
+    check_regularization,
+    regularized_sign,
+)
 from .interfaces import PartialElementaryOneFlangeAndSupport2, PartialTorque, PartialTwoFlanges
 
 __all__ = [
@@ -52,19 +56,24 @@ class Position(_PartialOneFlangeAndSupportAngle):
     states if exact=False, else 0).
     """
 
-    f_crit = Parameter(50.0, unit="Hz", description="If exact=false, critical frequency of filter to filter input signal")
+    f_crit = Parameter(50.0, unit="Hz",
+                       description="If exact=false, critical frequency of filter to filter input "
+                                   "signal")
     phi = Variable(unit="rad", state_select=StateSelect.prefer,
                    description="Rotation angle of flange with respect to support")
     # MSL leaves w's start unfixed for the tool to choose; fixing it starts the filter at rest.
     w = Variable(0.0, unit="rad/s", fixed=True, state_select=StateSelect.prefer,
-                 description="If exact=false, Angular velocity of flange with respect to support else dummy")
-    a = Variable(0.0, unit="rad/s2", description="If exact=false, Angular acceleration of flange with respect to support else dummy")
+                 description="If exact=false, Angular velocity of flange with respect to "
+                             "support else dummy")
+    a = Variable(0.0, unit="rad/s2",
+                 description="If exact=false, Angular acceleration of flange with respect to "
+                             "support else dummy")
 
     def __init__(self, *, exact=False, use_support=False, **kwargs):
         super().__init__(use_support=use_support, **kwargs)
         self.exact = bool(exact)
-        self.phi_ref = RealInput("Reference angle of flange with respect to support as input signal",
-                                 unit="rad")
+        self.phi_ref = RealInput("Reference angle of flange with respect to support as input "
+                                 "signal", unit="rad")
 
     def equations(self):
         eqs = super().equations()
@@ -74,7 +83,8 @@ class Position(_PartialOneFlangeAndSupportAngle):
         return eqs + [
             self.w == der(self.phi),
             self.a == der(self.w),
-            self.a == ((self.phi_ref - self.phi) * w_crit - _AF * self.w) * (w_crit / _BF),
+            self.a == ((self.phi_ref - self.phi) * w_crit - FILTER_AF * self.w)
+            * (w_crit / FILTER_BF),
         ]
 
     def initial_equations(self):
@@ -99,12 +109,16 @@ class Speed(_PartialOneFlangeAndSupportAngle):
     Variables: ``phi`` [rad] (start 0, fixed), ``w`` [rad/s], ``a`` [rad/s2] (0 if exact).
     """
 
-    f_crit = Parameter(50.0, unit="Hz", description="If exact=false, critical frequency of filter to filter input signal")
+    f_crit = Parameter(50.0, unit="Hz",
+                       description="If exact=false, critical frequency of filter to filter input "
+                                   "signal")
     phi = Variable(0.0, unit="rad", fixed=True, state_select=StateSelect.prefer,
                    description="Rotation angle of flange with respect to support")
     w = Variable(unit="rad/s", state_select=StateSelect.prefer,
                  description="Angular velocity of flange with respect to support")
-    a = Variable(unit="rad/s2", description="If exact=false, angular acceleration of flange with respect to support else dummy")
+    a = Variable(unit="rad/s2",
+                 description="If exact=false, angular acceleration of flange with respect to "
+                             "support else dummy")
 
     def __init__(self, *, exact=False, use_support=False, **kwargs):
         super().__init__(use_support=use_support, **kwargs)
@@ -142,7 +156,8 @@ class Accelerate(_PartialOneFlangeAndSupportAngle):
                    description="Rotation angle of flange with respect to support")
     w = Variable(0.0, unit="rad/s", fixed=True, state_select=StateSelect.prefer,
                  description="Angular velocity of flange with respect to support")
-    a = Variable(unit="rad/s2", description="Angular acceleration of flange with respect to support")
+    a = Variable(unit="rad/s2",
+                 description="Angular acceleration of flange with respect to support")
 
     def __init__(self, *, use_support=False, **kwargs):
         super().__init__(use_support=use_support, **kwargs)
@@ -175,7 +190,8 @@ class Torque(PartialElementaryOneFlangeAndSupport2):
 
 
 class Torque2(PartialTwoFlanges):
-    """Input torque ``tau`` [N.m] acting on two flanges (``flange_a.tau = tau``, ``flange_b.tau = -tau``)."""
+    """Input torque ``tau`` [N.m] acting on two flanges (``flange_a.tau = tau``,
+    ``flange_b.tau = -tau``)."""
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -201,8 +217,11 @@ class ConstantTorque(PartialTorque):
     ``w = der(phi)`` [rad/s] is the flange speed relative to the support.
     """
 
-    tau_constant = Parameter(1.0, unit="N.m", description="Constant torque (if negative, torque is acting as load in positive direction of rotation)")
-    w = Variable(unit="rad/s", description="Angular velocity of flange with respect to support (= der(phi))")
+    tau_constant = Parameter(1.0, unit="N.m",
+                             description="Constant torque (if negative, torque is acting as load "
+                                         "in positive direction of rotation)")
+    w = Variable(unit="rad/s",
+                 description="Angular velocity of flange with respect to support (= der(phi))")
 
     def equations(self):
         return super().equations() + [self.w == der(self.phi), self.tau == self.tau_constant]
@@ -223,7 +242,9 @@ class TorqueStep(PartialTorque):
         Enable the support flange.
     """
 
-    step_torque = Parameter(1.0, unit="N.m", description="Height of torque step (if negative, torque is acting as load)")
+    step_torque = Parameter(1.0, unit="N.m",
+                            description="Height of torque step (if negative, torque is acting as "
+                                        "load)")
     offset_torque = Parameter(0.0, unit="N.m", description="Offset of torque")
     start_time = Parameter(0.0, unit="s", description="Torque = offset for time < start_time")
 
@@ -239,9 +260,12 @@ class TorqueStep(PartialTorque):
 class _SpeedDependentTorque(PartialTorque):
     """Torque depending on the flange speed ``w = der(phi)`` [rad/s]."""
 
-    tau_nominal = Parameter(1.0, unit="N.m", description="Nominal torque (if negative, torque is acting as load in positive direction of rotation)")
+    tau_nominal = Parameter(1.0, unit="N.m",
+                            description="Nominal torque (if negative, torque is acting as load "
+                                        "in positive direction of rotation)")
     w_nominal = Parameter(1.0, unit="rad/s", min=2.220446049250313e-16, description="Nominal speed")
-    w = Variable(unit="rad/s", description="Angular velocity of flange with respect to support (= der(phi))")
+    w = Variable(unit="rad/s",
+                 description="Angular velocity of flange with respect to support (= der(phi))")
 
     def __init__(self, *, torque_direction=True, use_support=False, **kwargs):
         super().__init__(use_support=use_support, **kwargs)
@@ -309,7 +333,8 @@ class ConstantSpeed(PartialTorque):
     """
 
     w_fixed = Parameter(1.0, unit="rad/s", description="Fixed speed")
-    w = Variable(unit="rad/s", description="Angular velocity of flange with respect to support (= der(phi))")
+    w = Variable(unit="rad/s",
+                 description="Angular velocity of flange with respect to support (= der(phi))")
 
     def equations(self):
         return super().equations() + [self.w == der(self.phi), self.w == self.w_fixed]
@@ -331,18 +356,21 @@ class SignTorque(PartialTorque):
         Enable the support flange.
     """
 
-    tau_nominal = Parameter(1.0, unit="N.m", description="Nominal torque (if negative, torque is acting as load)")
-    w0 = Parameter(0.1, unit="rad/s", min=2.220446049250313e-16, description="Regularization below w0")
-    w = Variable(unit="rad/s", description="Angular velocity of flange with respect to support (= der(phi))")
+    tau_nominal = Parameter(1.0, unit="N.m",
+                            description="Nominal torque (if negative, torque is acting as load)")
+    w0 = Parameter(0.1, unit="rad/s", min=2.220446049250313e-16,
+                   description="Regularization below w0")
+    w = Variable(unit="rad/s",
+                 description="Angular velocity of flange with respect to support (= der(phi))")
 
     def __init__(self, *, reg="Exp", use_support=False, **kwargs):
         super().__init__(use_support=use_support, **kwargs)
-        self.reg = _check_reg(self, reg)
+        self.reg = check_regularization(self, reg)
 
     def equations(self):
         return super().equations() + [
             self.w == der(self.phi),
-            self.tau == self.tau_nominal * _regularized_sign(self.w, self.w0, self.reg),
+            self.tau == self.tau_nominal * regularized_sign(self.w, self.w0, self.reg),
         ]
 
 
@@ -383,7 +411,7 @@ class InverseSpeedDependentTorque(_SpeedDependentTorque):
         return super().equations() + [self.tau == self.tau_nominal * law]
 
 
-class EddyCurrentTorque(_EddyCurrent, PartialElementaryOneFlangeAndSupport2):
+class EddyCurrentTorque(PartialEddyCurrentBrake, PartialElementaryOneFlangeAndSupport2):
     """Eddy current brake (MSL Rotational.Sources.EddyCurrentTorque, without heat port):
     ``tau = flange.tau = 2 tau_nominal e^2 w_n/(1 + w_n^2)`` with ``w_n = w/(w_nominal (1 +
     alpha20 (T - TRef)))``: braking, the largest torque ``tau_nominal`` at the nominal
@@ -410,9 +438,12 @@ class EddyCurrentTorque(_EddyCurrent, PartialElementaryOneFlangeAndSupport2):
     w_nominal = Parameter(1.0, unit="rad/s", min=2.220446049250313e-16,
                           description="Nominal speed (leads to maximum torque) at reference "
                                       "temperature")
-    phi = Variable(unit="rad", description="Angle of flange with respect to support (= flange.phi - support.phi)")
+    phi = Variable(unit="rad",
+                   description="Angle of flange with respect to support (= flange.phi - "
+                               "support.phi)")
     tau = Variable(unit="N.m", description="Accelerating torque acting at flange (= flange.tau)")
-    w = Variable(unit="rad/s", description="Angular velocity of flange with respect to support (= der(phi))")
+    w = Variable(unit="rad/s",
+                 description="Angular velocity of flange with respect to support (= der(phi))")
     w_normalized = Variable(description="Relative speed w/w_nominal")
 
     def __init__(self, *, use_excitation_input=False, use_support=False, **kwargs):

@@ -2,8 +2,7 @@
 
 from acausal import Component, Parameter, RealInput, StateSelect, Variable, der
 
-from .interfaces import (Flange, PartialCompliant, PartialCompliantWithRelativeStates,
-                         PartialRigid)
+from .interfaces import Flange, PartialCompliant, PartialCompliantWithRelativeStates, PartialRigid
 
 __all__ = ["Fixed", "Mass", "Rod", "Spring", "Damper", "SpringDamper", "RelativeStates",
            "InitializeFlange"]
@@ -173,7 +172,7 @@ class InitializeFlange(Component):
         if self.use_a_start:
             self.a_start = RealInput("Initial acceleration of flange", unit="m/s2")
         for name in ("s_flange", "v_flange"):
-            self._quantities[name].set_state_select(state_select)
+            self.quantity(name).set_state_select(state_select)
 
     def equations(self):
         return [self.s_flange == self.flange.s, self.v_flange == der(self.s_flange),

@@ -9,17 +9,30 @@ before initialization); the Booleans ``startForward``, ``startBackward``, ``lock
 
 import casadi as ca
 
-from acausal import (Component, Discrete, Parameter, RealInput, StateSelect, Variable, connect,
-                     der, pre)
+from acausal import (
+    Component,
+    Discrete,
+    Parameter,
+    RealInput,
+    StateSelect,
+    Variable,
+    connect,
+    der,
+    pre,
+)
 
-from .._friction import (FORWARD, UNKNOWN, friction_table, interpolate, mode_machine,
-                         sliding_value)
-from .. import rotational as _rotational
-from .. import signals as _signals
+from .. import rotational as _rotational, signals as _signals
+from .._friction import FORWARD, UNKNOWN, friction_table, interpolate, mode_machine, sliding_value
+from .._sources import check_regularization, regularized_sign
 from .components import Mass
-from .interfaces import (Flange, PartialCompliantWithRelativeStates,
-                         PartialElementaryTwoFlangesAndSupport2, PartialForce, PartialRigid)
-from .sources import Force, QuadraticSpeedDependentForce, Speed, _check_reg, _regularized_sign
+from .interfaces import (
+    Flange,
+    PartialCompliantWithRelativeStates,
+    PartialElementaryTwoFlangesAndSupport2,
+    PartialForce,
+    PartialRigid,
+)
+from .sources import Force, QuadraticSpeedDependentForce, Speed
 
 __all__ = ["PartialFriction", "ElastoGap", "SupportFriction", "Brake",
            "MassWithStopAndFriction", "RollingResistance", "Vehicle"]
@@ -57,12 +70,16 @@ class ElastoGap(PartialCompliantWithRelativeStates):
     c = Parameter(1.0, unit="N/m", min=0.0, description="Spring constant")
     d = Parameter(1.0, unit="N.s/m", min=0.0, description="Damping constant")
     s_rel0 = Parameter(0.0, unit="m", description="Unstretched spring length")
-    n = Parameter(1.0, min=1.0, description="Exponent of spring force ( f_c = -c*|s_rel-s_rel0|^n )")
-    s_ref = Parameter(1.0, unit="m", min=1e-15, description="Reference relative compression at which f_c = c*s_ref")
+    n = Parameter(1.0, min=1.0,
+                  description="Exponent of spring force ( f_c = -c*|s_rel-s_rel0|^n )")
+    s_ref = Parameter(1.0, unit="m", min=1e-15,
+                      description="Reference relative compression at which f_c = c*s_ref")
     contact = Discrete(0.0, description="= true, if contact, otherwise no contact")
     f_c = Variable(unit="N", description="Spring force")
     f_d2 = Variable(unit="N", description="Linear damping force")
-    f_d = Variable(unit="N", description="Linear damping force which is limited by spring force (|f_d| <= |f_c|)")
+    f_d = Variable(unit="N",
+                   description="Linear damping force which is limited by spring force (|f_d| <= "
+                               "|f_c|)")
     lossPower = Variable(unit="W", description="Loss power leaving component via heatPort")
 
     def equations(self):
@@ -102,18 +119,24 @@ class PartialFriction(Component):
     v_small = Parameter(1e-3, unit="m/s", min=0.0, description="Relative velocity near to zero")
     # MSL's protected constants; min = max pins them (they only carry the units of sa).
     unit_force = Parameter(1.0, unit="N", min=1.0, max=1.0, description="Unit force (constant)")
-    unit_acceleration = Parameter(1.0, unit="m/s2", min=1.0, max=1.0, description="Unit acceleration (constant)")
-    unit_velocity = Parameter(1.0, unit="m/s", min=1.0, max=1.0, description="Unit velocity (constant: friction tables take v in m/s)")
+    unit_acceleration = Parameter(1.0, unit="m/s2", min=1.0, max=1.0,
+                                  description="Unit acceleration (constant)")
+    unit_velocity = Parameter(1.0, unit="m/s", min=1.0, max=1.0,
+                              description="Unit velocity (constant: friction tables take v in m/s)")
     v_relfric = Variable(unit="m/s", description="Relative velocity between frictional surfaces")
-    a_relfric = Variable(unit="m/s2", description="Relative acceleration between frictional surfaces")
+    a_relfric = Variable(unit="m/s2",
+                         description="Relative acceleration between frictional surfaces")
     f0 = Variable(unit="N", description="Friction force for v_relfric=0 and forward sliding")
     f0_max = Variable(unit="N", description="Maximum friction force for v_relfric=0 and locked")
     free = Discrete(0.0, description="= true, if frictional element is not active")
     sa = Variable(0.0, description="Path parameter of friction characteristic f = f(a_relfric)")
     startForward = Discrete(0.0, description="= true, if v_relfric=0 and start of forward sliding")
-    startBackward = Discrete(0.0, description="= true, if v_relfric=0 and start of backward sliding")
+    startBackward = Discrete(0.0,
+                             description="= true, if v_relfric=0 and start of backward sliding")
     locked = Discrete(0.0, description="= true, if v_relfric=0 and not sliding")
-    mode = Discrete(float(UNKNOWN), min=-1, max=3, description="Mode of friction (-1: backward sliding, 0: stuck, 1: forward sliding, 2: inactive, 3: unknown)")
+    mode = Discrete(float(UNKNOWN), min=-1, max=3,
+                    description="Mode of friction (-1: backward sliding, 0: stuck, 1: forward "
+                                "sliding, 2: inactive, 3: unknown)")
 
     def _stops(self):
         """Held conditions that allow sliding forward and backward (None: always)."""
@@ -166,7 +189,9 @@ class SupportFriction(_TableFriction):
     ``lossPower`` [W] and the mode variables of :class:`PartialFriction`.
     """
 
-    peak = Parameter(1.0, min=1.0, description="Peak for maximum friction force at v==0 (f0_max = peak*f_pos[1,2])")
+    peak = Parameter(1.0, min=1.0,
+                     description="Peak for maximum friction force at v==0 (f0_max = "
+                                 "peak*f_pos[1,2])")
     f = Variable(unit="N", description="Friction force")
     lossPower = Variable(unit="W", description="Loss power leaving component via heatPort")
 
@@ -209,8 +234,11 @@ class Brake(_TableFriction):
     ``lossPower`` [W] and the mode variables of :class:`PartialFriction`.
     """
 
-    peak = Parameter(1.0, min=1.0, description="Peak for maximum value of mu at v==0 (mu0_max = peak*mu_pos[1,2])")
-    cgeo = Parameter(1.0, min=0.0, description="Geometry constant containing friction distribution assumption")
+    peak = Parameter(1.0, min=1.0,
+                     description="Peak for maximum value of mu at v==0 (mu0_max = "
+                                 "peak*mu_pos[1,2])")
+    cgeo = Parameter(1.0, min=0.0,
+                     description="Geometry constant containing friction distribution assumption")
     fn_max = Parameter(1.0, unit="N", min=0.0, description="Maximum normal force")
     f = Variable(unit="N", description="Brake friction force")
     mu = Variable(description="Friction coefficient")
@@ -269,8 +297,10 @@ class MassWithStopAndFriction(PartialFriction, PartialRigid):
     mode variables of :class:`PartialFriction`.
     """
 
-    s = Variable(0.0, unit="m", state_select=StateSelect.always, description="Absolute position of center of component")
-    v = Variable(0.0, unit="m/s", state_select=StateSelect.always, description="Absolute velocity of flange_a and flange_b")
+    s = Variable(0.0, unit="m", state_select=StateSelect.always,
+                 description="Absolute position of center of component")
+    v = Variable(0.0, unit="m/s", state_select=StateSelect.always,
+                 description="Absolute velocity of flange_a and flange_b")
     a = Variable(0.0, unit="m/s2", description="Absolute acceleration of flange_a and flange_b")
     m = Parameter(1.0, unit="kg", min=0.0, description="Mass")
     smax = Parameter(25.0, unit="m", description="Right stop for (right end of) sliding mass")
@@ -279,8 +309,12 @@ class MassWithStopAndFriction(PartialFriction, PartialRigid):
     F_Coulomb = Parameter(5.0, unit="N", description="Constant friction: Coulomb force")
     F_Stribeck = Parameter(10.0, unit="N", description="Stribeck effect")
     fexp = Parameter(2.0, unit="s/m", min=0.0, description="Exponential decay")
-    f = Variable(unit="N", description="Friction force (positive, if directed in opposite direction of v_rel)")
-    stopped = Discrete(0.0, description="Mode of stop (-1: hard stop at flange_a, 0: no stop, +1: hard stop at flange_b")
+    f = Variable(unit="N",
+                 description="Friction force (positive, if directed in opposite direction of "
+                             "v_rel)")
+    stopped = Discrete(0.0,
+                       description="Mode of stop (-1: hard stop at flange_a, 0: no stop, +1: "
+                                   "hard stop at flange_b")
     lossPower = Variable(unit="W", description="Loss power leaving component via heatPort")
 
     def _stops(self):
@@ -356,14 +390,15 @@ class RollingResistance(PartialForce):
     fWeight = Parameter(0.0, unit="N", description="Wheel load due to gravity")
     CrConstant = Parameter(0.01, min=0.0, description="Constant rolling resistance coefficient")
     inclinationConstant = Parameter(0.0, description="Constant inclination = tan(angle)")
-    v0 = Parameter(0.1, unit="m/s", min=2.220446049250313e-16, description="Regularization below v0")
+    v0 = Parameter(0.1, unit="m/s", min=2.220446049250313e-16,
+                   description="Regularization below v0")
     v = Variable(unit="m/s", description="Velocity of flange with respect to support (= der(s))")
     f_nominal = Variable(unit="N", description="Nominal rolling resistance without regularization")
 
     def __init__(self, *, reg="Exp", use_cr_input=False, use_inclination_input=False,
                  use_support=False, **kwargs):
         super().__init__(use_support=use_support, **kwargs)
-        self.reg = _check_reg(self, reg)
+        self.reg = check_regularization(self, reg)
         self.use_cr_input = bool(use_cr_input)
         self.use_inclination_input = bool(use_inclination_input)
         if self.use_cr_input:
@@ -377,7 +412,7 @@ class RollingResistance(PartialForce):
         return super().equations() + [
             self.v == der(self.s),
             self.f_nominal == -cr * self.fWeight * ca.cos(ca.atan(inclination)),
-            self.f == -self.f_nominal * _regularized_sign(self.v, self.v0, self.reg),
+            self.f == -self.f_nominal * regularized_sign(self.v, self.v0, self.reg),
         ]
 
 

@@ -7,8 +7,7 @@ physics law only. Relative quantities are b minus a; a compliant element has
 
 import casadi as ca
 
-from acausal import (Component, Connector, Flow, Parameter, Potential, StateSelect, Variable,
-                     der)
+from acausal import Component, Connector, Flow, Parameter, Potential, StateSelect, Variable, der
 
 __all__ = [
     "Flange", "Flange_a", "Flange_b", "Support",
@@ -61,7 +60,8 @@ class PartialCompliant(PartialTwoFlanges):
     """Compliant connection: ``s_rel = flange_b.s - flange_a.s``, force ``f`` at flange_b."""
 
     s_rel = Variable(0.0, unit="m", description="Relative distance (= flange_b.s - flange_a.s)")
-    f = Variable(unit="N", description="Force between flanges (positive in direction of flange axis R)")
+    f = Variable(unit="N",
+                 description="Force between flanges (positive in direction of flange axis R)")
 
     def equations(self):
         return [
@@ -148,7 +148,8 @@ class PartialElementaryTwoFlangesAndSupport2(_OptionalSupport, PartialTwoFlanges
 class PartialForce(PartialElementaryOneFlangeAndSupport2):
     """Force element: ``f = flange.f`` (MSL sign: a positive ``f`` pulls the flange back)."""
 
-    s = Variable(unit="m", description="Distance between flange and support (= flange.s - support.s)")
+    s = Variable(unit="m",
+                 description="Distance between flange and support (= flange.s - support.s)")
     f = Variable(unit="N", description="Accelerating force acting at flange (= flange.f)")
 
     def equations(self):

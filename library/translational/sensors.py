@@ -68,7 +68,8 @@ class RelPositionSensor(PartialRelativeSensor):
 class RelSpeedSensor(PartialRelativeSensor):
     """Relative velocity ``v_rel = der(s_rel)`` [m/s] as output; ``s_rel`` [m] is a variable."""
 
-    s_rel = Variable(unit="m", description="Relative distance between two flanges (flange_b.s - flange_a.s)")
+    s_rel = Variable(unit="m",
+                     description="Relative distance between two flanges (flange_b.s - flange_a.s)")
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -86,8 +87,11 @@ class RelSpeedSensor(PartialRelativeSensor):
 class RelAccSensor(PartialRelativeSensor):
     """Relative acceleration ``a_rel = der(v_rel)`` [m/s2] as output."""
 
-    s_rel = Variable(unit="m", description="Relative distance between two flanges (flange_b.s - flange_a.s)")
-    v_rel = Variable(unit="m/s", description="Relative velocity between two flanges (der(flange_b.s) - der(flange_a.s))")
+    s_rel = Variable(unit="m",
+                     description="Relative distance between two flanges (flange_b.s - flange_a.s)")
+    v_rel = Variable(unit="m/s",
+                     description="Relative velocity between two flanges (der(flange_b.s) - "
+                                 "der(flange_a.s))")
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)

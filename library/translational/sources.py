@@ -11,8 +11,14 @@ import math
 import casadi as ca
 
 from acausal import Parameter, RealInput, StateSelect, Variable, der, time
-from acausal.errors import ModelError
 
+from .._sources import (
+    FILTER_AF,
+    FILTER_BF,
+    PartialEddyCurrentBrake,
+    check_regularization,
+    regularized_sign,
+)
 from .interfaces import PartialElementaryOneFlangeAndSupport2, PartialForce, PartialTwoFlanges
 
 __all__ = [
@@ -21,41 +27,14 @@ __all__ = [
     "ConstantSpeed", "SignForce", "EddyCurrentForce",
 ]
 
-# Coefficients of MSL's critically damped 2nd-order input filter of Position sources.
-_AF = 1.3617
-_BF = 0.6180
-
-_REGULARIZATIONS = ("Exp", "Sine", "Linear", "CoSine")
-
-
 class _PartialOneFlangeAndSupportPosition(PartialElementaryOneFlangeAndSupport2):
     """One flange, optional support, and ``s = flange.s - support.s`` (as MSL's partial)."""
 
-    s = Variable(unit="m", description="Distance between flange and support (= flange.s - support.s)")
+    s = Variable(unit="m",
+                 description="Distance between flange and support (= flange.s - support.s)")
 
     def equations(self):
         return super().equations() + [self.s == self.flange.s - self.s_support]
-
-
-def _regularized_sign(x, x0, reg):
-    """MSL's regularised sign(x) below |x| < x0 (Modelica.Blocks.Types.Regularization)."""
-    if reg == "Exp":
-        # MSL's 2/(1 + exp(-x/(0.01*x0))) - 1, written as the identical tanh: the exp
-        # overflows for x < -7*x0 and makes the Jacobian NaN on a trial step.
-        return ca.tanh(x / (0.02 * x0))
-    if reg == "Sine":
-        return ca.if_else(ca.fabs(x) >= x0, ca.sign(x), ca.sin(math.pi / 2 * x / x0))
-    if reg == "Linear":
-        return ca.if_else(ca.fabs(x) >= x0, ca.sign(x), x / x0)
-    return ca.if_else(ca.fabs(x) >= x0, ca.sign(x),
-                      ca.sign(x) * (1 - ca.cos(math.pi / 2 * x / x0)))
-
-
-def _check_reg(component, reg):
-    if reg not in _REGULARIZATIONS:
-        raise ModelError(f"{type(component).__name__}: reg={reg!r} is not one of "
-                         f"{', '.join(_REGULARIZATIONS)}")
-    return reg
 
 
 class Position(_PartialOneFlangeAndSupportPosition):
@@ -77,14 +56,17 @@ class Position(_PartialOneFlangeAndSupportPosition):
     (filter states if exact=False, else 0).
     """
 
-    f_crit = Parameter(50.0, unit="Hz", description="If exact=false, critical frequency of filter to filter input signal")
+    f_crit = Parameter(50.0, unit="Hz",
+                       description="If exact=false, critical frequency of filter to filter input "
+                                   "signal")
     s = Variable(unit="m", state_select=StateSelect.prefer,
                  description="Distance between flange and support (= flange.s - support.s)")
     # MSL leaves v's start unfixed and lets the tool choose; fixing it starts the filter at
     # rest, which is what the tool's choice amounts to.
     v = Variable(0.0, unit="m/s", fixed=True, state_select=StateSelect.prefer,
                  description="If exact=false, absolute velocity of flange else dummy")
-    a = Variable(0.0, unit="m/s2", description="If exact=false, absolute acceleration of flange else dummy")
+    a = Variable(0.0, unit="m/s2",
+                 description="If exact=false, absolute acceleration of flange else dummy")
 
     def __init__(self, *, exact=False, use_support=False, **kwargs):
         super().__init__(use_support=use_support, **kwargs)
@@ -99,7 +81,7 @@ class Position(_PartialOneFlangeAndSupportPosition):
         return eqs + [
             self.v == der(self.s),
             self.a == der(self.v),
-            self.a == ((self.s_ref - self.s) * w_crit - _AF * self.v) * (w_crit / _BF),
+            self.a == ((self.s_ref - self.s) * w_crit - FILTER_AF * self.v) * (w_crit / FILTER_BF),
         ]
 
     def initial_equations(self):
@@ -124,11 +106,15 @@ class Speed(_PartialOneFlangeAndSupportPosition):
     Variables: ``s`` [m] (start 0, fixed), ``v`` [m/s], ``a`` [m/s2] (0 if exact).
     """
 
-    f_crit = Parameter(50.0, unit="Hz", description="If exact=false, critical frequency of filter to filter input signal")
+    f_crit = Parameter(50.0, unit="Hz",
+                       description="If exact=false, critical frequency of filter to filter input "
+                                   "signal")
     s = Variable(0.0, unit="m", fixed=True, state_select=StateSelect.prefer,
                  description="Distance between flange and support (= flange.s - support.s)")
-    v = Variable(unit="m/s", state_select=StateSelect.prefer, description="Absolute velocity of flange")
-    a = Variable(unit="m/s2", description="If exact=false, absolute acceleration of flange else dummy")
+    v = Variable(unit="m/s", state_select=StateSelect.prefer,
+                 description="Absolute velocity of flange")
+    a = Variable(unit="m/s2",
+                 description="If exact=false, absolute acceleration of flange else dummy")
 
     def __init__(self, *, exact=False, use_support=False, **kwargs):
         super().__init__(use_support=use_support, **kwargs)
@@ -197,7 +183,8 @@ class Force(_PartialOneFlangeAndSupportPosition):
 
 
 class Force2(PartialTwoFlanges):
-    """Input force ``f`` [N] pushing the two flanges apart (``flange_a.f = f``, ``flange_b.f = -f``)."""
+    """Input force ``f`` [N] pushing the two flanges apart (``flange_a.f = f``,
+    ``flange_b.f = -f``)."""
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -219,7 +206,9 @@ class ConstantForce(PartialForce):
         Enable the support flange.
     """
 
-    f_constant = Parameter(1.0, unit="N", description="Nominal force (if negative, force is acting as load in positive direction of motion)")
+    f_constant = Parameter(1.0, unit="N",
+                           description="Nominal force (if negative, force is acting as load in "
+                                       "positive direction of motion)")
 
     def equations(self):
         return super().equations() + [self.f == -self.f_constant]
@@ -240,7 +229,9 @@ class ForceStep(PartialForce):
         Enable the support flange.
     """
 
-    step_force = Parameter(1.0, unit="N", description="Height of force step (if negative, force is acting as load)")
+    step_force = Parameter(1.0, unit="N",
+                           description="Height of force step (if negative, force is acting as "
+                                       "load)")
     offset_force = Parameter(0.0, unit="N", description="Offset of force")
     start_time = Parameter(0.0, unit="s", description="Force = offset for time < start_time")
 
@@ -255,7 +246,9 @@ class ForceStep(PartialForce):
 class _SpeedDependentForce(PartialForce):
     """Force depending on the flange speed ``v = der(s)`` [m/s]."""
 
-    f_nominal = Parameter(1.0, unit="N", description="Nominal force (if negative, force is acting as load in positive direction of motion)")
+    f_nominal = Parameter(1.0, unit="N",
+                          description="Nominal force (if negative, force is acting as load in "
+                                      "positive direction of motion)")
     v_nominal = Parameter(1.0, unit="m/s", min=2.220446049250313e-16, description="Nominal speed")
     v = Variable(unit="m/s", description="Velocity of flange with respect to support (= der(s))")
 
@@ -328,7 +321,8 @@ class ConstantSpeed(PartialForce):
     ``s`` is a state: give an initial position (here or on a connected element).
     """
 
-    v_fixed = Parameter(1.0, unit="m/s", description="Fixed speed (if negative, force is acting as load)")
+    v_fixed = Parameter(1.0, unit="m/s",
+                        description="Fixed speed (if negative, force is acting as load)")
     v = Variable(unit="m/s", description="Velocity of flange with respect to support (= der(s))")
 
     def equations(self):
@@ -352,18 +346,20 @@ class SignForce(PartialForce):
         Enable the support flange.
     """
 
-    f_nominal = Parameter(1.0, unit="N", description="Nominal force (if negative, force is acting as load)")
-    v0 = Parameter(0.1, unit="m/s", min=2.220446049250313e-16, description="Regularization below v0")
+    f_nominal = Parameter(1.0, unit="N",
+                          description="Nominal force (if negative, force is acting as load)")
+    v0 = Parameter(0.1, unit="m/s", min=2.220446049250313e-16,
+                   description="Regularization below v0")
     v = Variable(unit="m/s", description="Velocity of flange with respect to support (= der(s))")
 
     def __init__(self, *, reg="Exp", use_support=False, **kwargs):
         super().__init__(use_support=use_support, **kwargs)
-        self.reg = _check_reg(self, reg)
+        self.reg = check_regularization(self, reg)
 
     def equations(self):
         return super().equations() + [
             self.v == der(self.s),
-            self.f == -self.f_nominal * _regularized_sign(self.v, self.v0, self.reg),
+            self.f == -self.f_nominal * regularized_sign(self.v, self.v0, self.reg),
         ]
 
 
@@ -403,31 +399,7 @@ class InverseSpeedDependentForce(_SpeedDependentForce):
         return super().equations() + [self.f == -self.f_nominal * law]
 
 
-class _EddyCurrent:
-    """Mixin: what MSL's eddy current brakes share without heat port (a fixed temperature
-    that shifts the nominal speed, and the excitation) and their law."""
-
-    TRef = Parameter(293.15, unit="K", description="Reference temperature")
-    alpha20 = Parameter(0.0, unit="1/K", description="Temperature coefficient of material")
-    T = Parameter(293.15, unit="K", description="Fixed device temperature if useHeatPort = false")
-    constantExcitation = Parameter(1.0, description="Excitation=1 to reach maximum force or "
-                                                    "torque")
-    lossPower = Variable(unit="W", description="Loss power leaving component via heatPort")
-
-    def _add_excitation(self, use_excitation_input):
-        self.use_excitation_input = bool(use_excitation_input)
-        if self.use_excitation_input:
-            self.excitation = RealInput("Excitation")
-
-    def _braking(self, speed, speed_nominal, maximum, normalized):
-        """``(equation of the normalized speed, the braking law's value)``."""
-        e = self.excitation if self.use_excitation_input else self.constantExcitation
-        scale = speed_nominal * (1 + self.alpha20 * (self.T - self.TRef))
-        return (normalized == speed / scale,
-                2 * maximum * e**2 * normalized / (1 + normalized * normalized))
-
-
-class EddyCurrentForce(_EddyCurrent, PartialForce):
+class EddyCurrentForce(PartialEddyCurrentBrake, PartialForce):
     """Eddy current brake (MSL Translational.Sources.EddyCurrentForce, without heat port):
     ``f = 2 f_nominal e^2 v_n/(1 + v_n^2)`` with ``v_n = v/(v_nominal (1 + alpha20 (T -
     TRef)))``: braking, the largest force ``f_nominal`` at the nominal speed.
