@@ -87,7 +87,7 @@ class InputTable:
         # Pieces between jumps, each strictly increasing (one point at a jump on an end).
         cuts = np.flatnonzero(repeated) + 1
         self.jumps = tt[cuts]
-        self._pieces = list(zip(np.split(tt, cuts), np.split(vv, cuts)))
+        self._pieces = list(zip(np.split(tt, cuts), np.split(vv, cuts), strict=True))
 
     @property
     def period(self):
@@ -108,7 +108,7 @@ class InputTable:
         hold = self.extrapolation != "LastTwoPoints"
         pieces = [self._piece(t, k, hold) for k in range(len(self._pieces))]
         value = pieces[-1]
-        for jump, before in zip(self.jumps[::-1], pieces[-2::-1]):
+        for jump, before in zip(self.jumps[::-1], pieces[-2::-1], strict=True):
             value = ca.if_else(t < jump, before, value)
         return value
 
@@ -190,13 +190,13 @@ class InputSignals:
 
     def key(self):
         """A hashable key of constant inputs (for caches), None otherwise."""
-        return tuple(zip(self.names, self.specs)) if self.constant else None
+        return tuple(zip(self.names, self.specs, strict=True)) if self.constant else None
 
     def expression(self, t):
         """The inputs as a column expression of the time symbol ``t`` (SX or MX)."""
         sym = type(t)
         parts = []
-        for name, spec in zip(self.names, self.specs):
+        for name, spec in zip(self.names, self.specs, strict=True):
             if isinstance(spec, float):
                 parts.append(sym(spec))
             elif isinstance(spec, InputTable):

@@ -417,10 +417,10 @@ class SteadyState:
         self.point, self.rm = point, point.rm
         rm = point.rm
         values = np.array(ca.Function("vars", rm.arguments(), [rm.vars])(*point.args()))
-        self._values = dict(zip(rm.names, values.ravel()))
-        self._values.update(zip(rm.parameter_names, point.p))
-        self.states = dict(zip(rm.state_names, point.x))
-        self.inputs = dict(zip(rm.input_names, point.u))
+        self._values = dict(zip(rm.names, values.ravel(), strict=True))
+        self._values.update(zip(rm.parameter_names, point.p, strict=True))
+        self.states = dict(zip(rm.state_names, point.x, strict=True))
+        self.inputs = dict(zip(rm.input_names, point.u, strict=True))
 
     def __getitem__(self, name):
         try:
