@@ -3,9 +3,9 @@ simulate() (acausal/events.py, ported to templates/acausal_fmu.c), so an engaged
 locks, a brake stops an inertia and is released, and two bearing frictions on a pre-loaded
 spring stick, in the modes simulate() picks, in Model Exchange and Co-Simulation; where
 several combinations of the relations are consistent (synthetic truth tables), the FMU's
-search picks simulate()'s. A model that chatters makes a Co-Simulation step fail with a
-message naming what flips; an event iteration that never settles is an error in both
-interfaces.
+search picks simulate()'s. A model that chatters makes a Co-Simulation step or a Model
+Exchange event update fail with a message naming what flips; an event iteration that never
+settles is an error in both interfaces.
 
 Every FMU run is in a child process with a time limit (tests/bounded.py): before the port
 the clutch and the bearings looped forever inside the FMU (the conditions and pre() values
@@ -388,6 +388,21 @@ def test_chattering_fails_the_cosimulation_step(fmus, version):
             "room.heating (components room)") in text, text
 
 
+@pytest.mark.parametrize("version", ["2.0", "3.0"])
+def test_chattering_fails_the_model_exchange_event_update(fmus, version):
+    # fmpy's CVode would step on between events 2e-10 s apart (the indicators' hysteresis
+    # over |der(T)| = 1 K/s) for ever; the guard's window is 1/500 of the 5 s experiment.
+    fmu, messages, error = fmu_run(fmus["thermostat", version], "ModelExchange", 5.0,
+                                   ["room.T", "room.heating"])
+    call = "NewDiscreteStates" if version == "2.0" else "UpdateDiscreteStates"
+    assert fmu is None and f"fmi{version[0]}{call} failed with status 3" in error, error
+    text = messages[-1]
+    assert text.startswith("thermostat: chattering: 100 events in a row between t=1.85 "), \
+        text
+    assert ("(less than 1/500 of the experiment, 0.01); changing at each: room.event0, "
+            "room.heating (components room)") in text, text
+
+
 @pytest.mark.parametrize("fmi_type", INTERFACES)
 @pytest.mark.parametrize("version", ["2.0", "3.0"])
 def test_event_iteration_that_never_settles_is_an_error(fmus, version, fmi_type):
@@ -423,32 +438,28 @@ MSL = {
 MSL_MODES = MODES + ("contact",)
 #: FMI 3.0 as well for these (the runtime is the same; the wrapper differs).
 MSL_FMI3 = ("lossy_gear_demo3", "one_way_clutch_disengaged", "rotational_friction")
-#: Agreement of the continuous signals with simulate(), relative to the signal's range,
-#: both at the experiment's tolerance (1e-6) with different integrators (fmpy's CVode for
-#: Model Exchange, the FMU's Rodas3 for Co-Simulation, simulate()'s IDAS): measured
-#: at most 1.5e-4 (OneWayClutch, ME), the others 1e-11 .. 7e-5.
-MSL_TOLERANCE = 1e-3
+#: Agreement of the continuous signals with simulate(), relative to the signal's range, with
+#: different integrators (fmpy's CVode for Model Exchange, the FMU's Rodas3 for
+#: Co-Simulation, simulate()'s IDAS), all at the experiment's absolute tolerance: measured at
+#: most 3.5e-5 (OneWayClutchDisengaged, ME and CS), the others 1e-14 .. 2.2e-5.
+MSL_TOLERANCE = 1e-4
 #: Mode signals must be equal at every output point except within this many seconds (per
 #: second of the experiment) of an event: the event times of the runs differ by up to
-#: 4.4e-6 s (OneWayClutchDisengaged, ME, over 2 s).
+#: 2.1e-6 s (OneWayClutchDisengaged, ME, over 2 s) and 1.2e-5 s over PreLoad's 100 s.
 MSL_EVENT_WINDOW = 1e-5
-#: Known disagreements (see the report of the port): xfail, strict, so a fix shows.
-MSL_KNOWN = {
-    ("lossy_gear_demo2", "ModelExchange"):
-        "initialization fails: the initial system is singular in gear.lossPower for the "
-        "modes the FMU's initial mixed system tries (simulate() initializes)",
-    ("lossy_gear_demo2", "CoSimulation"):
-        "initialization fails: the initial system is singular in gear.lossPower for the "
-        "modes the FMU's initial mixed system tries (simulate() initializes)",
-    ("pre_load", "ModelExchange"):
-        "outerContactA opens at 3.12826 s under fmpy's CVode, 15 ms before simulate()'s "
-        "3.14373 s (speeds agree to 5e-4): the contact's deflection approaches s_rel0 at "
-        "~1e-5 m/s, so 1e-7 m of integration error moves the event that far",
-    ("pre_load", "CoSimulation"):
-        "Rodas3 steps of up to 2 s (AM_HYBRID_MAX_STEP of 100 s) on the stiff contacts: "
-        "spool.v 1e-2 m/s instead of 1e-5 before the first contact opens, that event "
-        "2 ms early",
-}
+
+
+def msl_rtol(experiment, fmi_type):
+    """The tolerance to give fmpy so that the FMU is integrated to simulate()'s absolute
+    tolerance (the experiment's tolerance * atol_factor, 1e-2 in these examples): the FMU's
+    Rodas3 takes 1e-2 of the tolerance times each state's nominal (FMI's recommendation);
+    fmpy's CVode takes rtol * nominal, so it gets 1e-2 of the tolerance. At the tolerance
+    itself CVode is 100 times looser: PreLoad's outer contact opens 15 ms early (its
+    deflection approaches s_rel0 at ~1e-5 m/s, so 1e-7 m of error moves the event that
+    far) and LossyGearDemo2's gear sticks 49 us early (speeds off by 3.5e-4 of range)."""
+    if fmi_type == "CoSimulation":
+        return experiment.tolerance
+    return experiment.tolerance * experiment.atol_factor
 
 
 def _msl_export(name, version, path):
@@ -484,10 +495,7 @@ def _msl_cases():
     for name in MSL:
         for version in ("2.0", "3.0") if name in MSL_FMI3 else ("2.0",):
             for fmi_type in INTERFACES:
-                marks = ([pytest.mark.xfail(reason=MSL_KNOWN[name, fmi_type], strict=True)]
-                         if (name, fmi_type) in MSL_KNOWN else [])
-                yield pytest.param(name, version, fmi_type, marks=marks,
-                                   id=f"{name}-{version}-{fmi_type}")
+                yield pytest.param(name, version, fmi_type, id=f"{name}-{version}-{fmi_type}")
 
 
 @pytest.mark.parametrize("name, version, fmi_type", list(_msl_cases()))
@@ -495,7 +503,8 @@ def test_msl_drive_example_as_native(msl_fmus, name, version, fmi_type):
     experiment = getattr(msl_drives, name)().experiment
     stop = experiment.stop_time
     fmu, messages, error = fmu_run(msl_fmus[name, version], fmi_type, stop, MSL[name],
-                                   interval=experiment.interval, rtol=experiment.tolerance)
+                                   interval=experiment.interval,
+                                   rtol=msl_rtol(experiment, fmi_type))
     assert error is None, (error, messages[-3:])
     t, ref, _ = msl_native(name)
     window = MSL_EVENT_WINDOW * stop

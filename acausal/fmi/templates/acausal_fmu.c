@@ -26,8 +26,8 @@
  * fmi3UpdateDiscreteStates. Co-Simulation compares the relations after each accepted step
  * with the held conditions and, where one flipped, locates the first event by bisection on
  * re-steps from the step's start (as simulate() does with its integrator), iterates there
- * and restarts; many events in a row within one communication step are chattering, an
- * error (acausal.events.ChatterGuard). */
+ * and restarts; many events in a row within one communication step (Model Exchange: within
+ * 1/500 of the experiment) are chattering, an error (acausal.events.ChatterGuard). */
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -92,6 +92,15 @@ extern const int am_jpos[], am_jkl, am_jku, am_irow[], am_icol[], am_icol_old[],
 #define AM_MAGIC 0x61634631u /* "acF1": layout tag of snapshots and serialized states */
 #define AM_MAX_STEPS 5000000L
 #define AM_NEWTON_ITER 50
+/* Co-Simulation's absolute tolerance per unit of a state's nominal, relative to the
+ * tolerance: FMI's recommended nominal * tolerance * 0.01, and simulate()'s default
+ * atol / rtol. At tolerance * nominal, PreLoad's outer contact (its deflection approaching
+ * s_rel0 at 1e-5 m/s) opened 2 ms early and the dense output of its 2 s stiff steps put
+ * the spool at 6e-3 m/s instead of 1e-5. */
+#define AM_ATOL_FACTOR 0.01
+/* As acausal.reduced._DENSE_FALLBACK: the largest initial system whose singular Jacobian
+ * gives a least-squares Newton step (dense, n^2 doubles) instead of an error. */
+#define AM_DENSE_FALLBACK 2000
 /* As acausal.simulate: event iterations at one instant, and the relative width to which
  * Co-Simulation brackets an event time. */
 #define AM_MAX_EVENT_ITER 50
@@ -106,10 +115,13 @@ extern const int am_jpos[], am_jkl, am_jku, am_irow[], am_icol[], am_icol_old[],
 #define AM_HYBRID_MAX_STEP 0.02
 /* As acausal.events: fixed-point iterations of the mixed system before its cycle is
  * searched, the relations searched exhaustively there (2^14 evaluations at most), and the
- * events in a row, all within one communication step, that count as chattering. */
+ * events in a row, all within one communication step, that count as chattering. Model
+ * Exchange has no communication step: its window is simulate()'s default output interval,
+ * the experiment's duration over AM_ME_CHATTER_POINTS. */
 #define AM_MAX_MIXED_ITER 100
 #define AM_MAX_SEARCH_BITS 14
 #define AM_CHATTER_EVENTS 100
+#define AM_ME_CHATTER_POINTS 500
 
 /* Banded matrix in LAPACK gbtrf layout: element (i, j) at ab[kl + ku + i - j + j*ld]. */
 typedef struct {
@@ -150,6 +162,9 @@ struct AmInstance {
     /* initial system in y = (x, w): unknowns, trial point, residual, step, scratch,
      * Jacobian nonzeros, zero seeds */
     double *y, *yt, *yr, *ystep, *yrhs, *ynz, *yzeros;
+    /* its dense copy and scratch for a least-squares step, allocated on first use */
+    double *ydense, *ywork;
+    int *yperm;
     /* hybrid scratch: relations, their ties, new d, discretes, whens (now, before), reinit
      * values, crossings, a re-stepped state, the initial guess */
     double *c, *tie, *dnew, *q, *wh, *wh0, *rv, *g, *xe, *xguess;
@@ -159,7 +174,8 @@ struct AmInstance {
      * candidates flip outside them (0/1 per relation); d before an event */
     double *hist, *cand, *crel, *cbest, *dprev;
     int *bits, *more;
-    double window; /* CS: the communication step, the chattering guard's window */
+    double window; /* the chattering guard's window: CS the communication step, ME
+                    * simulate()'s default output interval */
     int v_valid;
     /* the time events at the current parameters, sorted; valid until a parameter changes */
     double *tev;
@@ -430,6 +446,94 @@ static void band_scatter(Band *b, const casadi_int *sp, const double *nz, double
             *band_at(b, rowpos[row[k]], colpos[j]) += scale * nz[k];
 }
 
+/* The minimum-norm least-squares solution of A x = b, as numpy.linalg.lstsq, by the
+ * complete orthogonal decomposition of LAPACK's dgelsy: A P = Q [R11 R12; 0 R22] by
+ * Householder QR with column pivoting, rank r where |R_kk| > n eps |R_00| (numpy's default
+ * cut-off, relative to the largest diagonal instead of the largest singular value), then
+ * [R11 R12] = [T 0] Z by Householder reflections from the right, x = P Z^T [T^-1 (Q^T b)_1;
+ * 0]. a (n x n, column-major) and b are overwritten; tau: n doubles, perm: n ints.
+ * Returns |A x - b| / |b| (2-norms; 0 for b = 0): 0 up to rounding where A x = b is
+ * consistent. */
+static double dense_min_norm(int n, double *a, double *b, double *x, double *tau,
+                             int *perm) {
+    double cut, bn = 0.0, rn = 0.0;
+    int i, j, k, r;
+    for (i = 0; i < n; i++) bn += b[i] * b[i];
+    for (j = 0; j < n; j++) perm[j] = j;
+    for (k = 0; k < n; k++) {
+        double alpha, xn = 0.0, beta, best = -1.0;
+        int p = k;
+        /* Pivot: the remaining column of largest norm below row k (recomputed, not
+         * downdated: this runs only on singular Jacobians). */
+        for (j = k; j < n; j++) {
+            double s = 0.0;
+            for (i = k; i < n; i++) s += a[i + j * n] * a[i + j * n];
+            if (s > best) { best = s; p = j; }
+        }
+        if (p != k) {
+            for (i = 0; i < n; i++) {
+                double t = a[i + k * n];
+                a[i + k * n] = a[i + p * n];
+                a[i + p * n] = t;
+            }
+            j = perm[k]; perm[k] = perm[p]; perm[p] = j;
+        }
+        alpha = a[k + k * n];
+        for (i = k + 1; i < n; i++) xn += a[i + k * n] * a[i + k * n];
+        tau[k] = 0.0;
+        if (xn == 0.0) continue;
+        beta = alpha >= 0.0 ? -sqrt(alpha * alpha + xn) : sqrt(alpha * alpha + xn);
+        tau[k] = (beta - alpha) / beta;
+        for (i = k + 1; i < n; i++) a[i + k * n] /= alpha - beta;
+        a[k + k * n] = beta;
+        /* H = I - tau v v^T, v = (1, a[k+1 .. n, k]), on the columns right of k and b. */
+        for (j = k + 1; j <= n; j++) {
+            double *col = j < n ? a + j * n : b, s = col[k];
+            for (i = k + 1; i < n; i++) s += a[i + k * n] * col[i];
+            s *= tau[k];
+            col[k] -= s;
+            for (i = k + 1; i < n; i++) col[i] -= s * a[i + k * n];
+        }
+    }
+    cut = n * 2.220446049250313e-16 * fabs(a[0]);
+    for (r = 0; r < n && fabs(a[r + r * n]) > cut; r++) continue;
+    /* Annihilate R12, row r-1 first; row k's reflector works on columns k and r .. n. */
+    for (k = r - 1; k >= 0 && r < n; k--) {
+        double alpha = a[k + k * n], xn = 0.0, beta;
+        for (j = r; j < n; j++) xn += a[k + j * n] * a[k + j * n];
+        tau[k] = 0.0;
+        if (xn == 0.0) continue;
+        beta = alpha >= 0.0 ? -sqrt(alpha * alpha + xn) : sqrt(alpha * alpha + xn);
+        tau[k] = (beta - alpha) / beta;
+        for (j = r; j < n; j++) a[k + j * n] /= alpha - beta;
+        a[k + k * n] = beta;
+        for (i = 0; i < k; i++) {
+            double s = a[i + k * n];
+            for (j = r; j < n; j++) s += a[i + j * n] * a[k + j * n];
+            s *= tau[k];
+            a[i + k * n] -= s;
+            for (j = r; j < n; j++) a[i + j * n] -= s * a[k + j * n];
+        }
+    }
+    for (k = r; k < n; k++) rn += b[k] * b[k];
+    /* w = [T^-1 c_1; 0] (in b), then Z^T w = H_(r-1) .. H_0 w. */
+    for (k = r - 1; k >= 0; k--) {
+        double s = b[k];
+        for (j = k + 1; j < r; j++) s -= a[k + j * n] * b[j];
+        b[k] = s / a[k + k * n];
+    }
+    for (j = r; j < n; j++) b[j] = 0.0;
+    for (k = 0; k < r && r < n; k++) {
+        double s = b[k];
+        for (j = r; j < n; j++) s += a[k + j * n] * b[j];
+        s *= tau[k];
+        b[k] -= s;
+        for (j = r; j < n; j++) b[j] -= s * a[k + j * n];
+    }
+    for (j = 0; j < n; j++) x[perm[j]] = b[j];
+    return bn > 0.0 ? sqrt(rn / bn) : 0.0;
+}
+
 /* Solve the permuted system for x in place (tmp: n scratch values). */
 static void permuted_solve(const Band *b, const int *rowpos, const int *colpos, double *x,
                            double *tmp) {
@@ -595,8 +699,8 @@ void am_free_instance(AmInstance *I) {
                       I->k[1], I->k[2], I->k[3], I->ytmp, I->rhs, I->ft, I->jnz, I->atol,
                       I->r, I->dx, I->du, I->dp, I->ds, I->dv, I->y, I->yt, I->yr,
                       I->ystep, I->yrhs, I->ynz, I->yzeros, I->zeros, I->w.ab, I->w.ipiv,
-                      I->ij.ab, I->ij.ipiv, I->c, I->tie, I->dnew,
-                      I->q, I->wh, I->wh0, I->rv, I->g, I->xe, I->xguess, I->fired,
+                      I->ij.ab, I->ij.ipiv, I->ydense, I->ywork, I->yperm, I->c, I->tie,
+                      I->dnew, I->q, I->wh, I->wh0, I->rv, I->g, I->xe, I->xguess, I->fired,
                       I->hist, I->cand, I->crel, I->cbest, I->dprev, I->bits, I->more,
                       I->loop_r, I->loop_b, I->loop_z, I->tev};
     size_t i;
@@ -663,10 +767,39 @@ static int init_factorize(AmInstance *I, const double *y) {
 }
 
 static void release_init_band(AmInstance *I) {
-    if (I->ij.ab) I->dealloc(I->ij.ab);
-    if (I->ij.ipiv) I->dealloc(I->ij.ipiv);
-    I->ij.ab = NULL;
-    I->ij.ipiv = NULL;
+    void **blocks[] = {(void **)&I->ij.ab, (void **)&I->ij.ipiv, (void **)&I->ydense,
+                       (void **)&I->ywork, (void **)&I->yperm};
+    size_t i;
+    for (i = 0; i < sizeof blocks / sizeof blocks[0]; i++) {
+        if (*blocks[i]) I->dealloc(*blocks[i]);
+        *blocks[i] = NULL;
+    }
+}
+
+/* Newton's step dy for the singular Jacobian whose nonzeros init_factorize left in
+ * I->ynz, as acausal.reduced._newton_run: the minimum-norm least-squares solution of
+ * J dy = -r. Discrete unknowns enter the Jacobian with zero derivatives, so a transient
+ * iterate (LossyGearDemo2's trial modes at their second iterate) can make it singular;
+ * this step carries on to the solution. Returns 0, 1 when J dy = -r has no solution (the
+ * step only reduces the residual), or -1 when the system is too large or memory runs
+ * out. */
+static int least_squares_step(AmInstance *I, const double *r, double *dy) {
+    const casadi_int *sp = am_init_jac_sparsity_out(0);
+    const casadi_int *colind = sp + 2, *row = sp + 2 + sp[1] + 1;
+    size_t n = (size_t)am_ny;
+    casadi_int j, k;
+    if (am_ny > AM_DENSE_FALLBACK) return -1;
+    if (!I->ydense) {
+        I->ydense = take(I, n * n, sizeof(double));
+        I->ywork = take(I, n, sizeof(double));
+        I->yperm = take(I, n, sizeof(int));
+        if (!I->ydense || !I->ywork || !I->yperm) return -1;
+    }
+    memset(I->ydense, 0, sizeof(double) * n * n);
+    for (j = 0; j < sp[1]; j++)
+        for (k = colind[j]; k < colind[j + 1]; k++) I->ydense[row[k] + j * n] = I->ynz[k];
+    for (k = 0; k < am_ny; k++) I->yrhs[k] = -r[k];
+    return dense_min_norm(am_ny, I->ydense, I->yrhs, dy, I->ywork, I->yperm) > 1e-6;
 }
 
 static int check_redundant_starts(AmInstance *I) {
@@ -703,13 +836,16 @@ static int check_redundant_starts(AmInstance *I) {
 }
 
 /* One Newton run on r(t, y, u, p, d, s) = 0 in y = (x, w) from the current x and the
- * generated guesses of w, banded LU on the generated sparse Jacobian; with `damped`, the
- * step is halved while the residual grows. Returns the final residual norm (NaN when an
- * evaluation failed), or -1 - k when the Jacobian is singular at column k (-1 - ny when
- * its evaluation failed). */
+ * generated guesses of w, banded LU on the generated sparse Jacobian (a least-squares step
+ * where it is singular); with `damped`, the step is halved while the residual grows.
+ * Returns the final residual norm (NaN when an evaluation failed), or -1 - k when the
+ * Jacobian is singular at column k and too large for a least-squares step or the run ends
+ * on a least-squares step that cannot zero the linearized residual (-1 - ny when its
+ * evaluation failed). The residual test alone would take that end: a diverged unknown
+ * (a saturating spring's 7e12 m where its force cannot reach the load) scales it. */
 static double newton_run(AmInstance *I, int damped, int ones) {
     double *y = I->y, *r = I->yr, *dy = I->ystep, *yt = I->yt, rn, rt;
-    int it, i, converged = 0;
+    int it, i, converged = 0, stuck = -1;
     memcpy(y, I->x, sizeof(double) * am_nx);
     memcpy(y + am_nx, am_wguess, sizeof(double) * (am_ny - am_nx));
     if (ones)
@@ -720,9 +856,16 @@ static double newton_run(AmInstance *I, int damped, int ones) {
     for (it = 0; it < AM_NEWTON_ITER && !converged; it++) {
         double lambda = 1.0;
         int bad = init_factorize(I, y);
-        if (bad) return -1.0 - (bad > 0 ? am_icol_old[bad - 1] : am_ny);
-        for (i = 0; i < am_ny; i++) dy[i] = -r[i];
-        permuted_solve(&I->ij, am_irow, am_icol, dy, I->yrhs);
+        if (bad < 0) return -1.0 - am_ny;
+        stuck = -1;
+        if (bad > 0) {
+            int ls = least_squares_step(I, r, dy);
+            if (ls < 0) return -1.0 - am_icol_old[bad - 1];
+            if (ls > 0) stuck = am_icol_old[bad - 1];
+        } else {
+            for (i = 0; i < am_ny; i++) dy[i] = -r[i];
+            permuted_solve(&I->ij, am_irow, am_icol, dy, I->yrhs);
+        }
         for (;;) {
             for (i = 0; i < am_ny; i++) yt[i] = y[i] + lambda * dy[i];
             if (init_residual(I, yt, r)) rt = NAN;
@@ -739,7 +882,7 @@ static double newton_run(AmInstance *I, int damped, int ones) {
         rn = rt;
         if (!isfinite(rn)) break;
     }
-    return rn;
+    return stuck >= 0 ? -1.0 - stuck : rn;
 }
 
 /* Newton on the initial system as acausal.reduced._newton: full steps first (initial
@@ -750,26 +893,24 @@ static int newton_initial(AmInstance *I) {
     double rn = 0.0;
     int damped, i, ones;
     if (am_nx > 0) {
-        /* As ReducedModel.initial_state: a guess whose residual is not finite or whose
-         * Jacobian is singular (0 in a divisor, 1/eta) is retried with the unknowns at 0
-         * set to 1. */
-        for (ones = 0, damped = 0; damped < 2; damped++) {
-            rn = newton_run(I, damped, ones);
-            if ((isnan(rn) || rn < 0.0) && !ones) {
-                ones = 1;
-                damped = -1;
-                continue;
+        /* As ReducedModel.initial_state: a guess whose residual stays not finite (0 in a
+         * divisor, 1/eta) is retried with the unknowns at 0 set to 1, as is one whose
+         * Jacobian is singular beyond the least-squares step's size. */
+        for (ones = 0; ones < 2; ones++) {
+            for (damped = 0; damped < 2; damped++) {
+                rn = newton_run(I, damped, ones);
+                if (rn < 0.0 || rn <= 1e-6 * (1.0 + max_abs(I->y, am_ny))) break;
             }
-            if (rn < 0.0) {
-                int col = (int)(-1.0 - rn);
-                am_log(I, AM_ERROR,
-                       "initialization of %s failed: %s with respect to %s", I->name,
-                       col < am_ny ? "the initial system is singular" : "evaluation failed",
-                       col < am_ny ? am_init_cols[col] : "the states");
-                I->st->mode = AM_FAILED;
-                return AM_ERROR;
-            }
-            if (rn <= 1e-6 * (1.0 + max_abs(I->y, am_ny))) break;
+            if (rn >= 0.0 && isfinite(rn)) break;
+        }
+        if (rn < 0.0) {
+            int col = (int)(-1.0 - rn);
+            am_log(I, AM_ERROR,
+                   "initialization of %s failed: %s with respect to %s", I->name,
+                   col < am_ny ? "the initial system is singular" : "evaluation failed",
+                   col < am_ny ? am_init_cols[col] : "the states");
+            I->st->mode = AM_FAILED;
+            return AM_ERROR;
         }
         if (isnan(rn))
             return fail(I, "%s: evaluation of the initial system failed at t=%g",
@@ -1097,13 +1238,23 @@ static int next_time_event(AmInstance *I, double t) {
     return -1;
 }
 
+static int chatter_guard(AmInstance *I, double t);
+
 /* Model Exchange event mode: the event iteration at the current point (after a state
  * event, a time event, or whenever the importer asks), then the next time event. */
 int am_event_update(AmInstance *I, int *next_defined, double *next_time,
                     int *states_changed) {
+    Snapshot *st = I->st;
     int k;
     *states_changed = 0;
-    if (event_iteration(I, I->st->t, I->x, states_changed) != AM_OK) return AM_ERROR;
+    memcpy(I->dprev, I->d, sizeof(double) * am_nd);
+    if (event_iteration(I, st->t, I->x, states_changed) != AM_OK) return AM_ERROR;
+    /* The importer locates the events: without a stop time there is no scale for a
+     * window, and no guard. */
+    if (st->stop_defined && st->t_stop > st->t_start) {
+        I->window = (st->t_stop - st->t_start) / AM_ME_CHATTER_POINTS;
+        if (chatter_guard(I, st->t) != AM_OK) return AM_ERROR;
+    }
     k = next_time_event(I, I->st->t);
     *next_defined = k >= 0;
     *next_time = k >= 0 ? I->tev[k] : 0.0;
@@ -1480,9 +1631,9 @@ static int prefix_cmp(const char *a, size_t la, const char *b, size_t lb) {
 }
 
 /* acausal.events.ChatterGuard: the event at t just changed d from I->dprev. At
- * AM_CHATTER_EVENTS events in a row, all within one communication step, the step fails
- * naming the time and what changes at them (most often first), instead of stepping on
- * between mode flips ever closer together. */
+ * AM_CHATTER_EVENTS events in a row, all within I->window, the step (CS) or the event
+ * update (ME) fails naming the time and what changes at them (most often first), instead
+ * of stepping on between mode flips ever closer together. */
 static int chatter_guard(AmInstance *I, double t) {
     Snapshot *st = I->st;
     int n = am_nc + am_npre, top = 0, ncomp = 0, i, j, k;
@@ -1531,10 +1682,12 @@ static int chatter_guard(AmInstance *I, double t) {
     }
     if (ncomp && len + 1 < sizeof comps) strcat(comps, ")");
     am_log(I, AM_ERROR,
-           "%s: chattering: %d events in a row between t=%.10g and t=%.10g (less than the "
-           "communication step %g); changing at each: %s%s",
-           I->name, st->chatter_n, st->chatter_t0, t, I->window,
-           top ? list_names(names, sizeof names, I->bits, top) : "nothing", comps);
+           "%s: chattering: %d events in a row between t=%.10g and t=%.10g (less than %s "
+           "%g); changing at each: %s%s",
+           I->name, st->chatter_n, st->chatter_t0, t,
+           I->co_simulation ? "the communication step" : "1/500 of the experiment,",
+           I->window, top ? list_names(names, sizeof names, I->bits, top) : "nothing",
+           comps);
     return failed_with(I);
 }
 
@@ -1568,7 +1721,7 @@ static int advance(AmInstance *I, double t_end) {
         h_max = st->stop_defined && st->t_stop > st->t_start
                     ? AM_HYBRID_MAX_STEP * (st->t_stop - st->t_start)
                     : t_end - st->t;
-    for (i = 0; i < am_nx; i++) I->atol[i] = st->rtol * am_xnominal[i];
+    for (i = 0; i < am_nx; i++) I->atol[i] = AM_ATOL_FACTOR * st->rtol * am_xnominal[i];
     if (!st->ig_valid && restart(I) != AM_OK) return AM_ERROR;
     for (;;) {
         double limit = INFINITY, h, err = 0.0, t1 = st->ig_t1;
