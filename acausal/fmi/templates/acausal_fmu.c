@@ -16,7 +16,7 @@
  *
  * Hybrid models (acausal/reduced.py): every model function also takes d = [event
  * conditions; pre() values of the discrete variables; initial()], held constant between
- * events. The event iteration (acausal.simulate._Run._event_iteration, Modelica's) updates
+ * events. The event iteration (acausal.simulation._Run._event_iteration, Modelica's) updates
  * d: with the pre() values fixed, the conditions are solved to consistency with the
  * relations they imply (the mixed system, acausal.events.consistent_conditions: fixed-point
  * iteration, and a search where it cycles), then the pre() values become the discrete
@@ -98,10 +98,10 @@ extern const int am_jpos[], am_jkl, am_jku, am_irow[], am_icol[], am_icol_old[],
  * s_rel0 at 1e-5 m/s) opened 2 ms early and the dense output of its 2 s stiff steps put
  * the spool at 6e-3 m/s instead of 1e-5. */
 #define AM_ATOL_FACTOR 0.01
-/* As acausal.reduced._DENSE_FALLBACK: the largest initial system whose singular Jacobian
+/* As acausal.services.DENSE_FALLBACK: the largest initial system whose singular Jacobian
  * gives a least-squares Newton step (dense, n^2 doubles) instead of an error. */
 #define AM_DENSE_FALLBACK 2000
-/* As acausal.simulate: event iterations at one instant, and the relative width to which
+/* As acausal.simulation: event iterations at one instant, and the relative width to which
  * Co-Simulation brackets an event time. */
 #define AM_MAX_EVENT_ITER 50
 #define AM_EVENT_TOL 1e-13
@@ -354,7 +354,7 @@ static int eval_disc(AmInstance *I, double t, const double *x, const double *d) 
 }
 
 /* 1 when a relation at (t, x) differs from its held condition, 0 if none, -1 on failure.
- * One whose sides are equal up to rounding has not flipped (acausal.simulate._Run._flipped):
+ * One whose sides are equal up to rounding has not flipped (acausal.simulation._Run._flipped):
  * the event iteration may have held it either way there. */
 static int flipped(AmInstance *I, double t, const double *x) {
     int i, changed = 0;
@@ -777,7 +777,7 @@ static void release_init_band(AmInstance *I) {
 }
 
 /* Newton's step dy for the singular Jacobian whose nonzeros init_factorize left in
- * I->ynz, as acausal.reduced._newton_run: the minimum-norm least-squares solution of
+ * I->ynz, as acausal.services.newton_run: the minimum-norm least-squares solution of
  * J dy = -r. Discrete unknowns enter the Jacobian with zero derivatives, so a transient
  * iterate (LossyGearDemo2's trial modes at their second iterate) can make it singular;
  * this step carries on to the solution. Returns 0, 1 when J dy = -r has no solution (the
@@ -885,7 +885,7 @@ static double newton_run(AmInstance *I, int damped, int ones) {
     return stuck >= 0 ? -1.0 - stuck : rn;
 }
 
-/* Newton on the initial system as acausal.reduced._newton: full steps first (initial
+/* Newton on the initial system as acausal.services.newton: full steps first (initial
  * systems of mechanics are linear up to power terms such as f*v, for which full steps
  * converge in two iterations while a monotone line search crawls), damped steps only if
  * full steps fail. */
@@ -1117,7 +1117,7 @@ static int consistent(AmInstance *I, double t, double *x, double *dt, int initia
 }
 
 /* The event iteration at (t, x) (x is updated in place by reinit), as
- * acausal.simulate._Run._event_iteration: the mixed system solved for the conditions with
+ * acausal.simulation._Run._event_iteration: the mixed system solved for the conditions with
  * the pre() values fixed, then the pre() values from the discrete variables, rising
  * when-conditions fire their reinits; repeated until neither d changes nor a when-clause
  * fires. */
@@ -1166,7 +1166,7 @@ failed:
     return fail(I, "%s: evaluation of the event conditions failed at t=%g", I->name, t);
 }
 
-/* Initial values (acausal.simulate._Run._initialize): initial() = 1 and pre() = start
+/* Initial values (acausal.simulation._Run._initialize): initial() = 1 and pre() = start
  * values, the initial mixed system solved (each candidate of the conditions solves the
  * initial system anew); then pre() = the discrete values, initial() = 0 and the event
  * iteration. */
