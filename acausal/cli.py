@@ -550,7 +550,18 @@ def build_parser():
             Run `acausal COMMAND --help` for the options and examples of each command."""))
     parser.add_argument("--version", action="version", version=f"acausal {_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    _add_simulate(sub)
+    _add_export(sub)
+    _add_check(sub)
+    _add_fit(sub)
+    _add_info(sub)
+    _add_diagram(sub)
+    _add_demo(sub)
+    return parser
 
+
+def _add_simulate(sub):
+    """Add the ``acausal simulate`` command to the subparsers ``sub``."""
     p = _sub(sub, "simulate", "simulate a model; print final values, write CSV and plots", """
         Simulate a model natively (casadi/SUNDIALS) and print the final values of its states
         (or of --signals). Parameters and fixed start values can be changed without editing
@@ -568,6 +579,9 @@ def build_parser():
     p.add_argument("--integrator", help="casadi integrator (default cvodes, idas for DAEs)")
     p.set_defaults(func=_cmd_simulate)
 
+
+def _add_export(sub):
+    """Add the ``acausal export`` command to the subparsers ``sub``."""
     p = _sub(sub, "export", "export a model as an FMU (FMI 2.0 or 3.0, ME + CS)", """
         Compile a model into a self-contained FMU (Model Exchange and Co-Simulation in one
         archive) with the system C compiler.""", """
@@ -584,6 +598,9 @@ def build_parser():
                    help="largest deviation --check allows, relative to each signal's range")
     p.set_defaults(func=_cmd_export)
 
+
+def _add_check(sub):
+    """Add the ``acausal check`` command to the subparsers ``sub``."""
     p = _sub(sub, "check", "validate an FMU with fmpy and simulate it (ME and CS)", """
         Validate an FMU with fmpy (modelDescription, units, structure), simulate it in Model
         Exchange and Co-Simulation with fmpy, and report. With --against, compare the
@@ -599,6 +616,9 @@ def build_parser():
                    help="largest deviation allowed, relative to each signal's range")
     p.set_defaults(func=_cmd_check)
 
+
+def _add_fit(sub):
+    """Add the ``acausal fit`` command to the subparsers ``sub``."""
     p = _sub(sub, "fit", "estimate parameters from measured data (IPOPT, exact sensitivities)", """
         Fit parameters (and fixed start values such as mass.s) to measurements by least
         squares and print the estimates with standard errors and confidence intervals.
@@ -624,6 +644,9 @@ def build_parser():
     p.add_argument("--json", action="store_true", help="print the estimates as JSON")
     p.set_defaults(func=_cmd_fit)
 
+
+def _add_info(sub):
+    """Add the ``acausal info`` command to the subparsers ``sub``."""
     p = _sub(sub, "info", "show components, equations, chosen states and the BLT structure", """
         Flatten and reduce a model and describe it: component tree with equation counts,
         the dimensional check, alias elimination, index reduction, chosen states, BLT
@@ -634,6 +657,9 @@ def build_parser():
     p.add_argument("--json", action="store_true", help="print the same information as JSON")
     p.set_defaults(func=_cmd_info)
 
+
+def _add_diagram(sub):
+    """Add the ``acausal diagram`` command to the subparsers ``sub``."""
     p = _sub(sub, "diagram", "draw the component network with Graphviz", """
         Draw components as boxes with their flanges and signal ports and connections as
         lines: translational blue, rotational red, signals green dashed (output -> input).
@@ -645,6 +671,9 @@ def build_parser():
                    help="output file (default <model name>.svg)")
     p.set_defaults(func=_cmd_diagram)
 
+
+def _add_demo(sub):
+    """Add the ``acausal demo`` command to the subparsers ``sub``."""
     p = _sub(sub, "demo", "simulate, plot, export and check the textbook oscillator", """
         The main job in one command: build the textbook's damped oscillator (m = 0.1 kg,
         c = 4 N/m, d = 0.4 N.s/m, x0 = 0.1 m), simulate 3 s and compare with the closed form
@@ -658,7 +687,6 @@ def build_parser():
                    help="largest FMU deviation from native, relative to the signal's range")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_demo)
-    return parser
 
 
 def _version():

@@ -429,25 +429,20 @@ def _binding_constraints(rm, unknowns, runs, theta):
     return (ca.vertcat(*parts), np.tile(lo, len(parts)), np.tile(hi, len(parts)))
 
 
-class _Run:
-    """One experiment's dynamics: inputs substituted, initial state and integration."""
+class _Dynamics:
+    """One experiment's dynamics as casadi expressions of its own symbols (t, x, z, p): the
+    inputs substituted as functions of time, optional quadratures, the states in the
+    solver's order (the DAE dict ``dae`` of its integrators)."""
 
-    def __init__(self, rm, t0, t_end, inputs, overrides, plugin, opts, quad=None):
-        _refuse_state_events(rm)
+    def __init__(self, rm, signals, quad=None):
         self.rm = rm
-        self.t0, self.t_end = float(t0), float(t_end)
-        self.p_num, self.s_num = rm.parameter_vector(overrides)
-        self.plugin, self.opts = plugin, opts
         # With tabulated inputs the dynamics are MX calls of the model's SX functions, so
         # that a table is a casadi interpolant (a lookup) rather than a pw_lin expression
         # whose size and evaluation cost grow with the table; otherwise plain SX.
-        signals = InputSignals(rm, inputs)
-        signals.check_horizon(self.t0, self.t_end)
         self.u_of_t = signals.function()
         sym = ca.SX if self.u_of_t.is_a("SXFunction") else ca.MX
         self.t, self.x = sym.sym("t"), sym.sym("x", rm.nx)
         self.z, self.p = sym.sym("z", rm.nz), sym.sym("p", rm.p.numel())
-        self.u0 = np.array(self.u_of_t(self.t0)).ravel()
         self.dae = {"x": self.x, "p": self.p, "t": self.t, "ode": self.expression(rm.ode)}
         if rm.nz:
             self.dae.update(z=self.z, alg=self.expression(rm.alg))
@@ -455,29 +450,11 @@ class _Run:
             self.dae["quad"] = self.expression(quad)
         self.nq = quad.numel() if quad is not None else 0
         self._reorder(sym)
-        # Segments end at the time events of the model and of the inputs (table jumps).
-        self.events = sorted({e for e in rm.event_times(self.p_num) if self.t0 < e < self.t_end}
-                             | set(signals.events(self.t0, self.t_end)))
-        # The initial system as a differentiable function of (p, s): casadi's rootfinder
-        # gives exact sensitivities of x0 by the implicit function theorem.
-        w = ca.vertcat(rm.x, rm.z)
-        pars = ca.vertcat(rm.t, rm.u, rm.p, rm.s)
-        f = ca.Function("init_sys", [w, pars], [ca.vertcat(rm.init, rm.alg)])
-        self._init = ca.rootfinder("init_solve", "newton", f,
-                                   {"abstol": 1e-12, "max_iter": 50, "error_on_fail": True})
-        self._guess = np.concatenate([rm.x_guess, rm.z_guess])
-
-    def check_initial(self):
-        """Solve the initial system numerically once, for a clear error if it fails."""
-        self.rm.initial_state(self.p_num, self.s_num, self.u0, self.t0)
-
-    def initial(self, p, s):
-        w = self._init(self._guess, ca.vertcat(self.t0, self.u0, p, s))
-        return w[:self.rm.nx], w[self.rm.nx:]
 
     def _reorder(self, sym):
         """Integrate the states in the solver order of ``rm.services.jacobian`` (in which
-        the sparse LU of the Newton matrix fills in little); :meth:`shoot` maps them back."""
+        the sparse LU of the Newton matrix fills in little); :meth:`_Run.shoot` maps them
+        back."""
         jacobian = self.rm.services.jacobian
         order, position = jacobian.order, jacobian.position
         self.order = self.position = None
@@ -490,6 +467,69 @@ class _Run:
         exprs = f(self.t, xs[self.position], self.z, self.p)
         self.dae.update(zip(keys, exprs if isinstance(exprs, (list, tuple)) else [exprs]))
         self.dae["x"], self.dae["ode"] = xs, self.dae["ode"][self.order]
+
+    def expression(self, sx):
+        """An SX expression over (t, x, z, u, p) as MX over (t, x, z, p) with u = u(t)."""
+        rm = self.rm
+        f = ca.Function("f", [rm.t, rm.x, rm.z, rm.u, rm.p], [sx])
+        return f(self.t, self.x, self.z, self.u_of_t(self.t), self.p)
+
+    def point_function(self, exprs):
+        """Function (t, x, z, p) -> exprs, mapped over time points by :func:`_evaluate`."""
+        return ca.Function("points", [self.t, self.x, self.z, self.p],
+                           [self.expression(exprs)])
+
+
+def _evaluate(fun, times, X, Z, p):
+    """A :meth:`_Dynamics.point_function` at the points ``times`` with the states ``X``,
+    ``Z`` (columns) and the parameters ``p``."""
+    n = len(times)
+    if n == 0:
+        return ca.MX(fun.size1_out(0), 0)
+    return fun.map(n)(ca.DM(times).T, X, Z, ca.repmat(p, 1, n))
+
+
+class _InitialState:
+    """The initial state (x0, z0) of an experiment as a differentiable function of (p, s):
+    the initial system solved by casadi's rootfinder, which gives exact sensitivities of
+    x0 by the implicit function theorem."""
+
+    def __init__(self, rm, t0, u0):
+        self.rm, self.t0, self.u0 = rm, t0, u0
+        w = ca.vertcat(rm.x, rm.z)
+        pars = ca.vertcat(rm.t, rm.u, rm.p, rm.s)
+        f = ca.Function("init_sys", [w, pars], [ca.vertcat(rm.init, rm.alg)])
+        self._solve = ca.rootfinder("init_solve", "newton", f,
+                                    {"abstol": 1e-12, "max_iter": 50, "error_on_fail": True})
+        self._guess = np.concatenate([rm.x_guess, rm.z_guess])
+
+    def __call__(self, p, s):
+        w = self._solve(self._guess, ca.vertcat(self.t0, self.u0, p, s))
+        return w[:self.rm.nx], w[self.rm.nx:]
+
+
+class _Run:
+    """One experiment: its dynamics (:class:`_Dynamics`), time events and initial state
+    (:class:`_InitialState`), integrated over segments (:meth:`shoot`)."""
+
+    def __init__(self, rm, t0, t_end, inputs, overrides, plugin, opts, quad=None):
+        _refuse_state_events(rm)
+        self.rm = rm
+        self.t0, self.t_end = float(t0), float(t_end)
+        self.p_num, self.s_num = rm.parameter_vector(overrides)
+        self.plugin, self.opts = plugin, opts
+        signals = InputSignals(rm, inputs)
+        signals.check_horizon(self.t0, self.t_end)
+        self.dynamics = _Dynamics(rm, signals, quad)
+        self.u0 = np.array(self.dynamics.u_of_t(self.t0)).ravel()
+        # Segments end at the time events of the model and of the inputs (table jumps).
+        self.events = sorted({e for e in rm.event_times(self.p_num) if self.t0 < e < self.t_end}
+                             | set(signals.events(self.t0, self.t_end)))
+        self.initial = _InitialState(rm, self.t0, self.u0)
+
+    def check_initial(self):
+        """Solve the initial system numerically once, for a clear error if it fails."""
+        self.rm.initial_state(self.p_num, self.s_num, self.u0, self.t0)
 
     def boundaries(self, intervals=1):
         """Segment boundaries: equal intervals plus the time events inside the horizon."""
@@ -517,54 +557,36 @@ class _Run:
         Q : casadi.MX
             Quadratures integrated over the whole horizon.
         """
-        rm = self.rm
+        rm, dyn = self.rm, self.dynamics
         x0, z0 = self.initial(p, s)
         xcols, zcols, ends = [], [], []
         if len(times) and times[0] <= self.t0:
             xcols.append(x0)
             zcols.append(z0)
         x, z = x0, z0
-        Q = ca.MX.zeros(self.nq, 1)
+        Q = ca.MX.zeros(dyn.nq, 1)
         for k, (ta, tb) in enumerate(zip(bounds[:-1], bounds[1:])):
             if k > 0 and starts is not None:
                 x, z = starts[k - 1], ca.MX(ca.DM(rm.z_guess))
             out = times[(times > ta) & (times <= tb)]
             grid = out if len(out) and out[-1] == tb else np.append(out, tb)
-            F = ca.integrator(f"F_{k}", self.plugin, self.dae, float(ta), grid.tolist(),
+            F = ca.integrator(f"F_{k}", self.plugin, dyn.dae, float(ta), grid.tolist(),
                               self.opts)
-            if self.order is None:
+            if dyn.order is None:
                 sol = F(x0=x, z0=z, p=p)
                 X = sol["xf"]
             else:
-                sol = F(x0=x[self.order], z0=z, p=p)
-                X = sol["xf"][self.position, :]
+                sol = F(x0=x[dyn.order], z0=z, p=p)
+                X = sol["xf"][dyn.position, :]
             Z = sol["zf"] if rm.nz else ca.MX(0, len(grid))
             if len(out):
                 xcols.append(X[:, :len(out)])
                 zcols.append(Z[:, :len(out)])
-            if self.nq:
+            if dyn.nq:
                 Q = Q + sol["qf"][:, -1]
             x, z = X[:, -1], Z[:, -1] if rm.nz else z0
             ends.append(x)
         return ca.horzcat(*xcols), ca.horzcat(*zcols), ends, Q
-
-    def expression(self, sx):
-        """An SX expression over (t, x, z, u, p) as MX over (t, x, z, p) with u = u(t)."""
-        rm = self.rm
-        f = ca.Function("f", [rm.t, rm.x, rm.z, rm.u, rm.p], [sx])
-        return f(self.t, self.x, self.z, self.u_of_t(self.t), self.p)
-
-    def point_function(self, exprs):
-        """Function (t, x, z, p) -> exprs, mapped over time points by ``evaluate``."""
-        return ca.Function("points", [self.t, self.x, self.z, self.p],
-                           [self.expression(exprs)])
-
-    @staticmethod
-    def evaluate(fun, times, X, Z, p):
-        n = len(times)
-        if n == 0:
-            return ca.MX(fun.size1_out(0), 0)
-        return fun.map(n)(ca.DM(times).T, X, Z, ca.repmat(p, 1, n))
 
     def result(self, p, s, n_out=1000):
         """The Result of this run for numeric p and s, every variable on a fine grid."""
@@ -573,7 +595,7 @@ class _Run:
                                           self.events]))
         p, s = ca.DM(p), ca.DM(s)
         X, Z, _, _ = self.shoot(p, s, self.boundaries(1), times)
-        V = self.evaluate(self.point_function(rm.vars), times, X, Z, p)
+        V = _evaluate(self.dynamics.point_function(rm.vars), times, X, Z, p)
         values = np.array(ca.evalf(V)).T
         if not np.all(np.isfinite(values)):
             raise SimulationError(f"{rm.name}: the solution became non-finite")
@@ -927,6 +949,22 @@ def fit(model, data, parameters, *, inputs=None, overrides=None, weights=None, b
         raise ModelError(f"{rm.name} has no states: nothing to integrate")
     unknowns = _Unknowns(rm, parameters, bounds, scale)
     _refuse_timed_unknowns(rm, unknowns.names)
+    exps = _experiments(rm, data, weights)
+    runs = _fit_runs(rm, unknowns, exps, inputs, overrides, start_time,
+                     _integrator_options(rm, integrator, rtol, atol, max_steps))
+    problem = _FitProblem(rm, unknowns, exps, runs, sensitivity)
+    if check_identifiability:
+        problem.check_guess(rank_tol)
+    sol, stats, simulations = problem.solve(
+        method, intervals, hessian, sensitivity,
+        _ipopt_options(tol, max_iter, verbose, hessian, ipopt_options), max_iter,
+        check_identifiability)
+    return problem.result(sol, stats, simulations, confidence,
+                          rank_tol if check_identifiability else 0.0, method, t_start)
+
+
+def _experiments(rm, data, weights):
+    """The experiments of fit()'s ``data``, checked against the model and the weights."""
     datas = [data] if isinstance(data, Mapping) else list(data)
     if not datas:
         raise DataError("no experiments in data")
@@ -937,7 +975,14 @@ def fit(model, data, parameters, *, inputs=None, overrides=None, weights=None, b
     extra = set(weights) - measured
     if extra:
         raise DataError(f"weights given for {sorted(extra)}, which are not in the data")
-    plugin, opts = _integrator_options(rm, integrator, rtol, atol, max_steps)
+    return exps
+
+
+def _fit_runs(rm, unknowns, exps, inputs, overrides, start_time, integrator):
+    """One :class:`_Run` per experiment, from its start time to its last sample, its
+    initial system solved once; ``integrator`` is the (plugin, options) of them all."""
+    plugin, opts = integrator
+    n_exp = len(exps)
     starts = start_time if np.ndim(start_time) else [start_time] * n_exp
     if len(starts) != n_exp:
         raise DataError(f"start_time: got {len(starts)} values for {n_exp} experiments")
@@ -955,52 +1000,58 @@ def fit(model, data, parameters, *, inputs=None, overrides=None, weights=None, b
         run = _Run(rm, t0, t_end, inp, ov, plugin, opts)
         run.check_initial()
         runs.append(run)
+    return runs
 
-    theta = ca.MX.sym("theta", len(unknowns))
-    multiple = method == "multiple_shooting"
 
-    def residuals(run, exp, starts_k=None, bounds_k=None):
-        p, s = unknowns.vectors(theta, run.p_num, run.s_num)
+class _FitProblem:
+    """fit()'s least-squares problem over the scaled unknowns ``theta``: the weighted
+    residuals of every experiment by single shooting (the statistics are computed from
+    them) or multiple shooting, the NLP IPOPT solves, and the :class:`FitResult`."""
+
+    def __init__(self, rm, unknowns, exps, runs, sensitivity):
+        self.rm, self.unknowns, self.exps, self.runs = rm, unknowns, exps, runs
+        self.theta = ca.MX.sym("theta", len(unknowns))
+        # Single shooting residuals: the NLP's objective, and the Jacobian of the statistics.
+        self.r_ss = ca.vertcat(*[self.residuals(run, exp, None, run.boundaries(1))[0]
+                                 for run, exp in zip(runs, exps)])
+        self.ad = {"ad_weight": 0.0 if sensitivity == "forward" else 1.0,
+                   "ad_weight_sp": 0.0 if sensitivity == "forward" else 1.0}
+        R_ss = ca.Function("residuals", [self.theta], [self.r_ss], self.ad)
+        self.RJ_ss = R_ss.factory("residuals_jac", ["i0"], ["o0", "jac:o0:i0"])
+        self.x0s = unknowns.guess / unknowns.scale
+
+    def residuals(self, run, exp, starts_k=None, bounds_k=None):
+        """The weighted residuals of one experiment (a column) and the states at the ends
+        of its segments ``bounds_k``; ``starts_k``: multiple shooting's node states."""
+        p, s = self.unknowns.vectors(self.theta, run.p_num, run.s_num)
         times, inverse = np.unique(exp.time, return_inverse=True)
         X, Z, ends, _ = run.shoot(p, s, bounds_k, times, starts_k)
-        Y = run.evaluate(run.point_function(ca.vertcat(*[rm.vars[i] for i in exp.index])),
-                         times, X, Z, p)[:, inverse.tolist()]
+        rows = ca.vertcat(*[self.rm.vars[i] for i in exp.index])
+        Y = _evaluate(run.dynamics.point_function(rows), times, X, Z, p)[:, inverse.tolist()]
         r = (Y - ca.DM(exp.values)) * ca.DM(exp.weights)
         return ca.vec(r.T), ends
 
-    # Single shooting residuals: the NLP's objective, and the Jacobian of the statistics.
-    r_ss = ca.vertcat(*[residuals(run, exp, None, run.boundaries(1))[0]
-                        for run, exp in zip(runs, exps)])
-    ad = {"ad_weight": 0.0 if sensitivity == "forward" else 1.0,
-          "ad_weight_sp": 0.0 if sensitivity == "forward" else 1.0}
-    R_ss = ca.Function("residuals", [theta], [r_ss], ad)
-    RJ_ss = R_ss.factory("residuals_jac", ["i0"], ["o0", "jac:o0:i0"])
-    x0s = unknowns.guess / unknowns.scale
-
-    if check_identifiability:
-        r0, J0 = (np.array(a) for a in RJ_ss(x0s))
+    def check_guess(self, rank_tol):
+        """Raise IdentifiabilityError when the sensitivities at the guess are
+        rank-deficient."""
+        unknowns = self.unknowns
+        r0, J0 = (np.array(a) for a in self.RJ_ss(self.x0s))
         _check_rank(J0 / unknowns.scale, unknowns.guess, unknowns, rank_tol, "initial guess")
 
-    lbw, ubw = unknowns.lower / unknowns.scale, unknowns.upper / unknowns.scale
-    if multiple:
+    def _multiple_shooting(self, intervals, lbw, ubw):
+        """The NLP's variables (theta and every experiment's node states, scaled), its
+        residuals and continuity constraints, its start point and bounds."""
+        rm, theta, x0s = self.rm, self.theta, self.x0s
         w_parts, g_parts, r_parts = [theta], [], []
         w0, lo, hi = [x0s], [lbw], [ubw]
-        for run, exp in zip(runs, exps):
+        for run, exp in zip(self.runs, self.exps):
             bk = run.boundaries(intervals)
             n_nodes = len(bk) - 2
             S = ca.MX.sym(f"nodes_{len(w_parts)}", rm.nx, n_nodes)
-            xs = np.ones(rm.nx)
-            if n_nodes:
-                # Node states start on the trajectory of the initial guess.
-                pg, sg = unknowns.vectors(ca.DM(x0s), run.p_num, run.s_num)
-                _, _, ends_num, _ = run.shoot(pg, sg, bk, np.zeros(0))
-                nodes = np.array(ca.evalf(ca.horzcat(*ends_num[:-1]))).reshape(rm.nx, n_nodes)
-                mag = np.max(np.abs(nodes), axis=1)
-                xs = np.where(mag > 0, mag, 1.0)
-            else:
-                nodes = np.zeros((rm.nx, 0))
+            # Node states start on the trajectory of the initial guess.
+            nodes, xs = _node_guess(run, self.unknowns, x0s, bk)
             starts_k = [S[:, j] * ca.DM(xs) for j in range(n_nodes)]
-            r, ends = residuals(run, exp, starts_k, bk)
+            r, ends = self.residuals(run, exp, starts_k, bk)
             r_parts.append(r)
             g_parts += [(ends[j] - starts_k[j]) / ca.DM(xs) for j in range(n_nodes)]
             w_parts.append(ca.vec(S))
@@ -1010,51 +1061,92 @@ def fit(model, data, parameters, *, inputs=None, overrides=None, weights=None, b
         wvec = ca.vertcat(*w_parts)
         r_nlp = ca.vertcat(*r_parts)
         g = ca.vertcat(*g_parts) if g_parts else ca.MX(0, 1)
-        w0, lbw, ubw = np.concatenate(w0), np.concatenate(lo), np.concatenate(hi)
-    else:
-        wvec, r_nlp, g, w0 = theta, r_ss, ca.MX(0, 1), x0s
-    g_bind, lb_bind, ub_bind = _binding_constraints(rm, unknowns, runs, theta)
-    lbg = np.concatenate([np.zeros(g.numel()), lb_bind])
-    ubg = np.concatenate([np.zeros(g.numel()), ub_bind])
-    g = ca.vertcat(g, g_bind)
-    R = ca.Function("nlp_residuals", [wvec], [r_nlp], ad)
-    nlp = {"x": wvec, "f": 0.5 * ca.sumsqr(R(wvec)), "g": g}
-    nlp_opts = _ipopt_options(tol, max_iter, verbose, hessian, ipopt_options)
-    pp = ca.MX.sym("p", 0)
-    if hessian == "gauss-newton" or sensitivity == "forward":
-        # IPOPT asks for the gradient and the Hessian at the same point; one cached
-        # simulation with sensitivities serves both.
-        RJ = _LastPoint(R.factory("nlp_residuals_jac", ["i0"], ["o0", "jac:o0:i0"]))
-        rr, J = RJ(wvec)
-        nlp_opts["grad_f"] = ca.Function("nlp_grad_f", [wvec, pp], [0.5 * ca.sumsqr(rr),
-                                                                   J.T @ rr],
-                                         ["x", "p"], ["f", "grad_f_x"])
-        if hessian == "gauss-newton":
-            lam_f = ca.MX.sym("lam_f")
-            lam_g = ca.MX.sym("lam_g", g.numel())
-            # Generalized Gauss-Newton: curvature of the residuals and constraints dropped.
-            nlp_opts["hess_lag"] = ca.Function(
-                "nlp_hess_l", [wvec, pp, lam_f, lam_g], [ca.triu(lam_f * (J.T @ J))],
-                ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
-    sol, stats = _run_ipopt("fit", nlp, nlp_opts,
-                            {"x0": w0, "lbx": lbw, "ubx": ubw, "lbg": lbg, "ubg": ubg},
-                            f"fit of {', '.join(unknowns.names)}", max_iter)
-    # Model evaluations: objective and constraint calls, sensitivity runs, the rank checks
-    # and the fitted results.
-    simulations = (int(stats.get("n_call_nlp_f", 0)) + int(stats.get("n_call_nlp_g", 0))
-                   + int(stats.get("n_call_nlp_jac_g", 0))
-                   + (RJ.evaluations if "grad_f" in nlp_opts else
-                      int(stats.get("n_call_nlp_grad_f", 0)))
-                   + int(check_identifiability) + 1 + n_exp)
-    ws = np.array(sol["x"]).ravel()
-    est = ws[:len(unknowns)] * unknowns.scale
+        return wvec, r_nlp, g, np.concatenate(w0), np.concatenate(lo), np.concatenate(hi)
 
-    r, Js = (np.array(a) for a in RJ_ss(ws[:len(unknowns)]))
-    r = r.ravel()
-    J = Js / unknowns.scale
-    sv = _check_rank(J, est, unknowns, rank_tol if check_identifiability else 0.0,
-                     "solution")
-    n_res, n_par = len(r), len(unknowns)
+    def _nlp(self, method, intervals):
+        """The NLP (objective 0.5 * |r|**2), its residual function, start point and
+        bounds: ``(nlp, R, args)``."""
+        unknowns, theta = self.unknowns, self.theta
+        lbw, ubw = unknowns.lower / unknowns.scale, unknowns.upper / unknowns.scale
+        if method == "multiple_shooting":
+            wvec, r_nlp, g, w0, lbw, ubw = self._multiple_shooting(intervals, lbw, ubw)
+        else:
+            wvec, r_nlp, g, w0 = theta, self.r_ss, ca.MX(0, 1), self.x0s
+        g_bind, lb_bind, ub_bind = _binding_constraints(self.rm, unknowns, self.runs, theta)
+        lbg = np.concatenate([np.zeros(g.numel()), lb_bind])
+        ubg = np.concatenate([np.zeros(g.numel()), ub_bind])
+        g = ca.vertcat(g, g_bind)
+        R = ca.Function("nlp_residuals", [wvec], [r_nlp], self.ad)
+        nlp = {"x": wvec, "f": 0.5 * ca.sumsqr(R(wvec)), "g": g}
+        return nlp, R, {"x0": w0, "lbx": lbw, "ubx": ubw, "lbg": lbg, "ubg": ubg}
+
+    def solve(self, method, intervals, hessian, sensitivity, nlp_opts, max_iter,
+              rank_checked):
+        """Run IPOPT: ``(sol, stats, model evaluations)``."""
+        nlp, R, args = self._nlp(method, intervals)
+        wvec, g = nlp["x"], nlp["g"]
+        pp = ca.MX.sym("p", 0)
+        if hessian == "gauss-newton" or sensitivity == "forward":
+            # IPOPT asks for the gradient and the Hessian at the same point; one cached
+            # simulation with sensitivities serves both.
+            RJ = _LastPoint(R.factory("nlp_residuals_jac", ["i0"], ["o0", "jac:o0:i0"]))
+            rr, J = RJ(wvec)
+            nlp_opts["grad_f"] = ca.Function("nlp_grad_f", [wvec, pp], [0.5 * ca.sumsqr(rr),
+                                                                       J.T @ rr],
+                                             ["x", "p"], ["f", "grad_f_x"])
+            if hessian == "gauss-newton":
+                lam_f = ca.MX.sym("lam_f")
+                lam_g = ca.MX.sym("lam_g", g.numel())
+                # Generalized Gauss-Newton: curvature of the residuals and constraints
+                # dropped.
+                nlp_opts["hess_lag"] = ca.Function(
+                    "nlp_hess_l", [wvec, pp, lam_f, lam_g], [ca.triu(lam_f * (J.T @ J))],
+                    ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
+        sol, stats = _run_ipopt("fit", nlp, nlp_opts, args,
+                                f"fit of {', '.join(self.unknowns.names)}", max_iter)
+        # Model evaluations: objective and constraint calls, sensitivity runs, the rank
+        # checks and the fitted results.
+        simulations = (int(stats.get("n_call_nlp_f", 0)) + int(stats.get("n_call_nlp_g", 0))
+                       + int(stats.get("n_call_nlp_jac_g", 0))
+                       + (RJ.evaluations if "grad_f" in nlp_opts else
+                          int(stats.get("n_call_nlp_grad_f", 0)))
+                       + int(rank_checked) + 1 + len(self.exps))
+        return sol, stats, simulations
+
+    def result(self, sol, stats, simulations, confidence, rank_tol, method, t_start):
+        """The :class:`FitResult` of IPOPT's solution ``sol``: the estimates, their
+        statistics from the single-shooting sensitivities, predictions and results."""
+        unknowns = self.unknowns
+        ws = np.array(sol["x"]).ravel()
+        est = ws[:len(unknowns)] * unknowns.scale
+        r, Js = (np.array(a) for a in self.RJ_ss(ws[:len(unknowns)]))
+        r = r.ravel()
+        J = Js / unknowns.scale
+        sv = _check_rank(J, est, unknowns, rank_tol, "solution")
+        cost, cov, se, corr, tq = _statistics(r, J, len(unknowns), confidence)
+        names = unknowns.names
+        values = unknowns.overrides(est)
+        results = []
+        for run in self.runs:
+            p_fit, s_fit = unknowns.vectors(ca.DM(ws[:len(unknowns)]), run.p_num, run.s_num)
+            results.append(run.result(ca.evalf(p_fit), ca.evalf(s_fit)))
+        return FitResult(
+            parameters=values, parameter_names=names,
+            standard_errors=dict(zip(names, se)),
+            confidence_intervals={n: (v - tq * e, v + tq * e)
+                                  for n, v, e in zip(names, est, se)},
+            confidence=confidence, covariance=cov, correlation=corr, residuals=r, cost=cost,
+            jacobian=J, singular_values=sv, predictions=_predictions(self.exps, r),
+            results=results, status=stats["return_status"],
+            success=bool(stats.get("success", True)), iterations=int(stats["iter_count"]),
+            simulations=simulations, stats=stats, method=method,
+            time=_time.perf_counter() - t_start, _experiments=self.exps)
+
+
+def _statistics(r, J, n_par, confidence):
+    """``(cost, covariance, standard errors, correlation, Student's t quantile)`` of the
+    residuals ``r`` with the Jacobian ``J`` of ``n_par`` estimates."""
+    n_res = len(r)
     dof = n_res - n_par
     cost = 0.5 * float(r @ r)
     if dof > 0:
@@ -1067,8 +1159,11 @@ def fit(model, data, parameters, *, inputs=None, overrides=None, weights=None, b
     se = np.sqrt(np.abs(np.diag(cov)))
     with np.errstate(invalid="ignore", divide="ignore"):
         corr = cov / np.outer(se, se)
-    names = unknowns.names
-    values = unknowns.overrides(est)
+    return cost, cov, se, corr, tq
+
+
+def _predictions(exps, r):
+    """Per experiment, each signal's model value at its samples, from the residuals."""
     predictions, k = [], 0
     for exp in exps:
         n = exp.values.size
@@ -1077,20 +1172,22 @@ def fit(model, data, parameters, *, inputs=None, overrides=None, weights=None, b
         with np.errstate(invalid="ignore", divide="ignore"):
             model_vals = np.where(exp.weights > 0, rk / exp.weights + exp.values, np.nan)
         predictions.append(dict(zip(exp.signals, model_vals)))
-    results = []
-    for run in runs:
-        p_fit, s_fit = unknowns.vectors(ca.DM(ws[:len(unknowns)]), run.p_num, run.s_num)
-        results.append(run.result(ca.evalf(p_fit), ca.evalf(s_fit)))
-    return FitResult(
-        parameters=values, parameter_names=names,
-        standard_errors=dict(zip(names, se)),
-        confidence_intervals={n: (v - tq * e, v + tq * e) for n, v, e in zip(names, est, se)},
-        confidence=confidence, covariance=cov, correlation=corr, residuals=r, cost=cost,
-        jacobian=J, singular_values=sv, predictions=predictions, results=results,
-        status=stats["return_status"], success=bool(stats.get("success", True)),
-        iterations=int(stats["iter_count"]), simulations=simulations,
-        stats=stats, method=method, time=_time.perf_counter() - t_start,
-        _experiments=exps)
+    return predictions
+
+
+def _node_guess(run, unknowns, x0s, bounds):
+    """Multiple shooting's node states on the trajectory of the initial guess ``x0s`` (the
+    states at the inner boundaries of the segments ``bounds``) and their scale (each
+    state's largest magnitude, else 1): ``(nodes (nx, n), scale (nx,))``."""
+    rm = run.rm
+    n_nodes = len(bounds) - 2
+    if not n_nodes:
+        return np.zeros((rm.nx, 0)), np.ones(rm.nx)
+    pg, sg = unknowns.vectors(ca.DM(x0s), run.p_num, run.s_num)
+    _, _, ends_num, _ = run.shoot(pg, sg, bounds, np.zeros(0))
+    nodes = np.array(ca.evalf(ca.horzcat(*ends_num[:-1]))).reshape(rm.nx, n_nodes)
+    mag = np.max(np.abs(nodes), axis=1)
+    return nodes, np.where(mag > 0, mag, 1.0)
 
 
 def _check_rank(J, theta, unknowns, rank_tol, where):
@@ -1190,6 +1287,35 @@ def optimize(model, objective, parameters, constraints=(), *, stop_time, start_t
     -------
     OptimizeResult
     """
+    objective_terms, constraints = _optimization_terms(
+        objective, constraints, hessian, start_time, stop_time, intervals, path_points)
+    t_start = _time.perf_counter()
+    rm = reduced_model(model)
+    if rm.nx == 0:
+        raise ModelError(f"{rm.name} has no states: nothing to integrate")
+    unknowns = _Unknowns(rm, parameters, bounds, scale)
+    _refuse_timed_unknowns(rm, unknowns.names)
+    v = Variables(rm)
+    all_terms = objective_terms + constraints
+    integrands = [t.symbolic(v) for t in all_terms if t.kind == "integral"]
+    quad = ca.vertcat(*integrands) if integrands else ca.SX(0, 1)
+    plugin, opts = _integrator_options(rm, integrator, rtol, atol, max_steps)
+    run = _Run(rm, start_time, stop_time, inputs, overrides, plugin, opts, quad)
+    run.check_initial()
+    clash = set(overrides or {}) & set(unknowns.names)
+    if clash:
+        raise ParameterError(f"{sorted(clash)} are optimized and cannot also be given in "
+                             "overrides")
+    problem = _OptimizeProblem(run, unknowns, v, objective_terms, constraints,
+                               int(intervals), int(path_points))
+    sol, stats = problem.solve(_ipopt_options(tol, max_iter, verbose, hessian, ipopt_options),
+                               max_iter)
+    return problem.result(sol, stats, t_start)
+
+
+def _optimization_terms(objective, constraints, hessian, start_time, stop_time, intervals,
+                        path_points):
+    """optimize()'s arguments checked: the objective's terms and the list of constraints."""
     _check_choice("hessian", hessian, ("limited-memory", "exact"))
     if not stop_time > start_time:
         raise ParameterError(f"stop_time ({stop_time}) must be greater than start_time "
@@ -1208,86 +1334,112 @@ def optimize(model, objective, parameters, constraints=(), *, stop_time, start_t
                                  "integral() term")
         if c.lower == -np.inf and c.upper == np.inf:
             raise ParameterError(f"constraint {c!r} has no lower or upper bound")
-    t_start = _time.perf_counter()
-    rm = reduced_model(model)
-    if rm.nx == 0:
-        raise ModelError(f"{rm.name} has no states: nothing to integrate")
-    unknowns = _Unknowns(rm, parameters, bounds, scale)
-    _refuse_timed_unknowns(rm, unknowns.names)
-    v = Variables(rm)
-    all_terms = objective_terms + constraints
-    integrands = [t.symbolic(v) for t in all_terms if t.kind == "integral"]
-    quad = ca.vertcat(*integrands) if integrands else ca.SX(0, 1)
-    plugin, opts = _integrator_options(rm, integrator, rtol, atol, max_steps)
-    run = _Run(rm, start_time, stop_time, inputs, overrides, plugin, opts, quad)
-    run.check_initial()
-    clash = set(overrides or {}) & set(unknowns.names)
-    if clash:
-        raise ParameterError(f"{sorted(clash)} are optimized and cannot also be given in "
-                             "overrides")
+    return objective_terms, constraints
 
-    bk = run.boundaries(int(intervals))
-    times = np.unique(np.concatenate(
-        [[run.t0]] + [np.linspace(a, b, int(path_points) + 1)[1:]
-                      for a, b in zip(bk[:-1], bk[1:])]))
-    theta = ca.MX.sym("theta", len(unknowns))
-    x0s = unknowns.guess / unknowns.scale
-    n_nodes = len(bk) - 2
-    p, s = unknowns.vectors(theta, run.p_num, run.s_num)
-    if n_nodes:
-        pg, sg = unknowns.vectors(ca.DM(x0s), run.p_num, run.s_num)
-        _, _, ends_num, _ = run.shoot(pg, sg, bk, np.zeros(0))
-        nodes = np.array(ca.evalf(ca.horzcat(*ends_num[:-1]))).reshape(rm.nx, n_nodes)
-        mag = np.max(np.abs(nodes), axis=1)
-        xs = np.where(mag > 0, mag, 1.0)
-        S = ca.MX.sym("nodes", rm.nx, n_nodes)
-        starts = [S[:, j] * ca.DM(xs) for j in range(n_nodes)]
-        wvec = ca.vertcat(theta, ca.vec(S))
-        w0 = np.concatenate([x0s, (nodes / xs[:, None]).T.ravel()])
-    else:
-        starts, wvec, w0 = None, theta, x0s
-    X, Z, ends, Q = run.shoot(p, s, bk, times, starts)
-    exprs = [t.symbolic(v) for t in all_terms if t.kind != "integral"]
-    pf = run.point_function(ca.vertcat(*exprs)) if exprs else None
-    P = run.evaluate(pf, times, X, Z, p) if pf is not None else None
-    lookup, qk, ek = [], 0, 0
-    for t in all_terms:
-        if t.kind == "integral":
-            lookup.append(Q[qk]); qk += 1
-        elif t.kind == "terminal":
-            lookup.append(P[ek, -1]); ek += 1
+
+class _OptimizeProblem:
+    """optimize()'s NLP: the horizon of ``run`` in ``intervals`` multiple-shooting
+    intervals (the unknowns and the node states as variables), the objective's and the
+    constraints' terms evaluated at ``path_points`` points per interval (integrals as
+    quadratures), continuity and binding constraints; and the :class:`OptimizeResult`."""
+
+    def __init__(self, run, unknowns, v, objective_terms, constraints, intervals,
+                 path_points):
+        self.run, self.unknowns = run, unknowns
+        self.objective_terms, self.constraints = objective_terms, constraints
+        self._shooting(intervals, path_points)
+        self._terms(v, objective_terms + constraints)
+        self._constraints()
+
+    def _shooting(self, intervals, path_points):
+        """The NLP's variables ``wvec`` and start ``w0``, and the shot trajectory: states
+        at the path points, the segments' ends, the quadratures."""
+        run, unknowns = self.run, self.unknowns
+        rm = run.rm
+        bk = run.boundaries(intervals)
+        self.times = times = np.unique(np.concatenate(
+            [[run.t0]] + [np.linspace(a, b, path_points + 1)[1:]
+                          for a, b in zip(bk[:-1], bk[1:])]))
+        self.theta = theta = ca.MX.sym("theta", len(unknowns))
+        self.x0s = x0s = unknowns.guess / unknowns.scale
+        self.n_nodes = n_nodes = len(bk) - 2
+        p, s = unknowns.vectors(theta, run.p_num, run.s_num)
+        self.p = p
+        if n_nodes:
+            nodes, self.xs = _node_guess(run, unknowns, x0s, bk)
+            S = ca.MX.sym("nodes", rm.nx, n_nodes)
+            self.starts = [S[:, j] * ca.DM(self.xs) for j in range(n_nodes)]
+            self.wvec = ca.vertcat(theta, ca.vec(S))
+            self.w0 = np.concatenate([x0s, (nodes / self.xs[:, None]).T.ravel()])
         else:
-            lookup.append(ca.vec(P[ek, :])); ek += 1
-    f = sum(t.weight * e for t, e in zip(objective_terms, lookup[:len(objective_terms)]))
-    g_parts, lbg, ubg = [], [], []
-    if n_nodes:
-        for j in range(n_nodes):
-            g_parts.append((ends[j] - starts[j]) / ca.DM(xs))
-        lbg.append(np.zeros(rm.nx * n_nodes)); ubg.append(np.zeros(rm.nx * n_nodes))
-    for c, e in zip(constraints, lookup[len(objective_terms):]):
-        g_parts.append(e)
-        lbg.append(np.full(e.numel(), c.lower)); ubg.append(np.full(e.numel(), c.upper))
-    g_bind, lb_bind, ub_bind = _binding_constraints(rm, unknowns, [run], theta)
-    g_parts.append(g_bind); lbg.append(lb_bind); ubg.append(ub_bind)
-    g = ca.vertcat(*g_parts) if g_parts else ca.MX(0, 1)
-    nlp = {"x": wvec, "f": f, "g": g}
-    lbw = np.concatenate([unknowns.lower / unknowns.scale, np.full(len(w0) - len(x0s), -np.inf)])
-    ubw = np.concatenate([unknowns.upper / unknowns.scale, np.full(len(w0) - len(x0s), np.inf)])
-    sol, stats = _run_ipopt("optimize", nlp,
-                            _ipopt_options(tol, max_iter, verbose, hessian, ipopt_options),
-                            {"x0": w0, "lbx": lbw, "ubx": ubw,
-                             "lbg": np.concatenate(lbg) if lbg else 0,
-                             "ubg": np.concatenate(ubg) if ubg else 0},
-                            f"optimization of {', '.join(unknowns.names)}", max_iter)
-    ws = np.array(sol["x"]).ravel()
-    est = ws[:len(unknowns)] * unknowns.scale
-    values = unknowns.overrides(est)
-    cons_fun = ca.Function("constraints", [wvec], lookup[len(objective_terms):])
-    cons = [np.array(c).ravel() for c in cons_fun.call([ws])] if constraints else []
-    return OptimizeResult(
-        parameters=values, objective=float(sol["f"]), constraints=cons,
-        result=run.result(*(ca.evalf(a) for a in unknowns.vectors(
-            ca.DM(ws[:len(unknowns)]), run.p_num, run.s_num))),
-        status=stats["return_status"], success=bool(stats.get("success", True)),
-        iterations=int(stats["iter_count"]), simulations=_simulation_count(stats),
-        stats=stats, time=_time.perf_counter() - t_start)
+            self.starts, self.wvec, self.w0 = None, theta, x0s
+        self.X, self.Z, self.ends, self.Q = run.shoot(p, s, bk, times, self.starts)
+
+    def _terms(self, v, all_terms):
+        """Every term's expression of the NLP variables (``lookup``, objective terms first)
+        and the objective ``f``."""
+        run = self.run
+        exprs = [t.symbolic(v) for t in all_terms if t.kind != "integral"]
+        pf = run.dynamics.point_function(ca.vertcat(*exprs)) if exprs else None
+        P = _evaluate(pf, self.times, self.X, self.Z, self.p) if pf is not None else None
+        lookup, qk, ek = [], 0, 0
+        for t in all_terms:
+            if t.kind == "integral":
+                lookup.append(self.Q[qk]); qk += 1
+            elif t.kind == "terminal":
+                lookup.append(P[ek, -1]); ek += 1
+            else:
+                lookup.append(ca.vec(P[ek, :])); ek += 1
+        self.lookup = lookup
+        n = len(self.objective_terms)
+        self.f = sum(t.weight * e for t, e in zip(self.objective_terms, lookup[:n]))
+
+    def _constraints(self):
+        """The constraints ``g`` and their bounds: continuity at the nodes, the
+        constraint terms, the bound parameters' limits."""
+        rm, n_nodes = self.run.rm, self.n_nodes
+        g_parts, lbg, ubg = [], [], []
+        if n_nodes:
+            for j in range(n_nodes):
+                g_parts.append((self.ends[j] - self.starts[j]) / ca.DM(self.xs))
+            lbg.append(np.zeros(rm.nx * n_nodes)); ubg.append(np.zeros(rm.nx * n_nodes))
+        for c, e in zip(self.constraints, self.lookup[len(self.objective_terms):]):
+            g_parts.append(e)
+            lbg.append(np.full(e.numel(), c.lower)); ubg.append(np.full(e.numel(), c.upper))
+        g_bind, lb_bind, ub_bind = _binding_constraints(rm, self.unknowns, [self.run],
+                                                        self.theta)
+        g_parts.append(g_bind); lbg.append(lb_bind); ubg.append(ub_bind)
+        self.g = ca.vertcat(*g_parts) if g_parts else ca.MX(0, 1)
+        self.lbg, self.ubg = lbg, ubg
+
+    def solve(self, nlp_opts, max_iter):
+        """Run IPOPT: ``(sol, stats)``."""
+        unknowns, w0, x0s = self.unknowns, self.w0, self.x0s
+        nlp = {"x": self.wvec, "f": self.f, "g": self.g}
+        lbw = np.concatenate([unknowns.lower / unknowns.scale,
+                              np.full(len(w0) - len(x0s), -np.inf)])
+        ubw = np.concatenate([unknowns.upper / unknowns.scale,
+                              np.full(len(w0) - len(x0s), np.inf)])
+        lbg, ubg = self.lbg, self.ubg
+        return _run_ipopt("optimize", nlp, nlp_opts,
+                          {"x0": w0, "lbx": lbw, "ubx": ubw,
+                           "lbg": np.concatenate(lbg) if lbg else 0,
+                           "ubg": np.concatenate(ubg) if ubg else 0},
+                          f"optimization of {', '.join(unknowns.names)}", max_iter)
+
+    def result(self, sol, stats, t_start):
+        """The :class:`OptimizeResult` of IPOPT's solution ``sol``."""
+        run, unknowns = self.run, self.unknowns
+        ws = np.array(sol["x"]).ravel()
+        est = ws[:len(unknowns)] * unknowns.scale
+        values = unknowns.overrides(est)
+        cons_fun = ca.Function("constraints", [self.wvec],
+                               self.lookup[len(self.objective_terms):])
+        cons = [np.array(c).ravel() for c in cons_fun.call([ws])] if self.constraints else []
+        return OptimizeResult(
+            parameters=values, objective=float(sol["f"]), constraints=cons,
+            result=run.result(*(ca.evalf(a) for a in unknowns.vectors(
+                ca.DM(ws[:len(unknowns)]), run.p_num, run.s_num))),
+            status=stats["return_status"], success=bool(stats.get("success", True)),
+            iterations=int(stats["iter_count"]), simulations=_simulation_count(stats),
+            stats=stats, time=_time.perf_counter() - t_start)

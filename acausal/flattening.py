@@ -172,20 +172,7 @@ def flatten(model):
     origins.extend(connection.origins)
     _propagate_input_rates(groups, model)
 
-    loose = []
-    for conn in all_connectors:
-        if sets.has_inside(conn):
-            continue
-        if conn.causality == "input" and conn.owner is not model:
-            raise ConnectError(
-                f"signal input {conn.path} is not connected: connect it to a signal source "
-                "(e.g. signals.Constant) or make it an input of the top-level model")
-        for q in conn.quantities():
-            if q.kind == "flow":
-                loose.append(q)
-                path = found.variable_paths[found.index[id(q)]]
-                origins.append(Origin(f"{path.rsplit('.', 1)[0]} (unconnected)",
-                                      f"{path} = 0"))
+    loose = _loose_flows(all_connectors, sets, model, found, origins)
     layout.append((0, len(direct), len(loose)))
     direct.extend(q.sym - 0 for q in loose)
 
@@ -226,6 +213,27 @@ def flatten(model):
         connections=connection.linear(position[-1], position[0][-len(loose):] if loose
                                       else position[0][:0],
                                       [found.index[id(q)] for q in loose]))
+
+
+def _loose_flows(all_connectors, sets, model, found, origins):
+    """The flows of connectors connected to nothing inside (each is zero: its origin is
+    appended to ``origins``); an unconnected signal input below the top level is an
+    error."""
+    loose = []
+    for conn in all_connectors:
+        if sets.has_inside(conn):
+            continue
+        if conn.causality == "input" and conn.owner is not model:
+            raise ConnectError(
+                f"signal input {conn.path} is not connected: connect it to a signal source "
+                "(e.g. signals.Constant) or make it an input of the top-level model")
+        for q in conn.quantities():
+            if q.kind == "flow":
+                loose.append(q)
+                path = found.variable_paths[found.index[id(q)]]
+                origins.append(Origin(f"{path.rsplit('.', 1)[0]} (unconnected)",
+                                      f"{path} = 0"))
+    return loose
 
 
 def _check_bindings(found, model):

@@ -471,168 +471,220 @@ def _fingerprint(model):
 
 
 def _build(model):
-    clock = _PhaseClock()
-    flat = flatten(model)
-    clock("flatten")
-    check_units(flat)
-    clock("units")
-    al = eliminate_aliases(flat)
-    clock("aliases")
-    discretes = flat.discretes()
-    pres = [q.previous() for q in discretes]
-    cond_syms = [c.sym for c in flat.conditions]
-    d_syms = cond_syms + [q.sym for q in pres] + ([initial] if discretes or cond_syms else [])
-    d_start = ([0.0] * len(cond_syms) + [_guess(q) for q in discretes]
-               + ([1.0] if discretes or cond_syms else []))
-    known_syms = ([q.sym for q in flat.parameters] + [q.sym for q in flat.inputs] + [time]
-                  + d_syms)
-    known_vals = ([q.value for q in flat.parameters] + [0.0] * len(flat.inputs) + [0.0]
-                  + d_start)
-    table = flat.symbol_table
-    idx = reduce_index(al.residuals, al.origins, al.variables, (known_syms, known_vals),
-                       rated=[q for q in flat.inputs if q.rate is not None], symbols=table)
-    clock("index reduction")
-    g_idx = idx.residuals
-    w = table.column(idx.unknowns)
-    blt = sort_and_solve(g_idx, idx.origins, idx.unknowns, _column(d_syms), symbols=w,
-                         incidence=idx.incidence)
-    clock("blt")
+    builder = _Builder(model)
+    builder.structure()
+    builder.expressions()
+    builder.initialization()
+    builder.metadata()
+    return builder.reduced_model()
 
-    x = table.column(idx.states)
-    z = table.column(blt.implicit)
-    u = _column([q.sym for q in flat.inputs])
-    p = flat.parameter_symbols
 
-    # Reported variables: every flat variable (aliases by their values), and the
-    # derivative of every state.
-    reported = al.reported()
-    path_of = dict(zip(map(id, flat.variables), flat.variable_paths))
-    state_paths = [path_of.get(id(q)) or q.path for q in idx.states]
-    # Fixed starts become initial conditions s_k; initial equations are added as written.
-    fixed_rows = [k for k, q in enumerate(flat.variables) if q.fixed and q.kind != "discrete"]
-    fixed = [flat.variables[k] for k in fixed_rows]
-    fixed_paths = [flat.variable_paths[k] for k in fixed_rows]
-    s_syms = [ca.SX.sym(f"start({path})") for path in fixed_paths]
-    s_vec = _column(s_syms)
-    start_res = _rows(reported, fixed_rows) - s_vec
-    init_eqs = _column(al.initial_equations)
+class _Builder:
+    """``build()`` stage by stage: the structural passes, the model's expressions in the
+    states (substituted), its initial system and its metadata, the ReducedModel. Every
+    stage keeps what the later ones need as attributes; each phase is timed."""
 
-    # Event relations and when-clauses, written in flat variables: substitute aliases too.
-    relations = al.substitute([c.relation for c in flat.conditions])
-    crossings = al.substitute([c.crossing for c in flat.conditions])
-    when_conds = al.substitute([cond for _, cond, _ in flat.whens])
-    assertions = al.substitute([cond for _, cond, _ in flat.asserts])
-    reinit_vars = [v for _, _, assigns in flat.whens for v, _ in assigns]
-    reinit_vals = al.substitute([e for _, _, assigns in flat.whens for _, e in assigns])
-    reinit_exprs = al.substitute(reinit_vars)
+    def __init__(self, model):
+        self.model = model
+        self.clock = _PhaseClock()
 
-    pieces = [table.column(idx.state_derivatives), reported, start_res, init_eqs,
-              _column(blt.residuals), _column(relations), _column(crossings),
-              _column(when_conds), _column(reinit_vals), _column(reinit_exprs),
-              _column([ca.vec(jac) for jac, _, _ in blt.switched]), _column(assertions)]
-    shortened, path_jacobian = 0, None
-    if blt.assignments:
-        (v, vdef), = blt.assignments
-        vdef, differences = shorten_differences(v, vdef)
-        shortened = differences.shortened
-        clock("paths")
-        dynamics = [pieces[0], pieces[4]]
-        long_differences = differences.longest >= MIN_TERMS
-        if long_differences:
-            pieces += [differences.terms, _rows(v, differences.rows)]
-        pieces = _substitute_assignments(v, vdef, pieces, flat.calls)
-        if long_differences:
-            values = pieces.pop()
-            path_jacobian = _path_jacobian(v, vdef, differences, dynamics, pieces.pop(),
-                                           values, ca.vertcat(x, z), flat.calls)
-    (ode, var_exprs, start_exprs, init_exprs, alg, relations, crossings, when_conds,
-     reinit_vals, reinit_exprs, switched_jacs, assertions) = pieces
-    clock("substitution")
-    switched, k = [], 0
-    for jac, rows, cols in blt.switched:
-        n = jac.size1()
-        switched.append((ca.reshape(switched_jacs[k:k + n * n], n, n),
-                         [idx.origins[r] for r in rows], [idx.unknowns[c].path for c in cols]))
-        k += n * n
-    nx = len(idx.states)
+    def structure(self):
+        """Flatten, check units, eliminate aliases, reduce the index, sort and solve (BLT)."""
+        clock = self.clock
+        self.flat = flat = flatten(self.model)
+        clock("flatten")
+        check_units(flat)
+        clock("units")
+        self.al = al = eliminate_aliases(flat)
+        clock("aliases")
+        self.discretes = discretes = flat.discretes()
+        pres = [q.previous() for q in discretes]
+        cond_syms = [c.sym for c in flat.conditions]
+        self.d_syms = d_syms = (cond_syms + [q.sym for q in pres]
+                                + ([initial] if discretes or cond_syms else []))
+        self.d_start = d_start = ([0.0] * len(cond_syms) + [_guess(q) for q in discretes]
+                                  + ([1.0] if discretes or cond_syms else []))
+        known_syms = ([q.sym for q in flat.parameters] + [q.sym for q in flat.inputs] + [time]
+                      + d_syms)
+        known_vals = ([q.value for q in flat.parameters] + [0.0] * len(flat.inputs) + [0.0]
+                      + d_start)
+        table = flat.symbol_table
+        self.idx = idx = reduce_index(al.residuals, al.origins, al.variables,
+                                      (known_syms, known_vals),
+                                      rated=[q for q in flat.inputs if q.rate is not None],
+                                      symbols=table)
+        clock("index reduction")
+        self.w = w = table.column(idx.unknowns)
+        self.blt = sort_and_solve(idx.residuals, idx.origins, idx.unknowns, _column(d_syms),
+                                  symbols=w, incidence=idx.incidence)
+        clock("blt")
 
-    # Bound parameters are reported as their bindings, expressions of p.
-    names = (flat.variable_paths + [f"der({path})" for path in state_paths]
-             + flat.bound_paths)
-    names_index = {n: i for i, n in enumerate(names)}
-    bound_expressions = _column([q.binding for q in flat.bound_parameters])
-    var_exprs = ca.vertcat(var_exprs, ode, bound_expressions)
-    conditions = ca.vertcat(start_exprs, init_exprs)
-    # The initial system stays sparse: model equations + conditions over (x, w), where w
-    # are all non-state unknowns. (Conditions written in x alone can be dense: with
-    # relative states, each absolute position depends on every s_rel before it.)
-    sparse_conditions = ca.vertcat(start_res, init_eqs)
-    selected, redundant = _select_conditions(g_idx, sparse_conditions, x, w,
-                                             idx, al, flat)
-    init_system = ca.vertcat(g_idx, _rows(sparse_conditions, selected))
+    def expressions(self):
+        """Every expression of the model in the states (the assignments of the BLT
+        substituted): rates, reported variables, start and initial residuals, algebraic
+        residuals, events, reinits, mode-dependent blocks, assertions."""
+        flat, al, idx, blt = self.flat, self.al, self.idx, self.blt
+        table = flat.symbol_table
+        self.x = table.column(idx.states)
+        self.z = table.column(blt.implicit)
+        self.u = _column([q.sym for q in flat.inputs])
+        self.p = flat.parameter_symbols
 
-    info = _variable_info(flat, idx, state_paths)
-    bindings = _bindings(flat, info)
-    init = _rows(conditions, selected)
-    stats = {
-        "variables": len(flat.variables), "equations": flat.residuals.numel(),
-        "aliases": al.members.size, "after_aliases": al.residuals.numel(),
-        "differentiated": idx.differentiated, "dummies": [q.path for q in idx.dummies],
-        "states": nx, "implicit": len(blt.implicit),
-        "blocks": blt.blocks, "shortened": shortened,
-    }
-    # Conditions left over are checked after the initial solve: start values by name,
-    # initial equations by where they are written.
-    red_starts = [k for k in redundant if k < len(fixed)]
-    red_initial = [k - len(fixed) for k in redundant if k >= len(fixed)]
-    x_syms = [q.sym for q in idx.states]
-    reinit_exprs, reinit_vals = ca.vertsplit(reinit_exprs), ca.vertsplit(reinit_vals)
-    reinits, k = [], 0
-    for where, _, assigns in flat.whens:
-        group = []
-        for var, _ in assigns:
-            group.append(_reinit_target(where, var, reinit_exprs[k], reinit_vals[k], x, x_syms))
-            k += 1
-        reinits.append(group)
-    unknown_index = {id(q): i for i, q in enumerate(idx.unknowns)}
-    discretes_paths = [path_of[id(q)] for q in discretes]
-    clock("initialization and metadata")
-    stats["seconds"] = clock.phases
-    return ReducedModel(
-        name=flat.name, t=time, x=x, z=z, u=u, p=p, s=s_vec,
-        state_names=state_paths,
-        algebraic_names=[path_of.get(id(q)) or q.path for q in blt.implicit],
-        input_names=[q.path for q in flat.inputs],
-        parameter_names=list(flat.parameter_paths),
-        start_names=fixed_paths,
-        parameter_values=np.array([q.value for q in flat.parameters], dtype=float),
-        start_values=np.array([q.value for q in fixed], dtype=float),
-        x_guess=np.array([_guess(q) for q in idx.states], dtype=float),
-        z_guess=np.array([_guess(q) for q in blt.implicit], dtype=float),
-        ode=ode, alg=alg, vars=var_exprs,
-        out=_column([var_exprs[names_index[q.path]] for q in flat.outputs]),
-        init=init, w=w, init_system=init_system,
-        w_guess=np.array([_guess(q) for q in idx.unknowns], dtype=float),
-        z_in_w=[unknown_index[id(q)] for q in blt.implicit], names=names,
-        output_names=[q.path for q in flat.outputs], info=info,
-        redundant_starts=red_starts, start_residuals=start_exprs,
-        redundant_initial=[_initial_text(flat, k) for k in red_initial],
-        redundant_initial_residuals=_rows(init_exprs, red_initial),
-        time_events=_event_times(flat), fixed_time_events=list(
-            flat.time_events), timed_events=_column(flat.timed_events), statistics=stats,
-        d=_column(d_syms), d_start=np.array(d_start, dtype=float),
-        condition_names=[c.path for c in flat.conditions],
-        discrete_names=discretes_paths,
-        pre_sources=[names_index[path] for path in discretes_paths],
-        relations=relations, crossings=crossings,
-        when_conditions=when_conds, reinits=reinits, switched_blocks=switched,
-        assertions=assertions,
-        assertion_messages=[f"{where}: {message}" for where, _, message in flat.asserts],
-        event_handlers=_event_handlers(model), bindings=bindings, external_calls=flat.calls,
-        algebraic_loops=[
-            f"{_describe(idx.equations, idx.origins, rows)} for "
-            f"{', '.join(idx.unknowns[c].path for c in cols)}" for rows, cols in blt.loops],
-        bound_expressions=bound_expressions, path_jacobian=path_jacobian)
+        # Reported variables: every flat variable (aliases by their values), and the
+        # derivative of every state.
+        reported = al.reported()
+        self.path_of = path_of = dict(zip(map(id, flat.variables), flat.variable_paths))
+        self.state_paths = [path_of.get(id(q)) or q.path for q in idx.states]
+        # Fixed starts become initial conditions s_k; initial equations are added as written.
+        fixed_rows = [k for k, q in enumerate(flat.variables) if q.fixed and q.kind != "discrete"]
+        self.fixed = [flat.variables[k] for k in fixed_rows]
+        self.fixed_paths = fixed_paths = [flat.variable_paths[k] for k in fixed_rows]
+        s_syms = [ca.SX.sym(f"start({path})") for path in fixed_paths]
+        self.s_vec = s_vec = _column(s_syms)
+        self.start_res = start_res = _rows(reported, fixed_rows) - s_vec
+        self.init_eqs = init_eqs = _column(al.initial_equations)
+
+        # Event relations and when-clauses, written in flat variables: substitute aliases too.
+        relations = al.substitute([c.relation for c in flat.conditions])
+        crossings = al.substitute([c.crossing for c in flat.conditions])
+        when_conds = al.substitute([cond for _, cond, _ in flat.whens])
+        assertions = al.substitute([cond for _, cond, _ in flat.asserts])
+        reinit_vars = [v for _, _, assigns in flat.whens for v, _ in assigns]
+        reinit_vals = al.substitute([e for _, _, assigns in flat.whens for _, e in assigns])
+        reinit_exprs = al.substitute(reinit_vars)
+
+        pieces = [table.column(idx.state_derivatives), reported, start_res, init_eqs,
+                  _column(blt.residuals), _column(relations), _column(crossings),
+                  _column(when_conds), _column(reinit_vals), _column(reinit_exprs),
+                  _column([ca.vec(jac) for jac, _, _ in blt.switched]), _column(assertions)]
+        pieces = self._substituted(pieces)
+        (self.ode, self.var_exprs, self.start_exprs, self.init_exprs, self.alg,
+         self.relations, self.crossings, self.when_conds, self.reinit_vals, self.reinit_exprs,
+         switched_jacs, self.assertions) = pieces
+        self.clock("substitution")
+        switched, k = [], 0
+        for jac, rows, cols in blt.switched:
+            n = jac.size1()
+            switched.append((ca.reshape(switched_jacs[k:k + n * n], n, n),
+                             [idx.origins[r] for r in rows], [idx.unknowns[c].path for c in cols]))
+            k += n * n
+        self.switched = switched
+
+    def _substituted(self, pieces):
+        """``pieces`` with the BLT's assignments substituted (the chains' differences
+        shortened first); the :class:`PathJacobian` of the dynamics where they are long."""
+        blt, flat = self.blt, self.flat
+        self.shortened, self.path_jacobian = 0, None
+        if blt.assignments:
+            (v, vdef), = blt.assignments
+            vdef, differences = shorten_differences(v, vdef)
+            self.shortened = differences.shortened
+            self.clock("paths")
+            dynamics = [pieces[0], pieces[4]]
+            long_differences = differences.longest >= MIN_TERMS
+            if long_differences:
+                pieces += [differences.terms, _rows(v, differences.rows)]
+            pieces = _substitute_assignments(v, vdef, pieces, flat.calls)
+            if long_differences:
+                values = pieces.pop()
+                self.path_jacobian = _path_jacobian(v, vdef, differences, dynamics,
+                                                    pieces.pop(), values,
+                                                    ca.vertcat(self.x, self.z), flat.calls)
+        return pieces
+
+    def initialization(self):
+        """The reported names and expressions, the initial system (sparse: model equations
+        and the selected conditions over (x, w)) and the conditions left over."""
+        flat, idx, al, x, w = self.flat, self.idx, self.al, self.x, self.w
+        # Bound parameters are reported as their bindings, expressions of p.
+        self.names = (flat.variable_paths + [f"der({path})" for path in self.state_paths]
+                      + flat.bound_paths)
+        self.names_index = {n: i for i, n in enumerate(self.names)}
+        self.bound_expressions = _column([q.binding for q in flat.bound_parameters])
+        self.var_exprs = ca.vertcat(self.var_exprs, self.ode, self.bound_expressions)
+        conditions = ca.vertcat(self.start_exprs, self.init_exprs)
+        # The initial system stays sparse: model equations + conditions over (x, w), where w
+        # are all non-state unknowns. (Conditions written in x alone can be dense: with
+        # relative states, each absolute position depends on every s_rel before it.)
+        sparse_conditions = ca.vertcat(self.start_res, self.init_eqs)
+        selected, redundant = _select_conditions(idx.residuals, sparse_conditions, x, w,
+                                                 idx, al, flat)
+        self.init_system = ca.vertcat(idx.residuals, _rows(sparse_conditions, selected))
+        self.info = _variable_info(flat, idx, self.state_paths)
+        self.bindings = _bindings(flat, self.info)
+        self.init = _rows(conditions, selected)
+        # Conditions left over are checked after the initial solve: start values by name,
+        # initial equations by where they are written.
+        self.red_starts = [k for k in redundant if k < len(self.fixed)]
+        self.red_initial = [k - len(self.fixed) for k in redundant if k >= len(self.fixed)]
+
+    def metadata(self):
+        """The statistics of the build, the reinits' targets and the other indices."""
+        flat, idx, al, blt = self.flat, self.idx, self.al, self.blt
+        self.stats = {
+            "variables": len(flat.variables), "equations": flat.residuals.numel(),
+            "aliases": al.members.size, "after_aliases": al.residuals.numel(),
+            "differentiated": idx.differentiated, "dummies": [q.path for q in idx.dummies],
+            "states": len(idx.states), "implicit": len(blt.implicit),
+            "blocks": blt.blocks, "shortened": self.shortened,
+        }
+        x_syms = [q.sym for q in idx.states]
+        reinit_exprs = ca.vertsplit(self.reinit_exprs)
+        reinit_vals = ca.vertsplit(self.reinit_vals)
+        reinits, k = [], 0
+        for where, _, assigns in flat.whens:
+            group = []
+            for var, _ in assigns:
+                group.append(_reinit_target(where, var, reinit_exprs[k], reinit_vals[k],
+                                            self.x, x_syms))
+                k += 1
+            reinits.append(group)
+        self.reinits = reinits
+        self.unknown_index = {id(q): i for i, q in enumerate(idx.unknowns)}
+        self.discretes_paths = [self.path_of[id(q)] for q in self.discretes]
+        self.clock("initialization and metadata")
+        self.stats["seconds"] = self.clock.phases
+
+    def reduced_model(self):
+        flat, idx, blt, names_index = self.flat, self.idx, self.blt, self.names_index
+        var_exprs, discretes_paths = self.var_exprs, self.discretes_paths
+        return ReducedModel(
+            name=flat.name, t=time, x=self.x, z=self.z, u=self.u, p=self.p, s=self.s_vec,
+            state_names=self.state_paths,
+            algebraic_names=[self.path_of.get(id(q)) or q.path for q in blt.implicit],
+            input_names=[q.path for q in flat.inputs],
+            parameter_names=list(flat.parameter_paths),
+            start_names=self.fixed_paths,
+            parameter_values=np.array([q.value for q in flat.parameters], dtype=float),
+            start_values=np.array([q.value for q in self.fixed], dtype=float),
+            x_guess=np.array([_guess(q) for q in idx.states], dtype=float),
+            z_guess=np.array([_guess(q) for q in blt.implicit], dtype=float),
+            ode=self.ode, alg=self.alg, vars=var_exprs,
+            out=_column([var_exprs[names_index[q.path]] for q in flat.outputs]),
+            init=self.init, w=self.w, init_system=self.init_system,
+            w_guess=np.array([_guess(q) for q in idx.unknowns], dtype=float),
+            z_in_w=[self.unknown_index[id(q)] for q in blt.implicit], names=self.names,
+            output_names=[q.path for q in flat.outputs], info=self.info,
+            redundant_starts=self.red_starts, start_residuals=self.start_exprs,
+            redundant_initial=[_initial_text(flat, k) for k in self.red_initial],
+            redundant_initial_residuals=_rows(self.init_exprs, self.red_initial),
+            time_events=_event_times(flat), fixed_time_events=list(
+                flat.time_events), timed_events=_column(flat.timed_events),
+            statistics=self.stats,
+            d=_column(self.d_syms), d_start=np.array(self.d_start, dtype=float),
+            condition_names=[c.path for c in flat.conditions],
+            discrete_names=discretes_paths,
+            pre_sources=[names_index[path] for path in discretes_paths],
+            relations=self.relations, crossings=self.crossings,
+            when_conditions=self.when_conds, reinits=self.reinits,
+            switched_blocks=self.switched, assertions=self.assertions,
+            assertion_messages=[f"{where}: {message}" for where, _, message in flat.asserts],
+            event_handlers=_event_handlers(self.model), bindings=self.bindings,
+            external_calls=flat.calls,
+            algebraic_loops=[
+                f"{_describe(idx.equations, idx.origins, rows)} for "
+                f"{', '.join(idx.unknowns[c].path for c in cols)}" for rows, cols in blt.loops],
+            bound_expressions=self.bound_expressions, path_jacobian=self.path_jacobian)
 
 
 def _path_jacobian(v, vdef, differences, dynamics, terms, values, y, calls):

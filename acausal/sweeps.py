@@ -131,7 +131,12 @@ def sweep(model, parameters, outputs=None, executor=None, reduce="final", trajec
     shipped = rm if keep_results else _reporting(rm, outputs)
     records = _execute(shipped, list(enumerate(runs)), outputs, keep_results, options,
                        executor, max_workers, show_progress)
+    return _tabulate(pd, rm, runs, names, outputs, reducer, trajectories, grid, records)
 
+
+def _tabulate(pd, rm, runs, names, outputs, reducer, trajectories, grid, records):
+    """sweep()'s return value from the ``records`` of the runs: the table of swept values,
+    summaries and errors, with the results or the trajectories' array if asked for."""
     defaults = dict(zip(rm.parameter_names, rm.parameter_values))
     defaults.update(zip(rm.start_names, rm.start_values))
     table = {n: [run.get(n, defaults[n]) for run in runs] for n in names}
@@ -142,13 +147,7 @@ def sweep(model, parameters, outputs=None, executor=None, reduce="final", trajec
         else None
     for index, error, time, values, result in records:
         if error is None:
-            try:
-                for k, o in enumerate(outputs):
-                    summary[o][index] = float(reducer(time, values[:, k]))
-            except Exception as exc:  # a user's reducer must not abort the sweep either
-                error = f"reduce failed: {type(exc).__name__}: {exc}"
-                for o in outputs:
-                    summary[o][index] = np.nan
+            error = _summarize(summary, index, outputs, reducer, time, values)
         errors[index] = error
         if error is None and result is not None:
             results[index] = result
@@ -167,6 +166,19 @@ def sweep(model, parameters, outputs=None, executor=None, reduce="final", trajec
     if trajectories == "array":
         return df, array
     return df
+
+
+def _summarize(summary, index, outputs, reducer, time, values):
+    """Enter the summaries of run ``index`` into ``summary``; the error of a failed
+    reducer (its summaries NaN), else None."""
+    try:
+        for k, o in enumerate(outputs):
+            summary[o][index] = float(reducer(time, values[:, k]))
+    except Exception as exc:  # a user's reducer must not abort the sweep either
+        for o in outputs:
+            summary[o][index] = np.nan
+        return f"reduce failed: {type(exc).__name__}: {exc}"
+    return None
 
 
 # -- set-up ---------------------------------------------------------------------------------

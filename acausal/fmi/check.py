@@ -191,78 +191,110 @@ def check_fmu(path, model=None, stop_time=None, interval=None, parameters=None,
     # The archive is untrusted: fmpy (its zip extraction, lxml with entities) only ever
     # sees a folder that safe_extract wrote and XML that parse_xml accepted.
     with tempfile.TemporaryDirectory(prefix="acausal_check_") as unpacked:
-        try:
-            safe_extract(path, unpacked)
-        except FMUError as exc:
-            check.problems.append(f"refused the archive: {exc}")
+        md = _read_description(path, unpacked, check, read_model_description)
+        if md is None:
             return check
-        description = os.path.join(unpacked, "modelDescription.xml")
-        try:
-            if not os.path.isfile(description):
-                raise FMUError(f"{path}: no modelDescription.xml in the archive")
-            with open(description, "rb") as fh:
-                parse_xml(fh.read(), f"{path}: modelDescription.xml")
-        except FMUError as exc:
-            check.problems.append(f"cannot read modelDescription.xml: {exc}")
-            return check
-        try:
-            md = read_model_description(unpacked)
-        except Exception as exc:  # fmpy raises bare Exceptions for invalid descriptions
-            check.problems.append(f"cannot read modelDescription.xml: {exc}")
-            return check
-        check.model, check.fmi_version = md.modelName, md.fmiVersion
-        variables = md.modelVariables
-        check.counts = {
-            "states": len(md.derivatives),
-            "inputs": sum(v.causality == "input" for v in variables),
-            "outputs": sum(v.causality == "output" for v in variables),
-            "parameters": sum(v.causality == "parameter" for v in variables),
-            "variables": len(variables)}
-        check.problems += [str(p) for p in validate_fmu(unpacked)]
-        check.problems += _binary_problems(unpacked, md, binary_problems)
+        _validate(unpacked, md, check, validate_fmu, binary_problems)
         exp = md.defaultExperiment
         if stop_time is None:
             stop_time = float(exp.stopTime) if exp is not None and exp.stopTime else 1.0
         interval = interval or stop_time / 500
         native, window = None, 0.0
         if model is not None:
-            from ..reduced import reduced_model
-            from ..simulation import simulate
-            rm = reduced_model(model)
-            in_fmu = {v.name for v in variables}
-            if names is None:
-                names = list(rm.names) if len(rm.names) <= 200 else list(
-                    dict.fromkeys(rm.state_names + rm.output_names))
-            check.problems += [f"{n} is not a variable of the FMU" for n in names
-                               if n not in in_fmu]
-            names = [n for n in names if n in in_fmu]
-            window = event_window if event_window is not None else (
-                1e-6 * stop_time if rm.is_hybrid else 0.0)
-            ref_rtol = reference_rtol or max(rtol * 1e-2, 1e-12)
-            native = simulate(rm, stop_time=stop_time, interval=interval, rtol=ref_rtol,
-                              atol=ref_rtol * 1e-2, parameters=parameters)
+            native, names, window = _native_reference(
+                model, md, check, names, stop_time, interval, parameters, rtol,
+                event_window, reference_rtol)
         present = {"ModelExchange": md.modelExchange, "CoSimulation": md.coSimulation}
         for interface in interfaces:
-            if present.get(interface) is None:
-                continue
-            run = check.runs[interface] = {"points": 0, "error": None}
-            try:
-                result = simulate_fmu(unpacked, fmi_type=interface, stop_time=stop_time,
-                                      output_interval=interval, relative_tolerance=rtol,
-                                      start_values=dict(parameters or {}), output=names)
-            except Exception as exc:  # any failure of the binary is a failed check
-                run["error"] = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-                continue
-            run["points"] = len(result)
-            columns = [c for c in result.dtype.names if c != "time"]
-            if not all(np.all(np.isfinite(result[c])) for c in columns):
-                run["error"] = "non-finite values"
-            if native is not None:
-                check.errors[interface] = {
-                    n: compare_signals(result["time"], result[n], native.time, native[n],
-                                       event_window=window)
-                    for n in names}
+            if present.get(interface) is not None:
+                _run_interface(simulate_fmu, unpacked, interface, check, stop_time,
+                               interval, rtol, parameters, names, native, window)
     return check
+
+
+def _read_description(path, unpacked, check, read_model_description):
+    """Extract the archive into ``unpacked`` and read its model description with fmpy's
+    ``read_model_description``; None (the problem entered in ``check``) when the archive
+    or the XML is refused."""
+    try:
+        safe_extract(path, unpacked)
+    except FMUError as exc:
+        check.problems.append(f"refused the archive: {exc}")
+        return None
+    description = os.path.join(unpacked, "modelDescription.xml")
+    try:
+        if not os.path.isfile(description):
+            raise FMUError(f"{path}: no modelDescription.xml in the archive")
+        with open(description, "rb") as fh:
+            parse_xml(fh.read(), f"{path}: modelDescription.xml")
+    except FMUError as exc:
+        check.problems.append(f"cannot read modelDescription.xml: {exc}")
+        return None
+    try:
+        return read_model_description(unpacked)
+    except Exception as exc:  # fmpy raises bare Exceptions for invalid descriptions
+        check.problems.append(f"cannot read modelDescription.xml: {exc}")
+        return None
+
+
+def _validate(unpacked, md, check, validate_fmu, binary_problems):
+    """The FMU's name, version and counts, fmpy's validation and the binary checks, into
+    ``check``."""
+    check.model, check.fmi_version = md.modelName, md.fmiVersion
+    variables = md.modelVariables
+    check.counts = {
+        "states": len(md.derivatives),
+        "inputs": sum(v.causality == "input" for v in variables),
+        "outputs": sum(v.causality == "output" for v in variables),
+        "parameters": sum(v.causality == "parameter" for v in variables),
+        "variables": len(variables)}
+    check.problems += [str(p) for p in validate_fmu(unpacked)]
+    check.problems += _binary_problems(unpacked, md, binary_problems)
+
+
+def _native_reference(model, md, check, names, stop_time, interval, parameters, rtol,
+                      event_window, reference_rtol):
+    """The native run the FMU is compared with, the compared names (those the FMU lacks
+    entered in ``check``) and the event window: ``(result, names, window)``."""
+    from ..reduced import reduced_model
+    from ..simulation import simulate
+    rm = reduced_model(model)
+    in_fmu = {v.name for v in md.modelVariables}
+    if names is None:
+        names = list(rm.names) if len(rm.names) <= 200 else list(
+            dict.fromkeys(rm.state_names + rm.output_names))
+    check.problems += [f"{n} is not a variable of the FMU" for n in names
+                       if n not in in_fmu]
+    names = [n for n in names if n in in_fmu]
+    window = event_window if event_window is not None else (
+        1e-6 * stop_time if rm.is_hybrid else 0.0)
+    ref_rtol = reference_rtol or max(rtol * 1e-2, 1e-12)
+    native = simulate(rm, stop_time=stop_time, interval=interval, rtol=ref_rtol,
+                      atol=ref_rtol * 1e-2, parameters=parameters)
+    return native, names, window
+
+
+def _run_interface(simulate_fmu, unpacked, interface, check, stop_time, interval, rtol,
+                   parameters, names, native, window):
+    """Simulate one interface of the FMU with fmpy's ``simulate_fmu``; its run and (given
+    the native run ``native``) its errors entered in ``check``."""
+    run = check.runs[interface] = {"points": 0, "error": None}
+    try:
+        result = simulate_fmu(unpacked, fmi_type=interface, stop_time=stop_time,
+                              output_interval=interval, relative_tolerance=rtol,
+                              start_values=dict(parameters or {}), output=names)
+    except Exception as exc:  # any failure of the binary is a failed check
+        run["error"] = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        return
+    run["points"] = len(result)
+    columns = [c for c in result.dtype.names if c != "time"]
+    if not all(np.all(np.isfinite(result[c])) for c in columns):
+        run["error"] = "non-finite values"
+    if native is not None:
+        check.errors[interface] = {
+            n: compare_signals(result["time"], result[n], native.time, native[n],
+                               event_window=window)
+            for n in names}
 
 
 def _binary_problems(unpacked, md, binary_problems):
