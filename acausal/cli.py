@@ -14,6 +14,7 @@ import os
 import sys
 import textwrap
 
+from .atomic import atomic_path
 from .errors import AcausalError, DataError
 
 __all__ = ["main", "build_parser", "load_model", "read_data", "fit_summary", "model_info",
@@ -415,6 +416,54 @@ def _cmd_info(args):
     return EXIT_OK if info["units"] == "consistent" else EXIT_FAILED
 
 
+def _linearization(args):
+    from .linear import linearize
+    model = load_model(args.model)
+    inputs = _split_names(args.inputs) if args.inputs else None
+    outputs = _split_names(args.outputs) if args.outputs else None
+    params = _parse_params(args.param or [])
+    return linearize(model, inputs=inputs, outputs=outputs, parameters=params)
+
+
+def _cmd_linearize(args):
+    from .linear import modes
+    lin = _linearization(args)
+    print(f"{lin!r}")
+    print("poles: " + (", ".join(f"{p:.6g}" for p in lin.poles()) or "none"))
+    md = modes(load_model(args.model), parameters=_parse_params(args.param or []))
+    print("modes (natural frequency [rad/s], [Hz], damping ratio):")
+    for w, f, zeta in zip(md.frequencies, md.frequencies_hz, md.damping_ratios, strict=True):
+        print(f"  {w:.6g} rad/s  {f:.6g} Hz  zeta = {zeta:.6g}")
+    for u in lin.input_names:
+        for y in lin.output_names:
+            num, den = lin.transfer_function(u, y)
+            print(f"{y}/{u} = ({_polynomial(num)}) / ({_polynomial(den)})")
+    return EXIT_OK
+
+
+def _polynomial(coefficients):
+    n = len(coefficients) - 1
+    terms = [f"{c:.6g}" + (f" s^{n - k}" if n - k > 1 else " s" if n - k == 1 else "")
+             for k, c in enumerate(coefficients) if c != 0]
+    return " + ".join(terms) or "0"
+
+
+def _cmd_bode(args):
+    lin = _linearization(args)
+    if not lin.input_names or not lin.output_names:
+        raise UsageError("a Bode plot needs at least one input and one output "
+                         "(--inputs, --outputs)")
+    out = args.output or f"{_model_name(load_model(args.model))}_bode.png"
+    _ensure_folder(out)
+    import matplotlib
+    matplotlib.use("Agg")
+    mag, _ = lin.bode()
+    with atomic_path(out, suffix=os.path.splitext(out)[1] or ".png") as tmp:
+        mag.figure.savefig(tmp, format=os.path.splitext(out)[1][1:] or "png")
+    print(f"wrote {out}")
+    return EXIT_OK
+
+
 def _cmd_diagram(args):
     from .diagram import diagram
     model = load_model(args.model)
@@ -536,6 +585,7 @@ def build_parser():
               acausal export model.py:model --fmi 2.0 -o fmu_out/model.fmu
               acausal check fmu_out/model.fmu
               acausal fit model.py:model --data measured.csv --param spring.c --param damper.d
+              acausal linearize model.py:model --inputs f --outputs x
 
             exit codes: 0 ok, 1 a check failed or the model has an error, 2 usage error.
             Progress bars (long simulations, fits, exports) are shown on terminals only;
@@ -549,6 +599,8 @@ def build_parser():
     _add_fit(sub)
     _add_info(sub)
     _add_diagram(sub)
+    _add_linearize(sub)
+    _add_bode(sub)
     _add_demo(sub)
     return parser
 
@@ -663,6 +715,38 @@ def _add_diagram(sub):
     p.add_argument("-o", "--output", metavar="OUT.svg",
                    help="output file (default <model name>.svg)")
     p.set_defaults(func=_cmd_diagram)
+
+
+def _add_linear_options(p):
+    p.add_argument("model", help=MODEL_HELP)
+    p.add_argument("--inputs", help="comma-separated top-level inputs (default: all)")
+    p.add_argument("--outputs", help="comma-separated outputs or variables (default: the "
+                                     "top-level outputs)")
+    p.add_argument("--param", action="append", metavar="NAME=VALUE",
+                   help="parameter or fixed start value (repeatable)")
+
+
+def _add_linearize(sub):
+    """Add the ``acausal linearize`` command to the subparsers ``sub``."""
+    p = _sub(sub, "linearize", "poles, modes and transfer functions at the start point", """
+        Linearize the model at its initialized start (exact casadi Jacobians) and print
+        its poles, natural frequencies, damping ratios and the transfer function of every
+        input/output pair.""", """
+        acausal linearize library.examples.textbook:damped_oscillator
+        acausal linearize model.py:model --inputs f --outputs x""")
+    _add_linear_options(p)
+    p.set_defaults(func=_cmd_linearize)
+
+
+def _add_bode(sub):
+    """Add the ``acausal bode`` command to the subparsers ``sub``."""
+    p = _sub(sub, "bode", "Bode plot of the linearized model", """
+        Linearize the model at its initialized start and plot magnitude [dB] and phase
+        [deg] of every input/output pair.""", """
+        acausal bode model.py:model --inputs f --outputs x -o bode.png""")
+    _add_linear_options(p)
+    p.add_argument("-o", "--output", help="image file (default MODEL_bode.png)")
+    p.set_defaults(func=_cmd_bode)
 
 
 def _add_demo(sub):
