@@ -81,6 +81,14 @@ def test_reference_is_up_to_date(tmp_path):
         "docs/reference.md is stale: run python docs/make_reference.py")
 
 
+def test_readme_code_blocks_run(tmp_path, monkeypatch):
+    """README.md's Python blocks run as written, in order, in a fresh folder."""
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    _, ran = run_file(DOCS.parent / "README.md", tmp_path)
+    assert ran >= 3
+
+
 def test_readme_links_the_docs():
     readme = (DOCS.parent / "README.md").read_text()
     for name in DOC_FILES:
