@@ -24,6 +24,7 @@ from .errors import (
     UnitError,
 )
 from .estimation import FitResult, OptimizeResult, fit, optimize
+from .experiment import Experiment
 from .flattening import flatten
 from .fmi import check_fmu, export_fmu, import_fmu
 from .inputs import InputTable
@@ -56,8 +57,8 @@ __all__ = [
     "Component", "Model", "connect", "Connector", "RealInput", "RealOutput",
     "Variable", "Discrete", "Parameter", "Potential", "Flow", "StateSelect", "der", "pre",
     "start", "time", "initial", "input_derivative",
-    "flatten", "build", "ReducedModel", "simulate", "Result", "InputTable", "export_fmu",
-    "check_fmu", "import_fmu",
+    "flatten", "build", "ReducedModel", "simulate", "Result", "InputTable", "Experiment",
+    "export_fmu", "check_fmu", "import_fmu",
     "AcausalError", "ModelError", "ConnectError", "ParameterError", "ParameterTypeError",
     "StructureError", "InitializationError", "SimulationError", "InconsistentModes",
     "FMUError", "UnitError",

@@ -35,6 +35,7 @@ from scipy.sparse.csgraph import maximum_bipartite_matching
 
 from .component import Component, structure_revision
 from .errors import InitializationError, ModelError, ParameterError, StructureError
+from .experiment import experiment_of
 from .flattening import flatten
 from .listing import equation_listing, listing, quantity_listing
 from .services import MAX_CACHED_INITIAL_STATES, ModelServices, newton
@@ -186,6 +187,9 @@ class ReducedModel:
     # The dynamics' Jacobian through the differences the paths pass rewrote (their
     # substituted sums make casadi's own Jacobian costly), or None.
     path_jacobian: PathJacobian = None
+    # The model's Experiment (acausal.experiment), if it has one: the settings of runs and
+    # of the FMU's DefaultExperiment where a call gives none.
+    experiment: object = None
 
     @property
     def nx(self):
@@ -448,6 +452,7 @@ def reduced_model(model):
     revision = structure_revision()
     cached = getattr(model, "_reduced_cache", None)
     if cached is not None and cached[0] == revision:
+        cached[2].experiment = experiment_of(model)
         return cached[2]
     # Some model of the process changed: walk this one's tree to see whether it did.
     key = _fingerprint(model)
@@ -456,6 +461,8 @@ def reduced_model(model):
     else:
         reduced = build(model)
     object.__setattr__(model, "_reduced_cache", (revision, key, reduced))
+    # The experiment is not structure: it may be attached after the model was built.
+    reduced.experiment = experiment_of(model)
     return reduced
 
 
@@ -473,7 +480,9 @@ def _build(model):
     builder.expressions()
     builder.initialization()
     builder.metadata()
-    return builder.reduced_model()
+    rm = builder.reduced_model()
+    rm.experiment = experiment_of(model)
+    return rm
 
 
 class _Builder:

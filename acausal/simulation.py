@@ -32,6 +32,7 @@ import casadi as ca
 import numpy as np
 
 from .errors import InitializationError, ParameterError, SimulationError
+from .experiment import DEFAULT_ATOL, DEFAULT_RTOL, DEFAULT_STOP_TIME
 from .hybrid_run import EventHandlers, HybridRun
 from .inputs import InputSignals
 from .integrators import Integrators
@@ -147,20 +148,22 @@ def _setup(rm, signals):
                               lambda: _Setup(rm, signals.expression(rm.t)), MAX_CACHED_SETUPS)
 
 
-def simulate(model, stop_time=1.0, interval=None, rtol=1e-6, atol=1e-8, parameters=None,
-             start_time=0.0, inputs=None, integrator=None, max_steps=100000, compile=False):
+def simulate(model, stop_time=None, interval=None, rtol=None, atol=None, parameters=None,
+             start_time=None, inputs=None, integrator=None, max_steps=100000, compile=False):
     """Simulate a model and return a :class:`~acausal.Result`.
 
     Parameters
     ----------
     model : Model or ReducedModel
-    stop_time, start_time : float
-        Time horizon [s].
+    stop_time, start_time : float, optional
+        Time horizon [s] (default: the model's experiment, else 0 to 1 s).
     interval : float, optional
-        Output interval [s] (default: 500 intervals over the horizon). Events add points:
-        the values just before and just after each event, at the same time.
-    rtol, atol : float
-        Relative and absolute tolerances of the integrator.
+        Output interval [s] (default: the model's experiment, else 500 intervals over the
+        horizon). Events add points: the values just before and just after each event, at
+        the same time.
+    rtol, atol : float, optional
+        Relative and absolute tolerances of the integrator (default: the model's
+        experiment, else 1e-6 and 1e-8).
     parameters : dict, optional
         Parameter values and fixed start values by hierarchical name, e.g.
         ``{"mass.m": 0.2, "mass.s": 0.1}``. The model is not rebuilt.
@@ -184,15 +187,8 @@ def simulate(model, stop_time=1.0, interval=None, rtol=1e-6, atol=1e-8, paramete
     instant and ``result.statistics["terminated"]`` holds its time and the handler's name.
     """
     rm = reduced_model(model)
-    if not stop_time > start_time:
-        raise ParameterError(f"stop_time ({stop_time}) must be greater than start_time "
-                             f"({start_time})")
-    if interval is None:
-        interval = (stop_time - start_time) / 500
-    if not interval > 0:
-        raise ParameterError(f"interval must be positive, got {interval}")
-    if not (rtol > 0 and atol > 0):
-        raise ParameterError(f"rtol and atol must be positive, got rtol={rtol}, atol={atol}")
+    start_time, stop_time, interval, rtol, atol = _settings(
+        rm.experiment, start_time, stop_time, interval, rtol, atol)
     p, s = rm.parameter_vector(parameters)
     handlers = rm.event_handlers
     signals = InputSignals(rm, inputs)
@@ -224,6 +220,28 @@ def simulate(model, stop_time=1.0, interval=None, rtol=1e-6, atol=1e-8, paramete
         values = lambda: run.variables(t, X, Z, D)  # noqa: E731
     return Result(t, rm.names, values, info=rm.info, parameters=params, events=run.events,
                   statistics=statistics, index=rm.services.name_index)
+
+
+def _settings(experiment, start_time, stop_time, interval, rtol, atol):
+    """The run's horizon, interval and tolerances: the call's, else the experiment's, else
+    the defaults; checked."""
+    given = experiment.options() if experiment is not None else {}
+    start_time = given.get("start_time", 0.0) if start_time is None else start_time
+    stop_time = given.get("stop_time", DEFAULT_STOP_TIME) if stop_time is None else stop_time
+    if not stop_time > start_time:
+        raise ParameterError(f"stop_time ({stop_time}) must be greater than start_time "
+                             f"({start_time})")
+    if interval is None:
+        # The experiment's interval only where the horizon is the experiment's too.
+        same = given and (start_time, stop_time) == (given["start_time"], given["stop_time"])
+        interval = given["interval"] if same else (stop_time - start_time) / 500
+    if not interval > 0:
+        raise ParameterError(f"interval must be positive, got {interval}")
+    rtol = given.get("rtol", DEFAULT_RTOL) if rtol is None else rtol
+    atol = given.get("atol", DEFAULT_ATOL) if atol is None else atol
+    if not (rtol > 0 and atol > 0):
+        raise ParameterError(f"rtol and atol must be positive, got rtol={rtol}, atol={atol}")
+    return start_time, stop_time, interval, rtol, atol
 
 
 class _Run:

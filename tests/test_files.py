@@ -6,6 +6,7 @@ import stat
 import zipfile
 import xml.etree.ElementTree as ET
 
+import numpy as np
 import pytest
 
 import acausal
@@ -53,3 +54,20 @@ def test_version_and_generation_tool(tmp_path):
     assert md.get("generationDateAndTime") and md.get("description")
     # Rebuilt from its sources by an importer, the FMU exports only the fmi3* functions.
     assert build.find(".//SourceFileSet").get("compilerOptions") == "-fvisibility=hidden"
+
+
+def test_the_models_experiment_sets_simulate_and_the_fmu(tmp_path):
+    """simulate(model) runs the model's experiment where the call gives no settings, and
+    the FMU's DefaultExperiment carries it (issue #22 point 7)."""
+    from fmpy import read_model_description
+
+    model = textbook.damped_oscillator()
+    exp = model.experiment
+    res = simulate(model)
+    assert res.time[-1] == exp.stop_time and res.time[0] == exp.start_time
+    assert np.allclose(np.diff(res.time), exp.interval)
+    assert simulate(model, stop_time=0.5).time[-1] == 0.5      # the call wins
+    default = read_model_description(export_fmu(model, tmp_path / "osc.fmu")).defaultExperiment
+    assert (float(default.startTime), float(default.stopTime), float(default.tolerance),
+            float(default.stepSize)) == (exp.start_time, exp.stop_time, exp.tolerance,
+                                         exp.interval)

@@ -145,6 +145,7 @@ class FmuLayout:
     nominals: list = field(default_factory=list)               # per state
     time_vr: int = 0
     event_indicators: list = field(default_factory=list)       # value references
+    experiment: object = None              # the model's acausal.Experiment, or None
 
 
 def model_identifier(name):
@@ -244,7 +245,8 @@ def fmu_layout(rm):
         variables=variables, states=states, derivatives=derivatives, outputs=out_vrs,
         output_dependencies=out_deps, derivative_dependencies=der_deps,
         initial_unknowns=initial_unknowns, initial_dependencies=init_deps, units=units,
-        nominals=nominals, time_vr=time_vr, event_indicators=indicators)
+        nominals=nominals, time_vr=time_vr, event_indicators=indicators,
+        experiment=getattr(rm, "experiment", None))
 
 
 def _unit(rm, name, unit, units):
@@ -444,13 +446,21 @@ def model_description_xml(layout, fmi_version, sources=()):
                 ET.SubElement(files, "File", name=name)
     _unit_definitions(root, layout.units)
     _log_categories(root)
-    ET.SubElement(root, "DefaultExperiment", startTime="0.0", tolerance="1e-06")
+    ET.SubElement(root, "DefaultExperiment", _default_experiment(layout.experiment))
     variables = ET.SubElement(root, "ModelVariables")
     for v in layout.variables:
         _variable(variables, v, v2)
     _model_structure(root, layout, v2)
     ET.indent(root, space="  ")
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
+
+
+def _default_experiment(experiment):
+    """DefaultExperiment attributes: the model's experiment, else start 0 and rtol 1e-6."""
+    if experiment is None:
+        return {"startTime": "0.0", "tolerance": "1e-06"}
+    return {"startTime": _fmt(experiment.start_time), "stopTime": _fmt(experiment.stop_time),
+            "tolerance": _fmt(experiment.tolerance), "stepSize": _fmt(experiment.interval)}
 
 
 def _variable(parent, v, v2):
