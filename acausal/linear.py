@@ -158,7 +158,11 @@ def linearize(model, inputs=None, outputs=None, at=None, input_values=None, para
     y, output_names = _output_expressions(rm, outputs)
     u = rm.u[columns] if columns else ca.SX(0, 1)
     f = ca.vertcat(rm.ode, y)
-    blocks = [ca.jacobian(f, rm.x), ca.jacobian(f, u)]
+    # d ode/dx from the model's Jacobian service (the one the integrators and the FMU use;
+    # for an explicit ODE its total derivative), the output rows alongside.
+    f_x = (ca.vertcat(rm.services.jacobian.ode_x(), ca.jacobian(y, rm.x)) if not rm.nz
+           else ca.jacobian(f, rm.x))
+    blocks = [f_x, ca.jacobian(f, u)]
     if rm.nz:
         blocks += [ca.jacobian(f, rm.z), ca.jacobian(rm.alg, rm.x), ca.jacobian(rm.alg, u),
                    ca.jacobian(rm.alg, rm.z)]

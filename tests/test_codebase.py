@@ -84,3 +84,13 @@ def test_repr_svg_without_graphviz_returns_none_and_hints_once(monkeypatch, tmp_
         warnings.simplefilter("error")
         assert m._repr_svg_() is None   # the hint is given once
     assert "oscillator" in m._repr_html_()   # the HTML view does without the diagram
+
+
+def test_no_public_function_shadows_a_module():
+    """``import acausal.simulation`` is the module, ``acausal.simulate`` the function: no
+    callable of ``acausal.__all__`` has the name of a module of the package."""
+    import acausal
+    modules = {p.stem for p in (ROOT / "acausal").glob("*.py")} | {
+        p.name for p in (ROOT / "acausal").iterdir() if (p / "__init__.py").exists()}
+    shadowing = [n for n in acausal.__all__ if callable(getattr(acausal, n)) and n in modules]
+    assert not shadowing, shadowing
