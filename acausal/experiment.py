@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 from .errors import ParameterError
 
-__all__ = ["Experiment", "experiment_of", "DEFAULT_STOP_TIME", "DEFAULT_RTOL",
+__all__ = ["Experiment", "experiment_of", "run_settings", "DEFAULT_STOP_TIME", "DEFAULT_RTOL",
            "DEFAULT_ATOL"]
 
 #: Settings of a run that neither the call nor the model's experiment gives.
@@ -85,3 +85,27 @@ def experiment_of(model):
     or None."""
     found = getattr(model, "experiment", None)
     return found if isinstance(found, Experiment) else None
+
+
+def run_settings(experiment, start_time=None, stop_time=None, interval=None, rtol=None,
+                 atol=None):
+    """``(start_time, stop_time, interval, rtol, atol)`` of a run: those given, else the
+    ``experiment``'s (an :class:`Experiment` or None), else the defaults; checked (a
+    ParameterError names a bad one)."""
+    given = experiment.options() if experiment is not None else {}
+    start_time = given.get("start_time", 0.0) if start_time is None else start_time
+    stop_time = given.get("stop_time", DEFAULT_STOP_TIME) if stop_time is None else stop_time
+    if not stop_time > start_time:
+        raise ParameterError(f"stop_time ({stop_time}) must be greater than start_time "
+                             f"({start_time})")
+    if interval is None:
+        # The experiment's interval only where the horizon is the experiment's too.
+        same = given and (start_time, stop_time) == (given["start_time"], given["stop_time"])
+        interval = given["interval"] if same else (stop_time - start_time) / 500
+    if not interval > 0:
+        raise ParameterError(f"interval must be positive, got {interval}")
+    rtol = given.get("rtol", DEFAULT_RTOL) if rtol is None else rtol
+    atol = given.get("atol", DEFAULT_ATOL) if atol is None else atol
+    if not (rtol > 0 and atol > 0):
+        raise ParameterError(f"rtol and atol must be positive, got rtol={rtol}, atol={atol}")
+    return start_time, stop_time, interval, rtol, atol

@@ -31,8 +31,8 @@ after the run would not see).
 import casadi as ca
 import numpy as np
 
-from .errors import InitializationError, ParameterError, SimulationError
-from .experiment import DEFAULT_ATOL, DEFAULT_RTOL, DEFAULT_STOP_TIME
+from .errors import InitializationError, SimulationError
+from .experiment import run_settings
 from .hybrid_run import EventHandlers, HybridRun
 from .inputs import InputSignals
 from .integrators import Integrators
@@ -187,7 +187,7 @@ def simulate(model, stop_time=None, interval=None, rtol=None, atol=None, paramet
     instant and ``result.statistics["terminated"]`` holds its time and the handler's name.
     """
     rm = reduced_model(model)
-    start_time, stop_time, interval, rtol, atol = _settings(
+    start_time, stop_time, interval, rtol, atol = run_settings(
         rm.experiment, start_time, stop_time, interval, rtol, atol)
     p, s = rm.parameter_vector(parameters)
     handlers = rm.event_handlers
@@ -220,28 +220,6 @@ def simulate(model, stop_time=None, interval=None, rtol=None, atol=None, paramet
         values = lambda: run.variables(t, X, Z, D)  # noqa: E731
     return Result(t, rm.names, values, info=rm.info, parameters=params, events=run.events,
                   statistics=statistics, index=rm.services.name_index)
-
-
-def _settings(experiment, start_time, stop_time, interval, rtol, atol):
-    """The run's horizon, interval and tolerances: the call's, else the experiment's, else
-    the defaults; checked."""
-    given = experiment.options() if experiment is not None else {}
-    start_time = given.get("start_time", 0.0) if start_time is None else start_time
-    stop_time = given.get("stop_time", DEFAULT_STOP_TIME) if stop_time is None else stop_time
-    if not stop_time > start_time:
-        raise ParameterError(f"stop_time ({stop_time}) must be greater than start_time "
-                             f"({start_time})")
-    if interval is None:
-        # The experiment's interval only where the horizon is the experiment's too.
-        same = given and (start_time, stop_time) == (given["start_time"], given["stop_time"])
-        interval = given["interval"] if same else (stop_time - start_time) / 500
-    if not interval > 0:
-        raise ParameterError(f"interval must be positive, got {interval}")
-    rtol = given.get("rtol", DEFAULT_RTOL) if rtol is None else rtol
-    atol = given.get("atol", DEFAULT_ATOL) if atol is None else atol
-    if not (rtol > 0 and atol > 0):
-        raise ParameterError(f"rtol and atol must be positive, got rtol={rtol}, atol={atol}")
-    return start_time, stop_time, interval, rtol, atol
 
 
 class _Run:

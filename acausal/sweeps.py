@@ -30,6 +30,7 @@ import casadi as ca
 import numpy as np
 
 from .errors import ModelError, ParameterError
+from .experiment import run_settings
 from .progress import progress
 from .reduced import reduced_model
 from .simulation import simulate
@@ -126,7 +127,7 @@ def sweep(model, parameters, outputs=None, executor=None, reduce="final", trajec
     if trajectories not in (False, True, "array"):
         raise ParameterError(f"trajectories must be False, True or 'array', got {trajectories!r}")
     keep_results = trajectories is True
-    grid = _grid(options)
+    grid = _grid(rm, options)
 
     shipped = rm if keep_results else _reporting(rm, outputs)
     records = _execute(shipped, list(enumerate(runs)), outputs, keep_results, options,
@@ -284,18 +285,12 @@ def _reducer(reduce):
                          f"reduce(time, values), got {reduce!r}")
 
 
-def _grid(options):
+def _grid(rm, options):
     """The output grid simulate() uses for these options (without event points); a bad
     horizon is refused here rather than in every run."""
-    defaults = {k: v.default for k, v in inspect.signature(simulate).parameters.items()}
-    start = float(options.get("start_time", defaults["start_time"]))
-    stop = float(options.get("stop_time", defaults["stop_time"]))
-    if not stop > start:
-        raise ParameterError(f"stop_time ({stop}) must be greater than start_time ({start})")
-    interval = options.get("interval")
-    interval = (stop - start) / 500 if interval is None else float(interval)
-    if not interval > 0:
-        raise ParameterError(f"interval must be positive, got {interval}")
+    start, stop, interval, _, _ = run_settings(
+        rm.experiment, *(options.get(k) for k in ("start_time", "stop_time", "interval")))
+    start, stop, interval = float(start), float(stop), float(interval)
     grid = start + interval * np.arange(int(round((stop - start) / interval)) + 1)
     if grid[-1] < stop - 1e-12 * max(1.0, abs(stop)):
         grid = np.append(grid, stop)
