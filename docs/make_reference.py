@@ -4,7 +4,8 @@ docstrings.
     python docs/make_reference.py [OUT.md]      (default: docs/reference.md next to this file)
 
 For every public component and connector of library.translational, library.rotational,
-library.conversion, library.signals and library.continuous (grouped by the module that defines it, so the hybrid
+library.thermal (and its library.thermal.celsius), library.conversion, library.signals and
+library.continuous (grouped by the module that defines it, so the hybrid
 elements and the partial models of ``interfaces`` get sections of their own) it writes the
 docstring's summary, the keyword-only options, the parameters (unit, default, bounds,
 description), the connectors (of an instance created with default arguments) and the
@@ -22,8 +23,9 @@ from pathlib import Path
 from acausal import Component, Connector
 from acausal.variable import StateSelect
 
-PACKAGES = ["library.translational", "library.rotational", "library.conversion",
-            "library.signals", "library.continuous"]
+PACKAGES = ["library.translational", "library.rotational", "library.thermal",
+            "library.thermal.celsius", "library.conversion", "library.signals",
+            "library.continuous"]
 SECTION = re.compile(r"^(\w[\w ]*)\n-{3,}\n", re.M)
 ROLE = re.compile(r":\w+:`(~?)([^`]+)`")
 

@@ -1,1 +1,1 @@
-"""The acausal component library: translational, rotational, signals, conversion, examples."""
+"""The acausal component library: translational, rotational, thermal, signals, conversion, examples."""
