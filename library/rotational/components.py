@@ -2,6 +2,7 @@
 
 from acausal import Component, Parameter, RealInput, StateSelect, Variable, der
 
+from ..thermal.interfaces import PartialElementaryConditionalHeatPortWithoutT
 from .interfaces import (Flange, PartialCompliant, PartialCompliantWithRelativeStates,
                          PartialElementaryTwoFlangesAndSupport2, PartialTwoFlanges)
 
@@ -93,19 +94,21 @@ class Spring(PartialCompliant):
         return super().equations() + [self.tau == self.c * (self.phi_rel - self.phi_rel0)]
 
 
-class Damper(PartialCompliantWithRelativeStates):
+class Damper(PartialElementaryConditionalHeatPortWithoutT, PartialCompliantWithRelativeStates):
     """Linear 1D rotational damper.
 
     Parameters
     ----------
     d : float
         Damping constant [N.m.s/rad], >= 0.
+    use_heat_port : bool, keyword-only
+        Enable the connector ``heatPort`` through which ``lossPower`` leaves as heat
+        (``heatPort.Q_flow = -lossPower``, MSL ``useHeatPort``).
 
     ``lossPower`` [W] is the power dissipated, ``tau*w_rel``.
     """
 
     d = Parameter(0.0, unit="N.m.s/rad", min=0.0, description="Damping constant")
-    lossPower = Variable(unit="W", description="Loss power leaving component via heatPort")
 
     def equations(self):
         return super().equations() + [
@@ -114,7 +117,7 @@ class Damper(PartialCompliantWithRelativeStates):
         ]
 
 
-class SpringDamper(PartialCompliantWithRelativeStates):
+class SpringDamper(PartialElementaryConditionalHeatPortWithoutT, PartialCompliantWithRelativeStates):
     """Linear 1D rotational spring and damper in parallel.
 
     Parameters
@@ -125,6 +128,11 @@ class SpringDamper(PartialCompliantWithRelativeStates):
         Damping constant [N.m.s/rad], >= 0.
     phi_rel0 : float
         Unstretched spring angle [rad].
+    use_heat_port : bool, keyword-only
+        Enable the connector ``heatPort`` through which ``lossPower`` leaves as heat
+        (``heatPort.Q_flow = -lossPower``, MSL ``useHeatPort``).
+
+    ``lossPower`` [W] is the power dissipated by the damper, ``tau_d*w_rel``.
     """
 
     c = Parameter(1.0e5, unit="N.m/rad", min=0.0, description="Spring constant")
@@ -132,7 +140,6 @@ class SpringDamper(PartialCompliantWithRelativeStates):
     phi_rel0 = Parameter(0.0, unit="rad", description="Unstretched spring angle")
     tau_c = Variable(unit="N.m", description="Spring torque")
     tau_d = Variable(unit="N.m", description="Damping torque")
-    lossPower = Variable(unit="W", description="Loss power leaving component via heatPort")
 
     def equations(self):
         return super().equations() + [

@@ -18,6 +18,8 @@ from acausal.errors import ParameterError
 
 from .._friction import (BACKWARD, FORWARD, FREE, STUCK, UNKNOWN, friction_table, interpolate,
                          mode_machine, sliding_value)
+from ..thermal.interfaces import (PartialConditionalHeatPort,
+                                  PartialElementaryConditionalHeatPortWithoutT)
 from .interfaces import (PartialCompliantWithRelativeStates,
                          PartialElementaryTwoFlangesAndSupport2, PartialTwoFlanges, Support)
 
@@ -29,7 +31,7 @@ __all__ = ["ElastoBacklash", "ElastoBacklash2", "PartialFriction", "BearingFrict
 B_EPS = 1e-10
 
 
-class _PartialBacklash(PartialCompliantWithRelativeStates):
+class _PartialBacklash(PartialElementaryConditionalHeatPortWithoutT, PartialCompliantWithRelativeStates):
     """Spring-damper in series with a backlash of total width ``b`` (MSL's ElastoBacklash
     parameters and the characteristic used during initialization)."""
 
@@ -39,7 +41,6 @@ class _PartialBacklash(PartialCompliantWithRelativeStates):
     phi_rel0 = Parameter(0.0, unit="rad", description="Unstretched spring angle")
     tau_c = Variable(unit="N.m", description="Spring torque")
     tau_d = Variable(unit="N.m", description="Damping torque")
-    lossPower = Variable(unit="W", description="Loss power leaving component via heatPort")
 
     def _contact(self):
         """(phi_diff, bMax, bMin, no backlash, beyond bMax, beyond bMin) as held relations."""
@@ -77,6 +78,9 @@ class ElastoBacklash(_PartialBacklash):
         Total backlash [rad], >= 0: no torque while ``|phi_rel - phi_rel0| < b/2``.
     phi_rel0 : float
         Unstretched spring angle [rad].
+    use_heat_port : bool, keyword-only
+        Enable the connector ``heatPort`` through which ``lossPower`` leaves as heat
+        (``heatPort.Q_flow = -lossPower``, MSL ``useHeatPort``).
 
     Variables: ``tau_c``, ``tau_d`` [N.m], ``lossPower`` [W] and those of
     :class:`~library.rotational.interfaces.PartialCompliantWithRelativeStates`.
@@ -170,13 +174,13 @@ class PartialFriction(Component):
             self.unit_torque, self.unit_angular_acceleration)
 
 
-class _SupportFriction(PartialFriction, PartialElementaryTwoFlangesAndSupport2):
+class _SupportFriction(PartialElementaryConditionalHeatPortWithoutT, PartialFriction,
+                       PartialElementaryTwoFlangesAndSupport2):
     """Friction between the rigidly coupled flanges and the support."""
 
     phi = Variable(unit="rad", description="Angle between shaft flanges (flange_a, flange_b) and support")
     w = Variable(unit="rad/s", description="Absolute angular velocity of flange_a and flange_b")
     a = Variable(unit="rad/s2", description="Absolute angular acceleration of flange_a and flange_b")
-    lossPower = Variable(unit="W", description="Loss power leaving component via heatPort")
 
     def equations(self):
         return super().equations() + [
@@ -206,6 +210,9 @@ class BearingFriction(_SupportFriction):
         See :class:`PartialFriction`.
     use_support : bool, keyword-only
         Enable the support flange (otherwise grounded).
+    use_heat_port : bool, keyword-only
+        Enable the connector ``heatPort`` through which ``lossPower`` leaves as heat
+        (``heatPort.Q_flow = -lossPower``, MSL ``useHeatPort``).
     """
 
     peak = Parameter(1.0, min=1.0, description="Peak for maximum friction torque at w==0 (tau0_max = peak*tau_pos[1,2])")
@@ -274,6 +281,9 @@ class Brake(_NormalForce, _SupportFriction):
         See :class:`PartialFriction`.
     use_support : bool, keyword-only
         Enable the support flange (otherwise grounded).
+    use_heat_port : bool, keyword-only
+        Enable the connector ``heatPort`` through which ``lossPower`` leaves as heat
+        (``heatPort.Q_flow = -lossPower``, MSL ``useHeatPort``).
 
     Input ``f_normalized``: normalized normal force 0..1 (the brake is free when <= 0).
     """
@@ -288,7 +298,8 @@ class Brake(_NormalForce, _SupportFriction):
         return super().equations() + self._friction_law(self.w)
 
 
-class Clutch(_NormalForce, PartialFriction, PartialCompliantWithRelativeStates):
+class Clutch(_NormalForce, PartialElementaryConditionalHeatPortWithoutT, PartialFriction,
+             PartialCompliantWithRelativeStates):
     """Clutch based on Coulomb friction between its two flanges.
 
     Parameters are those of :class:`Brake` (without support); the friction acts on the
@@ -299,8 +310,6 @@ class Clutch(_NormalForce, PartialFriction, PartialCompliantWithRelativeStates):
     slide backward; with ``w_rel`` ~ 0 at that instant both are ``-mu0`` and this
     implementation uses the point-symmetric branch throughout.
     """
-
-    lossPower = Variable(unit="W", description="Loss power leaving component via heatPort")
 
     def __init__(self, *, mu_pos=((0.0, 0.5),), **kwargs):
         super().__init__(**kwargs)
@@ -314,7 +323,8 @@ class Clutch(_NormalForce, PartialFriction, PartialCompliantWithRelativeStates):
         ] + self._friction_law(self.w_rel)
 
 
-class OneWayClutch(_NormalForce, _Units, PartialCompliantWithRelativeStates):
+class OneWayClutch(_NormalForce, _Units, PartialElementaryConditionalHeatPortWithoutT,
+                   PartialCompliantWithRelativeStates):
     """Freewheel in parallel with a clutch: the flanges lock when ``w_rel`` would become
     negative and separate freely (or against the clutch friction) when ``w_rel > 0``.
 
@@ -343,6 +353,9 @@ class OneWayClutch(_NormalForce, _Units, PartialCompliantWithRelativeStates):
     w_small : float
         Relative angular velocity [rad/s] above which a stuck element starts sliding at
         once (after a reinit of the velocity); MSL's default 1e10 disables this.
+    use_heat_port : bool, keyword-only
+        Enable the connector ``heatPort`` through which ``lossPower`` leaves as heat
+        (``heatPort.Q_flow = -lossPower``, MSL ``useHeatPort``).
 
     Input ``f_normalized``: normalized normal force 0..1 (the clutch is disengaged when
     <= 0). Variables: ``u`` (= f_normalized), ``mu``, ``fn`` [N], ``tau0``, ``tau0_max``
@@ -368,7 +381,6 @@ class OneWayClutch(_NormalForce, _Units, PartialCompliantWithRelativeStates):
     startForward = Discrete(0.0, description="= true, if w_rel=0 and start of forward sliding or w_rel > w_small")
     locked = Discrete(0.0, description="= true, if w_rel=0 and not sliding")
     stuck = Discrete(0.0, description="w_rel=0 (locked or start forward sliding)")
-    lossPower = Variable(unit="W", description="Loss power leaving component via heatPort")
 
     def __init__(self, *, mu_pos=((0.0, 0.5),), **kwargs):
         super().__init__(**kwargs)
@@ -447,7 +459,7 @@ def _loss_columns(table, what="LossyGear.loss_table"):
     return ideal, columns
 
 
-class LossyGear(_Units, PartialElementaryTwoFlangesAndSupport2):
+class LossyGear(_Units, PartialElementaryConditionalHeatPortWithoutT, PartialElementaryTwoFlangesAndSupport2):
     """Gear with mesh efficiency and bearing friction; it can stick (``phi_a = ratio*phi_b``).
 
     The torque loss ``tauLoss`` enters the balance ``0 = flange_b.tau + ratio*(flange_a.tau -
@@ -470,6 +482,9 @@ class LossyGear(_Units, PartialElementaryTwoFlangesAndSupport2):
         Default ``[[0, 1, 1, 0, 0]]`` (ideal gear).
     use_support : bool, keyword-only
         Enable the support flange, which takes the reaction torque.
+    use_heat_port : bool, keyword-only
+        Enable the connector ``heatPort`` through which ``lossPower`` leaves as heat
+        (``heatPort.Q_flow = -lossPower``, MSL ``useHeatPort``).
 
     Variables (MSL names): ``phi_a``, ``phi_b`` [rad], ``w_a`` [rad/s], ``a_a`` [rad/s2],
     ``sa``, ``eta_mf1``, ``eta_mf2``, the torques [N.m] ``tau_bf_a``, ``tau_eta``,
@@ -517,7 +532,6 @@ class LossyGear(_Units, PartialElementaryTwoFlangesAndSupport2):
     mode = Discrete(float(FREE), min=-1, max=3, description="Mode of friction element (unknown, not active, forward/backward rolling, stuck)")
     tau_eta_p = Variable(unit="N.m", description="tau_eta assuming positive omega")
     tau_eta_m = Variable(unit="N.m", description="tau_eta assuming negative omega")
-    lossPower = Variable(unit="W", description="Loss power leaving component via heatPort")
 
     def __init__(self, *, loss_table=((0.0, 1.0, 1.0, 0.0, 0.0),), use_support=False,
                  **kwargs):
@@ -608,7 +622,7 @@ class LossyGear(_Units, PartialElementaryTwoFlangesAndSupport2):
         ]
 
 
-class Gearbox(PartialTwoFlanges):
+class Gearbox(PartialConditionalHeatPort, PartialTwoFlanges):
     """Realistic gearbox: a :class:`LossyGear` (mesh efficiency, bearing friction, sticking)
     in series with an :class:`ElastoBacklash` (gear elasticity, damping and backlash).
 
@@ -631,6 +645,13 @@ class Gearbox(PartialTwoFlanges):
         Total backlash [rad], >= 0.
     use_support : bool, keyword-only
         Enable the support flange, which takes the gear's reaction torque.
+    use_heat_port : bool, keyword-only
+        Enable the connector ``heatPort``, which takes the losses of ``lossyGear`` and
+        ``elastoBacklash`` as heat (MSL ``useHeatPort``); otherwise they go to the
+        sub-component ``fixedTemperature`` at ``T``.
+    T : float
+        Fixed device temperature if ``use_heat_port`` is False [K] (MSL fixes it at
+        293.15 K; it does not act on the mechanics).
 
     Variables: ``phi_rel`` (= flange_b.phi - lossyGear.flange_b.phi) [rad], ``w_rel``
     [rad/s], ``a_rel`` [rad/s2], preferred as states (MSL ``stateSelect=prefer``).
@@ -651,14 +672,17 @@ class Gearbox(PartialTwoFlanges):
             raise ParameterError("Gearbox.ratio may not be zero")
         self.use_support = bool(use_support)
         self.lossyGear = LossyGear(ratio=self.ratio, loss_table=loss_table,
-                                   use_support=self.use_support)
-        self.elastoBacklash = ElastoBacklash(c=self.c, d=self.d, b=self.b, phi_rel0=0.0)
+                                   use_support=self.use_support, use_heat_port=True)
+        self.elastoBacklash = ElastoBacklash(c=self.c, d=self.d, b=self.b, phi_rel0=0.0,
+                                             use_heat_port=True)
         connect(self.flange_a, self.lossyGear.flange_a)
         connect(self.lossyGear.flange_b, self.elastoBacklash.flange_a)
         connect(self.elastoBacklash.flange_b, self.flange_b)
         if self.use_support:
             self.support = Support("Support/housing of component")
             connect(self.lossyGear.support, self.support)
+        connect(self.elastoBacklash.heatPort, self.internal_heat_port)
+        connect(self.lossyGear.heatPort, self.internal_heat_port)
 
     def equations(self):
         return super().equations() + [

@@ -384,10 +384,11 @@ class InverseSpeedDependentTorque(_SpeedDependentTorque):
 
 
 class EddyCurrentTorque(_EddyCurrent, PartialElementaryOneFlangeAndSupport2):
-    """Eddy current brake (MSL Rotational.Sources.EddyCurrentTorque, without heat port):
+    """Eddy current brake (MSL Rotational.Sources.EddyCurrentTorque):
     ``tau = flange.tau = 2 tau_nominal e^2 w_n/(1 + w_n^2)`` with ``w_n = w/(w_nominal (1 +
-    alpha20 (T - TRef)))``: braking, the largest torque ``tau_nominal`` at the nominal
-    speed.
+    alpha (TheatPort - TRef)))``, ``alpha = alpha20/(1 + alpha20 (TRef - 293.15 K))``:
+    braking, the largest torque ``tau_nominal`` at the nominal speed, which grows with the
+    temperature ``TheatPort`` of the heat port (``T`` without it).
 
     Parameters
     ----------
@@ -401,9 +402,13 @@ class EddyCurrentTorque(_EddyCurrent, PartialElementaryOneFlangeAndSupport2):
         Excitation from the input ``excitation`` instead.
     use_support : bool, keyword-only
         Enable the support flange.
+    use_heat_port : bool, keyword-only
+        Enable the connector ``heatPort`` (``heatPort.Q_flow = -lossPower``, ``TheatPort =
+        heatPort.T``; MSL ``useHeatPort``).
 
     Variables: ``phi`` [rad], ``w`` [rad/s] relative to the support, ``tau`` [N.m] (=
-    ``flange.tau``, MSL's sign for this source), ``w_normalized``, ``lossPower`` [W].
+    ``flange.tau``, MSL's sign for this source), ``w_normalized``, ``lossPower`` [W],
+    ``TheatPort`` [K].
     """
 
     tau_nominal = Parameter(1.0, unit="N.m", description="Maximum torque (always braking)")

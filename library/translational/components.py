@@ -2,6 +2,7 @@
 
 from acausal import Component, Parameter, RealInput, StateSelect, Variable, der
 
+from ..thermal.interfaces import PartialElementaryConditionalHeatPortWithoutT
 from .interfaces import (Flange, PartialCompliant, PartialCompliantWithRelativeStates,
                          PartialRigid)
 
@@ -78,19 +79,21 @@ class Spring(PartialCompliant):
         return super().equations() + [self.f == self.c * (self.s_rel - self.s_rel0)]
 
 
-class Damper(PartialCompliantWithRelativeStates):
+class Damper(PartialElementaryConditionalHeatPortWithoutT, PartialCompliantWithRelativeStates):
     """Linear 1D translational damper.
 
     Parameters
     ----------
     d : float
         Damping constant [N.s/m], >= 0.
+    use_heat_port : bool, keyword-only
+        Enable the connector ``heatPort`` through which ``lossPower`` leaves as heat
+        (``heatPort.Q_flow = -lossPower``, MSL ``useHeatPort``).
 
     ``lossPower`` [W] is the power dissipated, ``f*v_rel``.
     """
 
     d = Parameter(0.0, unit="N.s/m", min=0.0, description="Damping constant")
-    lossPower = Variable(unit="W", description="Loss power leaving component via heatPort")
 
     def equations(self):
         return super().equations() + [
@@ -99,7 +102,8 @@ class Damper(PartialCompliantWithRelativeStates):
         ]
 
 
-class SpringDamper(PartialCompliantWithRelativeStates):
+class SpringDamper(PartialElementaryConditionalHeatPortWithoutT,
+                   PartialCompliantWithRelativeStates):
     """Linear spring and linear damper in parallel.
 
     Parameters
@@ -110,6 +114,11 @@ class SpringDamper(PartialCompliantWithRelativeStates):
         Damping constant [N.s/m], >= 0.
     s_rel0 : float
         Unstretched spring length [m].
+    use_heat_port : bool, keyword-only
+        Enable the connector ``heatPort`` through which ``lossPower`` leaves as heat
+        (``heatPort.Q_flow = -lossPower``, MSL ``useHeatPort``).
+
+    ``lossPower`` [W] is the power dissipated by the damper, ``f_d*v_rel``.
     """
 
     c = Parameter(1.0, unit="N/m", min=0.0, description="Spring constant")
@@ -117,7 +126,6 @@ class SpringDamper(PartialCompliantWithRelativeStates):
     s_rel0 = Parameter(0.0, unit="m", description="Unstretched spring length")
     f_c = Variable(unit="N", description="Spring force")
     f_d = Variable(unit="N", description="Linear damping force")
-    lossPower = Variable(unit="W", description="Loss power leaving component via heatPort")
 
     def equations(self):
         return super().equations() + [

@@ -16,6 +16,7 @@ from .._friction import (FORWARD, UNKNOWN, friction_table, interpolate, mode_mac
                          sliding_value)
 from .. import rotational as _rotational
 from .. import signals as _signals
+from ..thermal.interfaces import PartialElementaryConditionalHeatPortWithoutT
 from .components import Mass
 from .interfaces import (Flange, PartialCompliantWithRelativeStates,
                          PartialElementaryTwoFlangesAndSupport2, PartialForce, PartialRigid)
@@ -28,7 +29,7 @@ __all__ = ["PartialFriction", "ElastoGap", "SupportFriction", "Brake",
 G_N = 9.80665
 
 
-class ElastoGap(PartialCompliantWithRelativeStates):
+class ElastoGap(PartialElementaryConditionalHeatPortWithoutT, PartialCompliantWithRelativeStates):
     """Spring and damper in parallel that act only in contact (``s_rel < s_rel0``).
 
     In contact the spring force is ``f_c = -c*s_ref*|(s_rel - s_rel0)/s_ref|^n`` and the
@@ -50,6 +51,9 @@ class ElastoGap(PartialCompliantWithRelativeStates):
         Reference compression [m] > 0 at which the spring force is ``c*s_ref``
         (MSL 4.1's ``f_ref = c*s_ref``); with the default 1 m the law is MSL 4.0's
         ``c*|s_rel - s_rel0|^n``.
+    use_heat_port : bool, keyword-only
+        Enable the connector ``heatPort`` through which ``lossPower`` leaves as heat
+        (``heatPort.Q_flow = -lossPower``, MSL ``useHeatPort``).
 
     Variables: ``contact`` (0/1), ``f_c``, ``f_d2``, ``f_d`` [N], ``lossPower`` [W].
     """
@@ -63,7 +67,6 @@ class ElastoGap(PartialCompliantWithRelativeStates):
     f_c = Variable(unit="N", description="Spring force")
     f_d2 = Variable(unit="N", description="Linear damping force")
     f_d = Variable(unit="N", description="Linear damping force which is limited by spring force (|f_d| <= |f_c|)")
-    lossPower = Variable(unit="W", description="Loss power leaving component via heatPort")
 
     def equations(self):
         contact = self.event(self.s_rel < self.s_rel0)
@@ -126,7 +129,8 @@ class PartialFriction(Component):
             self.unit_force, self.unit_acceleration, forward_ok, backward_ok)
 
 
-class _TableFriction(PartialFriction, PartialElementaryTwoFlangesAndSupport2):
+class _TableFriction(PartialElementaryConditionalHeatPortWithoutT, PartialFriction,
+                     PartialElementaryTwoFlangesAndSupport2):
     """Friction between the rigidly coupled flanges and the support, by a velocity table."""
 
     s = Variable(unit="m", description="Absolute position of flange_a and of flange_b")
@@ -161,6 +165,9 @@ class SupportFriction(_TableFriction):
         See :class:`PartialFriction`.
     use_support : bool, keyword-only
         Enable the support flange (otherwise grounded).
+    use_heat_port : bool, keyword-only
+        Enable the connector ``heatPort`` through which ``lossPower`` leaves as heat
+        (``heatPort.Q_flow = -lossPower``, MSL ``useHeatPort``).
 
     Variables: ``s`` [m], ``v`` [m/s], ``a`` [m/s2], ``f`` friction force [N],
     ``lossPower`` [W] and the mode variables of :class:`PartialFriction`.
@@ -168,7 +175,6 @@ class SupportFriction(_TableFriction):
 
     peak = Parameter(1.0, min=1.0, description="Peak for maximum friction force at v==0 (f0_max = peak*f_pos[1,2])")
     f = Variable(unit="N", description="Friction force")
-    lossPower = Variable(unit="W", description="Loss power leaving component via heatPort")
 
     def __init__(self, *, f_pos=((0.0, 1.0),), **kwargs):
         super().__init__(**kwargs)
@@ -203,6 +209,9 @@ class Brake(_TableFriction):
         See :class:`PartialFriction`.
     use_support : bool, keyword-only
         Enable the support flange (otherwise grounded).
+    use_heat_port : bool, keyword-only
+        Enable the connector ``heatPort`` through which ``lossPower`` leaves as heat
+        (``heatPort.Q_flow = -lossPower``, MSL ``useHeatPort``).
 
     Input ``f_normalized``: normalized normal force 0..1 (the brake is free when <= 0).
     Variables: ``s``, ``v``, ``a``, ``f`` brake force [N], ``mu``, ``fn`` [N],
@@ -215,7 +224,6 @@ class Brake(_TableFriction):
     f = Variable(unit="N", description="Brake friction force")
     mu = Variable(description="Friction coefficient")
     fn = Variable(unit="N", description="Normal force (=fn_max*f_normalized)")
-    lossPower = Variable(unit="W", description="Loss power leaving component via heatPort")
 
     def __init__(self, *, mu_pos=((0.0, 0.5),), **kwargs):
         super().__init__(**kwargs)
@@ -236,7 +244,7 @@ class Brake(_TableFriction):
         ]
 
 
-class MassWithStopAndFriction(PartialFriction, PartialRigid):
+class MassWithStopAndFriction(PartialElementaryConditionalHeatPortWithoutT, PartialFriction, PartialRigid):
     """Sliding mass with hard stops and Stribeck friction.
 
     The friction force while sliding is ``F_prop*v + sign(v)*(F_Coulomb +
@@ -263,6 +271,9 @@ class MassWithStopAndFriction(PartialFriction, PartialRigid):
         Length of the mass [m].
     v_small : float
         See :class:`PartialFriction`.
+    use_heat_port : bool, keyword-only
+        Enable the connector ``heatPort`` through which ``lossPower`` leaves as heat
+        (``heatPort.Q_flow = -lossPower``, MSL ``useHeatPort``).
 
     Variables: ``s`` (a state), ``v`` (a state), ``a``, ``f`` friction force [N],
     ``stopped`` (-1 at the left stop, 0 none, +1 at the right stop), ``lossPower`` and the
@@ -281,7 +292,6 @@ class MassWithStopAndFriction(PartialFriction, PartialRigid):
     fexp = Parameter(2.0, unit="s/m", min=0.0, description="Exponential decay")
     f = Variable(unit="N", description="Friction force (positive, if directed in opposite direction of v_rel)")
     stopped = Discrete(0.0, description="Mode of stop (-1: hard stop at flange_a, 0: no stop, +1: hard stop at flange_b")
-    lossPower = Variable(unit="W", description="Loss power leaving component via heatPort")
 
     def _stops(self):
         # One event per stop: "s < smax - L/2" is the negation of the stop's relation.

@@ -13,6 +13,7 @@ import casadi as ca
 from acausal import Parameter, RealInput, StateSelect, Variable, der, time
 from acausal.errors import ModelError
 
+from ..thermal.interfaces import T_DEFAULT, PartialElementaryConditionalHeatPort
 from .interfaces import PartialElementaryOneFlangeAndSupport2, PartialForce, PartialTwoFlanges
 
 __all__ = [
@@ -403,16 +404,14 @@ class InverseSpeedDependentForce(_SpeedDependentForce):
         return super().equations() + [self.f == -self.f_nominal * law]
 
 
-class _EddyCurrent:
-    """Mixin: what MSL's eddy current brakes share without heat port (a fixed temperature
-    that shifts the nominal speed, and the excitation) and their law."""
+class _EddyCurrent(PartialElementaryConditionalHeatPort):
+    """What MSL's eddy current brakes share: the optional heat port whose temperature
+    ``TheatPort`` shifts the nominal speed, the excitation, and their law."""
 
-    TRef = Parameter(293.15, unit="K", description="Reference temperature")
+    TRef = Parameter(T_DEFAULT, unit="K", min=0.0, description="Reference temperature")
     alpha20 = Parameter(0.0, unit="1/K", description="Temperature coefficient of material")
-    T = Parameter(293.15, unit="K", description="Fixed device temperature if useHeatPort = false")
     constantExcitation = Parameter(1.0, description="Excitation=1 to reach maximum force or "
                                                     "torque")
-    lossPower = Variable(unit="W", description="Loss power leaving component via heatPort")
 
     def _add_excitation(self, use_excitation_input):
         self.use_excitation_input = bool(use_excitation_input)
@@ -422,15 +421,20 @@ class _EddyCurrent:
     def _braking(self, speed, speed_nominal, maximum, normalized):
         """``(equation of the normalized speed, the braking law's value)``."""
         e = self.excitation if self.use_excitation_input else self.constantExcitation
-        scale = speed_nominal * (1 + self.alpha20 * (self.T - self.TRef))
+        # MSL's linearTemperatureDependency(1, TRef, alpha20, TheatPort): alpha20 is given
+        # at 20 degC and converted to TRef (convertAlpha).
+        alpha = self.alpha20 / (1 + self.alpha20 * (self.TRef - T_DEFAULT))
+        scale = speed_nominal * (1 + alpha * (self.TheatPort - self.TRef))
         return (normalized == speed / scale,
                 2 * maximum * e**2 * normalized / (1 + normalized * normalized))
 
 
 class EddyCurrentForce(_EddyCurrent, PartialForce):
-    """Eddy current brake (MSL Translational.Sources.EddyCurrentForce, without heat port):
-    ``f = 2 f_nominal e^2 v_n/(1 + v_n^2)`` with ``v_n = v/(v_nominal (1 + alpha20 (T -
-    TRef)))``: braking, the largest force ``f_nominal`` at the nominal speed.
+    """Eddy current brake (MSL Translational.Sources.EddyCurrentForce):
+    ``f = 2 f_nominal e^2 v_n/(1 + v_n^2)`` with ``v_n = v/(v_nominal (1 + alpha (TheatPort -
+    TRef)))``, ``alpha = alpha20/(1 + alpha20 (TRef - 293.15 K))``: braking, the largest
+    force ``f_nominal`` at the nominal speed; its resistance, and so its nominal speed,
+    grows with the temperature ``TheatPort`` of the heat port (``T`` without it).
 
     Parameters
     ----------
@@ -441,17 +445,22 @@ class EddyCurrentForce(_EddyCurrent, PartialForce):
     TRef : float
         Reference temperature [K].
     alpha20 : float
-        Temperature coefficient of material [1/K].
+        Temperature coefficient of material at 20 degC [1/K] (copper: 3.92e-3).
     T : float
-        Fixed device temperature [K].
+        Fixed device temperature if ``use_heat_port`` is False [K].
     constantExcitation : float
         Excitation ``e`` (1 reaches the maximum force), unless given by the input.
     use_excitation_input : bool, keyword-only
         Excitation from the input ``excitation`` instead.
     use_support : bool, keyword-only
         Enable the support flange.
+    use_heat_port : bool, keyword-only
+        Enable the connector ``heatPort``: ``lossPower`` leaves through it as heat
+        (``heatPort.Q_flow = -lossPower``) and ``TheatPort = heatPort.T`` (MSL
+        ``useHeatPort``).
 
-    Variables: ``v`` [m/s], ``v_normalized``, ``lossPower`` [W] = ``f*v``.
+    Variables: ``v`` [m/s], ``v_normalized``, ``lossPower`` [W] = ``f*v``, ``TheatPort``
+    [K].
     """
 
     f_nominal = Parameter(1.0, unit="N", description="Maximum force (always braking)")
