@@ -7,7 +7,9 @@
   backlash, clutches), rebuilt one-to-one so their results can be compared with the MSL
   reference results (:mod:`library.examples.msl_compare`);
   :mod:`library.examples.msl_drives` its drive-train examples with events (lossy gears,
-  one-way clutch, clutch and brake, gear shift, rolling wheel, preloaded spool).
+  one-way clutch, clutch and brake, gear shift, rolling wheel, preloaded spool), and
+  :mod:`library.examples.msl_thermal` its heat-loss examples (heat ports into thermal
+  networks: HeatLosses, EddyCurrentBrake).
 - :mod:`library.examples.msl_blocks` -- Modelica.Blocks.Examples.PID_Controller, a drive
   under LimPID speed control (no reference results given for it).
 
