@@ -61,6 +61,9 @@ _DERIVED = {
     "rev": ({"rad": 1}, 2.0 * math.pi),
     "bar": ({"kg": 1, "m": -1, "s": -2}, 1e5),
 }
+#: Units with an offset (FMI's BaseUnit offset: SI value = factor*value + offset), as a
+#: whole unit only: a temperature rate is "K/s", not "degC/s".
+_AFFINE = {"degC": ({"K": 1}, 1.0, 273.15), "degF": ({"K": 1}, 5 / 9, 273.15 - 32 * 5 / 9)}
 _PREFIXES = {"G": 1e9, "M": 1e6, "k": 1e3, "d": 1e-1, "c": 1e-2, "m": 1e-3, "u": 1e-6,
              "n": 1e-9}
 _FACTOR = re.compile(r"^([A-Za-z]+)(-?\d+)?$")
@@ -141,7 +144,7 @@ class FmuLayout:
     derivative_dependencies: dict
     initial_unknowns: list                  # value references, ascending
     initial_dependencies: dict = field(default_factory=dict)   # vr -> list, or None = all
-    units: dict = field(default_factory=dict)                  # name -> (exponents, factor)
+    units: dict = field(default_factory=dict)     # name -> (exponents, factor, offset)
     nominals: list = field(default_factory=list)               # per state
     time_vr: int = 0
     event_indicators: list = field(default_factory=list)       # value references
@@ -249,13 +252,16 @@ def fmu_layout(rm):
 
 def _unit(rm, name, unit, units):
     unit = unit or "1"
-    if unit not in units:
+    if unit not in units and unit in _AFFINE:
+        units[unit] = _AFFINE[unit]
+    elif unit not in units:
         found = unit_exponents(unit)
         if found is None:
             raise FMUError(f"{rm.name}: unit {unit!r} of {name} is not an SI unit that "
                            "acausal knows (kg, m, s, A, K, mol, cd, rad and N, J, W, Pa, Hz, "
-                           "V, C, Ohm, g, min, h, deg, rpm, rev, bar with prefixes)")
-        units[unit] = found
+                           "V, C, Ohm, g, min, h, deg, rpm, rev, bar with prefixes; degC, "
+                           "degF)")
+        units[unit] = (*found, 0.0)
     return unit
 
 
@@ -377,7 +383,7 @@ def _fmt(value):
 def _unit_definitions(parent, units):
     defs = ET.SubElement(parent, "UnitDefinitions")
     for name in sorted(units):
-        exps, factor = units[name]
+        exps, factor, offset = units[name]
         unit = ET.SubElement(defs, "Unit", name=name)
         base = ET.SubElement(unit, "BaseUnit")
         for b in _BASE_UNITS:
@@ -385,6 +391,8 @@ def _unit_definitions(parent, units):
                 base.set(b, str(exps[b]))
         if factor != 1.0:
             base.set("factor", _fmt(factor))
+        if offset:
+            base.set("offset", _fmt(offset))
 
 
 def _log_categories(parent):

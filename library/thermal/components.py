@@ -140,8 +140,9 @@ class BodyRadiation(Element1D):
 
     Gr = Parameter(1.0, unit="m2", min=0.0, description="Net radiation conductance between two surfaces (see docu)")
     # Modelica.Constants.sigma as a parameter pinned by min = max: casadi numbers carry no
-    # unit, and the unit check needs W/(m2.K4) here.
-    sigma = Parameter(SIGMA, unit="W/(m2.K4)", min=SIGMA, max=SIGMA,
+    # unit, and the unit check needs W/(m2.K4) here (written W.m-2.K-4: the FMU exporter
+    # reads no parentheses).
+    sigma = Parameter(SIGMA, unit="W.m-2.K-4", min=SIGMA, max=SIGMA,
                       description="Stefan-Boltzmann constant (constant)")
 
     def equations(self):

@@ -419,12 +419,27 @@ static void band_solve(const Band *b, double *x) {
     }
 }
 
-/* Scatter a casadi CCS matrix (sparsity sp, nonzeros nz) times `scale` into the band, with
+/* casadi's generated code compresses a dense pattern to {nrow, ncol, 1} (a CCS pattern
+ * has colind[0] = 0 there): a Jacobian all of whose entries are structurally nonzero, as
+ * the temperatures of two heat capacitors joined by a conductor. */
+static int sp_dense(const casadi_int *sp) { return sp[2] == 1; }
+
+static size_t sp_nnz(const casadi_int *sp) {
+    return (size_t)(sp_dense(sp) ? sp[0] * sp[1] : sp[2 + sp[1]]);
+}
+
+/* Scatter a casadi matrix (sparsity sp, nonzeros nz) times `scale` into the band, with
  * row i going to rowpos[i] and column j to colpos[j]. */
 static void band_scatter(Band *b, const casadi_int *sp, const double *nz, double scale,
                          const int *rowpos, const int *colpos) {
-    casadi_int ncol = sp[1], j, k;
+    casadi_int nrow = sp[0], ncol = sp[1], i, j, k;
     const casadi_int *colind = sp + 2, *row = sp + 2 + ncol + 1;
+    if (sp_dense(sp)) {
+        for (j = 0; j < ncol; j++)
+            for (i = 0; i < nrow; i++)
+                *band_at(b, rowpos[i], colpos[j]) += scale * nz[i + j * nrow];
+        return;
+    }
     for (j = 0; j < ncol; j++)
         for (k = colind[j]; k < colind[j + 1]; k++)
             *band_at(b, rowpos[row[k]], colpos[j]) += scale * nz[k];
@@ -530,7 +545,7 @@ AmInstance *am_instantiate(const char *name, int co_simulation, int logging_on, 
     I->ytmp = take(I, (size_t)am_nx, sizeof(double));
     I->rhs = take(I, (size_t)am_nx, sizeof(double));
     I->ft = take(I, (size_t)am_nx, sizeof(double));
-    I->jnz = take(I, (size_t)jsp[2 + jsp[1]], sizeof(double));
+    I->jnz = take(I, sp_nnz(jsp), sizeof(double));
     I->y = take(I, (size_t)am_ny, sizeof(double));
     I->yt = take(I, (size_t)am_ny, sizeof(double));
     I->yr = take(I, (size_t)am_ny, sizeof(double));
@@ -539,7 +554,7 @@ AmInstance *am_instantiate(const char *name, int co_simulation, int logging_on, 
     I->yzeros = take(I, (size_t)am_ny, sizeof(double));
     {
         const casadi_int *isp = am_init_jac_sparsity_out(0);
-        I->ynz = take(I, (size_t)isp[2 + isp[1]], sizeof(double));
+        I->ynz = take(I, sp_nnz(isp), sizeof(double));
     }
     I->zeros = take(I, (size_t)imax(am_nu, imax(am_np, am_ns)), sizeof(double));
     I->atol = take(I, (size_t)am_nx, sizeof(double));
