@@ -12,13 +12,16 @@ Those times are taken from the parameter values the block was created with.
 import math
 
 import casadi as ca
+import numpy as np
 
 from acausal import Component, Parameter, RealInput, RealOutput, time
 from acausal.errors import ModelError, ParameterError
+from acausal.inputs import EXTRAPOLATIONS, TIME_EVENTS
 
 __all__ = [
     "SO", "SignalSource", "SISO", "SI2SO",
     "Constant", "Step", "Ramp", "Sine", "Cosine", "ExpSine", "Pulse", "Trapezoid", "TimeTable",
+    "CombiTimeTable",
     "KinematicPTP", "KinematicPTP2",
     "Gain", "Add", "Feedback", "Product", "Division", "Abs", "Limiter", "Sin", "Atan",
 ]
@@ -388,6 +391,186 @@ class TimeTable(SignalSource):
 
     def time_events(self):
         return (self.start_time,) + tuple(self.shift_time + t for t, _ in self.table)
+
+
+#: MSL's Modelica.Blocks.Types.Smoothness values that CombiTimeTable implements.
+SMOOTHNESS = ("LinearSegments", "ConstantSegments")
+
+
+class CombiTimeTable(Component):
+    """Table look-up with respect to time (MSL Blocks.Sources.CombiTimeTable), several
+    columns at once.
+
+    The table's first column is the time ``t_k`` in units of ``timeScale``, relative to
+    ``shift_time``: row ``k`` holds at ``time = shift_time + timeScale*t_k``. Output ``yi``
+    (``y1``, ``y2``, ... for MSL's ``y[1]``, ``y[2]``, ...) interpolates column
+    ``columns[i - 1]`` (1-based, as in MSL) plus ``offset``; before ``start_time`` every
+    output is ``offset``. A time given twice is a jump: from that time on the later row
+    holds. Outside the table the ``extrapolation`` applies; a one-row table is constant.
+
+    Parameters
+    ----------
+    table : array_like, keyword-only
+        Rows ``[t, v1, v2, ...]``, at least two columns, ``t`` non-decreasing, no time more
+        than twice (MSL ``table``). Data of the model structure, as ``columns``: changing
+        them means creating a new block.
+    file_name : str or os.PathLike, keyword-only
+        Instead of ``table``: a CSV file of such rows (numbers separated by commas, lines
+        starting with ``#`` are comments), MSL's ``tableOnFile``.
+    columns : sequence of int, keyword-only
+        Columns of the table to interpolate, 1-based (column 1 is the time); default all
+        others, ``2 .. ncols``.
+    smoothness : {"LinearSegments", "ConstantSegments"}, keyword-only
+        Linear interpolation (default) or the value of the row at or before the time
+        (MSL's ``Smoothness``; its cubic Hermite variants are not implemented).
+    extrapolation : {"LastTwoPoints", "HoldLastPoint", "Periodic", "NoExtrapolation"}, keyword-only
+        Outside the table: the first or last two rows continued linearly (the default, also
+        for constant segments, as MSL), the first or last row held, the table repeated
+        with period ``t_max - t_min``, or an error when the run leaves the table.
+    time_events : {"Always", "AtDiscontinuities", "NoTimeEvents"}, keyword-only
+        Which table times are time events: every row (default), the jumps only, or none
+        (MSL's ``timeEvents``; constant segments are always events at every row). A
+        periodic table reports those of its first :data:`PULSE_EVENT_PERIODS` periods.
+        ``start_time`` is always one.
+    timeScale : float
+        Time scale of the first table column [s], > 0 (3600 for a table in hours).
+    offset : float
+        Offset of all output signals.
+    start_time : float
+        Output = offset for time < start_time [s].
+    shift_time : float
+        Shift time of the first table column [s]; defaults to ``start_time``, as in MSL.
+    """
+
+    unit_generic = True
+    timeScale = Parameter(1.0, unit="s", min=1e-60, description="Time scale of first table column")
+    offset = Parameter(0.0, description="Offset of output signals")
+    start_time = Parameter(0.0, unit="s", description="Output = offset for time < start_time")
+    shift_time = Parameter(None, unit="s", description="Shift time of first table column")
+
+    def __init__(self, *, table=None, file_name=None, columns=None,
+                 smoothness="LinearSegments", extrapolation="LastTwoPoints",
+                 time_events="Always", shift_time=None, **kwargs):
+        super().__init__(**kwargs)
+        rows = self._rows(table, file_name)
+        self.columns = self._columns(rows, columns)
+        for option, value, names in (("smoothness", smoothness, SMOOTHNESS),
+                                     ("extrapolation", extrapolation, EXTRAPOLATIONS),
+                                     ("time_events", time_events, TIME_EVENTS)):
+            if value not in names:
+                raise ParameterError(f"CombiTimeTable: {option}={value!r} is not one of "
+                                     f"{', '.join(names)}")
+        if extrapolation == "Periodic" and rows[-1, 0] == rows[0, 0]:
+            raise ParameterError("CombiTimeTable: a periodic table must span some time")
+        self.table, self.smoothness = rows, smoothness
+        self.extrapolation = extrapolation
+        # MSL: constant segments are events at every row, whatever time_events says.
+        self.time_event_kind = "Always" if smoothness == "ConstantSegments" else time_events
+        for i in range(1, len(self.columns) + 1):
+            self.add(f"y{i}", RealOutput(f"Connector of Real output signal {i}"))
+        if shift_time is None:   # MSL's default shiftTime = startTime, bound or not
+            bound = self._quantities["start_time"].binding is not None
+            shift_time = self.start_time if bound else self._quantities["start_time"].value
+        self._apply_arguments({"shift_time": shift_time})
+
+    @staticmethod
+    def _rows(table, file_name):
+        if (table is None) == (file_name is None):
+            raise ParameterError("CombiTimeTable: give either table= or file_name=")
+        try:
+            if file_name is not None:
+                rows = np.loadtxt(file_name, delimiter=",", comments="#", ndmin=2)
+            else:
+                rows = np.atleast_2d(np.asarray(table, dtype=float))
+        except (OSError, ValueError) as exc:
+            source = f"file {str(file_name)!r}" if file_name is not None else "table"
+            raise ParameterError(f"CombiTimeTable: cannot read the {source}: {exc}") from None
+        if rows.ndim != 2 or rows.shape[0] < 1 or rows.shape[1] < 2:
+            raise ParameterError("CombiTimeTable: the table needs rows [t, v1, ...] of at "
+                                 f"least two columns, got shape {rows.shape}")
+        if not np.all(np.isfinite(rows)):
+            raise ParameterError("CombiTimeTable: the table must be finite")
+        steps = np.diff(rows[:, 0])
+        if np.any(steps < 0):
+            raise ParameterError("CombiTimeTable: the times in the first column must be "
+                                 "non-decreasing")
+        if np.any((steps[1:] == 0) & (steps[:-1] == 0)):
+            raise ParameterError("CombiTimeTable: a time may be given twice (a jump), not "
+                                 "more")
+        return rows
+
+    @staticmethod
+    def _columns(rows, columns):
+        ncols = rows.shape[1]
+        picked = list(range(2, ncols + 1)) if columns is None else [int(c) for c in columns]
+        if not picked or any(c < 2 or c > ncols for c in picked):
+            raise ParameterError(f"CombiTimeTable: columns must be within 2..{ncols} (column "
+                                 f"1 is the time), got {list(columns)}")
+        return picked
+
+    def _value(self, values, tau):
+        """The interpolated column ``values`` at table time ``tau``."""
+        tt = self.table[:, 0]
+        n = len(tt)
+        if n == 1:
+            return ca.SX(float(values[0]))
+        if self.extrapolation == "Periodic":
+            # No guard against rounding at a period boundary: the left limit of the event
+            # there is evaluated one float below it and must still be in the old period.
+            period = tt[-1] - tt[0]
+            tau = tau - period * ca.floor((tau - tt[0]) / period)
+
+        def line(k):
+            return values[k] + (values[k + 1] - values[k]) * (tau - tt[k]) / (tt[k + 1] - tt[k])
+
+        constant = self.smoothness == "ConstantSegments"
+        # From the last row back: the first segment [t_k, t_k+1) holding tau is selected;
+        # a jump (t_k = t_k+1) is no segment, so from its time on the later row holds.
+        inside = ca.SX(float(values[-1]))
+        for k in range(n - 2, -1, -1):
+            if tt[k + 1] > tt[k]:
+                inside = ca.if_else(tau < tt[k + 1], float(values[k]) if constant else line(k),
+                                    inside)
+        if self.extrapolation in ("Periodic", "NoExtrapolation"):
+            return inside
+        if self.extrapolation == "HoldLastPoint":
+            left, right = float(values[0]), float(values[-1])
+        else:   # LastTwoPoints, for constant segments too (MSL)
+            left = line(0) if tt[1] > tt[0] else float(values[0])
+            right = line(n - 2) if tt[-1] > tt[-2] else float(values[-1])
+        return ca.if_else(tau < tt[0], left, ca.if_else(tau > tt[-1], right, inside))
+
+    def equations(self):
+        tau = (time - self.shift_time) / self.timeScale
+        if self.extrapolation == "NoExtrapolation" and len(self.table) > 1:
+            self.assert_(ca.logic_or(time < self.start_time, ca.logic_and(
+                tau >= self.table[0, 0], tau <= self.table[-1, 0])),
+                "the time left the table and extrapolation is 'NoExtrapolation'")
+        return super().equations() + [
+            getattr(self, f"y{i}") == self.offset + ca.if_else(
+                time < self.start_time, 0, self._value(self.table[:, c - 1], tau))
+            for i, c in enumerate(self.columns, start=1)]
+
+    def time_events(self):
+        tt = self.table[:, 0]
+        if self.time_event_kind == "NoTimeEvents" or len(tt) == 1:
+            times = []
+        elif self.time_event_kind == "Always":
+            times = sorted(set(tt))
+        else:
+            times = sorted(set(tt[1:][np.diff(tt) == 0]))
+        if self.extrapolation == "Periodic" and self.time_event_kind != "NoTimeEvents":
+            # One period [t_min, t_max): t_max is the next period's t_min, an event where
+            # the table's ends differ (the output jumps there).
+            period = tt[-1] - tt[0]
+            picked = self.table[:, [c - 1 for c in self.columns]]
+            ends_differ = bool(np.any(picked[0] != picked[-1]))
+            one = {t for t in times if t < tt[-1]}
+            if self.time_event_kind == "Always" or ends_differ:
+                one.add(tt[0])
+            times = sorted(t + k * period for k in range(PULSE_EVENT_PERIODS) for t in one)
+        return (self.start_time,) + tuple(self.shift_time + self.timeScale * float(t)
+                                          for t in times)
 
 
 def _ptp_phases(deltaq, qd_max, qdd_max):
