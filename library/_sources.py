@@ -7,16 +7,18 @@ take their mode machine from :mod:`library._friction`:
 - the coefficients of the critically damped 2nd-order input filter of ``Position``;
 - the regularised sign of ``SignForce``/``SignTorque`` and of the rolling resistance
   (``Modelica.Blocks.Types.Regularization``);
-- the parameters and the law of the eddy current brakes (``EddyCurrentForce``,
-  ``EddyCurrentTorque``), without heat port.
+- the parameters, the optional heat port and the law of the eddy current brakes
+  (``EddyCurrentForce``, ``EddyCurrentTorque``).
 """
 
 import math
 
 import casadi as ca
 
-from acausal import Parameter, RealInput, Variable
+from acausal import Parameter, RealInput
 from acausal.errors import ModelError
+
+from .thermal.interfaces import T_DEFAULT, PartialElementaryConditionalHeatPort
 
 __all__ = ["FILTER_AF", "FILTER_BF", "REGULARIZATIONS", "regularized_sign",
            "check_regularization", "PartialEddyCurrentBrake"]
@@ -52,16 +54,14 @@ def check_regularization(component, reg):
     return reg
 
 
-class PartialEddyCurrentBrake:
-    """Mixin: what MSL's eddy current brakes share without heat port (a fixed temperature
-    that shifts the nominal speed, and the excitation) and their law."""
+class PartialEddyCurrentBrake(PartialElementaryConditionalHeatPort):
+    """What MSL's eddy current brakes share: the optional heat port whose temperature
+    ``TheatPort`` shifts the nominal speed, the excitation, and their law."""
 
-    TRef = Parameter(293.15, unit="K", description="Reference temperature")
+    TRef = Parameter(T_DEFAULT, unit="K", min=0.0, description="Reference temperature")
     alpha20 = Parameter(0.0, unit="1/K", description="Temperature coefficient of material")
-    T = Parameter(293.15, unit="K", description="Fixed device temperature if useHeatPort = false")
     constantExcitation = Parameter(1.0, description="Excitation=1 to reach maximum force or "
                                                     "torque")
-    lossPower = Variable(unit="W", description="Loss power leaving component via heatPort")
 
     def _add_excitation(self, use_excitation_input):
         self.use_excitation_input = bool(use_excitation_input)
@@ -71,6 +71,9 @@ class PartialEddyCurrentBrake:
     def _braking(self, speed, speed_nominal, maximum, normalized):
         """``(equation of the normalized speed, the braking law's value)``."""
         e = self.excitation if self.use_excitation_input else self.constantExcitation
-        scale = speed_nominal * (1 + self.alpha20 * (self.T - self.TRef))
+        # MSL's linearTemperatureDependency(1, TRef, alpha20, TheatPort): alpha20 is given
+        # at 20 degC and converted to TRef (convertAlpha).
+        alpha = self.alpha20 / (1 + self.alpha20 * (self.TRef - T_DEFAULT))
+        scale = speed_nominal * (1 + alpha * (self.TheatPort - self.TRef))
         return (normalized == speed / scale,
                 2 * maximum * e**2 * normalized / (1 + normalized * normalized))

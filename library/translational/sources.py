@@ -400,9 +400,11 @@ class InverseSpeedDependentForce(_SpeedDependentForce):
 
 
 class EddyCurrentForce(PartialEddyCurrentBrake, PartialForce):
-    """Eddy current brake (MSL Translational.Sources.EddyCurrentForce, without heat port):
-    ``f = 2 f_nominal e^2 v_n/(1 + v_n^2)`` with ``v_n = v/(v_nominal (1 + alpha20 (T -
-    TRef)))``: braking, the largest force ``f_nominal`` at the nominal speed.
+    """Eddy current brake (MSL Translational.Sources.EddyCurrentForce):
+    ``f = 2 f_nominal e^2 v_n/(1 + v_n^2)`` with ``v_n = v/(v_nominal (1 + alpha (TheatPort -
+    TRef)))``, ``alpha = alpha20/(1 + alpha20 (TRef - 293.15 K))``: braking, the largest
+    force ``f_nominal`` at the nominal speed; its resistance, and so its nominal speed,
+    grows with the temperature ``TheatPort`` of the heat port (``T`` without it).
 
     Parameters
     ----------
@@ -413,17 +415,22 @@ class EddyCurrentForce(PartialEddyCurrentBrake, PartialForce):
     TRef : float
         Reference temperature [K].
     alpha20 : float
-        Temperature coefficient of material [1/K].
+        Temperature coefficient of material at 20 degC [1/K] (copper: 3.92e-3).
     T : float
-        Fixed device temperature [K].
+        Fixed device temperature if ``use_heat_port`` is False [K].
     constantExcitation : float
         Excitation ``e`` (1 reaches the maximum force), unless given by the input.
     use_excitation_input : bool, keyword-only
         Excitation from the input ``excitation`` instead.
     use_support : bool, keyword-only
         Enable the support flange.
+    use_heat_port : bool, keyword-only
+        Enable the connector ``heatPort``: ``lossPower`` leaves through it as heat
+        (``heatPort.Q_flow = -lossPower``) and ``TheatPort = heatPort.T`` (MSL
+        ``useHeatPort``).
 
-    Variables: ``v`` [m/s], ``v_normalized``, ``lossPower`` [W] = ``f*v``.
+    Variables: ``v`` [m/s], ``v_normalized``, ``lossPower`` [W] = ``f*v``, ``TheatPort``
+    [K].
     """
 
     f_nominal = Parameter(1.0, unit="N", description="Maximum force (always braking)")
