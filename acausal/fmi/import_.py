@@ -124,14 +124,17 @@ class FMUComponent(Component):
         if self.local_names:
             # Evaluated only where they are reported (no equation depends on them).
             if self._locals is None:
-                object.__setattr__(self, "_locals", _MELocals(f, self.fmu.description,
-                                                              self.local_names))
+                vr = {v.name: v.value_reference for v in self.fmu.description.variables}
+                refs = [vr[n] for n in self.local_names]
+                object.__setattr__(self, "_locals", _MEReadout(
+                    f, "locals", len(refs), lambda v: f.values(v, refs)))
             values = self._locals(arg)
             eqs += [getattr(self, n) == values[k] for k, n in enumerate(self.local_names)]
         if self.fmu_events is not None and self.fmu_events.n_indicators:
             if self._indicators is None:
-                object.__setattr__(self, "_indicators",
-                                   _MEIndicators(f, self.fmu_events.n_indicators))
+                n = self.fmu_events.n_indicators
+                object.__setattr__(self, "_indicators", _MEReadout(
+                    f, "indicators", n, lambda v: f.indicators(v, n)))
             z = self._indicators(arg)
             # FMI: an event occurs when z_i > 0 changes to z_i <= 0 or back.
             for i in range(self.fmu_events.n_indicators):
@@ -210,6 +213,11 @@ class _MEFunction(ca.Callback):
         """The FMU's ``n`` event indicators at ``v = [t; x; u; p]``."""
         self._load(v)
         return self.instance.get_event_indicators(n)
+
+    def values(self, v, refs):
+        """The FMU's Real variables ``refs`` (value references) at ``v = [t; x; u; p]``."""
+        self._load(v)
+        return self.instance.get_real(refs)
 
     # -- derivatives ----------------------------------------------------------------------
     def directional(self, v, columns):
@@ -328,44 +336,16 @@ class _MEForward(ca.Callback):
         return [ca.DM(self.fun.forward(arg[0], arg[2]))]
 
 
-class _MELocals(ca.Callback):
-    """``w = W([t; x; u; p])``: further variables of the instance of ``fun``, read with
-    getReal at the point (derivatives by finite differences, for fits to them)."""
+class _MEReadout(ca.Callback):
+    """A vector that the instance of ``fun`` reports at ``[t; x; u; p]`` (its event
+    indicators, its locals): ``read(v)`` gives its ``n`` values. Only relations and
+    reported variables use these, so derivatives are finite differences (for fits to a
+    local)."""
 
-    def __init__(self, fun, md, names):
+    def __init__(self, fun, what, n, read):
         ca.Callback.__init__(self)
-        vr = {v.name: v.value_reference for v in md.variables}
-        self.fun, self.vr = fun, [vr[n] for n in names]
-        self.construct(f"{fun.name()}_locals", {"enable_fd": True})
-
-    def get_n_in(self):
-        return 1
-
-    def get_n_out(self):
-        return 1
-
-    def get_sparsity_in(self, i):
-        return ca.Sparsity.dense(self.fun.n_in_total, 1)
-
-    def get_sparsity_out(self, i):
-        return ca.Sparsity.dense(len(self.vr), 1)
-
-    def eval(self, arg):
-        self.fun._load(arg[0])
-        return [ca.DM(self.fun.instance.get_real(self.vr))]
-
-
-class _MEIndicators(ca.Callback):
-    """``z = Z([t; x; u; p])``: the event indicators of the instance of ``fun``.
-
-    Only the event relations use them; simulate() evaluates those numerically, so no
-    derivatives are provided (finite differences if casadi ever asks).
-    """
-
-    def __init__(self, fun, n):
-        ca.Callback.__init__(self)
-        self.fun, self.n = fun, n
-        self.construct(f"{fun.name()}_indicators", {"enable_fd": True})
+        self.fun, self.n, self.read = fun, n, read
+        self.construct(f"{fun.name()}_{what}", {"enable_fd": True})
 
     def get_n_in(self):
         return 1
@@ -380,7 +360,7 @@ class _MEIndicators(ca.Callback):
         return ca.Sparsity.dense(self.n, 1)
 
     def eval(self, arg):
-        return [ca.DM(self.fun.indicators(arg[0], self.n))]
+        return [ca.DM(self.read(arg[0]))]
 
 
 class FMUEvents:
