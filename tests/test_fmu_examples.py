@@ -13,7 +13,8 @@ if shutil.which(os.environ.get("CC", "cc")) is None and shutil.which("gcc") is N
 
 from fmpy import simulate_fmu  # noqa: E402
 
-from acausal.fmi import check_fmu, export_fmu  # noqa: E402
+from acausal.fmi import export_fmu  # noqa: E402
+from fmu_agreement import assert_fmu_matches_native  # noqa: E402
 from acausal.fmi.check import compare_signals  # noqa: E402
 from acausal.reduced import reduced_model  # noqa: E402
 from library.examples import msl_fmus, msl_rotational, msl_translational, textbook  # noqa: E402
@@ -58,16 +59,7 @@ def test_examples_have_no_state_events():
 @pytest.mark.parametrize("version", ["2.0", "3.0"])
 @pytest.mark.parametrize("name", sorted(EXAMPLES))
 def test_example_fmu_matches_native(exported, name, version):
-    model = EXAMPLES[name]()
-    exp = model.experiment
-    check = check_fmu(exported(name, version), model, stop_time=exp.stop_time,
-                      interval=exp.interval, rtol=RTOL, tolerance=LIMIT)
-    assert check.problems == []
-    assert set(check.runs) == {"ModelExchange", "CoSimulation"}
-    for interface in check.runs:
-        assert check.runs[interface]["error"] is None, (interface, check.runs[interface])
-        worst, err = check.worst(interface)
-        assert err < LIMIT, (interface, worst, err)
+    assert_fmu_matches_native(exported(name, version), EXAMPLES[name](), RTOL, LIMIT)
 
 
 @pytest.mark.parametrize("name", sorted(EXAMPLES))

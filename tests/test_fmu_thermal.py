@@ -15,7 +15,8 @@ if shutil.which(os.environ.get("CC", "cc")) is None and shutil.which("gcc") is N
 from fmpy import read_model_description  # noqa: E402
 
 from acausal import Model, RealOutput, build, connect  # noqa: E402
-from acausal.fmi import check_fmu, export_fmu  # noqa: E402
+from acausal.fmi import export_fmu  # noqa: E402
+from fmu_agreement import assert_fmu_matches_native  # noqa: E402
 from library import signals  # noqa: E402
 from library import thermal as th  # noqa: E402
 from library.examples import msl_thermal, with_experiment  # noqa: E402
@@ -108,16 +109,7 @@ def exported(tmp_path_factory):
 @pytest.mark.parametrize("version", ["2.0", "3.0"])
 @pytest.mark.parametrize("name", sorted(MODELS))
 def test_thermal_fmu_matches_native(exported, name, version):
-    model = MODELS[name]()
-    exp = model.experiment
-    check = check_fmu(exported(name, version), model, stop_time=exp.stop_time,
-                      interval=exp.interval, rtol=RTOL, tolerance=LIMIT)
-    assert check.problems == []
-    assert set(check.runs) == {"ModelExchange", "CoSimulation"}
-    for interface in check.runs:
-        assert check.runs[interface]["error"] is None, (interface, check.runs[interface])
-        worst, err = check.worst(interface)
-        assert err < LIMIT, (interface, worst, err)
+    assert_fmu_matches_native(exported(name, version), MODELS[name](), RTOL, LIMIT)
 
 
 def test_temperatures_and_heat_flows_are_fmu_variables_with_units(exported):
