@@ -107,6 +107,25 @@ class EventIteration:
         except InconsistentModes as exc:
             raise InconsistentModes(f"{self.rm.name}: at t={t:g} {exc}") from None
 
+    def consistent_or_step(self, t, x, z, d):
+        """The relations consistent with the equations at ``(x, z)`` for the pre() values
+        of ``d``; where none are, the relations evaluated once from the values the held
+        relations give (one round of Modelica's event iteration).
+
+        With pre() fixed, a mode machine with hysteresis can have no consistent mode: MSL's
+        locked OneWayClutch must start sliding when ``sa > tau0_max``, and sliding makes
+        ``sa`` smaller than ``tau0_max``. It stays sliding through ``pre(startForward) and
+        sa > tau0``, which only holds once pre(startForward) is true: a tool's event
+        iteration reaches it because it updates pre() after each evaluation of the
+        relations (OpenModelica's ``relationsPre``, Dymola alike), so the next round's
+        mixed system has a consistent mode (rounds that never settle end in the iteration
+        limit's error).
+        """
+        try:
+            return self.consistent(t, lambda c, point=(x, z): point, d)
+        except InconsistentModes:
+            return np.asarray(self.relations(t, x, z, d), dtype=float).ravel()
+
     def iterate(self, t, x, z, d):
         """Modelica's event iteration: the mixed system (relations consistent with the
         equations, pre() values fixed) is solved, then every discrete value that changed
@@ -115,7 +134,7 @@ class EventIteration:
         rm = self.rm
         whens_before = np.array(self.when_fun(t, x, z, self.p, d)).ravel()
         for _ in range(MAX_EVENT_ITERATIONS):
-            c = self.consistent(t, lambda c, point=(x, z): point, d)
+            c = self.consistent_or_step(t, x, z, d)
             d1 = self.with_(d, conditions=c)
             pres = np.array(self.disc_fun(t, x, z, self.p, d1)).ravel()
             d1 = self.with_(d1, pres=pres)

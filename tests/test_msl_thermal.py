@@ -15,16 +15,14 @@ largest term:
 
 and MSL's documented behaviour of each example.
 
-Rotational.HeatLosses does not run to its stop time: at t = 0.530505 s the event
-iteration finds no consistent mode of ``oneWayClutch`` (an InconsistentModes error, the
-same without heat ports; see ``test_rotational_heat_losses_runs_to_its_stop_time``). Its
-checks run on [0, 0.53] s.
+Rotational.HeatLosses leaves the lock of ``oneWayClutch`` at t = 0.5305 s through MSL's
+hysteresis (``pre(startForward) and sa > tau0``), which the event iteration reaches by
+updating pre() between its rounds (``test_rotational_heat_losses_runs_to_its_stop_time``).
 """
 
 import numpy as np
 import pytest
 
-from acausal.events import InconsistentModes
 from library.examples import msl_thermal
 
 from test_msl_drives import Meter
@@ -37,7 +35,6 @@ TR_LOSSY = ["springDamper", "damper", "elastoGap", "supportFriction", "brake",
             "massWithStopAndFriction", "springDamper1"]
 ROT_LOSSY = ["damper", "springDamper", "elastoBacklash", "bearingFriction", "lossyGear",
              "clutch", "oneWayClutch", "brake"]
-ROT_STOP = 0.53         # s: the rotational example's checks end before its failure
 
 
 def _with_meters(model, powers):
@@ -72,15 +69,23 @@ def test_example_runs_its_experiment(builder):
     assert res.time[-1] == pytest.approx(m.experiment.stop_time, abs=1e-12)
 
 
-@pytest.mark.xfail(raises=InconsistentModes, strict=True,
-                   reason="at t = 0.530505 s the locked oneWayClutch needs sa > tau0_max "
-                          "and sliding forward gives sa < tau0_max: MSL leaves the lock "
-                          "through 'pre(startForward) and sa > tau0', which Modelica's "
-                          "event iteration reaches by updating pre() between iterations; "
-                          "the core keeps pre() at its value before the event")
 def test_rotational_heat_losses_runs_to_its_stop_time():
+    # Locked until sa passes tau0_max at 0.5305 s; with pre(startForward) true after the
+    # first round of the event iteration, sa > tau0 keeps it sliding forward (MSL's
+    # hysteresis between breakaway and sliding torque), w_rel growing from 0.
     m = msl_thermal.rotational_heat_losses()
-    m.experiment.run(m)
+    res = m.experiment.run(m, interval=1e-3)
+    assert res.time[-1] == pytest.approx(m.experiment.stop_time, abs=1e-12)
+    t, w_rel = res.time, res["oneWayClutch.w_rel"]
+    locked = res["oneWayClutch.locked"]
+    unlocks = t[np.nonzero(np.diff(locked) < 0)[0] + 1]
+    leaves = unlocks[np.argmin(np.abs(unlocks - 0.5305))]
+    assert abs(leaves - 0.5305) < 1e-3, unlocks
+    after = (t > leaves + 1e-3) & (t < leaves + 0.02)
+    assert np.all(locked[after] == 0) and np.all(w_rel[after] > 0)
+    # Locked means no relative motion; the freewheel never turns backward.
+    assert np.max(np.abs(w_rel[locked == 1])) <= 1e-10
+    assert np.min(w_rel) >= -1e-8
 
 
 def _impact_losses(res, name, mass):
@@ -133,7 +138,7 @@ def test_translational_heat_losses_first_law():
           f"impacts {impacts[-1]:.6f} J")
 
 
-def test_rotational_heat_losses_first_law_until_the_failure():
+def test_rotational_heat_losses_first_law():
     m = msl_thermal.rotational_heat_losses()
     eb = m.elastoBacklash
     _with_meters(m, {**_loss_meters(m, ROT_LOSSY),
@@ -145,7 +150,7 @@ def test_rotational_heat_losses_first_law_until_the_failure():
                      # lossPower = 0 while the compressed spring relaxes).
                      "backlashRelease": lambda: (eb.tau - eb.tau_c) * eb.w_rel - eb.lossPower})
     # Output every 1 ms (the example's 0.1 ms adds nothing here: the meters integrate).
-    res = m.experiment.run(m, tolerance=TOL, stop_time=ROT_STOP, interval=1e-3)
+    res = m.experiment.run(m, tolerance=TOL, interval=1e-3)
     losses = sum(res[f"{n}Loss.E"] for n in ROT_LOSSY)
     heat = res["heatToAmbient.E"]
     relative = _balanced(heat - losses, heat, losses)
@@ -164,7 +169,7 @@ def test_rotational_heat_losses_first_law_until_the_failure():
                            losses)
     # Released energy is lost, never gained (to the balance's tolerance).
     assert np.all(np.diff(release) >= -ENERGY_REL * release[-1]) and release[-1] > 0
-    print(f"Rotational.HeatLosses (to {ROT_STOP} s): heat {heat[-1]:.6f} J, losses "
+    print(f"Rotational.HeatLosses: heat {heat[-1]:.6f} J, losses "
           f"{losses[-1]:.6f} J, relative residual {relative:.2e}; mechanical residual "
           f"{mechanical:.2e}, backlash release {release[-1]:.3e} J")
 

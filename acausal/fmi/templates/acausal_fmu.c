@@ -1053,6 +1053,17 @@ static int search_round(AmInstance *I, double t, double *x, double *dt, int init
     return AM_OK;
 }
 
+/* No consistent combination of the relations with the pre() values held: at an event
+ * (not in initialization) take R of the held relations, hist[1], as one round of
+ * Modelica's event iteration, whose update of pre() lets the next round's mixed system find
+ * a consistent mode (EventIteration.consistent_or_step: MSL's OneWayClutch leaving its
+ * lock through pre(startForward) and sa > tau0). Returns 1 when it did. */
+static int step_instead(AmInstance *I, double *dt, int initial) {
+    if (initial) return 0;
+    memcpy(dt, I->hist + am_nc, sizeof(double) * am_nc);
+    return 1;
+}
+
 /* The fixed-point iteration of the mixed system cycled through hist[from .. to): search
  * the combinations of the relations that change along the cycle (acausal.events._search;
  * search_round for the order). Where none is consistent, the relations that the rejected
@@ -1076,6 +1087,7 @@ static int search_cycle(AmInstance *I, double t, double *x, double *dt, int init
     }
     for (;;) {
         if (nb > AM_MAX_SEARCH_BITS) {
+            if (step_instead(I, dt, initial)) return AM_OK;
             am_log(I, AM_ERROR,
                    "%s: at t=%g the event iteration cycles through %d relations (%s); too "
                    "many to search for a consistent combination (at most %d)",
@@ -1097,6 +1109,7 @@ static int search_cycle(AmInstance *I, double t, double *x, double *dt, int init
         if (!added) break;
     }
     if (!found) {
+        if (step_instead(I, dt, initial)) return AM_OK;
         am_log(I, AM_ERROR,
                "%s: at t=%g no combination of the relations %s is consistent with the "
                "equations (each choice of modes implies another)",
