@@ -9,12 +9,14 @@ acting, until nothing changes; a mode whose equations are singular is an error. 
 mixed system's theory is in :mod:`acausal.events`.
 """
 
+import casadi as ca
 import numpy as np
 
 from .errors import SimulationError
-from .events import InconsistentModes, consistent_conditions
+from .events import InconsistentModes, consistent_conditions, relation_ties, rounded_relations
+from .services import Numeric
 
-__all__ = ["EventIteration", "MAX_EVENT_ITERATIONS", "SINGULAR_RCOND"]
+__all__ = ["EventIteration", "EventFunctions", "MAX_EVENT_ITERATIONS", "SINGULAR_RCOND"]
 
 #: Event iterations at one instant before giving up (chattering or inconsistent modes).
 MAX_EVENT_ITERATIONS = 50
@@ -23,16 +25,40 @@ MAX_EVENT_ITERATIONS = 50
 SINGULAR_RCOND = 1e-12
 
 
+class EventFunctions:
+    """A hybrid model's event functions of ``(t, x, z, p, d)``: relations, their ties,
+    crossings, when-conditions, reinits, the discrete values and the switched blocks'
+    Jacobians, with the inputs replaced by ``u_expr`` (an expression in time)."""
+
+    def __init__(self, rm, u_expr):
+        args = [rm.t, rm.x, rm.z, rm.p, rm.d]
+        sub = lambda e: ca.substitute(e, rm.u, u_expr)  # noqa: E731
+        # Evaluated at every output point and every step of an event's location: through
+        # numpy buffers (the DM conversions cost as much as the relations themselves).
+        self.rel_fun = Numeric(ca.Function("relations", args, [
+            ca.densify(sub(rounded_relations(rm.relations)))]))
+        self.tie_fun = Numeric(ca.Function("ties", args, [
+            ca.densify(sub(relation_ties(rm.relations)))]))
+        self.cross_fun = Numeric(ca.Function("crossings", args,
+                                              [ca.densify(sub(rm.crossings))]))
+        self.when_fun = ca.Function("whens", args, [sub(rm.when_conditions)])
+        reinit = [sub(v) for group in rm.reinits for _, v in group]
+        self.reinit_fun = ca.Function("reinit", args, [ca.vertcat(*reinit) if reinit
+                                                      else ca.SX(0, 1)])
+        self.disc_fun = ca.Function("discretes", args, [sub(rm.vars[rm.pre_sources])])
+        self.block_funs = [ca.Function("block", args, [sub(jac)])
+                           for jac, _, _ in rm.switched_blocks]
+
+
 class EventIteration:
     """The event iteration of a run of ``rm`` with parameters ``p`` and start values ``s``.
 
-    ``functions`` are the hybrid model's event functions (a
-    :class:`~acausal.hybrid_run.HybridFunctions`), ``setup`` the run's set-up (its inputs),
-    ``handlers`` its :class:`~acausal.hybrid_run.EventHandlers`.
+    ``functions`` are the hybrid model's :class:`EventFunctions`, ``inputs(t)`` the run's
+    input values, ``handlers`` its :class:`~acausal.hybrid_run.EventHandlers`.
     """
 
-    def __init__(self, rm, p, s, setup, functions, handlers):
-        self.rm, self.p, self.s, self.setup = rm, p, s, setup
+    def __init__(self, rm, p, s, inputs, functions, handlers):
+        self.rm, self.p, self.s, self.inputs = rm, p, s, inputs
         self.rel_fun, self.when_fun = functions.rel_fun, functions.when_fun
         self.reinit_fun, self.tie_fun = functions.reinit_fun, functions.tie_fun
         self.disc_fun, self.block_funs = functions.disc_fun, functions.block_funs
@@ -73,7 +99,7 @@ class EventIteration:
         def initial(c):
             key = c.tobytes()
             if key not in states:
-                states[key] = rm.initial_state(self.p, self.s, self.setup.inputs(t0), t0,
+                states[key] = rm.initial_state(self.p, self.s, self.inputs(t0), t0,
                                                self.with_(d, conditions=c))
             return states[key]
 

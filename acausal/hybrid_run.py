@@ -15,10 +15,9 @@ import casadi as ca
 import numpy as np
 
 from .errors import InitializationError, SimulationError
-from .event_iteration import EventIteration
-from .events import ChatterGuard, relation_ties, rounded_relations
+from .event_iteration import EventFunctions, EventIteration
+from .events import ChatterGuard
 from .run_output import OutputPoints
-from .services import Numeric
 
 __all__ = ["HybridRun", "HybridFunctions", "EventHandlers", "EVENT_TIME_TOL", "WINDOW"]
 
@@ -28,27 +27,11 @@ EVENT_TIME_TOL = 1e-10
 WINDOW = 50
 
 
-class HybridFunctions:
+class HybridFunctions(EventFunctions):
     """A hybrid model's event functions and its dynamics over scaled time, for all runs."""
 
     def __init__(self, rm, setup):
-        args = [rm.t, rm.x, rm.z, rm.p, rm.d]
-        sub = lambda e: ca.substitute(e, rm.u, setup.u_expr)  # noqa: E731
-        # Evaluated at every output point and every step of an event's location: through
-        # numpy buffers (the DM conversions cost as much as the relations themselves).
-        self.rel_fun = Numeric(ca.Function("relations", args, [
-            ca.densify(sub(rounded_relations(rm.relations)))]))
-        self.tie_fun = Numeric(ca.Function("ties", args, [
-            ca.densify(sub(relation_ties(rm.relations)))]))
-        self.cross_fun = Numeric(ca.Function("crossings", args,
-                                              [ca.densify(sub(rm.crossings))]))
-        self.when_fun = ca.Function("whens", args, [sub(rm.when_conditions)])
-        reinit = [sub(v) for group in rm.reinits for _, v in group]
-        self.reinit_fun = ca.Function("reinit", args, [ca.vertcat(*reinit) if reinit
-                                                      else ca.SX(0, 1)])
-        self.disc_fun = ca.Function("discretes", args, [sub(rm.vars[rm.pre_sources])])
-        self.block_funs = [ca.Function("block", args, [sub(jac)])
-                           for jac, _, _ in rm.switched_blocks]
+        super().__init__(rm, setup.u_expr)
         # One integrator over scaled time tau in [0, 1]: t = ta + tau*h, so any interval
         # can be integrated without building a new solver.
         tau, ta, h = ca.SX.sym("tau"), ca.SX.sym("t_a"), ca.SX.sym("h")
@@ -202,7 +185,8 @@ class HybridRun:
             setup.hybrid = HybridFunctions(rm, setup)
         functions = setup.hybrid
         self.cross_fun, self.dae = functions.cross_fun, functions.dae
-        self.modes = EventIteration(rm, run.p, run.s, setup, functions, self.handlers)
+        self.modes = EventIteration(rm, run.p, run.s, setup.inputs, functions,
+                                    self.handlers)
         self.nc, self.npre = self.modes.nc, self.modes.npre
         self.stepper = self.solver.scaled_time("segment", self.dae, [1.0]) if rm.nx else None
         # Tested at every step: a plain attribute, not a call of EventHandlers.__len__.

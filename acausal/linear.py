@@ -7,7 +7,10 @@ eliminated exactly by the implicit function theorem:
 
 The operating point is the initialized start of the model by default (its fixed start values
 and parameters, with the given input values), a :class:`SteadyState`, or ``at=(result, t)``,
-a point of a simulation result.
+a point of a simulation result. A hybrid model (friction, clutches, stops) is linearized
+in its active modes at that point, found as :func:`~acausal.simulate` finds them (the
+event iteration at the start; at a result's point, its discrete values there and the
+relations consistent with them); :attr:`LinearModel.modes` says which.
 """
 
 import casadi as ca
@@ -24,12 +27,16 @@ DENSE_LIMIT = 4000
 
 
 class _Point:
-    """An operating point (t, x, z, u, p, d) of a reduced model."""
+    """An operating point (t, x, z, u, p, d) of a reduced model; ``modes`` the values of
+    its discrete variables there (a hybrid model's active modes)."""
 
     def __init__(self, rm, t, x, z, u, p, d):
         self.rm, self.t = rm, float(t)
         self.x, self.z, self.u = (np.asarray(a, dtype=float) for a in (x, z, u))
         self.p, self.d = np.asarray(p, dtype=float), np.asarray(d, dtype=float)
+        npre = len(rm.pre_sources)
+        nc = len(rm.condition_names)
+        self.modes = dict(zip(rm.discrete_names, self.d[nc:nc + npre].tolist(), strict=True))
 
     def args(self):
         return [self.t, self.x, self.z, self.u, self.p, self.d]
@@ -48,17 +55,39 @@ def _input_vector(rm, values):
                              f"{values!r}") from None
 
 
-def _refuse_hybrid(rm, what):
-    if rm.is_hybrid or rm.event_handlers:
+def _refuse_hybrid(rm, what, modes_too=True):
+    """A model with event handlers (an imported FMU's events) has no expressions to
+    differentiate; one with modes only where ``modes_too``."""
+    if rm.event_handlers or (modes_too and rm.is_hybrid):
         raise ModelError(
             f"{what}: {rm.name} has events ({', '.join(rm.condition_names[:4]) or 'handlers'}"
-            "); linear analysis of hybrid models in their active modes is not implemented")
+            f"); {what} of hybrid models is not implemented"
+            f"{' (linearize() takes them in their active modes)' if modes_too else ''}")
+
+
+def _active_modes(rm, t, x, z, u, p, s, pres=None):
+    """``(x, z, d)`` of a hybrid model at ``t`` in its active modes: the relations
+    consistent with the equations there and the discrete values; from its initialization
+    (``pres`` None: the event iteration at the start, as simulate() does) or, given the
+    discrete values ``pres`` at that point of a run, with x and z as they are."""
+    from .event_iteration import EventFunctions, EventIteration
+    from .hybrid_run import EventHandlers
+    functions = EventFunctions(rm, ca.DM(u.reshape(-1, 1)))
+    iteration = EventIteration(rm, p, s, lambda t: u, functions, EventHandlers())
+    if pres is None:
+        return iteration.initialize(t)
+    d = iteration.with_(rm.d_start, pres=pres, init=0.0)
+    c = iteration.consistent(t, lambda c: (x, z), d)
+    return x, z, iteration.with_(d, conditions=c)
 
 
 def _operating_point(rm, at, input_values, parameters):
     p, s = rm.parameter_vector(parameters)
     if at is None:
         u = _input_vector(rm, input_values)
+        if rm.is_hybrid:
+            x, z, d = _active_modes(rm, 0.0, None, None, u, p, s)
+            return _Point(rm, 0.0, x, z, u, p, d)
         x, z = rm.initial_state(p, s, u, 0.0)
         return _Point(rm, 0.0, x, z, u, p, rm.d_start)
     if isinstance(at, SteadyState):
@@ -87,7 +116,13 @@ def _operating_point(rm, at, input_values, parameters):
     u = np.array([value(n, u[k]) for k, n in enumerate(rm.input_names)])
     x = np.array([value(n) for n in rm.state_names])
     z = np.array([value(n) for n in rm.algebraic_names])
-    return _Point(rm, t, x, z, u, p, rm.d_start)
+    if not rm.is_hybrid:
+        return _Point(rm, t, x, z, u, p, rm.d_start)
+    # Discrete values hold between events: the right limit at t.
+    k = max(int(np.searchsorted(result.time, t, side="right")) - 1, 0)
+    pres = np.array([float(result[n][k]) for n in rm.discrete_names])
+    x, z, d = _active_modes(rm, t, x, z, u, p, s, pres)
+    return _Point(rm, t, x, z, u, p, d)
 
 
 def _output_expressions(rm, outputs):
@@ -140,7 +175,8 @@ def linearize(model, inputs=None, outputs=None, at=None, input_values=None, para
         are the rows of ``C`` and ``D`` (default: the top-level outputs).
     at : None, SteadyState or (Result, float)
         The operating point: the initialized start (default), a steady state, or a point
-        of a simulation result (its states, algebraic unknowns and inputs at that time).
+        of a simulation result (its states, algebraic unknowns and inputs at that time;
+        a hybrid model's discrete values there, the right limit at an event).
     input_values : dict, optional
         Values of the inputs at the operating point (default 0; at a result's point, the
         result's where it has them).
@@ -152,7 +188,7 @@ def linearize(model, inputs=None, outputs=None, at=None, input_values=None, para
     LinearModel
     """
     rm = reduced_model(model)
-    _refuse_hybrid(rm, "linearize")
+    _refuse_hybrid(rm, "linearize", modes_too=False)
     point = _operating_point(rm, at, input_values, parameters)
     columns, input_names = _selected_inputs(rm, inputs)
     y, output_names = _output_expressions(rm, outputs)
@@ -198,6 +234,12 @@ class LinearModel:
     state_names, input_names, output_names : list of str
     time : float
         Time of the operating point.
+    modes : dict of str -> float
+        A hybrid model's discrete variables at the operating point, by name (the active
+        modes the matrices hold in: ``{"clutch.locked": 1.0, ...}``); empty for a
+        continuous model. The linearization is that of the equations in those modes: a
+        locked friction element contributes its constraint, a sliding one its sliding
+        force's derivatives; a mode change is not differentiable and not part of it.
     """
 
     def __init__(self, sparse, state_names, input_names, output_names, point):
@@ -205,6 +247,7 @@ class LinearModel:
         self.state_names, self.input_names = state_names, input_names
         self.output_names = output_names
         self.time = point.t
+        self.modes = point.modes
         self._point = point
         self._dense = None
 
@@ -319,8 +362,11 @@ class LinearModel:
                           inputs=self.input_names, outputs=self.output_names)
 
     def __repr__(self):
+        modes = ", ".join(f"{n}={v:g}" for n, v in list(self.modes.items())[:6])
+        more = " ..." if len(self.modes) > 6 else ""
         return (f"<LinearModel: {len(self.state_names)} states, {len(self.input_names)} "
-                f"inputs, {len(self.output_names)} outputs at t={self.time:g}>")
+                f"inputs, {len(self.output_names)} outputs at t={self.time:g}"
+                f"{f' in modes {modes}{more}' if modes else ''}>")
 
 
 class Modes:

@@ -150,10 +150,40 @@ def test_bad_names_are_listed():
         steady_state(driven_oscillator(), inputs={"u": 1.0})
 
 
-def test_hybrid_models_are_refused_by_name():
-    from library.examples import msl_drives
-    with pytest.raises(ModelError, match="events"):
-        linearize(msl_drives.one_way_clutch())
+def stick_slip(s0):
+    """A block with Coulomb and viscous friction (MSL MassWithStopAndFriction) on a spring
+    to a fixed point, released at rest from s0."""
+    m = Model("stick_slip")
+    m.fixed = tr.Fixed(s0=0.0)
+    m.spring = tr.Spring(c=100.0, s_rel0=0.0)
+    m.block = tr.MassWithStopAndFriction(m=2.0, s=s0, v=0.0, L=0.0, smin=-10, smax=10,
+                                         F_prop=0.5, F_Coulomb=1.0, F_Stribeck=0.0, fexp=2.0)
+    connect(m.fixed.flange, m.spring.flange_a)
+    connect(m.spring.flange_b, m.block.flange_a)
+    return m
+
+
+def test_hybrid_model_linearizes_in_its_active_modes():
+    # Stuck (spring force 0.1 N < F_Coulomb = 1 N): the block's equation is a = 0.
+    lin = linearize(stick_slip(0.001))
+    assert lin.modes["block.locked"] == 1.0 and lin.modes["block.mode"] == 0.0
+    np.testing.assert_array_equal(lin.A, [[0.0, 1.0], [0.0, 0.0]])
+    assert "block.locked=1" in repr(lin)
+    # Sliding backward (10 N > 1 N): m a = -c s - F_prop v + F_Coulomb, so
+    # A = [[0, 1], [-c/m, -F_prop/m]] exactly.
+    res = simulate(stick_slip(0.1), stop_time=0.2, interval=1e-3)
+    assert res["block.v"][np.searchsorted(res.time, 0.05)] < -0.1
+    lin = linearize(stick_slip(0.1), at=(res, 0.05))
+    assert lin.modes["block.mode"] == -1.0 and lin.modes["block.locked"] == 0.0
+    np.testing.assert_allclose(lin.A, [[0.0, 1.0], [-50.0, -0.25]], rtol=0, atol=1e-12)
+    # modes() takes the same point: a damped oscillator while sliding.
+    md = modes(stick_slip(0.1), at=(res, 0.05))
+    assert md.frequencies[0] == pytest.approx(np.sqrt(50.0), rel=1e-12)
+
+
+def test_hybrid_steady_state_is_refused_by_name():
+    with pytest.raises(ModelError, match="steady_state of hybrid models.*linearize"):
+        steady_state(stick_slip(0.001))
 
 
 def test_bode_plot(tmp_path):
