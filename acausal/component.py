@@ -354,12 +354,13 @@ def connect(a, b):
     if a.owner is None or b.owner is None:
         loose = a if a.owner is None else b
         raise ConnectError(f"connector {loose.path} belongs to no component")
-    if a.causality and b.causality and a.causality == b.causality:
+    if a.causality == b.causality == "output":
         common = _common_ancestor(a.owner, b.owner)
-        # Two outputs (or inputs) may only meet when one of them is the composite's own port.
+        # Two outputs may only meet when one of them is the composite's own port. Inputs of
+        # siblings may share a set (Modelica 9.3): flattening checks that one signal drives it.
         if common not in (a.owner, b.owner):
             raise ConnectError(
-                f"cannot connect {a.path} to {b.path}: both are signal {a.causality}s")
+                f"cannot connect {a.path} to {b.path}: both are signal outputs")
     common = _common_ancestor(a.owner, b.owner)
     if common is None:
         raise ConnectError(

@@ -668,6 +668,9 @@ def _check_signal_set(group, label):
     if len(drivers) > 1:
         raise ConnectError(f"{label.where()}: more than one signal drives this connection set "
                            f"({', '.join(c.path for c in drivers)})")
+    if not drivers:
+        raise ConnectError(f"{label.where()}: no signal drives this connection set; connect "
+                           "an output, or an input of the enclosing component, to it")
 
 
 def _event_time(t, where):
