@@ -6,7 +6,7 @@ Compose components, connect their flanges, simulate natively, export FMUs, fit p
 from importlib.metadata import PackageNotFoundError, version as _distribution_version
 
 from .component import Component, Model, connect
-from .connector import Connector, RealInput, RealOutput
+from .connector import BooleanInput, BooleanOutput, Connector, RealInput, RealOutput
 from .errors import (
     AcausalError,
     ConnectError,
@@ -55,6 +55,7 @@ except PackageNotFoundError:   # run from a source tree that was never installed
 
 __all__ = [
     "Component", "Model", "connect", "Connector", "RealInput", "RealOutput",
+    "BooleanInput", "BooleanOutput",
     "Variable", "Discrete", "Parameter", "Potential", "Flow", "StateSelect", "der", "pre",
     "start", "time", "initial", "input_derivative",
     "flatten", "build", "ReducedModel", "simulate", "Result", "InputTable", "Experiment",

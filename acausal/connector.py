@@ -8,6 +8,8 @@ An acausal connector declares potential and flow variables::
 
 Causal signal connectors (:class:`RealInput`, :class:`RealOutput`) carry one value and stand
 for it in equations: ``force.f`` can be used directly in an expression, as in Modelica.
+:class:`BooleanInput` and :class:`BooleanOutput` carry a Boolean as 0 (false) or 1 (true);
+they connect to each other only, never to a Real signal (Modelica's connector types).
 """
 
 import casadi as ca
@@ -15,7 +17,7 @@ import casadi as ca
 from .errors import ModelError
 from .variable import Declaration, Quantity, Variable
 
-__all__ = ["Connector", "RealInput", "RealOutput"]
+__all__ = ["Connector", "RealInput", "RealOutput", "BooleanInput", "BooleanOutput"]
 
 
 class Connector:
@@ -145,5 +147,29 @@ class RealInput(_Signal):
 
 class RealOutput(_Signal):
     """Causal output of a block (Modelica.Blocks.Interfaces.RealOutput)."""
+
+    causality = "output"
+
+
+class _BooleanSignal(_Signal):
+    """A causal connector carrying a Boolean: the value 0 (false) or 1 (true)."""
+
+    def __init__(self, description=""):
+        super().__init__(description, unit="1")
+
+    @classmethod
+    def signature(cls):
+        # Differs from a Real signal's, so connect() refuses a Boolean-to-Real connection.
+        return (("signal", "boolean", None),)
+
+
+class BooleanInput(_BooleanSignal):
+    """Causal Boolean input of a block (Modelica.Blocks.Interfaces.BooleanInput)."""
+
+    causality = "input"
+
+
+class BooleanOutput(_BooleanSignal):
+    """Causal Boolean output of a block (Modelica.Blocks.Interfaces.BooleanOutput)."""
 
     causality = "output"

@@ -1,12 +1,11 @@
-"""Causal signal blocks (MSL Modelica.Blocks.Sources and Blocks.Math).
+"""Signal sources (MSL Modelica.Blocks.Sources): Real sources with the output ``y``, the
+Boolean sources (``BooleanConstant``, ``BooleanStep``, ``BooleanPulse``, ``BooleanTable``)
+with a :class:`~acausal.BooleanOutput` ``y``.
 
-Every block has a :class:`~acausal.RealOutput` named ``y``; blocks with inputs name them ``u``
-(or ``u1``, ``u2``), as in MSL, so ``connect(sine.y, force.f)`` reads like the Modelica
-original. Sources share ``offset`` (the output before ``start_time``) and ``start_time`` [s].
-
+Real sources share ``offset`` (the output before ``start_time``) and ``start_time`` [s].
 Blocks whose output jumps or has a corner at a known time report it from
-:meth:`~acausal.Component.time_events`, so that the simulator restarts integration there.
-Those times are taken from the parameter values the block was created with.
+:meth:`~acausal.Component.time_events`, so that the simulator restarts integration there
+(the Boolean sources at each switching instant, exactly).
 """
 
 import itertools
@@ -15,78 +14,22 @@ import math
 import casadi as ca
 import numpy as np
 
-from acausal import Component, Parameter, RealInput, RealOutput, time
+from acausal import Component, Parameter, RealOutput, time
 from acausal.errors import ModelError, ParameterError
 from acausal.inputs import EXTRAPOLATIONS, TIME_EVENTS
 
+from .interfaces import SO, PartialBooleanSource, SignalSource
+
 __all__ = [
-    "SO", "SignalSource", "SISO", "SI2SO",
     "Constant", "Step", "Ramp", "Sine", "Cosine", "ExpSine", "Pulse", "Trapezoid", "TimeTable",
     "CombiTimeTable",
     "KinematicPTP", "KinematicPTP2",
-    "Gain", "Add", "Feedback", "Product", "Division", "Abs", "Limiter", "Sin", "Atan",
+    "BooleanConstant", "BooleanStep", "BooleanPulse", "BooleanTable",
+    "PULSE_EVENT_PERIODS",
 ]
 
 #: How many pulse edges an unbounded Pulse reports as time events.
 PULSE_EVENT_PERIODS = 500
-
-
-class SO(Component):
-    """Block with one output signal ``y``."""
-
-    #: Dimensionless parameters (offset, height, k, ...) take the unit of the signal.
-    unit_generic = True
-
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
-        self.y = RealOutput("Connector of Real output signal")
-
-    def _value(self, name):
-        """Current numeric value of one of this block's parameters."""
-        return self.quantity(name).value
-
-    def _limits(self, lower, upper):
-        """MSL's default lower limit ``lower = -upper`` (a binding: it follows the upper
-        one) when none is given, and the check ``lower <= upper`` where both are numbers."""
-        q = self.quantity(lower)
-        if q.value is None and q.binding is None:
-            self._apply_arguments({lower: -getattr(self, upper)})
-        lo, hi = self._value(lower), self._value(upper)
-        if lo is not None and hi is not None and lo > hi:
-            raise ParameterError(f"{type(self).__name__}: {lower} = {lo:g} is above {upper} = "
-                                 f"{hi:g}")
-
-
-class SignalSource(SO):
-    """Signal source: ``y = offset`` before ``start_time``.
-
-    Parameters
-    ----------
-    offset : float
-        Offset of output signal y.
-    start_time : float
-        Output y = offset for time < start_time [s].
-    """
-
-    offset = Parameter(0.0, description="Offset of output signal y")
-    start_time = Parameter(0.0, unit="s", description="Output y = offset for time < start_time")
-
-
-class SISO(SO):
-    """Block with one input ``u`` and one output ``y``."""
-
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
-        self.u = RealInput("Connector of Real input signal")
-
-
-class SI2SO(SO):
-    """Block with two inputs ``u1``, ``u2`` and one output ``y``."""
-
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
-        self.u1 = RealInput("Connector of Real input signal 1")
-        self.u2 = RealInput("Connector of Real input signal 2")
 
 
 class Constant(SO):
@@ -238,6 +181,29 @@ class ExpSine(SignalSource):
         return (self.start_time,)
 
 
+def _pulse_high(start_time, period, width, n_period):
+    """True (1) during the first ``width`` % of each of ``n_period`` periods (all when < 0)
+    from ``start_time`` on."""
+    # A tiny guard keeps (k*period)/period from rounding down to k - 1 at an edge.
+    count = ca.floor((time - start_time) / period + 1e-12)
+    in_period = time - (start_time + count * period)
+    active = ca.logic_and(time >= start_time, ca.logic_or(n_period < 0, count < n_period))
+    return ca.logic_and(active, in_period < period * width / 100)
+
+
+def _pulse_edges(start_time, period, width, n):
+    """The rising and falling edges of :func:`_pulse_high` as time events: expressions of
+    the parameters (they move with them), their number fixed by ``n`` (a number; those of
+    :data:`PULSE_EVENT_PERIODS` periods when < 0)."""
+    periods = PULSE_EVENT_PERIODS if n < 0 else int(n)
+    high = period * width / 100
+    events = []
+    for k in range(periods):
+        events += [start_time + k * period, start_time + k * period + high]
+    events.append(start_time + periods * period)
+    return tuple(events)
+
+
 class Pulse(SignalSource):
     """Rectangular pulses: ``amplitude`` during the first ``width`` % of each period.
 
@@ -270,29 +236,16 @@ class Pulse(SignalSource):
                          description="Number of periods (< 0 means infinite number of periods)")
 
     def equations(self):
-        # A tiny guard keeps (k*period)/period from rounding down to k - 1 at an edge.
-        count = ca.floor((time - self.start_time) / self.period + 1e-12)
-        in_period = time - (self.start_time + count * self.period)
-        active = ca.logic_and(time >= self.start_time,
-                              ca.logic_or(self.n_period < 0, count < self.n_period))
-        high = ca.logic_and(active, in_period < self.period * self.width / 100)
+        high = _pulse_high(self.start_time, self.period, self.width, self.n_period)
         return super().equations() + [
             self.y == self.offset + ca.if_else(high, self.amplitude, 0)]
 
     def time_events(self):
-        # The edges move with start_time, period and width; their number is fixed here.
-        t0, period = self.start_time, self.period
-        width = period * self.width / 100
         n = self._value("n_period")
         if n is None:
             raise ModelError(f"{self.path}: n_period fixes the number of time events and "
                              "cannot be bound to other parameters; give it a number")
-        periods = PULSE_EVENT_PERIODS if n < 0 else int(n)
-        events = []
-        for k in range(periods):
-            events += [t0 + k * period, t0 + k * period + width]
-        events.append(t0 + periods * period)
-        return tuple(events)
+        return _pulse_edges(self.start_time, self.period, self.width, n)
 
 
 class Trapezoid(SignalSource):
@@ -711,113 +664,154 @@ class KinematicPTP2(Component):
         return (t0, t0 + a, t0 + b, t0 + e)
 
 
-class Gain(SISO):
-    """Output the product of a gain and the input, ``y = k*u``.
+class BooleanConstant(PartialBooleanSource):
+    """Constant Boolean signal ``y = k`` (MSL Blocks.Sources.BooleanConstant).
 
     Parameters
     ----------
-    k : float
-        Gain value multiplied with input signal.
+    k : bool, keyword-only
+        Constant output value (default True); structural: changing it means creating a new
+        block.
     """
 
-    k = Parameter(1.0, description="Gain value multiplied with input signal")
-
-    def equations(self):
-        return super().equations() + [self.y == self.k * self.u]
-
-
-class Add(SI2SO):
-    """Weighted sum of two inputs, ``y = k1*u1 + k2*u2``.
-
-    Parameters
-    ----------
-    k1, k2 : float
-        Gains of input signals 1 and 2.
-    """
-
-    k1 = Parameter(1.0, description="Gain of input signal 1")
-    k2 = Parameter(1.0, description="Gain of input signal 2")
-
-    def equations(self):
-        return super().equations() + [self.y == self.k1 * self.u1 + self.k2 * self.u2]
-
-
-class Feedback(SI2SO):
-    """Difference between commanded input ``u1`` and feedback input ``u2``: ``y = u1 - u2``."""
-
-    def __init__(self, **kwargs):
+    def __init__(self, *, k=True, **kwargs):
         super().__init__(**kwargs)
-        self.u1.description = "Commanded input"
-        self.u2.description = "Feedback input"
+        self.k = bool(k)
 
     def equations(self):
-        return super().equations() + [self.y == self.u1 - self.u2]
+        return super().equations() + [self.y == float(self.k)]
 
 
-class Product(SI2SO):
-    """Product of the two inputs, ``y = u1*u2``."""
-
-    def equations(self):
-        return super().equations() + [self.y == self.u1 * self.u2]
-
-
-class Division(SI2SO):
-    """Quotient of the two inputs, ``y = u1/u2`` (a zero ``u2`` gives a non-finite output,
-    reported by the simulation)."""
-
-    def equations(self):
-        return super().equations() + [self.y == self.u1 / self.u2]
-
-
-class Abs(SISO):
-    """Absolute value of the input, ``y = |u|`` (MSL Blocks.Math.Abs with
-    ``generateEvent = false``)."""
-
-    def equations(self):
-        return super().equations() + [self.y == ca.fabs(self.u)]
-
-
-class Limiter(SISO):
-    """Limit the range of the signal: ``y = min(max(u, uMin), uMax)`` (MSL
-    Blocks.Nonlinear.Limiter, which limits without events).
+class BooleanStep(PartialBooleanSource):
+    """Boolean step: ``y = start_value`` before ``start_time``, ``not start_value`` from then
+    on (MSL Blocks.Sources.BooleanStep, ``y = if time >= startTime then not startValue else
+    startValue``); ``start_time`` is a time event.
 
     Parameters
     ----------
-    uMax : float
-        Upper limits of input signals.
-    uMin : float
-        Lower limits of input signals, <= uMax (MSL's default: -uMax).
+    start_time : float
+        Time instant of step start [s].
+    start_value : bool, keyword-only
+        Output before start_time (default False).
     """
 
-    uMax = Parameter(1.0, description="Upper limits of input signals")
-    uMin = Parameter(None, description="Lower limits of input signals")
+    start_time = Parameter(0.0, unit="s", description="Time instant of step start")
 
-    def __init__(self, **kwargs):
+    def __init__(self, *, start_value=False, **kwargs):
         super().__init__(**kwargs)
-        self._limits("uMin", "uMax")
+        self.start_value = bool(start_value)
 
     def equations(self):
+        after = 0.0 if self.start_value else 1.0
         return super().equations() + [
-            self.y == ca.fmin(ca.fmax(self.u, self.uMin), self.uMax)]
+            self.y == ca.if_else(time >= self.start_time, after, 1.0 - after)]
+
+    def time_events(self):
+        return (self.start_time,)
 
 
-class Sin(SISO):
-    """Output the sine of the input, ``y = sin(u)`` (MSL Blocks.Math.Sin)."""
+class BooleanPulse(PartialBooleanSource):
+    """Boolean pulses: true during the first ``width`` % of each period from ``start_time``
+    on, false before (MSL Blocks.Sources.BooleanPulse, ``y = time >= pulseStart and time <
+    pulseStart + Twidth``); every edge is a time event (of the first
+    :data:`PULSE_EVENT_PERIODS` periods, as :class:`Pulse`).
 
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
-        self.u.unit = "rad"
+    Parameters
+    ----------
+    width : float
+        Width of pulse in % of period, in (0, 100].
+    period : float
+        Time for one period [s], > 0.
+    start_time : float
+        Time instant of first pulse [s].
+    """
+
+    width = Parameter(50.0, min=1e-60, max=100.0, description="Width of pulse in % of period")
+    period = Parameter(1.0, unit="s", min=1e-60, description="Time for one period")
+    start_time = Parameter(0.0, unit="s", description="Time instant of first pulse")
 
     def equations(self):
-        return super().equations() + [self.y == ca.sin(self.u)]
+        high = _pulse_high(self.start_time, self.period, self.width, -1)
+        return super().equations() + [self.y == ca.if_else(high, 1.0, 0.0)]
+
+    def time_events(self):
+        return _pulse_edges(self.start_time, self.period, self.width, -1)
 
 
-class Atan(SISO):
-    """Output the inverse tangent of the input, ``y = atan(u)`` [rad] (MSL Blocks.Math.Atan)."""
+#: The extrapolations BooleanTable accepts (MSL asserts against LastTwoPoints).
+BOOLEAN_TABLE_EXTRAPOLATIONS = ("HoldLastPoint", "Periodic", "NoExtrapolation")
 
-    def __init__(self, **kwargs):
+
+class BooleanTable(PartialBooleanSource):
+    """Boolean signal toggled at the time instants of a table (MSL
+    Blocks.Sources.BooleanTable): ``y = start_value`` before ``table[0]``, ``not start_value``
+    in ``[table[0], table[1])``, ``start_value`` again in ``[table[1], table[2])``, and so
+    on; the table's times are relative to ``shift_time``. Each instant is a time event.
+
+    Parameters
+    ----------
+    table : sequence of float, keyword-only
+        Strictly increasing time instants [s] (default ``(0, 1)``); data of the model
+        structure, as the other keyword-only options.
+    start_value : bool, keyword-only
+        Output before the first instant (default False).
+    extrapolation : {"HoldLastPoint", "Periodic", "NoExtrapolation"}, keyword-only
+        After the last instant: the value holds (default); the pattern repeats with period
+        ``table[-1] - table[0]`` (as MSL's table of constant segments, the value at
+        ``table[-1]`` starts the next period; the events of the first
+        :data:`PULSE_EVENT_PERIODS` periods are reported); or the run stops with an error
+        outside ``[table[0], table[-1]]``.
+    start_time : float, keyword-only
+        Output false for time < start_time [s]; default None: none (MSL's ``-inf``).
+    shift_time : float
+        Shift time of table [s].
+    """
+
+    shift_time = Parameter(0.0, unit="s", description="Shift time of table")
+
+    def __init__(self, *, table=(0.0, 1.0), start_value=False, extrapolation="HoldLastPoint",
+                 start_time=None, **kwargs):
         super().__init__(**kwargs)
-        self.y.unit = "rad"
+        times = [float(t) for t in table]
+        if any(b <= a for a, b in itertools.pairwise(times)) or not np.all(np.isfinite(times)):
+            raise ParameterError(f"BooleanTable: the time instants {times} must be finite and "
+                                 "strictly increasing")
+        if extrapolation not in BOOLEAN_TABLE_EXTRAPOLATIONS:
+            raise ParameterError(f"BooleanTable: extrapolation={extrapolation!r} is not one of "
+                                 f"{', '.join(BOOLEAN_TABLE_EXTRAPOLATIONS)} (MSL: "
+                                 "'Unsuitable extrapolation setting.')")
+        if extrapolation == "Periodic" and len(times) < 2:
+            raise ParameterError("BooleanTable: a periodic table needs two instants or more")
+        self.table, self.start_value = times, bool(start_value)
+        self.extrapolation = extrapolation
+        self.start_time = None if start_time is None else float(start_time)
+
+    def _toggles(self, tau):
+        """How many instants of the table lie at or before table time ``tau``."""
+        times = self.table
+        if self.extrapolation == "Periodic":
+            period = times[-1] - times[0]
+            tau = tau - period * ca.floor((tau - times[0]) / period)
+            times = times[:-1]   # the last instant is the next period's first
+        return sum((ca.if_else(tau >= t, 1, 0) for t in times), ca.SX(0))
 
     def equations(self):
-        return super().equations() + [self.y == ca.atan(self.u)]
+        tau = time - self.shift_time
+        odd = ca.fmod(self._toggles(tau), 2)
+        y = 1 - odd if self.start_value else odd
+        if self.extrapolation == "NoExtrapolation" and self.table:
+            inside = ca.logic_and(tau >= self.table[0], tau <= self.table[-1])
+            self.assert_(inside if self.start_time is None else
+                         ca.logic_or(time < self.start_time, inside),
+                         "the time left the table and extrapolation is 'NoExtrapolation'")
+        if self.start_time is not None:
+            y = ca.if_else(time < self.start_time, 0, y)
+        return super().equations() + [self.y == y]
+
+    def time_events(self):
+        times = self.table
+        if self.extrapolation == "Periodic":
+            period = times[-1] - times[0]
+            times = [t + k * period for k in range(PULSE_EVENT_PERIODS) for t in times[:-1]]
+        start = () if self.start_time is None else (self.start_time,)
+        return start + tuple(self.shift_time + t for t in times)
