@@ -10,7 +10,7 @@ import math
 
 import casadi as ca
 
-from acausal import Parameter, RealInput, StateSelect, Variable, der, time
+from acausal import Parameter, RealInput, StateSelect, Variable, der, input_derivative, time
 
 from .._sources import (
     FILTER_AF,
@@ -22,7 +22,7 @@ from .._sources import (
 from .interfaces import PartialElementaryOneFlangeAndSupport2, PartialTorque, PartialTwoFlanges
 
 __all__ = [
-    "Position", "Speed", "Accelerate", "Torque", "Torque2", "ConstantTorque", "TorqueStep",
+    "Position", "Speed", "Accelerate", "Move", "Torque", "Torque2", "ConstantTorque", "TorqueStep",
     "LinearSpeedDependentTorque", "QuadraticSpeedDependentTorque", "InverseSpeedDependentTorque",
     "ConstantSpeed", "SignTorque", "EddyCurrentTorque",
 ]
@@ -170,6 +170,37 @@ class Accelerate(_PartialOneFlangeAndSupportAngle):
             self.a == der(self.w),
             self.a == self.a_ref,
         ]
+
+
+class Move(_PartialOneFlangeAndSupportAngle):
+    """Forced movement of a flange according to an angle, speed and angular acceleration
+    signal (MSL Rotational.Sources.Move): ``phi = u1`` [rad], and wherever index reduction
+    differentiates it, ``der(phi) = u2`` [rad/s] and ``der(der(phi)) = u3`` [rad/s2] (MSL's
+    ``u[1]``, ``u[2]``, ``u[3]``).
+
+    Parameters
+    ----------
+    use_support : bool, keyword-only
+        Enable the support flange, which takes the reaction torque.
+
+    Notes
+    -----
+    As :class:`library.translational.Move`: ``u2``, ``u3`` are the declared derivatives of
+    ``u1``, ``u2`` (:func:`acausal.input_derivative`), used as such when they are inputs of
+    the top-level model; blocks inside the model that drive ``u1`` are differentiated
+    instead (MSL's result for consistent signals).
+    """
+
+    def __init__(self, *, use_support=False, **kwargs):
+        super().__init__(use_support=use_support, **kwargs)
+        self.u1 = RealInput("Angle of flange as input signal", unit="rad")
+        self.u2 = RealInput("Speed of flange as input signal", unit="rad/s")
+        self.u3 = RealInput("Angular acceleration of flange as input signal", unit="rad/s2")
+        input_derivative(self.u1, self.u2)
+        input_derivative(self.u2, self.u3)
+
+    def equations(self):
+        return super().equations() + [self.phi == self.u1]
 
 
 class Torque(PartialElementaryOneFlangeAndSupport2):

@@ -10,7 +10,7 @@ import math
 
 import casadi as ca
 
-from acausal import Parameter, RealInput, StateSelect, Variable, der, time
+from acausal import Parameter, RealInput, StateSelect, Variable, der, input_derivative, time
 
 from .._sources import (
     FILTER_AF,
@@ -22,7 +22,7 @@ from .._sources import (
 from .interfaces import PartialElementaryOneFlangeAndSupport2, PartialForce, PartialTwoFlanges
 
 __all__ = [
-    "Position", "Speed", "Accelerate", "Force", "Force2", "ConstantForce", "ForceStep",
+    "Position", "Speed", "Accelerate", "Move", "Force", "Force2", "ConstantForce", "ForceStep",
     "LinearSpeedDependentForce", "QuadraticSpeedDependentForce", "InverseSpeedDependentForce",
     "ConstantSpeed", "SignForce", "EddyCurrentForce",
 ]
@@ -163,6 +163,41 @@ class Accelerate(_PartialOneFlangeAndSupportPosition):
             self.a == der(self.v),
             self.a == self.a_ref,
         ]
+
+
+class Move(_PartialOneFlangeAndSupportPosition):
+    """Forced movement of a flange according to a position, velocity and acceleration signal
+    (MSL Translational.Sources.Move): ``s = u1`` [m], and wherever index reduction
+    differentiates it, ``der(s) = u2`` [m/s] and ``der(der(s)) = u3`` [m/s2] (MSL's
+    ``u[1]``, ``u[2]``, ``u[3]``).
+
+    Parameters
+    ----------
+    use_support : bool, keyword-only
+        Enable the support flange, which takes the reaction force.
+
+    Notes
+    -----
+    MSL writes ``s = position(u, time)`` with a function whose derivative annotations
+    return ``u[2]`` and ``u[3]``. Here ``u2`` and ``u3`` are declared the derivatives of
+    ``u1`` and ``u2`` (:func:`acausal.input_derivative`): used as such when the inputs are
+    inputs of the top-level model (an FMU's, or ``simulate(inputs=...)``), so that even
+    inconsistent inputs (a position with zero velocity and acceleration, to compute only
+    the position-dependent terms) act as in MSL. When blocks inside the model drive them,
+    index reduction differentiates the block driving ``u1`` instead; the result is MSL's
+    for consistent signals (which MSL asks the user to provide).
+    """
+
+    def __init__(self, *, use_support=False, **kwargs):
+        super().__init__(use_support=use_support, **kwargs)
+        self.u1 = RealInput("Position of flange as input signal", unit="m")
+        self.u2 = RealInput("Velocity of flange as input signal", unit="m/s")
+        self.u3 = RealInput("Acceleration of flange as input signal", unit="m/s2")
+        input_derivative(self.u1, self.u2)
+        input_derivative(self.u2, self.u3)
+
+    def equations(self):
+        return super().equations() + [self.s == self.u1]
 
 
 class Force(_PartialOneFlangeAndSupportPosition):
