@@ -125,7 +125,7 @@ def test_a_one_row_table_is_constant():
     (dict(table=[[1, 1], [0, 2]]), "non-decreasing"),
     (dict(table=[[0, 1], [1, 2], [1, 3], [1, 4]]), "not more"),
     (dict(table=[[0, 1]], extrapolation="Periodic"), "must span some time"),
-    (dict(table=[[0, 1], [1, 2]], smoothness="ContinuousDerivative"), "smoothness="),
+    (dict(table=[[0, 1], [1, 2]], smoothness="MonotoneContinuousDerivative1"), "smoothness="),
     (dict(table=[[0, 1], [1, 2]], extrapolation="Hold"), "extrapolation="),
     (dict(table=[[0, 1], [1, 2]], time_events="Sometimes"), "time_events="),
     (dict(table=[[0], [1]]), "at least two columns"),

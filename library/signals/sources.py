@@ -362,7 +362,22 @@ class TimeTable(SignalSource):
 
 
 #: MSL's Modelica.Blocks.Types.Smoothness values that CombiTimeTable implements.
-SMOOTHNESS = ("LinearSegments", "ConstantSegments")
+SMOOTHNESS = ("LinearSegments", "ConstantSegments", "ContinuousDerivative")
+
+
+def _akima_slopes(tt, values):
+    """The slopes at the rows of MSL's ContinuousDerivative (Akima 1970) spline through
+    ``(tt, values)`` (strictly increasing ``tt``, three rows or more), with MSL's end
+    conditions: two divided differences extrapolated linearly beyond each end, and the
+    mean of the two neighbouring differences where Akima's weights both vanish."""
+    d = np.diff(values) / np.diff(tt)
+    d = np.concatenate([[3 * d[0] - 2 * d[1], 2 * d[0] - d[1]], d,
+                        [2 * d[-1] - d[-2], 3 * d[-1] - 2 * d[-2]]])
+    w_left, w_right = np.abs(d[3:] - d[2:-1]), np.abs(d[1:-2] - d[:-3])
+    total = w_left + w_right
+    with np.errstate(invalid="ignore", divide="ignore"):
+        weighted = (w_left * d[1:-2] + w_right * d[2:-1]) / total
+    return np.where(total > 0, weighted, 0.5 * (d[1:-2] + d[2:-1]))
 
 
 class CombiTimeTable(Component):
@@ -388,9 +403,11 @@ class CombiTimeTable(Component):
     columns : sequence of int, keyword-only
         Columns of the table to interpolate, 1-based (column 1 is the time); default all
         others, ``2 .. ncols``.
-    smoothness : {"LinearSegments", "ConstantSegments"}, keyword-only
-        Linear interpolation (default) or the value of the row at or before the time
-        (MSL's ``Smoothness``; its cubic Hermite variants are not implemented).
+    smoothness : {"LinearSegments", "ConstantSegments", "ContinuousDerivative"}, keyword-only
+        Linear interpolation (default), the value of the row at or before the time, or
+        MSL's Akima spline (continuous first derivative; times strictly increasing; tables
+        of two rows are linear, as in MSL; ``LastTwoPoints`` continues the end slopes).
+        MSL's monotone and modified Akima variants are not implemented.
     extrapolation : {"LastTwoPoints", "HoldLastPoint", "Periodic", "NoExtrapolation"}, keyword-only
         Outside the table: the first or last two rows continued linearly (the default, also
         for constant segments, as MSL), the first or last row held, the table repeated
@@ -430,6 +447,11 @@ class CombiTimeTable(Component):
                                      f"{', '.join(names)}")
         if extrapolation == "Periodic" and rows[-1, 0] == rows[0, 0]:
             raise ParameterError("CombiTimeTable: a periodic table must span some time")
+        if smoothness == "ContinuousDerivative" and np.any(np.diff(rows[:, 0]) <= 0):
+            raise ParameterError("CombiTimeTable: with smoothness 'ContinuousDerivative' the "
+                                 "times must be strictly increasing (no jumps)")
+        if smoothness == "ContinuousDerivative" and len(rows) <= 2:
+            smoothness = "LinearSegments"   # MSL: too few rows for a spline
         self.table, self.smoothness = rows, smoothness
         self.extrapolation = extrapolation
         # MSL: constant segments are events at every row, whatever time_events says.
@@ -491,18 +513,34 @@ class CombiTimeTable(Component):
         def line(k):
             return values[k] + (values[k + 1] - values[k]) * (tau - tt[k]) / (tt[k + 1] - tt[k])
 
-        constant = self.smoothness == "ConstantSegments"
+        spline = self.smoothness == "ContinuousDerivative"
+        slopes = _akima_slopes(tt, values) if spline else None
+
+        def segment(k):
+            if self.smoothness == "ConstantSegments":
+                return float(values[k])
+            if not spline:
+                return line(k)
+            # MSL's cubic Hermite coefficients of segment k, in Horner form.
+            dx, dt = tt[k + 1] - tt[k], tau - tt[k]
+            d = (values[k + 1] - values[k]) / dx
+            c1 = (3 * d - 2 * slopes[k] - slopes[k + 1]) / dx
+            c0 = (slopes[k] + slopes[k + 1] - 2 * d) / dx**2
+            return values[k] + ((c0 * dt + c1) * dt + slopes[k]) * dt
+
         # From the last row back: the first segment [t_k, t_k+1) holding tau is selected;
         # a jump (t_k = t_k+1) is no segment, so from its time on the later row holds.
         inside = ca.SX(float(values[-1]))
         for k in range(n - 2, -1, -1):
             if tt[k + 1] > tt[k]:
-                inside = ca.if_else(tau < tt[k + 1], float(values[k]) if constant else line(k),
-                                    inside)
+                inside = ca.if_else(tau < tt[k + 1], segment(k), inside)
         if self.extrapolation in ("Periodic", "NoExtrapolation"):
             return inside
         if self.extrapolation == "HoldLastPoint":
             left, right = float(values[0]), float(values[-1])
+        elif spline:   # the end slopes continued
+            left = values[0] + slopes[0] * (tau - tt[0])
+            right = values[-1] + slopes[-1] * (tau - tt[-1])
         else:   # LastTwoPoints, for constant segments too (MSL)
             left = line(0) if tt[1] > tt[0] else float(values[0])
             right = line(n - 2) if tt[-1] > tt[-2] else float(values[-1])
