@@ -278,3 +278,33 @@ def test_boolean_constant_and_real_to_boolean():
     np.testing.assert_allclose(res["mass.v"], np.clip(res.time - 0.25, 0, None), rtol=0,
                                atol=1e-8)
     assert math.isclose(res["mass.s"][-1], 0.75**2 / 2, abs_tol=1e-8)
+
+
+@pytest.mark.parametrize("controller, on", [
+    # sin(2 pi t): on above 0.5 (t = 1/12 + k), off below -0.5 (t = 7/12 + k)
+    ("hysteresis", [(1 / 12, 7 / 12), (13 / 12, np.inf)]),
+    ("hysteresis started on", [(0.0, 7 / 12), (13 / 12, np.inf)]),
+    # reference 0, bandwidth 1: on below -0.5, off above 0.5
+    ("on_off", [(7 / 12, 13 / 12)]),
+])
+def test_hysteresis_and_on_off_controller_hold_between_their_thresholds(controller, on):
+    m = Model("hysteresis")
+    m.sine = signals.Sine(amplitude=1.0, f=1.0)
+    if controller.startswith("hysteresis"):
+        m.block = signals.Hysteresis(uLow=-0.5, uHigh=0.5, pre_y_start=controller != "hysteresis")
+        connect(m.sine.y, m.block.u)
+    else:
+        m.block = signals.OnOffController(bandwidth=1.0)
+        m.reference = signals.Constant(k=0.0)
+        connect(m.reference.y, m.block.reference)
+        connect(m.sine.y, m.block.u)
+    m.to_real = signals.BooleanToReal()
+    m.force = tr.Force()
+    m.mass = tr.Mass(m=1.0, s=0.0, v=0.0)
+    connect(m.block.y, m.to_real.u)
+    connect(m.to_real.y, m.force.f)
+    connect(m.force.flange, m.mass.flange_a)
+    res = simulate(m, stop_time=1.5, interval=0.01, rtol=RTOL, atol=ATOL)
+    np.testing.assert_allclose(res["mass.v"], true_time(on, res.time), rtol=0, atol=1e-8)
+    with pytest.raises(ValueError, match="uHigh = 0 must be above uLow = 1"):
+        signals.Hysteresis(uLow=1.0, uHigh=0.0)

@@ -32,6 +32,7 @@ from .logical import (
     GreaterEqual,
     GreaterEqualThreshold,
     GreaterThreshold,
+    Hysteresis,
     Less,
     LessEqual,
     LessEqualThreshold,
@@ -40,6 +41,7 @@ from .logical import (
     Nand,
     Nor,
     Not,
+    OnOffController,
     Or,
     Switch,
     Xor,
@@ -90,6 +92,6 @@ __all__ = [
     "And", "Or", "Xor", "Nor", "Nand", "Not",
     "GreaterThreshold", "GreaterEqualThreshold", "LessThreshold", "LessEqualThreshold",
     "Greater", "GreaterEqual", "Less", "LessEqual",
-    "Switch", "LogicalSwitch",
+    "Switch", "LogicalSwitch", "Hysteresis", "OnOffController",
     "PULSE_EVENT_PERIODS",
 ]

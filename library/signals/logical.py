@@ -9,7 +9,8 @@ switches at the crossing, which the simulator locates, and is held between event
 
 import casadi as ca
 
-from acausal import BooleanInput, RealInput
+from acausal import BooleanInput, Discrete, Parameter, RealInput, pre
+from acausal.errors import ParameterError
 
 from .interfaces import (
     SO,
@@ -24,7 +25,7 @@ __all__ = [
     "And", "Or", "Xor", "Nor", "Nand", "Not",
     "GreaterThreshold", "GreaterEqualThreshold", "LessThreshold", "LessEqualThreshold",
     "Greater", "GreaterEqual", "Less", "LessEqual",
-    "Switch", "LogicalSwitch",
+    "Switch", "LogicalSwitch", "Hysteresis", "OnOffController",
 ]
 
 
@@ -154,3 +155,78 @@ class LogicalSwitch(PartialBooleanSource):
 
     def equations(self):
         return super().equations() + [self.y == ca.if_else(self.u2, self.u1, self.u3)]
+
+
+class Hysteresis(PartialBooleanSource):
+    """Transform a Real into a Boolean signal with hysteresis (MSL Blocks.Logical.Hysteresis):
+    ``y`` becomes true when ``u > uHigh``, false when ``u < uLow``, and holds in between
+    (``y = not pre(y) and u > uHigh or pre(y) and u >= uLow``).
+
+    Parameters
+    ----------
+    uLow : float
+        If y=true and u<uLow, switch to y=false.
+    uHigh : float
+        If y=false and u>uHigh, switch to y=true (> uLow).
+    pre_y_start : bool, keyword-only
+        Value of pre(y) at initial time (default False).
+
+    Variable ``on``: the held output (``y = on``).
+    """
+
+    unit_generic = True
+    uLow = Parameter(0.0, description="If y=true and u<uLow, switch to y=false")
+    uHigh = Parameter(1.0, description="If y=false and u>uHigh, switch to y=true")
+    on = Discrete(0.0, description="Held output (= y)")
+
+    def __init__(self, *, pre_y_start=False, **kwargs):
+        super().__init__(**kwargs)
+        self.u = RealInput("Connector of Real input signal")
+        self._apply_arguments({"on": 1.0 if pre_y_start else 0.0})
+        low, high = self.quantity("uLow").value, self.quantity("uHigh").value
+        if low is not None and high is not None and not high > low:
+            raise ParameterError(f"Hysteresis: uHigh = {high:g} must be above uLow = {low:g}")
+
+    def equations(self):
+        held = pre(self.on)
+        return super().equations() + [
+            self.on == ca.logic_or(ca.logic_and(ca.logic_not(held),
+                                                self.event(self.u > self.uHigh)),
+                                   ca.logic_and(held, self.event(self.u >= self.uLow))),
+            self.y == self.on,
+        ]
+
+
+class OnOffController(PartialBooleanSource):
+    """On-off controller (MSL Blocks.Logical.OnOffController): ``y`` becomes true when
+    ``u < reference - bandwidth/2`` and false when ``u > reference + bandwidth/2``
+    (``y = pre(y) and u < reference + bandwidth/2 or u < reference - bandwidth/2``).
+
+    Parameters
+    ----------
+    bandwidth : float
+        Bandwidth around reference signal.
+    pre_y_start : bool, keyword-only
+        Value of pre(y) at initial time (default False).
+
+    Inputs ``reference`` and ``u`` (Real); variable ``on``: the held output (``y = on``).
+    """
+
+    unit_generic = True
+    bandwidth = Parameter(0.1, description="Bandwidth around reference signal")
+    on = Discrete(0.0, description="Held output (= y)")
+
+    def __init__(self, *, pre_y_start=False, **kwargs):
+        super().__init__(**kwargs)
+        self.reference = RealInput("Connector of Real input signal used as reference signal")
+        self.u = RealInput("Connector of Real input signal used as measurement signal")
+        self._apply_arguments({"on": 1.0 if pre_y_start else 0.0})
+
+    def equations(self):
+        half = self.bandwidth / 2
+        return super().equations() + [
+            self.on == ca.logic_or(
+                ca.logic_and(pre(self.on), self.event(self.u < self.reference + half)),
+                self.event(self.u < self.reference - half)),
+            self.y == self.on,
+        ]
