@@ -4,7 +4,9 @@ Error messages name what they are about (``mass.s, spring.f and 3 more``) withou
 with the model: every pass that reports a set of variables or equations lists it here.
 """
 
-__all__ = ["MAX_LISTED", "listing", "quantity_listing", "equation_listing"]
+from .variable import named_text
+
+__all__ = ["MAX_LISTED", "listing", "quantity_listing", "equation_listing", "named_equation"]
 
 #: How many items a message lists before "and N more".
 MAX_LISTED = 12
@@ -27,3 +29,11 @@ def equation_listing(equations, origins, rows, most=MAX_LISTED):
     shown = [origins[r].describe(equations[r]) for r in rows[:most]]
     more = len(rows) - most
     return "; ".join(shown) + (f"; and {more} more" if more > 0 else "")
+
+
+def named_equation(origin, residual):
+    """One equation as :meth:`Origin.describe` gives it, but a residual printed with the
+    component-qualified names of its variables (``pos: 0 = pos.v``, not ``pos: 0 = v``)."""
+    if origin.text or residual is None:
+        return origin.describe(residual)
+    return f"{origin.where}: 0 = {named_text(residual)}"

@@ -518,7 +518,7 @@ class _Builder:
         self.idx = idx = reduce_index(al.residuals, al.origins, al.variables,
                                       (known_syms, known_vals),
                                       rated=[q for q in flat.inputs if q.rate is not None],
-                                      symbols=table)
+                                      symbols=table, aliases=al)
         clock("index reduction")
         self.w = w = table.column(idx.unknowns)
         self.blt = sort_and_solve(idx.residuals, idx.origins, idx.unknowns, _column(d_syms),

@@ -48,6 +48,11 @@ class AliasResult(LazyEquations):
     members, values, member_quantities
         Indices into the flat variables of the eliminated ones, their values (a column)
         and their Quantities; :attr:`aliases` pairs the last two.
+    rows : numpy.ndarray
+        The flat model's row of each equation left (the others were consumed as aliases).
+    flat : FlatModel or None
+        The flat model eliminated from; structural error messages trace the eliminated
+        variables back to the equations and components that made them aliases.
     """
 
     variables: list
@@ -59,6 +64,8 @@ class AliasResult(LazyEquations):
     members: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     values: ca.SX = field(default_factory=lambda: ca.SX(0, 1))
     member_quantities: list = field(default_factory=list)
+    rows: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    flat: object = field(default=None, repr=False)
     _aliases: list = field(default=None, repr=False)
     _equations: list = field(default=None, repr=False)
 
@@ -701,7 +708,8 @@ def eliminate_aliases(flat):
         initial = ca.vertsplit(ca.substitute(ca.vertcat(*initial), old, new))
     return AliasResult([variables[i] for i in keep], equations,
                        [flat.origins[r] for r in live], initial, (old, new), xs, members,
-                       values, [variables[i] for i in members.tolist()])
+                       values, [variables[i] for i in members.tolist()],
+                       np.asarray(live, dtype=np.int64), flat)
 
 
 def _with_derivatives(flat, members, best, k, old, new):

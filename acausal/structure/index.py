@@ -28,12 +28,9 @@ from scipy.sparse.csgraph import connected_components, maximum_bipartite_matchin
 
 from ..errors import StructureError
 from ..flat import LazyEquations, Origin, SymbolTable, join
-from ..listing import (
-    MAX_LISTED as _MAX_LIST,
-    equation_listing as _describe,
-    quantity_listing as _names,
-)
+from ..listing import equation_listing as _describe, quantity_listing as _names
 from ..variable import quantity_of, time
+from .diagnosis import collapsed_matching, structure_error, variable_classes
 
 __all__ = ["IndexResult", "reduce_index", "structural_check"]
 
@@ -97,61 +94,29 @@ def _matching(rowind, cols, nrows, ncols, col_mask=None):
     return np.asarray(maximum_bipartite_matching(graph, perm_type="column"))
 
 
-def structural_check(equations, origins, variables, incidence=None):
+def structural_check(equations, origins, variables, incidence=None, aliases=None,
+                     classes=None):
     """Raise StructureError when the system is structurally singular as a whole.
 
-    ``variables`` are all unknowns including derivatives. An equation that cannot be matched
-    even when states and derivatives both count as unknowns over-determines the model; the
-    variables that are then left without an equation are named too (the under-determined
-    part). When the superfluous equations are the zero cut forces of unconnected connectors,
-    the model is reported as under-determined: those connectors are what is missing.
-    ``incidence`` is the CSR incidence ``(rowind, cols)`` when already known.
+    ``variables`` are all unknowns including derivatives; a variable and its derivatives
+    count as one unknown (Pantelides' algorithm terminates exactly when the equations can
+    then be matched, Pryce 2001). An equation that cannot be matched over-determines the
+    model; the message (:func:`~acausal.structure.diagnosis.structure_error`) names the
+    over- and under-determined parts, their components and a fix. ``incidence`` is the CSR
+    incidence ``(rowind, cols)`` when already known, ``aliases`` the alias elimination the
+    equations come from, ``classes`` the
+    :func:`~acausal.structure.diagnosis.variable_classes` of ``variables``.
+    Returns ``(rowind, cols, match)``, ``match`` from equations to classes.
     """
-    n_eq, n_var = len(equations), len(variables)
     rowind, cols = incidence or _incidence(_column(equations),
                                            _column([q.sym for q in variables]))
-    empty = [r for r in range(n_eq) if rowind[r + 1] == rowind[r]]
-    if empty:
-        _raise_singular(equations, origins, variables, rowind, cols, empty,
-                        "these equations contain no unknown (they repeat what other "
-                        "equations already fix)")
-    match = _matching(rowind, cols, n_eq, n_var)
-    unmatched_eqs = [r for r in range(n_eq) if match[r] < 0]
-    if unmatched_eqs:
-        _raise_singular(equations, origins, variables, rowind, cols, unmatched_eqs,
-                        f"{len(unmatched_eqs)} equation(s) have no unknown left to determine")
+    if classes is None:
+        classes = variable_classes(variables)
+    match = collapsed_matching(rowind, cols, classes)
+    if (match < 0).any():
+        raise structure_error(equations, origins, variables, (rowind, cols), aliases, match,
+                              classes)
     return rowind, cols, match
-
-
-def _undetermined(variables, rowind, cols, n_eq, skip):
-    """Unknowns (not states) that no equation outside ``skip`` can be matched to."""
-    present = {q.sym.element_hash() for q in variables}
-    highest = np.array([q.used_derivative is None
-                        or q.used_derivative.sym.element_hash() not in present
-                        for q in variables])
-    keep = np.ones(n_eq, dtype=bool)
-    keep[list(skip)] = False
-    counts = np.diff(rowind) * keep
-    sub_rowind = np.concatenate([[0], np.cumsum(counts)])
-    sub_cols = cols[np.repeat(keep, np.diff(rowind))]
-    match = _matching(sub_rowind, sub_cols, n_eq, len(variables), highest)
-    matched = set(int(c) for c in match if c >= 0)
-    return [q for i, q in enumerate(variables) if highest[i] and i not in matched]
-
-
-def _raise_singular(equations, origins, variables, rowind, cols, rows, what):
-    free = _undetermined(variables, rowind, cols, len(equations), rows)
-    listed = _describe(equations, origins, rows)
-    loose = [origins[r].where for r in rows if origins[r].where.endswith("(unconnected)")]
-    if free and len(loose) == len(rows):
-        connectors = ", ".join(w[:-len(" (unconnected)")] for w in loose[:_MAX_LIST])
-        raise StructureError(
-            f"under-determined: {connectors} not connected, so no equation determines "
-            f"{_names(free)}; connect it or remove the component (the zero cut force of "
-            f"an unconnected flange, {listed}, then has nothing left to determine)")
-    tail = f"; and no equation determines {_names(free)}" if free else ""
-    label = "over-determined and structurally singular" if free else "over-determined"
-    raise StructureError(f"{label}: {what}: {listed}{tail}")
 
 
 class _Equations:
@@ -608,7 +573,7 @@ def _select_dummies(g, known):
 
 
 def reduce_index(equations, origins, variables, known, max_rounds=8, rated=(),
-                 symbols=None):
+                 symbols=None, aliases=None):
     """Pantelides + dummy derivatives.
 
     Parameters
@@ -627,6 +592,9 @@ def reduce_index(equations, origins, variables, known, max_rounds=8, rated=(),
         drive adaptors), used when equations with them are differentiated.
     symbols : SymbolTable, optional
         Where to take the quantities' symbols from.
+    aliases : AliasResult, optional
+        The alias elimination ``equations`` come from: structural errors then trace the
+        eliminated variables to the components that made them aliases.
     """
     if not isinstance(equations, ca.SX):
         equations = _column(equations)
@@ -637,10 +605,12 @@ def reduce_index(equations, origins, variables, known, max_rounds=8, rated=(),
             quantities.append(d)
             d = d.used_derivative
     g = _Graph(quantities, equations, origins, symbols or SymbolTable())
-    structural_check(g.eqs, g.origins, g.q, (g.rowind, g.cols))
-    n_unknown = sum(1 for d in g.der if d < 0)
-    if len(g.eqs) != n_unknown:
-        _count_error(g, n_unknown)
+    classes = variable_classes(g.q, g.base)
+    _, _, match = structural_check(g.eqs, g.origins, g.q, (g.rowind, g.cols), aliases,
+                                   classes)
+    if len(g.eqs) != sum(1 for d in g.der if d < 0):   # fewer equations than unknowns
+        raise structure_error(g.eqs, g.origins, g.q, (g.rowind, g.cols), aliases, match,
+                              classes)
     differentiated = _pantelides(g, max_rounds, rated)
     dummies = _select_dummies(g, known) if differentiated else set()
     states, sders = [], []
@@ -672,22 +642,3 @@ def _check_always(g, state_set):
             f"{_names(lost)} with StateSelect.always cannot be a state: the constraints "
             "that tie it to other states make its derivative a dummy; relax it to prefer "
             "or remove the constraint")
-
-
-def _count_error(g, n_unknown):
-    rowind = np.zeros(len(g.eqs) + 1, dtype=np.int64)
-    rowind[1:] = np.cumsum([len(x) for x in g.inc])
-    cols = np.array([c for row in g.inc for c in row], dtype=np.int64)
-    highest = np.array([d < 0 for d in g.der])
-    match = _matching(rowind, cols, len(g.eqs), len(g.q), highest)
-    if len(g.eqs) < n_unknown:
-        matched = set(int(c) for c in match if c >= 0)
-        free = [g.q[i] for i in range(len(g.q)) if highest[i] and i not in matched]
-        raise StructureError(
-            f"under-determined: {n_unknown} unknowns but {len(g.eqs)} equations; "
-            f"no equation determines: {_names(free)}. Is a flange or signal left "
-            "unconnected, or a component missing an equation?")
-    extra = [r for r in range(len(g.eqs)) if match[r] < 0]
-    raise StructureError(
-        f"over-determined: {len(g.eqs)} equations but {n_unknown} unknowns; "
-        f"superfluous or conflicting: {_describe(g.eqs, g.origins, extra)}")
