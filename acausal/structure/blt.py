@@ -14,7 +14,8 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import maximum_bipartite_matching
 
 from ..errors import StructureError
-from ..listing import equation_listing, quantity_listing
+from ..listing import MAX_LISTED, named_equation, quantity_listing
+from .diagnosis import block_error
 
 __all__ = ["BLTResult", "sort_and_solve"]
 
@@ -242,10 +243,12 @@ def _solve_block(ge, zs, jac, assignments, a, e):
 
 
 def _singular_block(equations, origins, unknowns, rows, cols):
-    raise StructureError(
-        "singular algebraic loop: the equations "
-        f"{equation_listing(equations, origins, list(rows))} do not determine "
-        f"{quantity_listing([unknowns[c] for c in cols])} (their Jacobian is singular)")
+    rows = list(rows)
+    listed = "; ".join(named_equation(origins[r], equations[r]) for r in rows[:MAX_LISTED])
+    free = [unknowns[c] for c in cols]
+    raise block_error(f"singular algebraic loop: the equations {listed} do not determine "
+                      f"{quantity_listing(free)} (their Jacobian is singular)",
+                      [origins[r] for r in rows], free, "redundant")
 
 
 def _singular(sp, equations, origins, unknowns):
@@ -256,7 +259,7 @@ def _singular(sp, equations, origins, unknowns):
     rows = [r for r in range(n) if match[r] < 0]
     matched = set(int(c) for c in match if c >= 0)
     free = [unknowns[c] for c in range(n) if c not in matched]
-    raise StructureError(
-        "structurally singular after index reduction: "
-        f"{equation_listing(equations, origins, rows)} cannot be solved; undetermined: "
-        f"{quantity_listing(free)}")
+    listed = "; ".join(named_equation(origins[r], equations[r]) for r in rows[:MAX_LISTED])
+    raise block_error(f"structurally singular after index reduction: {listed} cannot be "
+                      f"solved; undetermined: {quantity_listing(free)}",
+                      [origins[r] for r in rows], free, "redundant")

@@ -27,20 +27,21 @@ from ..errors import StructureError
 from ..listing import MAX_LISTED, listing, named_equation
 from ..variable import quantity_of
 
-__all__ = ["Part", "collapsed_matching", "dulmage_mendelsohn", "structure_error",
-           "variable_classes", "components_of"]
+__all__ = ["Part", "block_error", "collapsed_matching", "components_of",
+           "dulmage_mendelsohn", "structure_error", "variable_classes"]
 
 #: Cap on the equations visited when tracing aliases (a message, not an analysis).
 _MAX_TRACED = 2000
 
-#: Words of a domain by the unit of its connectors' potential: what the potential and the
-#: flow are called, the connector, a compliant element and a storage element.
-_DOMAINS = {
-    "m": ("position", "force", "flange", "Spring", "Mass"),
-    "rad": ("angle", "torque", "flange", "rotational Spring", "Inertia"),
-    "K": ("temperature", "heat flow", "port", "ThermalConductor", "HeatCapacitor"),
-}
+#: Words of a domain: what the potential and the flow are called, the connector, a
+#: compliant element and a storage element; found by the unit of a variable.
+_TRANSLATIONAL = ("position", "force", "flange", "Spring", "Mass")
+_ROTATIONAL = ("angle", "torque", "flange", "rotational Spring", "Inertia")
+_THERMAL = ("temperature", "heat flow", "port", "ThermalConductor", "HeatCapacitor")
 _GENERIC = ("potential", "flow", "connector", "compliant element", "storage element")
+_DOMAINS = {"m": _TRANSLATIONAL, "m/s": _TRANSLATIONAL, "m/s2": _TRANSLATIONAL,
+            "N": _TRANSLATIONAL, "rad": _ROTATIONAL, "rad/s": _ROTATIONAL,
+            "rad/s2": _ROTATIONAL, "N.m": _ROTATIONAL, "K": _THERMAL, "W": _THERMAL}
 
 
 @dataclass
@@ -84,14 +85,19 @@ def variable_classes(quantities, base=None):
     return cls
 
 
+def _collapsed(rowind, cols, classes):
+    """The equations (CSR ``rowind, cols`` over the quantities) against the classes."""
+    graph = csr_matrix((np.ones(len(cols), dtype=np.int8), classes[cols], rowind),
+                       shape=(len(rowind) - 1, len(classes)))
+    graph.sum_duplicates()
+    return graph
+
+
 def collapsed_matching(rowind, cols, classes):
     """Maximum matching of the equations (CSR ``rowind, cols`` over the quantities) to the
     classes of ``classes``: ``match[r]`` is the class matched to equation ``r``, or -1."""
-    n_rows, n = len(rowind) - 1, len(classes)
-    graph = csr_matrix((np.ones(len(cols), dtype=np.int8), classes[cols], rowind),
-                       shape=(n_rows, n))
-    graph.sum_duplicates()
-    return np.asarray(maximum_bipartite_matching(graph, perm_type="column"))
+    return np.asarray(maximum_bipartite_matching(_collapsed(rowind, cols, classes),
+                                                 perm_type="column"))
 
 
 def dulmage_mendelsohn(rowind, cols, classes, match=None):
@@ -113,17 +119,15 @@ def dulmage_mendelsohn(rowind, cols, classes, match=None):
     """
     if match is None:
         match = collapsed_matching(rowind, cols, classes)
-    n_rows, n = len(rowind) - 1, len(classes)
-    graph = csr_matrix((np.ones(len(cols), dtype=np.int8), classes[cols], rowind),
-                       shape=(n_rows, n))
-    graph.sum_duplicates()
-    csr, csc = graph, graph.tocsc()
+    graph = _collapsed(rowind, cols, classes)
+    n_rows, n = graph.shape
     row_of = np.full(n, -1, dtype=np.int64)
     matched = match >= 0
     row_of[match[matched]] = np.nonzero(matched)[0]
-    over = _grow([r for r in range(n_rows) if match[r] < 0], csr, row_of)
-    free = [c for c in np.nonzero((row_of < 0) & (classes == np.arange(n)))[0].tolist()]
-    under = _grow(free, csc, match)
+    over = _grow(np.nonzero(~matched)[0].tolist(), graph, row_of)
+    # Unknowns without an equation: the classes (variables, not derivatives) unmatched.
+    free = np.nonzero((row_of < 0) & (classes == np.arange(n)))[0].tolist()
+    under = _grow(free, graph.tocsc(), match)
     under.rows, under.columns = under.columns, under.rows   # grown from the other side
     return over, under
 
@@ -237,11 +241,41 @@ def _trace(aliases, rows, quantities=()):
 
 
 def _domain(quantities):
-    """Words of the domain of the potentials among ``quantities`` (see ``_DOMAINS``)."""
+    """Words of the domain of ``quantities`` (see ``_DOMAINS``): by the unit of a
+    potential among them, else of the first with a unit of a domain (a derivative counts
+    as the variable it is the derivative of)."""
+    found = []
     for q in quantities:
-        if q.kind == "potential":
-            return _DOMAINS.get(q.decl.unit, _GENERIC)
-    return _GENERIC
+        while q.kind == "der" and q.base is not None:
+            q = q.base
+        words = _DOMAINS.get(q.decl.unit)
+        if words is not None and q.kind == "potential":
+            return words
+        if words is not None:
+            found.append(words)
+    return found[0] if found else _GENERIC
+
+
+def block_error(head, origins, quantities, kind):
+    """The StructureError of a block of equations that no choice of its unknowns solves.
+
+    ``head`` says what fails (with the equations and unknowns listed); the message adds
+    the components involved and a fix. ``kind`` is ``"redundant"`` (the equations repeat
+    each other: a singular Jacobian) or ``"zero"`` (their coefficients vanish at the
+    parameter and start values).
+    """
+    comps = components_of([o for o in origins if o is not None], quantities)
+    potential, _, _, compliant, _ = _domain(quantities)
+    if kind == "zero":
+        fix = (f"check the parameters of {listing(comps)}: at these values (a ratio, "
+               "gain or stiffness of zero) the constraint does not involve the variables "
+               "it has to determine")
+    else:
+        fix = (f"the constraints repeat each other (a closed loop of rigid connections, "
+               f"gears or rods, or ideal elements in series, fixing the same {potential} "
+               f"twice): remove one of them, or make the loop compliant (a {compliant} "
+               "in it)")
+    return StructureError(f"{head}. Components involved: {listing(comps)}. Fix: {fix}")
 
 
 def _connectors(quantities, kind):
@@ -259,13 +293,15 @@ class _Report:
         self.aliases = aliases
         self.flat = getattr(aliases, "flat", None)
 
-    def written(self, r):
-        """Equation ``r`` as written (before alias elimination, when that is known), with
-        component-qualified names."""
-        residual = self.equations[r]
+    def residual(self, r):
+        """Equation ``r`` as written: before alias elimination, when that is known."""
         if self.flat is not None and r < len(self.aliases.rows) and self.origins[r] is not None:
-            residual = self.flat.residuals[int(self.aliases.rows[r])]
-        return named_equation(self.origins[r], residual)
+            return self.flat.residuals[int(self.aliases.rows[r])]
+        return self.equations[r]
+
+    def written(self, r):
+        """Equation ``r`` as written, with component-qualified names."""
+        return named_equation(self.origins[r], self.residual(r))
 
     def equation_listing(self, rows):
         shown = [self.written(r) for r in rows[:MAX_LISTED]]
@@ -284,9 +320,7 @@ class _Report:
         (written, before alias elimination) and those their aliases reach."""
         found = [self.q[c] for c in part.columns] + list(traced.variables)
         for r in part.rows:
-            residual = self.equations[r]
-            if self.flat is not None and r < len(self.aliases.rows):
-                residual = self.flat.residuals[int(self.aliases.rows[r])]
+            residual = self.residual(r)
             if residual is not None:
                 found.extend(q for q in _flat_quantities(residual) if q.kind != "parameter")
         unique = {id(q): q for q in found}
@@ -363,7 +397,7 @@ def _unconnected(report, over, under):
 
 
 def _flows(report, part):
-    return [q for r in part.rows for q in _flat_quantities(report.equations[r])
+    return [q for r in part.rows for q in _flat_quantities(report.residual(r))
             if q.kind == "flow"] if part.rows else []
 
 
@@ -372,7 +406,7 @@ def _count(n, noun):
 
 
 def _message(report, over_part, under_part):
-    (over, t_over), (under, t_under) = over_part, under_part
+    (over, t_over), (under, _) = over_part, under_part
     pieces = []
     if over.seeds:
         names = listing([report.q[c].path for c in over.columns]) or "none"

@@ -28,9 +28,15 @@ from scipy.sparse.csgraph import connected_components, maximum_bipartite_matchin
 
 from ..errors import StructureError
 from ..flat import LazyEquations, Origin, SymbolTable, join
-from ..listing import equation_listing as _describe, quantity_listing as _names
+from ..listing import listing, named_equation, quantity_listing as _names
 from ..variable import quantity_of, time
-from .diagnosis import collapsed_matching, structure_error, variable_classes
+from .diagnosis import (
+    block_error,
+    collapsed_matching,
+    components_of,
+    structure_error,
+    variable_classes,
+)
 
 __all__ = ["IndexResult", "reduce_index", "structural_check"]
 
@@ -172,7 +178,8 @@ class _DerivativeOrigin(Origin):
 
     @property
     def text(self):
-        return f"d/dt of ({self._base.describe(self._equations[self._row])})"
+        base = named_equation(self._base, self._equations[self._row])
+        return f"d/dt of ({base.removeprefix(self.where + ': ')})"
 
 
 class _Graph:
@@ -290,11 +297,34 @@ def _pantelides(g, max_rounds, rated):
                 assign[g.der[j]] = g.diffed[assign[j]]
             i = g.diffed[i]
         else:
-            raise StructureError(
-                "structurally singular: index reduction did not terminate for "
-                f"{g.origins[k].describe(g.eqs[k])}")
+            raise _runaway(g, k, col_eqs, col_vars, max_rounds)
     g.form_derivatives(rated)
     return differentiated
+
+
+def _runaway(g, k, col_eqs, col_vars, max_rounds):
+    """The error when equation ``k`` still cannot be matched after ``max_rounds``
+    differentiations; ``col_eqs`` and ``col_vars`` are the last (failed) search's
+    equations, which would be differentiated once more, and their variables."""
+    written = set()
+    for r in col_eqs:
+        while g.diff_of[r] >= 0:
+            r = g.diff_of[r]
+        written.add(r)
+    rows = sorted(written)
+    origins = [g.origins[r] for r in rows]
+    listed = "; ".join(named_equation(o, g.eqs[r]) for o, r in zip(origins, rows, strict=True))
+    names = _names([g.q[j] for j in col_vars]) or "none"
+    comps = components_of(origins, [g.q[j] for j in col_vars])
+    return StructureError(
+        f"structurally singular: index reduction did not terminate: after {max_rounds} "
+        f"differentiations of {named_equation(g.origins[k], g.eqs[k])} its highest "
+        f"derivatives ({names}) are still claimed by other equations, and the equations "
+        f"{listed} would need differentiating again (a differential index above "
+        f"{max_rounds + 1}). Components involved: {listing(comps)}. Fix: a variable is "
+        "prescribed (by a source, an exact=True reference or an equation of time) while "
+        "the model needs more of its derivatives than that: prescribe it through a filter "
+        "(exact=False sources) or put a compliant element between the source and the rest")
 
 
 def _augment(g, assign, start):
@@ -554,22 +584,29 @@ def _select_dummies(g, known):
             picked, bad_rows, bad_cols = _blockwise_selection(
                 jac, match, [_base_priority(g, j) for j in cols], rank.tolist())
             if picked is None:
-                bad = [rows[r] for r in bad_rows]
-                listed = _describe(g.eqs, g.origins, bad)
-                if bad_cols:
-                    raise StructureError(
-                        f"structurally singular: the constraints {listed} cannot be solved "
-                        f"for any choice of {_names([g.q[cols[c]] for c in bad_cols])}")
-                named = sorted({j for r in bad for j in g.inc[r] if j in cset})
-                raise StructureError(
-                    f"singular: the constraints {listed} do not depend on "
-                    f"{_names([g.q[j] for j in named])} at the parameter and start values "
-                    "(their coefficients are zero there)")
+                raise _selection_error(g, [rows[r] for r in bad_rows],
+                                       [cols[c] for c in bad_cols], cset)
         chosen = [cols[c] for c in picked]
         dummies.update(chosen)
         rows = [g.diff_of[r] for r in rows if g.diff_of[g.diff_of[r]] >= 0]
         cands = {g.base[j] for j in chosen if g.base[g.base[j]] >= 0}
     return dummies
+
+
+def _selection_error(g, bad, bad_cols, cset):
+    """The error of a block of differentiated constraints without a regular choice of
+    dummy derivatives: ``bad`` its equations, ``bad_cols`` the candidates (none when its
+    coefficients vanish at the parameter and start values)."""
+    origins = [g.origins[r] for r in bad]
+    listed = "; ".join(named_equation(o, g.eqs[r]) for o, r in zip(origins, bad, strict=True))
+    if bad_cols:
+        free = [g.q[j] for j in bad_cols]
+        return block_error(f"structurally singular: the constraints {listed} cannot be solved "
+                           f"for any choice of {_names(free)}", origins, free, "redundant")
+    named = [g.q[j] for j in sorted({j for r in bad for j in g.inc[r] if j in cset})]
+    return block_error(f"singular: the constraints {listed} do not depend on {_names(named)} "
+                       "at the parameter and start values (their coefficients are zero there)",
+                       origins, named, "zero")
 
 
 def reduce_index(equations, origins, variables, known, max_rounds=8, rated=(),
