@@ -267,14 +267,15 @@ def block_error(head, origins, quantities, kind):
     comps = components_of([o for o in origins if o is not None], quantities)
     potential, _, _, compliant, _ = _domain(quantities)
     if kind == "zero":
-        fix = (f"check the parameters of {listing(comps)}: at these values (a ratio, "
+        writers = components_of([o for o in origins if o is not None])
+        fix = (f"check the parameters of {listing(writers)}: at these values (a ratio, "
                "gain or stiffness of zero) the constraint does not involve the variables "
                "it has to determine")
     else:
-        fix = (f"the constraints repeat each other (a closed loop of rigid connections, "
-               f"gears or rods, or ideal elements in series, fixing the same {potential} "
-               f"twice): remove one of them, or make the loop compliant (a {compliant} "
-               "in it)")
+        fix = (f"the equations are dependent (they repeat each other, as a closed loop of "
+               f"rigid connections, gears or rods that fixes the same {potential} twice "
+               f"does): remove one of them, or make the loop compliant (a {compliant} in "
+               "it)")
     return StructureError(f"{head}. Components involved: {listing(comps)}. Fix: {fix}")
 
 
@@ -417,12 +418,12 @@ def _message(report, over_part, under_part):
             text += f"; through the aliases {report.alias_listing(t_over)}"
         pieces.append(text)
     if under.seeds:
-        free = listing([report.q[c].path for c in under.seeds])
-        text = f"Under-determined part: no equation determines {free}"
+        names = listing([report.q[c].path for c in under.columns])
+        text = (f"Under-determined part: {_count(len(under.seeds), 'unknown')} too many, "
+                f"{_count(len(under.columns), 'unknown')} ({names}) for "
+                f"{_count(len(under.rows), 'equation')}")
         if under.rows:
-            text += (f" ({_count(len(under.columns), 'unknown')}, "
-                     f"{_count(len(under.rows), 'equation')}: "
-                     f"{report.equation_listing(under.rows)})")
+            text += f": {report.equation_listing(under.rows)}"
         pieces.append(text)
     if over.seeds and under.seeds:
         label = "structurally singular (over-determined in one part, under-determined in another)"
@@ -471,8 +472,7 @@ def _explanation(report, over_part, under_part):
         fix = (f"connect {listing(loose)} to the rest of the model (a Fixed, a source or "
                f"a {storage}), or remove the component")
         return summary, fix
-    free = listing([report.q[c].path for c in under.seeds])
     comps = report.components([under_part])
-    return (f"no equation determines {free}",
+    return (f"{_count(len(under.seeds), 'unknown')} more than the equations determine",
             f"add the missing equation to one of {listing(comps)}, or connect what is "
             "left unconnected")
