@@ -200,44 +200,58 @@ def _flat_quantities(expr):
     return out
 
 
-def _trace(aliases, rows, quantities=()):
-    """:class:`_Traced` of the equations ``rows`` (of the alias-eliminated system) and the
-    unknowns ``quantities``. Signals are not followed: the source of a reference signal
-    does not prescribe what the component it feeds does."""
-    traced = _Traced()
-    flat = getattr(aliases, "flat", None)
-    if flat is None or not (rows or quantities):
-        return traced
-    index = {id(q): k for k, q in enumerate(flat.variables)}
-    live = np.zeros(flat.residuals.numel(), dtype=bool)
-    live[aliases.rows] = True
-    consumed = np.nonzero(~live)[0]
-    if not len(consumed):
-        return traced
-    sp = ca.jacobian_sparsity(flat.residuals[consumed.tolist()], flat.symbols)
-    rowind, cols = (np.asarray(a, dtype=np.int64) for a in sp.get_crs())
-    by_var = csr_matrix((np.ones(len(cols), dtype=np.int8), cols, rowind),
-                        shape=(len(consumed), len(flat.variables))).tocsc()
-    found = list(quantities)
-    for r in rows:
-        if r < len(aliases.rows):
-            found.extend(_flat_quantities(flat.residuals[int(aliases.rows[r])]))
-    followed = [flat.variables[k].kind != "signal" for k in range(len(flat.variables))]
-    start = {index[id(q)] for q in found if id(q) in index and followed[index[id(q)]]}
-    seen_vars, seen_rows, stack = set(start), set(), list(start)
-    while stack and len(seen_rows) < _MAX_TRACED:
-        v = stack.pop()
-        for k in by_var.indices[by_var.indptr[v]:by_var.indptr[v + 1]].tolist():
-            if k in seen_rows:
-                continue
-            seen_rows.add(k)
-            for w in cols[rowind[k]:rowind[k + 1]].tolist():
-                if w not in seen_vars and followed[w]:
-                    seen_vars.add(w)
-                    stack.append(w)
-    traced.rows = [int(consumed[k]) for k in sorted(seen_rows)]
-    traced.variables = [flat.variables[v] for v in sorted(seen_vars)]
-    return traced
+class _AliasGraph:
+    """The equations alias elimination consumed, as a graph over the flat variables (built
+    once per error: both parts are traced through it)."""
+
+    def __init__(self, aliases):
+        flat = self.flat = aliases.flat
+        self.aliases = aliases
+        self.index = {id(q): k for k, q in enumerate(flat.variables)}
+        live = np.zeros(flat.residuals.numel(), dtype=bool)
+        live[aliases.rows] = True
+        self.consumed = consumed = np.nonzero(~live)[0]
+        sp = ca.jacobian_sparsity(flat.residuals[consumed.tolist()], flat.symbols)
+        self.rowind, self.cols = (np.asarray(a, dtype=np.int64) for a in sp.get_crs())
+        self.by_var = csr_matrix((np.ones(len(self.cols), dtype=np.int8), self.cols,
+                                  self.rowind),
+                                 shape=(len(consumed), len(flat.variables))).tocsc()
+        # Signals are not followed: the source of a reference signal does not prescribe
+        # what the component it feeds does.
+        self.followed = [q.kind != "signal" for q in flat.variables]
+
+    def trace(self, rows, quantities=()):
+        """:class:`_Traced` of the equations ``rows`` (of the alias-eliminated system) and
+        the unknowns ``quantities``."""
+        flat, index, followed = self.flat, self.index, self.followed
+        rowind, cols, by_var = self.rowind, self.cols, self.by_var
+        found = list(quantities)
+        for r in rows:
+            if r < len(self.aliases.rows):
+                found.extend(_flat_quantities(flat.residuals[int(self.aliases.rows[r])]))
+        start = {index[id(q)] for q in found if id(q) in index and followed[index[id(q)]]}
+        seen_vars, seen_rows, stack = set(start), set(), list(start)
+        while stack and len(seen_rows) < _MAX_TRACED:
+            v = stack.pop()
+            for k in by_var.indices[by_var.indptr[v]:by_var.indptr[v + 1]].tolist():
+                if k in seen_rows:
+                    continue
+                seen_rows.add(k)
+                for w in cols[rowind[k]:rowind[k + 1]].tolist():
+                    if w not in seen_vars and followed[w]:
+                        seen_vars.add(w)
+                        stack.append(w)
+        return _Traced([int(self.consumed[k]) for k in sorted(seen_rows)],
+                       [flat.variables[v] for v in sorted(seen_vars)])
+
+
+def _tracer(aliases):
+    """A function ``(rows, quantities) -> _Traced``: through the consumed equations of
+    ``aliases``, or finding nothing when they are not known."""
+    if getattr(aliases, "flat", None) is None or len(aliases.rows) == \
+            aliases.flat.residuals.numel():
+        return lambda rows, quantities=(): _Traced()
+    return _AliasGraph(aliases).trace
 
 
 def _domain(quantities):
@@ -369,8 +383,9 @@ def structure_error(equations, origins, quantities, incidence, aliases=None, mat
     if not over.seeds and not under.seeds:
         return None
     report = _Report(equations, origins, quantities, aliases)
-    t_over = _trace(aliases, over.rows, [quantities[c] for c in over.columns])
-    t_under = _trace(aliases, under.rows, [quantities[c] for c in under.columns])
+    trace = _tracer(aliases)
+    t_over = trace(over.rows, [quantities[c] for c in over.columns])
+    t_under = trace(under.rows, [quantities[c] for c in under.columns])
     loose = _unconnected(report, over, under)
     if loose is not None:
         return StructureError(loose)
