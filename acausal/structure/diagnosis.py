@@ -23,12 +23,16 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import maximum_bipartite_matching
 
+from ..connector import Connector
 from ..errors import StructureError
 from ..listing import MAX_LISTED, listing, named_equation
 from ..variable import quantity_of
 
 __all__ = ["Part", "block_error", "collapsed_matching", "components_of",
            "dulmage_mendelsohn", "structure_error", "variable_classes"]
+
+#: How flattening marks the origin of an unconnected connector's zero flow.
+_LOOSE = " (unconnected)"
 
 #: Cap on the equations visited when tracing aliases (a message, not an analysis).
 _MAX_TRACED = 2000
@@ -155,25 +159,27 @@ def _grow(seeds, adjacency, partner):
 
 def component_of(quantity):
     """Path of the component a quantity belongs to (through its connector), or None for
-    the top level and for time."""
+    the top level."""
     owner = quantity.owner
-    while owner is not None and not hasattr(owner, "components"):
-        owner = owner.owner   # a connector: its component
+    if isinstance(owner, Connector):
+        owner = owner.owner
     path = owner.path if owner is not None else ""
     return path or None
 
 
 def components_of(origins, quantities=()):
     """Sorted paths of the components that wrote ``origins`` (a connection: the components
-    of its connectors) and that own ``quantities``."""
+    of its connectors; an unconnected connector's zero flow: its component) and that own
+    ``quantities``."""
     found = set()
     for origin in origins:
         where = origin.where
         if where.startswith("connect(") and where.endswith(")"):
             found.update(c.rsplit(".", 1)[0] for c in where[8:-1].split(", ") if "." in c)
+        elif where.endswith(_LOOSE):
+            found.add(where.removesuffix(_LOOSE).rsplit(".", 1)[0])
         else:
-            found.add(where.removesuffix(" (unconnected)").rsplit(".", 1)[0]
-                      if where.endswith(" (unconnected)") else where)
+            found.add(where)
     found.update(filter(None, map(component_of, quantities)))
     found.discard("")
     return sorted(found)
@@ -296,7 +302,12 @@ def block_error(head, origins, quantities, kind):
 def _connectors(quantities, kind):
     """Sorted paths of the connectors of the ``kind`` ("potential" or "flow") quantities."""
     return sorted({q.owner.path for q in quantities
-                   if q.kind == kind and not hasattr(q.owner, "components")})
+                   if q.kind == kind and isinstance(q.owner, Connector)})
+
+
+def _joined(shown, total):
+    more = total - len(shown)
+    return "; ".join(shown) + (f"; and {more} more" if more > 0 else "")
 
 
 class _Report:
@@ -319,16 +330,14 @@ class _Report:
         return named_equation(self.origins[r], self.residual(r))
 
     def equation_listing(self, rows):
-        shown = [self.written(r) for r in rows[:MAX_LISTED]]
-        more = len(rows) - MAX_LISTED
-        return "; ".join(shown) + (f"; and {more} more" if more > 0 else "")
+        """The equations ``rows`` as written, separated by ``;``."""
+        return _joined([self.written(r) for r in rows[:MAX_LISTED]], len(rows))
 
     def alias_listing(self, traced):
+        """The consumed alias equations of ``traced`` as written."""
         flat = self.flat
-        rows = traced.rows
-        shown = [named_equation(flat.origins[k], flat.residuals[k]) for k in rows[:MAX_LISTED]]
-        more = len(rows) - MAX_LISTED
-        return "; ".join(shown) + (f"; and {more} more" if more > 0 else "")
+        return _joined([named_equation(flat.origins[k], flat.residuals[k])
+                        for k in traced.rows[:MAX_LISTED]], len(traced.rows))
 
     def part_quantities(self, part, traced):
         """Every quantity a part touches: its unknowns, the variables its equations contain
@@ -383,12 +392,12 @@ def structure_error(equations, origins, quantities, incidence, aliases=None, mat
     if not over.seeds and not under.seeds:
         return None
     report = _Report(equations, origins, quantities, aliases)
-    trace = _tracer(aliases)
-    t_over = trace(over.rows, [quantities[c] for c in over.columns])
-    t_under = trace(under.rows, [quantities[c] for c in under.columns])
     loose = _unconnected(report, over, under)
     if loose is not None:
         return StructureError(loose)
+    trace = _tracer(aliases)
+    t_over = trace(over.rows, [quantities[c] for c in over.columns])
+    t_under = trace(under.rows, [quantities[c] for c in under.columns])
     return StructureError(_message(report, (over, t_over), (under, t_under)))
 
 
@@ -396,11 +405,10 @@ def _unconnected(report, over, under):
     """The message when the superfluous equations are the zero cut flows of unconnected
     connectors: those connectors are what is missing."""
     loose = [report.origins[r].where for r in over.seeds
-             if report.origins[r] is not None
-             and report.origins[r].where.endswith(" (unconnected)")]
+             if report.origins[r] is not None and report.origins[r].where.endswith(_LOOSE)]
     if not loose or len(loose) != len(over.seeds) or not under.seeds:
         return None
-    connectors = [w.removesuffix(" (unconnected)") for w in loose]
+    connectors = [w.removesuffix(_LOOSE) for w in loose]
     free = [report.q[c] for c in under.seeds]
     comps = components_of([report.origins[r] for r in over.rows + under.rows
                            if report.origins[r] is not None], free)
