@@ -26,7 +26,7 @@ from acausal import (
     time,
 )
 from acausal.structure.diagnosis import collapsed_matching, dulmage_mendelsohn, variable_classes
-from library import rotational as rot, signals, translational as tr
+from library import rotational as rot, signals, thermal as th, translational as tr
 from library.translational.interfaces import PartialTwoFlanges
 
 
@@ -84,6 +84,46 @@ def test_position_source_on_fixed_names_both_and_suggests_a_spring(exact):
     assert re.search(r"Under-determined part: .*\((pos|fixed)\.flange\.f\)", text)
     assert fix(text) == ("two elements prescribe the position of the same flange: remove one "
                          "of them, or put a compliant element (Spring) between them")
+
+
+def test_the_suggested_spring_between_source_and_fixed_builds_and_is_stretched_by_the_reference():
+    m = Model("m")
+    m.fixed = tr.Fixed()
+    m.spring = tr.Spring(c=3.0)
+    m.pos = tr.Position()
+    referenced(m.pos, 0.2)
+    connect(m.fixed.flange, m.spring.flange_a)
+    connect(m.spring.flange_b, m.pos.flange)
+    res = simulate(m, stop_time=1.0, interval=0.5, rtol=1e-10, atol=1e-12)
+    # The filter (50 Hz, critically damped) has settled long before t = 1 s.
+    assert abs(res["pos.flange.s"][-1] - 0.2) <= 1e-9
+    assert abs(res["spring.f"][-1] - 3.0 * 0.2) <= 1e-8
+
+
+def test_position_source_through_a_rod_on_fixed_names_the_rod():
+    m = Model("m")
+    m.fixed = tr.Fixed()
+    m.rod = tr.Rod(L=0.1)
+    m.pos = tr.Position()
+    referenced(m.pos, 1.0)
+    connect(m.fixed.flange, m.rod.flange_a)
+    connect(m.rod.flange_b, m.pos.flange)
+    text = structure_message(m)
+    assert components(text) == {"fixed", "pos", "rod"}
+    assert "rod: 0 = (rod.flange_b.s-(rod.s+(rod.L/2)))" in text
+    assert "put a compliant element (Spring) between them" in fix(text)
+
+
+def test_two_fixed_temperatures_on_one_port_speak_of_temperature():
+    m = Model("m")
+    m.t1 = th.FixedTemperature(T=300.0)
+    m.t2 = th.FixedTemperature(T=310.0)
+    connect(m.t1.port, m.t2.port)
+    text = structure_message(m)
+    assert "the temperature of t1.port, t2.port is prescribed more than once" in text
+    assert "the heat flow in t1.port, t2.port is then not determined" in text
+    assert components(text) == {"t1", "t2"}
+    assert "put a compliant element (ThermalConductor) between them" in fix(text)
 
 
 def test_position_source_on_position_source():
