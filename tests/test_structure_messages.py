@@ -81,6 +81,10 @@ def test_position_source_on_fixed_names_both_and_suggests_a_spring(exact):
     if not exact:
         assert "pos: 0 = (pos.v-der(pos.s))" in text
         assert "3 equations for 2 unknowns (pos.v, pos.a)" in text
+        # The filter's shared w = 2*pi*f_crit written out where it is used, not as @1.
+        assert ("pos: 0 = (pos.a-((((pos.s_ref-pos.s)*(6.28319*pos.f_crit))-(1.3617*pos.v))"
+                "*((6.28319*pos.f_crit)/0.618)))") in text
+        assert "@" not in text
     assert re.search(r"Under-determined part: .*\((pos|fixed)\.flange\.f\)", text)
     assert fix(text) == ("two elements prescribe the position of the same flange: remove one "
                          "of them, or put a compliant element (Spring) between them")
