@@ -13,9 +13,15 @@ import numpy as np
 from ..errors import FMUError
 from .safety import parse_xml, safe_extract
 
-__all__ = ["FMUCheck", "check_fmu", "compare_signals"]
+__all__ = ["FMUCheck", "check_fmu", "compare_signals", "signal_deviation", "DEFAULT_TOLERANCE"]
 
 _INTERFACES = ("ModelExchange", "CoSimulation")
+
+#: Default bound of :func:`check_fmu` and of ``acausal check``, ``acausal export --check``
+#: and ``acausal demo`` (``--tolerance``): the largest deviation of an FMU's signal from the
+#: native run, beyond what the FMU's solver resolves for it (``rtol * (nominal + largest
+#: |value|)``), relative to the signal's range.
+DEFAULT_TOLERANCE = 1e-5
 
 
 @dataclass
@@ -37,8 +43,10 @@ class FMUCheck:
         error is a failed run or non-finite values.
     errors : dict
         ``{"ModelExchange": {name: error}, "CoSimulation": {...}}``: the largest deviation
-        from the native simulation divided by the signal's range (by ``max(1, |x|)`` for a
-        constant signal); empty without a model.
+        from the native simulation beyond the FMU solver's resolution of the signal, divided
+        by the signal's range (see :func:`signal_deviation`); empty without a model.
+    times : dict
+        ``{"ModelExchange": {name: t}, ...}``: the time [s] of each of those deviations.
     tolerance : float
         The bound the errors are checked against.
     """
@@ -50,7 +58,8 @@ class FMUCheck:
     problems: list = field(default_factory=list)
     runs: dict = field(default_factory=dict)
     errors: dict = field(default_factory=dict)
-    tolerance: float = 1e-5
+    times: dict = field(default_factory=dict)
+    tolerance: float = DEFAULT_TOLERANCE
 
     def worst(self, interface):
         """(name, error) of the largest error of one interface."""
@@ -84,8 +93,12 @@ class FMUCheck:
             detail = f"{run.get('points', 0)} points"
             if self.errors.get(interface):
                 name, err = self.worst(interface)
-                detail += (f", largest deviation from native {err:.2e} of range ({name})"
-                           + (f" > {self.tolerance:g}" if err > self.tolerance else ""))
+                at = self.times.get(interface, {}).get(name)
+                where = f"{name} at t = {at:.6g} s" if at is not None else name
+                detail += (f", largest deviation from native {err:.2e} of range ({where})"
+                           + (f" > {self.tolerance:g}" if err > self.tolerance else "")
+                           if err > 0 else ", every signal equal to native within the "
+                           "solver's resolution")
             if run.get("error"):
                 detail += f": {run['error']}"
             status = "ok" if self.interface_ok(interface) else "FAILED"
@@ -97,10 +110,29 @@ class FMUCheck:
         return "\n".join(lines)
 
 
-def compare_signals(time, values, ref_time, ref_values, event_window=0.0):
+def compare_signals(time, values, ref_time, ref_values, event_window=0.0, atol=0.0):
     """Largest deviation of ``values`` from ``ref_values`` relative to the reference's range.
 
-    The reference is interpolated linearly onto ``time`` when the grids differ.
+    See :func:`signal_deviation`, which also gives the time of that deviation.
+    """
+    return signal_deviation(time, values, ref_time, ref_values, event_window, atol)[0]
+
+
+def signal_deviation(time, values, ref_time, ref_values, event_window=0.0, atol=0.0):
+    """Largest deviation of ``values`` from ``ref_values``, and where: ``(error, time)``.
+
+    The error is ``max(0, |value - reference| - atol)`` at the worst point divided by the
+    reference's range (by ``max(1, |x|)`` for a constant signal): a deviation within
+    ``atol`` (what the solver resolves for this signal) does not count, so a signal that
+    moves 1e-9 is judged by what its solver can see, not by its tiny range.
+
+    Both time grids may hold an event instant twice, its left then its right limit (as
+    ``simulate()`` and fmpy's Model Exchange record events). Values at the same instant
+    are compared side by side: the last of the instant (the right limit) with the
+    reference's last; an earlier one (the left limit) or a single value at an event
+    instant with either side, since at the instant itself an FMU may already evaluate a
+    time relation with its new value. Between grid points the reference is interpolated
+    linearly, never across an event (its two limits are both grid points).
 
     With ``event_window`` > 0 (for hybrid models) each value is compared with the reference
     at ``time`` and ``time -+ event_window`` and the smallest deviation counts: a signal that
@@ -113,26 +145,56 @@ def compare_signals(time, values, ref_time, ref_values, event_window=0.0):
     ref = np.asarray(ref_values, dtype=float)
     val = np.asarray(values, dtype=float)
     time = np.asarray(time, dtype=float)
+    if not len(time):
+        return 0.0, None
     span = float(np.ptp(ref)) if len(ref) else 0.0
     peak = float(np.max(np.abs(ref), initial=0.0))
     scale = span if span > 1e-9 * max(1.0, peak) else max(1.0, peak)
     if event_window > 0:
-        dev = np.min([np.abs(val - np.interp(time + shift, ref_time, ref))
-                      for shift in (0.0, -event_window, event_window)], axis=0)
-        # Values that hold only between events closer than the window (a startForward that
-        # is true for a nanosecond): any reference output point in the window counts too.
-        lo = np.searchsorted(ref_time, time - event_window, side="left")
-        hi = np.searchsorted(ref_time, time + event_window, side="right")
-        for k in np.flatnonzero((dev > 0) & (hi > lo)):
-            dev[k] = min(dev[k], float(np.min(np.abs(val[k] - ref[lo[k]:hi[k]]))))
-        return float(np.max(dev, initial=0.0)) / scale
-    if len(time) != len(ref_time) or not np.allclose(time, ref_time, rtol=0, atol=1e-12):
-        ref = np.interp(time, ref_time, ref)
-    return float(np.max(np.abs(val - ref), initial=0.0)) / scale
+        dev = _windowed_deviations(time, val, ref_time, ref, event_window)
+    else:
+        dev = _instant_deviations(time, val, ref_time, ref)
+    dev = np.maximum(dev - atol, 0.0)
+    worst = int(np.argmax(dev))
+    return float(dev[worst]) / scale, float(time[worst])
+
+
+def _instant_deviations(time, val, ref_time, ref):
+    """|value - reference| per point, event instants compared side by side."""
+    eps = 1e-12 * np.maximum(1.0, np.abs(time))
+    lo = np.searchsorted(ref_time, time - eps, side="left")
+    hi = np.searchsorted(ref_time, time + eps, side="right")
+    dev = np.abs(val - np.interp(time, ref_time, ref))
+    single = hi - lo == 1
+    dev[single] = np.abs(val[single] - ref[lo[single]])
+    # Whether the next point is at the same instant (then this is not its right limit).
+    same_next = np.zeros(len(time), dtype=bool)
+    same_next[:-1] = np.abs(np.diff(time)) <= eps[:-1]
+    same_prev = np.zeros(len(time), dtype=bool)
+    same_prev[1:] = same_next[:-1]
+    for k in np.flatnonzero(hi - lo > 1):
+        if same_prev[k] and not same_next[k]:
+            dev[k] = abs(val[k] - ref[hi[k] - 1])
+        else:
+            dev[k] = float(np.min(np.abs(val[k] - ref[lo[k]:hi[k]])))
+    return dev
+
+
+def _windowed_deviations(time, val, ref_time, ref, window):
+    """|value - reference| per point, the smallest within ``window`` of each point."""
+    dev = np.min([np.abs(val - np.interp(time + shift, ref_time, ref))
+                  for shift in (0.0, -window, window)], axis=0)
+    # Values that hold only between events closer than the window (a startForward that
+    # is true for a nanosecond): any reference output point in the window counts too.
+    lo = np.searchsorted(ref_time, time - window, side="left")
+    hi = np.searchsorted(ref_time, time + window, side="right")
+    for k in np.flatnonzero((dev > 0) & (hi > lo)):
+        dev[k] = min(dev[k], float(np.min(np.abs(val[k] - ref[lo[k]:hi[k]]))))
+    return dev
 
 
 def check_fmu(path, model=None, stop_time=None, interval=None, parameters=None,
-              names=None, rtol=1e-9, tolerance=1e-5, interfaces=_INTERFACES,
+              names=None, rtol=1e-9, tolerance=DEFAULT_TOLERANCE, interfaces=_INTERFACES,
               event_window=None, reference_rtol=None):
     """Validate an FMU, simulate it with fmpy and, given its model, compare with ``simulate()``.
 
@@ -155,7 +217,14 @@ def check_fmu(path, model=None, stop_time=None, interval=None, parameters=None,
     rtol : float
         Relative tolerance of the FMU runs (fmpy's CVode and the FMU's own integrator).
     tolerance : float
-        Bound for the errors (relative to each signal's range).
+        Bound for the errors (default :data:`DEFAULT_TOLERANCE`, 1e-5, shared with the
+        command line's ``--tolerance``). A signal passes when its largest deviation from
+        the native run is at most ``tolerance * range + rtol * (nominal + max |value|)``:
+        relative to its range, beyond what the FMU's solver resolves for it (fmpy's CVode
+        sets its absolute tolerance to ``rtol * nominal``; the nominal is the FMU
+        variable's, else 1). A signal that moves 1e-9 is then not a false alarm. Values at
+        an event instant are compared side by side (see :func:`signal_deviation`); the
+        report names the worst signal and the time of its worst deviation.
     interfaces : sequence of str
         Which of ``"ModelExchange"``, ``"CoSimulation"`` to run (those the FMU has).
     event_window : float, optional
@@ -205,10 +274,12 @@ def check_fmu(path, model=None, stop_time=None, interval=None, parameters=None,
                 model, md, check, names, stop_time, interval, parameters, rtol,
                 event_window, reference_rtol)
         present = {"ModelExchange": md.modelExchange, "CoSimulation": md.coSimulation}
+        nominals = {v.name: float(v.nominal) for v in md.modelVariables
+                    if getattr(v, "nominal", None) not in (None, "")}
         for interface in interfaces:
             if present.get(interface) is not None:
                 _run_interface(simulate_fmu, unpacked, interface, check, stop_time,
-                               interval, rtol, parameters, names, native, window)
+                               interval, rtol, parameters, names, native, window, nominals)
     return check
 
 
@@ -275,7 +346,7 @@ def _native_reference(model, md, check, names, stop_time, interval, parameters, 
 
 
 def _run_interface(simulate_fmu, unpacked, interface, check, stop_time, interval, rtol,
-                   parameters, names, native, window):
+                   parameters, names, native, window, nominals):
     """Simulate one interface of the FMU with fmpy's ``simulate_fmu``; its run and (given
     the native run ``native``) its errors entered in ``check``."""
     run = check.runs[interface] = {"points": 0, "error": None}
@@ -291,10 +362,14 @@ def _run_interface(simulate_fmu, unpacked, interface, check, stop_time, interval
     if not all(np.all(np.isfinite(result[c])) for c in columns):
         run["error"] = "non-finite values"
     if native is not None:
-        check.errors[interface] = {
-            n: compare_signals(result["time"], result[n], native.time, native[n],
-                               event_window=window)
-            for n in names}
+        errors = check.errors.setdefault(interface, {})
+        times = check.times.setdefault(interface, {})
+        for n in names:
+            # What the FMU's solver resolves for this signal: CVode's error weight
+            # rtol * |x| + atol, with fmpy's atol = rtol * nominal.
+            atol = rtol * (nominals.get(n, 1.0) + float(np.max(np.abs(native[n]), initial=0)))
+            errors[n], times[n] = signal_deviation(result["time"], result[n], native.time,
+                                                   native[n], window, atol)
 
 
 def _binary_problems(unpacked, md, binary_problems):
