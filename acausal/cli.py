@@ -2,7 +2,9 @@
 
 Models are named ``FILE.py:OBJECT`` (or ``package.module:OBJECT``), where OBJECT is a
 :class:`~acausal.Model` instance or a function that takes no arguments and returns one.
-Exit codes: 0 success, 1 a check failed or the model is in error, 2 usage error.
+Exit codes: 0 success, 1 a check failed or the model is in error (or a file could not be
+written after all), 2 usage error (an unknown file or object, a malformed option, an output
+path that cannot be written). Every error is one line on stderr naming what failed.
 """
 
 import argparse
@@ -12,10 +14,13 @@ import json
 import math
 import os
 import sys
+import tempfile
 import textwrap
+from contextlib import contextmanager
 
 from .atomic import atomic_path
 from .errors import AcausalError, DataError
+from .fmi.check import DEFAULT_TOLERANCE
 
 __all__ = ["main", "build_parser", "load_model", "read_data", "fit_summary", "model_info",
            "UsageError", "EXIT_OK", "EXIT_FAILED", "EXIT_USAGE"]
@@ -126,9 +131,50 @@ def _experiment_options(model, args):
             "atol": atol}
 
 
-def _ensure_folder(path):
+def _output(path, option):
+    """Check, before any work, that the output ``path`` given by ``option`` can be written:
+    its folder created and a file made in it. Else a :class:`UsageError` naming the path
+    and the reason. Returns ``path``."""
     folder = os.path.dirname(os.path.abspath(path))
-    os.makedirs(folder, exist_ok=True)
+    if os.path.isdir(path):
+        raise UsageError(f"{option} {path}: cannot write it: it is a folder")
+    _output_folder(folder, f"{option} {path}")
+    return path
+
+
+def _output_folder(folder, what):
+    """Create ``folder`` and try a file in it; a :class:`UsageError` on ``what`` if not."""
+    try:
+        os.makedirs(folder, exist_ok=True)
+    except OSError as exc:
+        blocking = _existing_file_on_the_way(folder)
+        reason = (f"{blocking} is a file, not a folder" if blocking else
+                  f"cannot create the folder {folder} ({exc.strerror or exc})")
+        raise UsageError(f"{what}: cannot write it: {reason}") from None
+    try:
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".acausal_probe_"):
+            pass
+    except OSError as exc:
+        raise UsageError(f"{what}: cannot write in {folder}: {exc.strerror or exc}") from None
+
+
+def _existing_file_on_the_way(folder):
+    """The nearest existing ancestor of ``folder`` (itself included) when it is not a
+    folder, else None: what makes creating ``folder`` fail with "File exists"."""
+    head = folder
+    while not os.path.lexists(head) and os.path.dirname(head) != head:
+        head = os.path.dirname(head)
+    return head if os.path.lexists(head) and not os.path.isdir(head) else None
+
+
+@contextmanager
+def _writing(path):
+    """Turn an OSError while writing ``path`` (a disk filling up after :func:`_output`
+    succeeded) into one line naming it."""
+    try:
+        yield
+    except OSError as exc:
+        raise AcausalError(f"cannot write {path}: {exc.strerror or exc}") from None
 
 
 def _check_names(res, names):
@@ -143,6 +189,9 @@ def _check_names(res, names):
 def _cmd_simulate(args):
     from .reduced import reduced_model
     from .simulation import simulate
+    for path, option in ((args.csv, "--csv"), (args.plot, "--plot")):
+        if path:
+            _output(path, option)
     model = load_model(args.model)
     params = _parse_params(args.param)
     opts = _experiment_options(model, args)
@@ -159,12 +208,12 @@ def _cmd_simulate(args):
     for n in shown:
         print(f"  {n:<{width}}  final {res[n][-1]: .6g} {res.unit(n)}".rstrip())
     if args.csv:
-        _ensure_folder(args.csv)
-        res.to_csv(args.csv, names=names)
+        with _writing(args.csv):
+            res.to_csv(args.csv, names=names)
         print(f"wrote {args.csv}")
     if args.plot:
-        _ensure_folder(args.plot)
-        _plot(res, shown, args.plot)
+        with _writing(args.plot):
+            _plot(res, shown, args.plot)
         print(f"wrote {args.plot}")
     return EXIT_OK
 
@@ -196,13 +245,15 @@ def _fmi():
 
 
 def _cmd_export(args):
+    if args.output:
+        _output(args.output, "-o")
     model = load_model(args.model)
     fmi = _fmi()
     if not hasattr(fmi, "export_fmu"):
         raise AcausalError("FMU export is not available yet: acausal.fmi has no export_fmu")
-    out = args.output or os.path.join("fmu_out", f"{_model_name(model)}.fmu")
-    _ensure_folder(out)
-    path = fmi.export_fmu(model, out, fmi_version=args.fmi)
+    out = args.output or _output(os.path.join("fmu_out", f"{_model_name(model)}.fmu"), "-o")
+    with _writing(out):
+        path = fmi.export_fmu(model, out, fmi_version=args.fmi)
     print(f"wrote {path} (FMI {args.fmi}, Model Exchange + Co-Simulation)")
     if args.check:
         return _report_check(_check(path, model=model, stop_time=args.stop_time,
@@ -303,6 +354,8 @@ def fit_summary(est):
 
 def _cmd_fit(args):
     from .estimation import fit
+    if args.plot:
+        _output(args.plot, "--plot")
     model = load_model(args.model)
     data = read_data(args.data)
     unknowns = _parse_unknowns(args.param)
@@ -321,11 +374,11 @@ def _cmd_fit(args):
         print(f"rms of the {'weighted ' if weights else ''}residuals: {rms:.3g}; "
               f"{'converged' if est.success else 'NOT converged'}")
     if args.plot:
-        _ensure_folder(args.plot)
         import matplotlib
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
-        plt.close(est.plot(filename=args.plot))
+        with _writing(args.plot):
+            plt.close(est.plot(filename=args.plot))
         if not args.json:
             print(f"wrote {args.plot}")
     return EXIT_OK if est.success else EXIT_FAILED
@@ -453,12 +506,11 @@ def _cmd_bode(args):
     if not lin.input_names or not lin.output_names:
         raise UsageError("a Bode plot needs at least one input and one output "
                          "(--inputs, --outputs)")
-    out = args.output or f"{_model_name(load_model(args.model))}_bode.png"
-    _ensure_folder(out)
+    out = _output(args.output or f"{_model_name(load_model(args.model))}_bode.png", "-o")
     import matplotlib
     matplotlib.use("Agg")
     mag, _ = lin.bode()
-    with atomic_path(out, suffix=os.path.splitext(out)[1] or ".png") as tmp:
+    with _writing(out), atomic_path(out, suffix=os.path.splitext(out)[1] or ".png") as tmp:
         mag.figure.savefig(tmp, format=os.path.splitext(out)[1][1:] or "png")
     print(f"wrote {out}")
     return EXIT_OK
@@ -466,10 +518,13 @@ def _cmd_bode(args):
 
 def _cmd_diagram(args):
     from .diagram import diagram
+    if args.output:
+        _output(args.output, "-o")
     model = load_model(args.model)
-    out = args.output or f"{_model_name(model)}.svg"
-    _ensure_folder(out)
-    print(f"wrote {diagram(model, out)}")
+    out = args.output or _output(f"{_model_name(model)}.svg", "-o")
+    with _writing(out):
+        written = diagram(model, out)
+    print(f"wrote {written}")
     return EXIT_OK
 
 
@@ -494,7 +549,9 @@ def _cmd_demo(args):
     from .reduced import reduced_model
     from .simulation import simulate
     out = args.out
-    os.makedirs(out, exist_ok=True)
+    if os.path.lexists(out) and not os.path.isdir(out):
+        raise UsageError(f"--out {out}: cannot write in it: it is a file, not a folder")
+    _output_folder(os.path.abspath(out), f"--out {out}")
     ok = True
     if args.no_progress:
         # Also for the bars of the simulation and export run inside the demo.
@@ -554,6 +611,14 @@ def _add_sim_options(p, horizon_only=False):
     g.add_argument("--atol", type=float, help="absolute tolerance (default rtol/100)")
 
 
+def _add_tolerance(p, what):
+    """The ``--tolerance`` option of the commands that run ``check_fmu``: its default."""
+    p.add_argument("--tolerance", type=float, default=DEFAULT_TOLERANCE, metavar="TOL",
+                   help=f"{what}, relative to each signal's range, beyond the FMU solver's "
+                        f"resolution rtol*(nominal + max|x|) (default {DEFAULT_TOLERANCE:g}, "
+                        "as check_fmu)")
+
+
 def _formatter(prog):
     return argparse.RawDescriptionHelpFormatter(prog, max_help_position=30)
 
@@ -587,7 +652,8 @@ def build_parser():
               acausal fit model.py:model --data measured.csv --param spring.c --param damper.d
               acausal linearize model.py:model --inputs f --outputs x
 
-            exit codes: 0 ok, 1 a check failed or the model has an error, 2 usage error.
+            exit codes: 0 ok, 1 a check failed or the model has an error, 2 usage error
+            (also an output path that cannot be written: named with the reason).
             Progress bars (long simulations, fits, exports) are shown on terminals only;
             ACAUSAL_PROGRESS=0 switches them off.
             Run `acausal COMMAND --help` for the options and examples of each command."""))
@@ -639,8 +705,7 @@ def _add_export(sub):
     p.add_argument("--check", action="store_true",
                    help="run `acausal check --against` the model on the result")
     p.add_argument("--stop-time", type=float, metavar="T", help="horizon of --check")
-    p.add_argument("--tolerance", type=float, default=1e-3,
-                   help="largest deviation --check allows, relative to each signal's range")
+    _add_tolerance(p, "largest deviation --check allows")
     p.set_defaults(func=_cmd_export)
 
 
@@ -657,8 +722,7 @@ def _add_check(sub):
     p.add_argument("--against", metavar="FILE.py:OBJECT",
                    help="native model to compare the FMU's results with")
     p.add_argument("--signals", metavar="A,B", help="variables to compare (default: common)")
-    p.add_argument("--tolerance", type=float, default=1e-3,
-                   help="largest deviation allowed, relative to each signal's range")
+    _add_tolerance(p, "largest deviation allowed")
     p.set_defaults(func=_cmd_check)
 
 
@@ -760,8 +824,7 @@ def _add_demo(sub):
         acausal demo --out /tmp/demo --fmi 3.0""")
     p.add_argument("--out", default="fmu_out", help="output folder (default fmu_out)")
     p.add_argument("--fmi", choices=["2.0", "3.0"], default="2.0", help="FMI version")
-    p.add_argument("--tolerance", type=float, default=1e-3,
-                   help="largest FMU deviation from native, relative to the signal's range")
+    _add_tolerance(p, "largest FMU deviation from native")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_demo)
 
@@ -789,6 +852,12 @@ def main(argv=None):
     except AcausalError as exc:
         kind = "error" if type(exc) is AcausalError else type(exc).__name__
         print(f"acausal {args.command}: {kind}: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    except OSError as exc:
+        # A file the command reads or writes that the checks above did not foresee: still
+        # one line, naming the file.
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"acausal {args.command}: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return EXIT_FAILED
     except KeyboardInterrupt:
         return 130
