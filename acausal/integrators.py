@@ -20,6 +20,7 @@ from .compiled import compiled_dae
 from .errors import SimulationError
 from .integrator_oracle import JacobianOracle
 from .solver_messages import failure_time, recording
+from .watch import OutputWatch
 
 __all__ = ["Integrators", "SUNDIALS"]
 
@@ -114,9 +115,12 @@ class Integrators:
         integrator.oracle = oracle
         return integrator
 
-    def solve(self, integrator, p, x, z, n, ta, tb, start=False):
+    def solve(self, integrator, p, x, z, n, ta, tb, start=False, watch=None):
         """Run an integrator with n output points: (X, Z) arrays of shape (nx, n), (nz, n);
         with ``start``, n + 1 points, the first the start (x, z) itself.
+
+        ``watch(k)``, if given, is called from a thread while the solver runs with the
+        number ``k`` of output points it has reached (see :class:`~acausal.watch.OutputWatch`).
 
         Through a function buffer writing into numpy memory: converting the DM outputs
         costs far more than integrating a mid-size model. The arrays are views of the
@@ -136,7 +140,7 @@ class Integrators:
             buf.set_res(1, memoryview(zf[k:]))
         if start:
             xf[0], zf[0] = x_solver, z
-        with recording() as messages:
+        with recording() as messages, OutputWatch(xf[k:, 0], watch):
             try:
                 evaluate()
             except RuntimeError as exc:

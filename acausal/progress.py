@@ -11,7 +11,7 @@ One bar at a time: while a bar is open, bars of the runs inside it (the simulati
 sweep, the export inside ``acausal demo``) stay silent, and so do worker processes (of a
 sweep), whose bars would write over the parent's.
 
-Where bars are shown: :func:`~acausal.simulate` (output intervals done), :func:`~acausal.fit`
+Where bars are shown: :func:`~acausal.simulate` (simulated time), :func:`~acausal.fit`
 (IPOPT iterations), :func:`~acausal.sweep` (runs done), :func:`~acausal.export_fmu`
 (phases: code generation, compile, package) and ``acausal demo``.
 """
@@ -24,7 +24,7 @@ import threading
 __all__ = ["progress", "progress_enabled", "DELAY"]
 
 #: Seconds a simulation or fit runs before its bar appears (quick runs print nothing).
-DELAY = 1.0
+DELAY = 2.0
 
 _lock = threading.Lock()
 _open = 0   # bars currently shown in this process
@@ -94,11 +94,12 @@ class _Shown:
 
 
 def progress_enabled(enabled=None, stream=None):
-    """Whether a bar should be shown: asked for (or not refused) and writing to a terminal.
+    """Whether a bar should be shown: asked for (or not refused) and writing to a terminal
+    or a notebook.
 
     ``enabled=True`` forces it on; otherwise no bar is shown while another is open, in a
-    worker process, with ``ACAUSAL_PROGRESS=0`` or when ``stream`` (default stderr) is not a
-    terminal.
+    worker process, with ``ACAUSAL_PROGRESS=0`` or when ``stream`` (default stderr) is
+    neither a terminal nor a Jupyter kernel's output (where tqdm.auto draws a widget).
     """
     if enabled is not None:
         return bool(enabled)
@@ -107,10 +108,16 @@ def progress_enabled(enabled=None, stream=None):
     if os.environ.get("ACAUSAL_PROGRESS", "").strip().lower() in ("0", "false", "no", "off"):
         return False
     stream = sys.stderr if stream is None else stream
-    return bool(getattr(stream, "isatty", lambda: False)())
+    return bool(getattr(stream, "isatty", lambda: False)()) or _in_notebook(stream)
 
 
-def progress(total=None, desc="", unit="step", enabled=None, delay=0.0):
+def _in_notebook(stream):
+    """Whether ``stream`` is the output of a Jupyter kernel (ipykernel's OutStream)."""
+    kernel = sys.modules.get("ipykernel.iostream")
+    return kernel is not None and isinstance(stream, getattr(kernel, "OutStream", ()))
+
+
+def progress(total=None, desc="", unit="step", enabled=None, delay=0.0, bar_format=None):
     """A progress bar (context manager with ``update(n)``, ``set_description``,
     ``set_postfix_str``, ``close``).
 
@@ -127,6 +134,8 @@ def progress(total=None, desc="", unit="step", enabled=None, delay=0.0):
         :func:`progress_enabled`).
     delay : float
         Seconds to wait before the bar is first drawn.
+    bar_format : str, optional
+        tqdm's layout of the bar (e.g. a float ``total`` shown as ``{n:.4g}/{total:.4g}``).
     """
     global _open
     if not progress_enabled(enabled):
@@ -135,7 +144,8 @@ def progress(total=None, desc="", unit="step", enabled=None, delay=0.0):
         from tqdm.auto import tqdm
     except ImportError:  # optional dependency: no bar rather than an error
         return _Silent()
-    bar = tqdm(total=total, desc=desc, unit=unit, leave=False, file=sys.stderr, delay=delay)
+    bar = tqdm(total=total, desc=desc, unit=unit, leave=False, file=sys.stderr, delay=delay,
+               bar_format=bar_format)
     with _lock:
         _open += 1
     return _Shown(bar)

@@ -36,7 +36,7 @@ from .experiment import run_settings
 from .hybrid_run import EventHandlers, HybridRun
 from .inputs import InputSignals
 from .integrators import Integrators
-from .progress import DELAY, progress
+from .progress import DELAY, progress as progress_bar
 from .reduced import reduced_model
 from .result import Result
 from .run_output import PointFunctions
@@ -149,7 +149,8 @@ def _setup(rm, signals):
 
 
 def simulate(model, stop_time=None, interval=None, rtol=None, atol=None, parameters=None,
-             start_time=None, inputs=None, integrator=None, max_steps=100000, compile=False):
+             start_time=None, inputs=None, integrator=None, max_steps=100000, compile=False,
+             progress=None):
     """Simulate a model and return a :class:`~acausal.Result`.
 
     Parameters
@@ -180,6 +181,14 @@ def simulate(model, stop_time=None, interval=None, rtol=None, atol=None, paramet
         virtual machine (:mod:`acausal.compiled`; needs a C compiler). The library is
         cached on disk by the model's structure and the casadi version, so only the first
         run of a structure pays the compiler; worth it for long runs of large models.
+    progress : bool, optional
+        A progress bar over simulated time (tqdm, on stderr) for a run that lasts longer
+        than :data:`acausal.progress.DELAY` (2 s). By default shown on a terminal or in a
+        notebook only, and not inside another bar (a sweep's) or with
+        ``ACAUSAL_PROGRESS=0``; ``False`` switches it off, ``True`` shows it anyway. It
+        follows the solver within one integrator call (:mod:`acausal.watch`), so it moves
+        while a long run of a continuous model is integrated; the results do not depend
+        on it.
 
     Notes
     -----
@@ -201,13 +210,16 @@ def simulate(model, stop_time=None, interval=None, rtol=None, atol=None, paramet
     if grid[-1] < stop_time - 1e-12 * max(1.0, abs(stop_time)):
         grid = np.append(grid, stop_time)
     grid[-1] = stop_time
-    with progress(total=len(grid) - 1, desc=f"simulate {rm.name}", unit="interval",
-                  delay=DELAY) as run.bar:
+    with progress_bar(total=float(stop_time - start_time), desc=f"simulate {rm.name}",
+                      unit="s", enabled=progress, delay=DELAY,
+                      bar_format="{l_bar}{bar}| {n:.4g}/{total:.4g} s [{elapsed}<{remaining}]",
+                      ) as run.bar:
         if rm.is_hybrid or handlers:
             t, X, Z, D, values = run.hybrid(grid, interval)
         else:
             t, X, Z, D = run.continuous(grid)
             values = None
+        run.report(grid, t[-1])
     if not np.all(np.isfinite(X)):
         raise SimulationError(f"{rm.name}: the solution became non-finite")
     run.check_assertions(t, X, Z, D)
@@ -243,8 +255,8 @@ class _Run:
         # Indices of output points that are left limits at an event (the point after it
         # has the same time): their variables are evaluated just before the event.
         self.left = []
-        # Progress: the bar of simulate() and how many output intervals it shows as done.
-        self.bar, self.shown = progress(enabled=False), 0
+        # Progress: the bar of simulate() and the simulated time [s] it shows as done.
+        self.bar, self.shown = progress_bar(enabled=False), 0.0
 
     @property
     def terminated(self):
@@ -276,10 +288,11 @@ class _Run:
         return arrays
 
     def report(self, grid, t):
-        """Advance the progress bar to the output intervals completed at time ``t``."""
-        done = int(np.searchsorted(grid, t, side="right")) - 1
-        self.bar.update(done - self.shown)
-        self.shown = done
+        """Advance the progress bar to the simulated time ``t`` (of the output ``grid``)."""
+        done = min(float(t), float(grid[-1])) - float(grid[0])
+        if done > self.shown:
+            self.bar.update(done - self.shown)
+            self.shown = done
 
 
 class _ContinuousRun:
@@ -290,6 +303,8 @@ class _ContinuousRun:
     def __init__(self, run):
         self.rm, self.p, self.s, self.setup = run.rm, run.p, run.s, run.setup
         self.solver, self.points, self.report = run.solver, run.points, run.report
+        # A shown bar follows each solver call from a thread (acausal.watch).
+        self.watching = run.bar.shown
         self.time_events = run.time_events
         self.events, self.left = [], []
 
@@ -310,7 +325,8 @@ class _ContinuousRun:
                 X, Z = np.zeros((0, len(out) + first)), np.tile(z[:, None], len(out) + first)
             else:
                 X, Z = self.solver.solve(*self.solver.continuous("F", ta, out), x, z,
-                                         len(out), ta, tb, start=first)
+                                         len(out), ta, tb, start=first,
+                                         watch=self._watch(grid, out))
             times.append(np.append(grid[:1], out) if first else out)
             xs.append(X)
             zs.append(Z)
@@ -329,3 +345,10 @@ class _ContinuousRun:
         t = np.concatenate(times)
         return (t, np.concatenate(xs, axis=1), np.concatenate(zs, axis=1),
                 np.zeros((0, len(t))))
+
+    def _watch(self, grid, out):
+        """What a solver call over the output times ``out`` reports to the bar: the time
+        of the last output point it has written (None without a shown bar)."""
+        if not self.watching:
+            return None
+        return lambda k: self.report(grid, out[k - 1]) if k else None

@@ -96,7 +96,7 @@ def test_bars_of_simulate_and_fit_when_shown(monkeypatch, capsys):
     monkeypatch.setattr(sys.modules["acausal.estimation"], "DELAY", 0.0)
     res = simulate(oscillator(), stop_time=3.0, interval=1e-3)
     err = capsys.readouterr().err
-    assert "simulate oscillator" in err and "interval" in err
+    assert "simulate oscillator" in err and "/3 s" in err   # simulated time
     t = np.linspace(0.0, 3.0, 40)
     est = fit(oscillator(), {"time": t, "mass.s": np.interp(t, res.time, res["mass.s"])},
               {"spring.c": 3.0})
