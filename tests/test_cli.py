@@ -228,7 +228,7 @@ def _write_measurements(path, sigma=1e-3, n=200):
     with open(path, "w", newline="") as fh:
         writer = csv.writer(fh)
         writer.writerow(["time", "mass.s"])
-        writer.writerows(zip(t, y))
+        writer.writerows(zip(t, y, strict=True))
 
 
 def test_fit_recovers_spring_and_damper(osc, tmp_path):

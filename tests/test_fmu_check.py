@@ -79,3 +79,23 @@ def test_parameters_reach_both_runs(fmus):
     check = check_fmu(fmus["3.0"], stepped_oscillator(), stop_time=2.0,
                       parameters={"spring.c": 4.4}, interfaces=("CoSimulation",))
     assert check.ok, str(check)
+
+
+@pytest.mark.parametrize("version", ["2.0", "3.0"])
+def test_exported_header_and_display_units_pass_fmpy(version, tmp_path):
+    from fmpy import read_model_description
+    from fmpy.util import fmu_info
+    from fmpy.validation import validate_fmu
+
+    from library.examples import msl_rotational
+    model = msl_rotational.first()
+    model.description, model.author = "Motor, gear and elastic load", "A. Tester"
+    path = export_fmu(model, tmp_path / "first.fmu", fmi_version=version)
+    assert validate_fmu(str(path)) == []
+    md = read_model_description(str(path))
+    assert (md.description, md.author) == ("Motor, gear and elastic load", "A. Tester")
+    shown = {v.name: v.displayUnit for v in md.modelVariables}
+    assert shown["inertia1.phi"] == "deg" and shown["inertia1.w"] == "rpm"
+    info = fmu_info(str(path))
+    assert "Description        Motor, gear and elastic load" in info
+    assert "Generation Tool    acausal " in info

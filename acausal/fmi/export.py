@@ -103,7 +103,7 @@ def _export(model, path, fmi_version, timings):
     destination = os.path.abspath(path)
     os.makedirs(os.path.dirname(destination), exist_ok=True)
     fmi2_platform, fmi3_platform, suffix = platform_dirs()
-    layout = fmu_layout(view)
+    layout = fmu_layout(view, model)
     t_layout = time.perf_counter()
 
     phase = f"export {rm.name}: "

@@ -18,6 +18,14 @@ value references    variables
                     ``eventIndicator.<condition>``; FMI 3.0 lists them as EventIndicator
 ==================  ===================================================================
 
+Each unit is written to UnitDefinitions with its SI BaseUnit (exponents, factor, offset) and
+the display units Modelica tools show it in (:data:`DISPLAY_UNITS`: rad in deg, rad/s in
+rpm, K in degC, Pa in bar, ...); a variable of such a unit names the first as its
+``displayUnit``. The FMU's ``description`` and ``author`` are the model's attributes of
+those names where it has them (``m.description = "..."``, ``m.author = "..."``, as
+``m.experiment``), ``generationTool`` is ``acausal <version>`` and ``generationDateAndTime``
+the UTC time of the export (``SOURCE_DATE_EPOCH`` when set, for reproducible archives).
+
 Discrete variables of a hybrid model (``rm.discrete_names``: friction ``mode``,
 ``locked``, a gap's ``contact``, ...) are Real (Float64) with variability "discrete": they
 change at events only. Parameters bound to expressions of others (``rm.bindings``) are
@@ -25,6 +33,7 @@ among ``rm.names`` with causality calculatedParameter, variability tunable.
 """
 
 import math
+import os
 import re
 import uuid
 import xml.etree.ElementTree as ET
@@ -36,7 +45,7 @@ import casadi as ca
 from ..errors import FMUError
 
 __all__ = ["FmuVariable", "FmuLayout", "fmu_layout", "model_description_xml",
-           "build_description_xml", "unit_exponents"]
+           "build_description_xml", "unit_exponents", "DISPLAY_UNITS"]
 
 #: InitialUnknowns dependency lists longer than this (in total) are omitted, which FMI
 #: defines as "depends on all knowns": a chain of 1000 masses has 10^6 of them.
@@ -64,6 +73,18 @@ _DERIVED = {
 #: Units with an offset (FMI's BaseUnit offset: SI value = factor*value + offset), as a
 #: whole unit only: a temperature rate is "K/s", not "degC/s".
 _AFFINE = {"degC": ({"K": 1}, 1.0, 273.15), "degF": ({"K": 1}, 5 / 9, 273.15 - 32 * 5 / 9)}
+#: Display units per SI unit (by its base-unit exponents), the first the variables' default
+#: ``displayUnit``: ``(name, factor, offset)`` with display value = factor * value + offset
+#: (FMI 2.0 and 3.0 alike). As MSL's types: Angle in deg, Temperature in degC, Pressure in
+#: bar; angular velocities in rpm (MSL's NonSI.AngularVelocity_rpm) or deg/s.
+DISPLAY_UNITS = {
+    (("rad", 1),): [("deg", 180.0 / math.pi, 0.0)],
+    (("rad", 1), ("s", -1)): [("rpm", 60.0 / (2.0 * math.pi), 0.0),
+                              ("deg/s", 180.0 / math.pi, 0.0)],
+    (("rad", 1), ("s", -2)): [("deg/s2", 180.0 / math.pi, 0.0)],
+    (("K", 1),): [("degC", 1.0, -273.15)],
+    (("kg", 1), ("m", -1), ("s", -2)): [("bar", 1e-5, 0.0)],
+}
 _PREFIXES = {"G": 1e9, "M": 1e6, "k": 1e3, "d": 1e-1, "c": 1e-2, "m": 1e-3, "u": 1e-6,
              "n": 1e-9}
 _FACTOR = re.compile(r"^([A-Za-z]+)(-?\d+)?$")
@@ -126,6 +147,7 @@ class FmuVariable:
     max: float = None
     nominal: float = None
     derivative: int = None      # value reference of the state, for state derivatives
+    display_unit: str = None    # the unit's first display unit, if it has any
 
 
 @dataclass
@@ -149,6 +171,7 @@ class FmuLayout:
     time_vr: int = 0
     event_indicators: list = field(default_factory=list)       # value references
     experiment: object = None              # the model's acausal.Experiment, or None
+    author: str = None                     # the model's author attribute, or None
 
 
 def model_identifier(name):
@@ -161,9 +184,10 @@ def _finite(value):
     return value is not None and math.isfinite(value)
 
 
-def fmu_layout(rm):
+def fmu_layout(rm, model=None):
     """Compute the FMU interface of an explicit-ODE (possibly hybrid)
-    :class:`~acausal.ReducedModel`."""
+    :class:`~acausal.ReducedModel`; ``model`` (the exported model, optional) gives the
+    FMU's ``description`` and ``author`` where it has attributes of those names."""
     if "time" in rm.names or "time" in rm.parameter_names or "time" in rm.input_names:
         raise FMUError(f"{rm.name}: a variable is named 'time', which FMUs reserve for the "
                        "independent variable")
@@ -242,14 +266,37 @@ def fmu_layout(rm):
     init_deps = _initial_dependencies(rm, initial_unknowns, var_index, nv, np_)
     token = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, "acausal:" + rm.name + ":" + ",".join(
         f"{v.name}/{v.causality}/{v.initial}" for v in variables))) + "}"
+    for v in variables:
+        v.display_unit = _display_unit(v.unit, units)
     return FmuLayout(
         model_name=rm.name, model_identifier=model_identifier(rm.name), token=token,
-        description=f"{rm.name}, exported by acausal",
+        description=_text(getattr(model, "description", None)) or (
+            f"{rm.name}: {len(states)} states, {nu} inputs, {len(out_vrs)} outputs, "
+            f"{np_} parameters (exported by acausal)"),
+        author=_text(getattr(model, "author", None)),
         variables=variables, states=states, derivatives=derivatives, outputs=out_vrs,
         output_dependencies=out_deps, derivative_dependencies=der_deps,
         initial_unknowns=initial_unknowns, initial_dependencies=init_deps, units=units,
         nominals=nominals, time_vr=time_vr, event_indicators=indicators,
         experiment=getattr(rm, "experiment", None))
+
+
+def _text(value):
+    """A model attribute as an XML attribute value: a non-empty string, else None."""
+    return (value.strip() or None) if isinstance(value, str) else None
+
+
+def _display_units(unit, units):
+    """The display units of ``unit`` (an entry of ``units``): [(name, factor, offset)]."""
+    exps, factor, offset = units[unit]
+    if factor != 1.0 or offset:
+        return []
+    return DISPLAY_UNITS.get(tuple(sorted(exps.items())), [])
+
+
+def _display_unit(unit, units):
+    shown = _display_units(unit, units) if unit else []
+    return shown[0][0] if shown else None
 
 
 def _unit(rm, name, unit, units):
@@ -395,6 +442,10 @@ def _unit_definitions(parent, units):
             base.set("factor", _fmt(factor))
         if offset:
             base.set("offset", _fmt(offset))
+        for shown, d_factor, d_offset in _display_units(name, units):
+            display = ET.SubElement(unit, "DisplayUnit", name=shown, factor=_fmt(d_factor))
+            if d_offset:
+                display.set("offset", _fmt(d_offset))
 
 
 def _log_categories(parent):
@@ -422,11 +473,13 @@ def model_description_xml(layout, fmi_version, sources=()):
         C files of the FMU's ``sources/`` directory (listed in FMI 2.0 SourceFiles).
     """
     v2 = fmi_version == "2.0"
-    now = datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
+    now = _generation_time()
     root = ET.Element("fmiModelDescription", fmiVersion=fmi_version,
                       modelName=layout.model_name)
     root.set("guid" if v2 else "instantiationToken", layout.token)
     root.set("description", layout.description)
+    if layout.author:
+        root.set("author", layout.author)
     root.set("generationTool", f"acausal {_tool_version()}")
     root.set("generationDateAndTime", now)
     root.set("variableNamingConvention", "structured")
@@ -463,6 +516,14 @@ def model_description_xml(layout, fmi_version, sources=()):
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
 
 
+def _generation_time():
+    """generationDateAndTime: now (UTC), or ``SOURCE_DATE_EPOCH`` for reproducible builds."""
+    epoch = os.environ.get("SOURCE_DATE_EPOCH", "").strip()
+    when = (datetime.fromtimestamp(int(epoch), timezone.utc) if epoch.isdigit()
+            else datetime.now(timezone.utc))
+    return when.strftime("%Y-%m-%dT%H:%M:%SZ")
+
+
 def _default_experiment(experiment):
     """DefaultExperiment attributes: the model's experiment, else start 0 and rtol 1e-6."""
     if experiment is None:
@@ -482,6 +543,8 @@ def _variable(parent, v, v2):
     values = {}
     if v.unit:
         values["unit"] = v.unit
+    if v.display_unit:
+        values["displayUnit"] = v.display_unit
     if v.min is not None:
         values["min"] = _fmt(v.min)
     if v.max is not None:
