@@ -12,7 +12,7 @@ from acausal.fmi.check import DEFAULT_TOLERANCE, FMUCheck, check_fmu
 
 
 def test_one_default():
-    assert DEFAULT_TOLERANCE == 1e-5
+    assert DEFAULT_TOLERANCE == 1e-4
     assert inspect.signature(check_fmu).parameters["tolerance"].default == DEFAULT_TOLERANCE
     assert FMUCheck(path="x.fmu").tolerance == DEFAULT_TOLERANCE
     parser = cli.build_parser()

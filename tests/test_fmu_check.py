@@ -70,7 +70,7 @@ def test_real_mismatch_names_signal_and_time(fmus):
     report = str(check)
     name, err = check.worst("ModelExchange")
     at = check.times["ModelExchange"][name]
-    assert f"({name} at t = {at:.6g} s) > 1e-05" in report
+    assert f"({name} at t = {at:.6g} s) > 0.0001" in report
     assert "simulate ModelExchange: FAILED" in report and report.endswith("check FAILED")
 
 

@@ -70,10 +70,10 @@ def test_report_names_signal_and_time():
                              "CoSimulation": {"a": 0.0, "b": 0.0}},
                      times={"ModelExchange": {"a": 0.1, "b": 0.3137},
                             "CoSimulation": {"a": 0.0, "b": 0.0}})
-    assert check.tolerance == DEFAULT_TOLERANCE == 1e-5
+    assert check.tolerance == DEFAULT_TOLERANCE == 1e-4
     text = str(check)
     assert ("simulate ModelExchange: FAILED (3 points, largest deviation from native "
-            "3.00e-04 of range (b at t = 0.3137 s) > 1e-05)") in text
+            "3.00e-04 of range (b at t = 0.3137 s) > 0.0001)") in text
     assert ("simulate CoSimulation: ok (3 points, every signal equal to native within the "
             "solver's resolution)") in text
     assert not check.ok and text.endswith("check FAILED")

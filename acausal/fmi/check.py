@@ -20,8 +20,11 @@ _INTERFACES = ("ModelExchange", "CoSimulation")
 #: Default bound of :func:`check_fmu` and of ``acausal check``, ``acausal export --check``
 #: and ``acausal demo`` (``--tolerance``): the largest deviation of an FMU's signal from the
 #: native run, beyond what the FMU's solver resolves for it (``rtol * (nominal + largest
-#: |value|)``), relative to the signal's range.
-DEFAULT_TOLERANCE = 1e-5
+#: |value|)``), relative to the signal's range. fmpy's Model Exchange runs at the check's
+#: ``rtol=1e-9`` leave global errors up to ~1e-5 of range (8.1e-6 on MSL's translational
+#: Oscillator, 7.4e-6 on Rotational.First): 1e-4 keeps a margin of 10 above them, while a
+#: real mismatch (a parameter 10 % off) shows as ~1e-1.
+DEFAULT_TOLERANCE = 1e-4
 
 
 @dataclass
@@ -217,7 +220,7 @@ def check_fmu(path, model=None, stop_time=None, interval=None, parameters=None,
     rtol : float
         Relative tolerance of the FMU runs (fmpy's CVode and the FMU's own integrator).
     tolerance : float
-        Bound for the errors (default :data:`DEFAULT_TOLERANCE`, 1e-5, shared with the
+        Bound for the errors (default :data:`DEFAULT_TOLERANCE`, 1e-4, shared with the
         command line's ``--tolerance``). A signal passes when its largest deviation from
         the native run is at most ``tolerance * range + rtol * (nominal + max |value|)``:
         relative to its range, beyond what the FMU's solver resolves for it (fmpy's CVode
