@@ -343,6 +343,15 @@ def test_model_description_is_a_folder(sandbox, originals):
     refused(path, "no modelDescription.xml")
 
 
+def _entity_in_tool(description, entity):
+    """The description with its generationTool attribute replaced by an entity reference
+    (a reader that resolved entities would expand it there)."""
+    out, n = re.subn(rb'generationTool="[^"]*"', b'generationTool="' + entity + b'"',
+                     description, count=1)
+    assert n == 1
+    return out
+
+
 # ------------------------------------------------------------------ the XML
 
 @pytest.mark.parametrize("edit,pattern", [
@@ -354,12 +363,10 @@ def test_model_description_is_a_folder(sandbox, originals):
     (lambda d: d.replace(b"encoding='UTF-8'", b"encoding='no-such-codec'", 1),
      "not well-formed|encoding"),
     (lambda d: b'<?xml version="1.0"?>\n<!DOCTYPE lolz [<!ENTITY lol "lol"><!ENTITY lol2 '
-               b'"&lol;&lol;&lol;">]>\n' + d.split(b"?>", 1)[1].replace(
-                   b'generationTool="acausal"', b'generationTool="&lol2;"'),
+               b'"&lol;&lol;&lol;">]>\n' + _entity_in_tool(d.split(b"?>", 1)[1], b"&lol2;"),
      "document type declarations"),
     (lambda d: b'<?xml version="1.0"?>\n<!DOCTYPE x [<!ENTITY xxe SYSTEM '
-               b'"file:///etc/passwd">]>\n' + d.split(b"?>", 1)[1].replace(
-                   b'generationTool="acausal"', b'generationTool="&xxe;"'),
+               b'"file:///etc/passwd">]>\n' + _entity_in_tool(d.split(b"?>", 1)[1], b"&xxe;"),
      "document type declarations"),
     (lambda d: b'<?xml version="1.0"?>\n<!DOCTYPE x SYSTEM "http://example.invalid/x.dtd">'
                b'\n' + d.split(b"?>", 1)[1], "document type declarations"),
@@ -776,8 +783,7 @@ def test_check_fmu_of_an_original_passes(sandbox, originals, version):
      "refused the archive: .*symbolic link"),
     (lambda src, dst: with_xml(src, dst, lambda d: (
         b'<?xml version="1.0"?>\n<!DOCTYPE x [<!ENTITY xxe SYSTEM "file:///etc/passwd">]>\n'
-        + d.split(b"?>", 1)[1].replace(b'generationTool="acausal"',
-                                       b'generationTool="&xxe;"'))),
+        + _entity_in_tool(d.split(b"?>", 1)[1], b"&xxe;"))),
      "cannot read modelDescription.xml: .*document type declarations"),
     (lambda src, dst: with_entries(src, dst, drop={"modelDescription.xml"}),
      "no modelDescription.xml"),
