@@ -44,6 +44,7 @@ import difflib
 import math
 import time as _time
 from collections.abc import Mapping
+from functools import cached_property, partial
 
 import casadi as ca
 import numpy as np
@@ -589,6 +590,9 @@ def _integrator_options(rm, integrator, rtol, atol, max_steps):
     opts = {"abstol": atol, "reltol": rtol, **rm.services.jacobian.solver_options(plugin)}
     if plugin in ("cvodes", "idas"):
         opts["max_num_steps"] = max_steps
+        # The sensitivities' Newton matrix without the second-order coupling: the same
+        # sensitivities (to the tolerances) at a third less per direction.
+        opts["second_order_correction"] = False
     return plugin, opts
 
 
@@ -677,7 +681,13 @@ def _solve(solver, args, what):
 
 
 class _LastPoint(ca.Callback):
-    """A casadi Function that remembers its last input and outputs (no derivatives)."""
+    """A casadi Function of x that remembers its last input and outputs.
+
+    For a ``fun`` with outputs ``(r, dr/dx)`` the reverse derivative is ``(dr/dx)^T r_bar``
+    from the cached Jacobian: exact for any function of ``r`` (an objective
+    ``0.5 * |r|**2``), while seeds on the Jacobian output are ignored (its own derivative,
+    second order, is not available).
+    """
 
     def __init__(self, fun):
         ca.Callback.__init__(self)
@@ -698,6 +708,18 @@ class _LastPoint(ca.Callback):
 
     def get_sparsity_out(self, i):
         return self._fun.sparsity_out(i)
+
+    def has_reverse(self, nadj):
+        return nadj == 1 and self._fun.n_out() == 2
+
+    def get_reverse(self, nadj, name, inames, onames, opts):
+        x = ca.MX.sym("x", self._fun.sparsity_in(0))
+        r = ca.MX.sym("r", self._fun.sparsity_out(0))
+        J = ca.MX.sym("J", self._fun.sparsity_out(1))
+        r_bar = ca.MX.sym("r_bar", self._fun.sparsity_out(0))
+        J_bar = ca.MX.sym("J_bar", self._fun.sparsity_out(1))
+        return ca.Function(name, [x, r, J, r_bar, J_bar], [J.T @ r_bar], inames, onames,
+                           opts)
 
     def eval(self, arg):
         x = np.array(arg[0]).ravel()
@@ -797,6 +819,43 @@ class FitResult:
 
     def __init__(self, **kw):
         self.__dict__.update(kw)
+
+    # The statistics and the simulated results are computed on first access: a fit that
+    # only wants the estimates pays neither the simulations nor scipy's import.
+    @cached_property
+    def covariance(self):
+        dof = len(self.residuals) - len(self.parameter_names)
+        if dof <= 0:
+            return np.full((len(self.parameter_names),) * 2, np.nan)
+        J = self.jacobian
+        return 2 * self.cost / dof * np.linalg.pinv(J.T @ J)
+
+    @cached_property
+    def standard_errors(self):
+        se = np.sqrt(np.abs(np.diag(self.covariance)))
+        return dict(zip(self.parameter_names, map(float, se), strict=True))
+
+    @cached_property
+    def correlation(self):
+        se = np.array([self.standard_errors[n] for n in self.parameter_names])
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return self.covariance / np.outer(se, se)
+
+    @cached_property
+    def confidence_intervals(self):
+        dof = len(self.residuals) - len(self.parameter_names)
+        if dof > 0:
+            from scipy.special import stdtrit  # Student's t quantile; scipy.stats is slow
+            tq = float(stdtrit(dof, 0.5 + self.confidence / 2))
+        else:
+            tq = np.nan
+        return {n: (self.parameters[n] - tq * self.standard_errors[n],
+                    self.parameters[n] + tq * self.standard_errors[n])
+                for n in self.parameter_names}
+
+    @cached_property
+    def results(self):
+        return [simulate_fitted() for simulate_fitted in self._fitted_runs]
 
     @property
     def result(self):
@@ -945,8 +1004,7 @@ def fit(model, data, parameters, *, inputs=None, overrides=None, weights=None, b
         problem.check_guess(rank_tol)
     sol, stats, simulations = problem.solve(
         method, intervals, hessian, sensitivity,
-        _ipopt_options(tol, max_iter, verbose, hessian, ipopt_options), max_iter,
-        check_identifiability)
+        _ipopt_options(tol, max_iter, verbose, hessian, ipopt_options), max_iter)
     return problem.result(sol, stats, simulations, confidence,
                           rank_tol if check_identifiability else 0.0, method, t_start)
 
@@ -1006,7 +1064,10 @@ class _FitProblem:
         self.ad = {"ad_weight": 0.0 if sensitivity == "forward" else 1.0,
                    "ad_weight_sp": 0.0 if sensitivity == "forward" else 1.0}
         R_ss = ca.Function("residuals", [self.theta], [self.r_ss], self.ad)
-        self.RJ_ss = R_ss.factory("residuals_jac", ["i0"], ["o0", "jac:o0:i0"])
+        # One cached simulation with sensitivities serves the rank check at the guess,
+        # IPOPT's objective, gradient and Hessian at each iterate (single shooting) and the
+        # statistics at the solution.
+        self.RJ_ss = _LastPoint(R_ss.factory("residuals_jac", ["i0"], ["o0", "jac:o0:i0"]))
         self.x0s = unknowns.guess / unknowns.scale
 
     def residuals(self, run, exp, starts_k=None, bounds_k=None):
@@ -1069,17 +1130,21 @@ class _FitProblem:
         nlp = {"x": wvec, "f": 0.5 * ca.sumsqr(R(wvec)), "g": g}
         return nlp, R, {"x0": w0, "lbx": lbw, "ubx": ubw, "lbg": lbg, "ubg": ubg}
 
-    def solve(self, method, intervals, hessian, sensitivity, nlp_opts, max_iter,
-              rank_checked):
+    def solve(self, method, intervals, hessian, sensitivity, nlp_opts, max_iter):
         """Run IPOPT: ``(sol, stats, model evaluations)``."""
         nlp, R, args = self._nlp(method, intervals)
         wvec, g = nlp["x"], nlp["g"]
         pp = ca.MX.sym("p", 0)
-        if hessian == "gauss-newton" or sensitivity == "forward":
-            # IPOPT asks for the gradient and the Hessian at the same point; one cached
-            # simulation with sensitivities serves both.
-            RJ = _LastPoint(R.factory("nlp_residuals_jac", ["i0"], ["o0", "jac:o0:i0"]))
+        single = method == "single_shooting"
+        cached = hessian == "gauss-newton" or sensitivity == "forward"
+        if cached:
+            # IPOPT asks for the objective, gradient and Hessian at the same point; one
+            # cached simulation with sensitivities serves them all.
+            RJ = self.RJ_ss if single else _LastPoint(
+                R.factory("nlp_residuals_jac", ["i0"], ["o0", "jac:o0:i0"]))
             rr, J = RJ(wvec)
+            if single:
+                nlp["f"] = 0.5 * ca.sumsqr(rr)
             nlp_opts["grad_f"] = ca.Function("nlp_grad_f", [wvec, pp], [0.5 * ca.sumsqr(rr),
                                                                        J.T @ rr],
                                              ["x", "p"], ["f", "grad_f_x"])
@@ -1093,13 +1158,14 @@ class _FitProblem:
                     ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
         sol, stats = _run_ipopt("fit", nlp, nlp_opts, args,
                                 f"fit of {', '.join(self.unknowns.names)}", max_iter)
-        # Model evaluations: objective and constraint calls, sensitivity runs, the rank
-        # checks and the fitted results.
-        simulations = (int(stats.get("n_call_nlp_f", 0)) + int(stats.get("n_call_nlp_g", 0))
-                       + int(stats.get("n_call_nlp_jac_g", 0))
-                       + (RJ.evaluations if "grad_f" in nlp_opts else
-                          int(stats.get("n_call_nlp_grad_f", 0)))
-                       + int(rank_checked) + 1 + len(self.exps))
+        # Model evaluations besides the cached single-shooting ones (counted by result()):
+        # objective, gradient and (multiple shooting) constraint calls.
+        simulations = 0 if single and cached else int(stats.get("n_call_nlp_f", 0))
+        if not single:
+            simulations += (int(stats.get("n_call_nlp_g", 0))
+                            + int(stats.get("n_call_nlp_jac_g", 0)))
+        simulations += (RJ.evaluations if cached and not single else 0 if cached else
+                        int(stats.get("n_call_nlp_grad_f", 0)))
         return sol, stats, simulations
 
     def result(self, sol, stats, simulations, confidence, rank_tol, method, t_start):
@@ -1112,43 +1178,23 @@ class _FitProblem:
         r = r.ravel()
         J = Js / unknowns.scale
         sv = _check_rank(J, est, unknowns, rank_tol, "solution")
-        cost, cov, se, corr, tq = _statistics(r, J, len(unknowns), confidence)
-        names = unknowns.names
-        values = unknowns.overrides(est)
-        results = []
-        for run in self.runs:
-            p_fit, s_fit = unknowns.vectors(ca.DM(ws[:len(unknowns)]), run.p_num, run.s_num)
-            results.append(run.result(ca.evalf(p_fit), ca.evalf(s_fit)))
+        fitted = [partial(_simulate_fitted, run, unknowns, ws[:len(unknowns)])
+                  for run in self.runs]
         return FitResult(
-            parameters=values, parameter_names=names,
-            standard_errors=dict(zip(names, se, strict=False)),
-            confidence_intervals={n: (v - tq * e, v + tq * e)
-                                  for n, v, e in zip(names, est, se, strict=False)},
-            confidence=confidence, covariance=cov, correlation=corr, residuals=r, cost=cost,
-            jacobian=J, singular_values=sv, predictions=_predictions(self.exps, r),
-            results=results, status=stats["return_status"],
-            success=bool(stats.get("success", True)), iterations=int(stats["iter_count"]),
-            simulations=simulations, stats=stats, method=method,
-            time=_time.perf_counter() - t_start, _experiments=self.exps)
+            parameters=unknowns.overrides(est), parameter_names=unknowns.names,
+            confidence=confidence, residuals=r, cost=0.5 * float(r @ r), jacobian=J,
+            singular_values=sv, predictions=_predictions(self.exps, r),
+            status=stats["return_status"], success=bool(stats.get("success", True)),
+            iterations=int(stats["iter_count"]),
+            simulations=simulations + self.RJ_ss.evaluations, stats=stats, method=method,
+            time=_time.perf_counter() - t_start, _experiments=self.exps,
+            _fitted_runs=fitted)
 
 
-def _statistics(r, J, n_par, confidence):
-    """``(cost, covariance, standard errors, correlation, Student's t quantile)`` of the
-    residuals ``r`` with the Jacobian ``J`` of ``n_par`` estimates."""
-    n_res = len(r)
-    dof = n_res - n_par
-    cost = 0.5 * float(r @ r)
-    if dof > 0:
-        from scipy.stats import t as student_t
-        s2 = 2 * cost / dof
-        cov = s2 * np.linalg.pinv(J.T @ J)
-        tq = student_t.ppf(0.5 + confidence / 2, dof)
-    else:
-        cov, tq = np.full((n_par, n_par), np.nan), np.nan
-    se = np.sqrt(np.abs(np.diag(cov)))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        corr = cov / np.outer(se, se)
-    return cost, cov, se, corr, tq
+def _simulate_fitted(run, unknowns, theta_scaled):
+    """The Result of ``run`` with the fitted scaled unknowns ``theta_scaled``."""
+    p_fit, s_fit = unknowns.vectors(ca.DM(theta_scaled), run.p_num, run.s_num)
+    return run.result(ca.evalf(p_fit), ca.evalf(s_fit))
 
 
 def _predictions(exps, r):
