@@ -61,6 +61,7 @@ from .inputs import InputSignals
 from .progress import DELAY, progress
 from .reduced import reduced_model
 from .result import Result
+from .sensitivities import ForwardSensitivities
 
 __all__ = [
     "fit", "optimize", "FitResult", "OptimizeResult", "integral", "terminal", "path",
@@ -330,6 +331,14 @@ class _Unknowns:
         for k, (kind, i) in enumerate(self.slots):
             (p if kind == "p" else s)[i] = theta_scaled[k] * self.scale[k]
         return _mx_column(p), _mx_column(s)
+
+    def parameter_jacobian(self, n_p):
+        """``dp/dtheta`` (n_p x n) of the parameter vector by the scaled unknowns."""
+        P = np.zeros((n_p, len(self)))
+        for k, (kind, i) in enumerate(self.slots):
+            if kind == "p":
+                P[i, k] = self.scale[k]
+        return P
 
     def overrides(self, theta):
         return dict(zip(self.names, map(float, theta), strict=True))
@@ -1063,11 +1072,20 @@ class _FitProblem:
                                  for run, exp in zip(runs, exps, strict=False)])
         self.ad = {"ad_weight": 0.0 if sensitivity == "forward" else 1.0,
                    "ad_weight_sp": 0.0 if sensitivity == "forward" else 1.0}
-        R_ss = ca.Function("residuals", [self.theta], [self.r_ss], self.ad)
         # One cached simulation with sensitivities serves the rank check at the guess,
         # IPOPT's objective, gradient and Hessian at each iterate (single shooting) and the
-        # statistics at the solution.
-        self.RJ_ss = _LastPoint(R_ss.factory("residuals_jac", ["i0"], ["o0", "jac:o0:i0"]))
+        # statistics at the solution. Forward: the sensitivity equations integrated as
+        # states (ForwardSensitivities), adjoint: casadi's reverse mode.
+        if sensitivity == "forward":
+            parts = [self.sensitivity_residuals(run, exp)
+                     for run, exp in zip(runs, exps, strict=True)]
+            RJ = ca.Function("residuals_jac", [self.theta],
+                             [ca.vertcat(*[r for r, _ in parts]),
+                              ca.vertcat(*[J for _, J in parts])])
+        else:
+            R_ss = ca.Function("residuals", [self.theta], [self.r_ss], self.ad)
+            RJ = R_ss.factory("residuals_jac", ["i0"], ["o0", "jac:o0:i0"])
+        self.RJ_ss = _LastPoint(RJ)
         self.x0s = unknowns.guess / unknowns.scale
 
     def residuals(self, run, exp, starts_k=None, bounds_k=None):
@@ -1080,6 +1098,31 @@ class _FitProblem:
         Y = _evaluate(run.dynamics.point_function(rows), times, X, Z, p)[:, inverse.tolist()]
         r = (Y - ca.DM(exp.values)) * ca.DM(exp.weights)
         return ca.vec(r.T), ends
+
+    def sensitivity_residuals(self, run, exp):
+        """The weighted residuals of one experiment (a column) and their Jacobian with
+        respect to the scaled unknowns, from its forward sensitivity system."""
+        unknowns, theta = self.unknowns, self.theta
+        p, s = unknowns.vectors(theta, run.p_num, run.s_num)
+        x0, z0 = run.initial(p, s)
+        S0, Sz0 = ca.jacobian(x0, theta), ca.jacobian(z0, theta)
+        sens = ForwardSensitivities(run.dynamics, unknowns.parameter_jacobian(len(run.p_num)),
+                                    run.plugin, run.opts)
+        times, inverse = np.unique(exp.time, return_inverse=True)
+        X, Z, SX, SZ = sens.shoot(x0, z0, S0, Sz0, p, run.boundaries(1), times)
+        if times[0] <= run.t0:
+            X, Z = ca.horzcat(x0, X), ca.horzcat(z0, Z)
+            SX, SZ = ca.horzcat(ca.vec(S0), SX), ca.horzcat(ca.vec(Sz0), SZ)
+        rows = ca.vertcat(*[self.rm.vars[i] for i in exp.index])
+        Y, D = sens.outputs(rows).map(len(times))(ca.DM(times).T, X, Z,
+                                                  ca.repmat(p, 1, len(times)), SX, SZ)
+        Y, D = Y[:, inverse.tolist()], D[:, inverse.tolist()]
+        r = (Y - ca.DM(exp.values)) * ca.DM(exp.weights)
+        n = len(unknowns)
+        # D's column k stacks (dy_i/dtheta)^T signal by signal; r runs signal by signal.
+        J = ca.vertcat(*[D[i * n:(i + 1) * n, :].T * ca.repmat(ca.DM(w), 1, n)
+                         for i, w in enumerate(exp.weights)])
+        return ca.vec(r.T), J
 
     def check_guess(self, rank_tol):
         """Raise IdentifiabilityError when the sensitivities at the guess are
