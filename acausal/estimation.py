@@ -35,9 +35,10 @@ are casadi expressions. Terms combine with ``+`` and multiplication by numbers::
     est = optimize(m, integral("mass.s**2") + 0.1 * terminal("mass.v**2"), ["damper.d"],
                    constraints=[path("mass.s", lower=-0.05)], stop_time=30.0)
 
-The horizon is discretized by multiple shooting: ``intervals`` integrator calls whose start
-states are variables, integrals as exact quadratures, path constraints at ``path_points``
-points per interval.
+The horizon is integrated in one piece (single shooting) by default, or with path
+constraints by multiple shooting: ``intervals`` integrator calls whose start states are
+variables; integrals as exact quadratures, path constraints at ``path_points`` points per
+interval.
 """
 
 import difflib
@@ -1330,7 +1331,7 @@ class OptimizeResult:
 
 
 def optimize(model, objective, parameters, constraints=(), *, stop_time, start_time=0.0,
-             bounds=None, scale=None, inputs=None, overrides=None, intervals=20,
+             bounds=None, scale=None, inputs=None, overrides=None, intervals=None,
              path_points=4, hessian="limited-memory", integrator=None, rtol=1e-8,
              atol=1e-10, max_steps=100000, tol=1e-8, max_iter=200, ipopt_options=None,
              verbose=False):
@@ -1352,8 +1353,13 @@ def optimize(model, objective, parameters, constraints=(), *, stop_time, start_t
         As in :func:`fit`.
     inputs, overrides : dict, optional
         Top-level inputs and known parameter/start values, as in :func:`~acausal.simulate`.
-    intervals : int
-        Multiple-shooting intervals (1 = single shooting).
+    intervals : int, optional
+        Multiple-shooting intervals (1 = single shooting). Default: single shooting, or
+        20 intervals with :func:`path` constraints (imposed at ``path_points`` per
+        interval). Single shooting converges from poor guesses on stable systems (the
+        oscillator's optimal damping from d = 0.1: 13 iterations, where 20 intervals with
+        the limited-memory Hessian did not converge in 200); give intervals for unstable
+        ones.
     path_points : int
         Points per interval at which path constraints are imposed (interval ends included).
     hessian : {"limited-memory", "exact"}
@@ -1365,6 +1371,8 @@ def optimize(model, objective, parameters, constraints=(), *, stop_time, start_t
     -------
     OptimizeResult
     """
+    if intervals is None:
+        intervals = 20 if any(getattr(c, "kind", None) == "path" for c in constraints) else 1
     objective_terms, constraints = _optimization_terms(
         objective, constraints, hessian, start_time, stop_time, intervals, path_points)
     t_start = _time.perf_counter()

@@ -13,7 +13,8 @@ from test_fit import oscillator
 D_OPT = math.sqrt(4.0 * 0.1)   # damping ratio 1/2 minimizes the integral of x^2
 
 
-@pytest.mark.parametrize("options", [{}, {"intervals": 1}, {"hessian": "exact"}])
+@pytest.mark.parametrize("options", [{}, {"hessian": "exact"},
+                                     {"intervals": 20, "hessian": "exact"}])
 def test_integral_of_squared_position_gives_damping_ratio_one_half(options):
     opt = optimize(oscillator(), integral("mass.s**2"), {"damper.d": 0.2},
                    bounds={"damper.d": (0.01, 5.0)}, stop_time=30.0, **options)
@@ -23,6 +24,40 @@ def test_integral_of_squared_position_gives_damping_ratio_one_half(options):
     assert opt.objective == pytest.approx(0.1**2 / (2 * w) * 2, rel=1e-5)
     assert opt.success and opt.iterations < 30
     assert opt.result.parameters["damper.d"] == pytest.approx(opt.parameters["damper.d"])
+
+
+def closed_form_cost(d, c=4.0, m=0.1, x0=0.1):
+    """Integral of x^2 over [0, inf) of the free oscillator released at rest from x0."""
+    w = math.sqrt(c / m)
+    zeta = d / (2 * math.sqrt(c * m))
+    return x0**2 * (1 + 4 * zeta**2) / (4 * zeta * w)
+
+
+def test_closed_form_of_the_integral_of_squared_position():
+    from scipy.linalg import solve_continuous_lyapunov
+
+    # Independent check: J = x0^T P x0 with A^T P + P A = -diag(1, 0).
+    for d in (0.05, 0.4, D_OPT, 2.0):
+        A = np.array([[0.0, 1.0], [-4.0 / 0.1, -d / 0.1]])
+        P = solve_continuous_lyapunov(A.T, -np.diag([1.0, 0.0]))
+        assert closed_form_cost(d) == pytest.approx(P[0, 0] * 0.1**2, rel=1e-12)
+    # Its minimum is at zeta = 1/2, d = sqrt(c m), where it equals x0^2 / w.
+    h = 1e-6
+    slope = (closed_form_cost(D_OPT + h) - closed_form_cost(D_OPT - h)) / (2 * h)
+    assert abs(slope) < 1e-8
+    assert closed_form_cost(D_OPT) == pytest.approx(0.1**2 / math.sqrt(40.0), rel=1e-12)
+
+
+def test_defaults_converge_from_light_damping():
+    # From the model's own d = 0.1 (damping ratio 0.08) with every option at its default:
+    # multiple shooting with the limited-memory Hessian did not converge here in 200
+    # iterations; the default is single shooting without path constraints.
+    opt = optimize(oscillator(d=0.1), integral("mass.s**2"), ["damper.d"], stop_time=30.0,
+                   bounds={"damper.d": (0.01, 5.0)})
+    assert opt.success
+    assert abs(opt.parameters["damper.d"] - D_OPT) < 1e-5
+    # The horizon's tail beyond 30 s is exp(-2 * 95) of the whole.
+    assert opt.objective == pytest.approx(closed_form_cost(D_OPT), rel=1e-6)
 
 
 def test_callable_expressions_and_weighted_sums():
