@@ -1014,7 +1014,11 @@ def fit(model, data, parameters, *, inputs=None, overrides=None, weights=None, b
         problem.check_guess(rank_tol)
     sol, stats, simulations = problem.solve(
         method, intervals, hessian, sensitivity,
-        _ipopt_options(tol, max_iter, verbose, hessian, ipopt_options), max_iter)
+        # A least-squares fit starts from a guess whose bounds (c >= 0) are rarely active:
+        # a small initial barrier parameter keeps IPOPT's first steps close to
+        # Gauss-Newton's (10-mass chain, 10 stiffnesses: 10 instead of 14 evaluations).
+        _ipopt_options(tol, max_iter, verbose, hessian,
+                       {"mu_init": 1e-4, **(ipopt_options or {})}), max_iter)
     return problem.result(sol, stats, simulations, confidence,
                           rank_tol if check_identifiability else 0.0, method, t_start)
 

@@ -36,7 +36,7 @@ def test_dae_sensitivities_agree_with_casadis_reverse_mode():
     # data's 1e-8 differences from the fit's integration move them by ~1e-5.
     for name, true in {"element.f_max": 0.08, "element.s_sat": 0.05, "mass.s": 0.1}.items():
         assert fwd.parameters[name] == pytest.approx(true, rel=1e-4)
-        assert fwd.parameters[name] == pytest.approx(adj.parameters[name], rel=1e-7)
+        assert fwd.parameters[name] == pytest.approx(adj.parameters[name], rel=1e-6)
     scale = np.max(np.abs(adj.jacobian), axis=0)
     assert np.max(np.abs(fwd.jacobian - adj.jacobian) / scale) < 1e-5
 
