@@ -63,8 +63,12 @@ What each table measures:
   the FMU against the native simulation.
 - **sweep**: runs per second of `sweep()` serial, on 2 processes and on a Dask LocalCluster
   with 2 workers.
-- **fit**: `fit()` (IPOPT, exact sensitivities) against scipy.optimize.least_squares with
-  finite differences on the same model and data.
+- **fit**: `fit()` (IPOPT, Gauss-Newton on exact forward sensitivities integrated as
+  states) against scipy.optimize.least_squares with finite differences on the same model
+  and data: repeated fits of the oscillator, its first fit in a fresh process after
+  `build()`, the 10 stiffnesses of a 10-mass chain; and `optimize()`'s defaults against
+  explicit single shooting and the former default (20 multiple-shooting intervals).
+  Wall and CPU time; "ratio" is the method's CPU time over fit()'s.
 - **events**: the hybrid MSL examples (friction, clutches, gears, stops; library.examples
   msl_drives and CoupledClutches) at their MSL experiments: events, a repeated native run
   and its events per second, and the FMI 2.0 Co-Simulation FMU run by fmpy (one
