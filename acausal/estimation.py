@@ -867,6 +867,12 @@ class FitResult:
     def results(self):
         return [simulate_fitted() for simulate_fitted in self._fitted_runs]
 
+    def __getstate__(self):
+        # A pickle carries the simulated results, not the casadi machinery computing them.
+        state = dict(self.__dict__, results=self.results)
+        state.pop("_fitted_runs", None)
+        return state
+
     @property
     def result(self):
         return self.results[0]

@@ -1,6 +1,7 @@
 """fit()'s forward sensitivity system (acausal.sensitivities) against independent
 derivatives, and its statistics computed on first access without importing scipy.stats."""
 
+import pickle
 import subprocess
 import sys
 from pathlib import Path
@@ -118,3 +119,14 @@ def test_statistics_on_first_access_match_students_t():
         assert lo == pytest.approx(est.parameters[name] - tq * se, rel=1e-12)
         assert hi == pytest.approx(est.parameters[name] + tq * se, rel=1e-12)
     assert est.correlation[0, 1] == pytest.approx(cov[0, 1] / np.sqrt(cov[0, 0] * cov[1, 1]))
+
+
+def test_a_pickled_fit_result_carries_its_simulated_results():
+    t = np.linspace(0.0, 3.0, 101)
+    y = 0.1 * np.exp(-2 * t) * (np.cos(6 * t) + np.sin(6 * t) / 3)
+    est = fit(oscillator(c=3.0, d=0.3), {"time": t, "mass.s": y}, ["spring.c", "damper.d"])
+    back = pickle.loads(pickle.dumps(est))
+    assert back.parameters == est.parameters
+    assert back.confidence_intervals == est.confidence_intervals
+    np.testing.assert_array_equal(back.result["mass.s"], est.result["mass.s"])
+    assert back.result.parameters["spring.c"] == est.parameters["spring.c"]
