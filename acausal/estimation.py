@@ -822,6 +822,9 @@ class FitResult:
     results : list of Result
         The fitted model simulated over each experiment
         ``result`` is the first.
+
+    The statistics (standard errors, intervals, covariance, correlation) and the results
+    are computed on first access.
     status, success, iterations, simulations, stats
         IPOPT's return status, whether it converged, its iteration count, the number of
         model evaluations (with or without sensitivities) and its full statistics.
