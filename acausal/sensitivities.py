@@ -7,9 +7,12 @@ build a forward integrator of its own, which on the 10-mass chain with 10 unknow
 
     dS/dt = f_x S + f_z S_z + f_p P,      0 = g_x S + g_z S_z + g_p P
 
-as extra states of one DAE (``S = dx/dtheta``, ``P = dp/dtheta``): the solver takes the
-same steps, the sensitivities agree to ~1e-12, and the Jacobian is assembled directly
-from the sensitivity states at the sample times, without derivatives of the integrator.
+as extra states of one DAE (``S = dx/dtheta``, ``P = dp/dtheta``), whose sensitivities
+agree with casadi's to ~1e-12 there; the Jacobian is assembled directly from the
+sensitivity states at the sample times, without derivatives of the integrator. The
+sensitivities are in the solver's error test (as casadi's are): on that chain 1995 steps
+against 1451 of the plain run; leaving them out took fewer steps but made the objective
+noisy enough for IPOPT's line search to need more evaluations in all.
 """
 
 import casadi as ca
