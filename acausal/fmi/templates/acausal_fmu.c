@@ -89,7 +89,7 @@ extern const int am_nredinit;
 extern const char *const am_red_init[];
 extern const int am_jpos[], am_jkl, am_jku, am_irow[], am_icol[], am_icol_old[], am_ikl, am_iku;
 
-#define AM_MAGIC 0x61634631u /* "acF1": layout tag of snapshots and serialized states */
+#define AM_MAGIC 0x61634632u /* "acF2": layout tag of snapshots and serialized states */
 #define AM_MAX_STEPS 5000000L
 #define AM_NEWTON_ITER 50
 /* Co-Simulation's absolute tolerance per unit of a state's nominal, relative to the
@@ -113,6 +113,23 @@ extern const int am_jpos[], am_jkl, am_jku, am_irow[], am_icol[], am_icol_old[],
  * motion, such as a free flight, grow past several events). */
 #define AM_DENSE_CHECKS 4
 #define AM_HYBRID_MAX_STEP 0.02
+/* Co-Simulation of a continuous model (no event conditions) integrates with a variable
+ * order (1 to 5), variable step BDF/NDF (scipy.integrate.BDF, after Shampine and
+ * Reichelt's ode15s), its Newton iteration reusing the Jacobian and the LU as CVODE does:
+ * the Newton convergence test and the rate estimate are CVODE's (nlscoef 0.1, crdown
+ * 0.3, rdiv 2, at most 4 iterations), a Jacobian is evaluated at a start, after a
+ * Newton failure and after AM_BDF_JAC_AGE steps, and the iteration matrix I - c J is
+ * refactorized where c moved by more than AM_BDF_DGMAX (the solve rescaled for the
+ * change in between, CVODE's 2 / (1 + gamrat)). */
+#define AM_BDF_MAX_ORDER 5
+#define AM_BDF_NEWTON_ITER 4
+#define AM_BDF_NLS_COEF 0.1
+#define AM_BDF_CRDOWN 0.3
+#define AM_BDF_RDIV 2.0
+#define AM_BDF_JAC_AGE 50
+#define AM_BDF_DGMAX 0.3
+#define AM_BDF_MIN_FACTOR 0.2
+#define AM_BDF_MAX_FACTOR 10.0
 /* As acausal.events: fixed-point iterations of the mixed system before its cycle is
  * searched, the relations searched exhaustively there (2^14 evaluations at most), and the
  * events in a row, all within one communication step, that count as chattering. Model
@@ -141,7 +158,13 @@ typedef struct {
     int chatter_n;
     double chatter_t0;
     double t, ig_t0, ig_t1, ig_h, rtol, t_start, t_stop;
-    double data[]; /* x, u, p, s, ig_x0, ig_f0, ig_x1, ig_f1, d, chatter */
+    /* CS BDF (continuous models): order, accepted steps at the current step size and
+     * since the Jacobian in bjac (-1: none), the Newton convergence rate, and c = h/alpha
+     * of the factorized iteration matrix (0: none). The history and Jacobian are part of
+     * the state so that a restored state continues bit for bit as the original did. */
+    int bdf_order, bdf_equal, bdf_jac_age;
+    double bdf_crate, bdf_lu_c;
+    double data[]; /* x, u, p, s, ig_x0, ig_f0, ig_x1, ig_f1, d, chatter, bdf_D, bjac */
 } Snapshot;
 
 struct AmInstance {
@@ -156,8 +179,12 @@ struct AmInstance {
     /* views into st->data; chatter: per condition and pre() value, how often it changed
      * at the events of the current row */
     double *x, *u, *p, *s, *ig_x0, *ig_f0, *ig_x1, *ig_f1, *d, *chatter;
+    /* BDF: the differences of the interpolating polynomial, AM_BDF_MAX_ORDER + 3 rows of
+     * nx (scipy.integrate.BDF's D), and the Jacobian's nonzeros */
+    double *bdf_D, *bjac;
     /* scratch, not part of the state */
     double *v, *xdot, *k[4], *ytmp, *rhs, *ft, *jnz, *atol, *r, *dx, *du, *dp, *ds, *dv;
+    double *bsc; /* BDF: the error scale */
     double *zeros;
     /* initial system in y = (x, w): unknowns, trial point, residual, step, scratch,
      * Jacobian nonzeros, zero seeds */
@@ -181,6 +208,7 @@ struct AmInstance {
     double *tev;
     int tev_valid;
     Band w, ij;
+    int lu_ok; /* w holds the LU of I - bdf_lu_c J(bjac): false after a restored state */
     const double **arg;
     double **res;
     casadi_int *iw;
@@ -561,7 +589,9 @@ static void permuted_solve(const Band *b, const int *rowpos, const int *colpos, 
 /* ---------------------------------------------------------------- lifecycle */
 
 static size_t snapshot_doubles(void) {
-    return (size_t)(5 * am_nx + am_nu + am_np + am_ns + am_nd + am_nc + am_npre);
+    return (size_t)((5 + AM_BDF_MAX_ORDER + 3) * am_nx + am_nu + am_np + am_ns + am_nd +
+                    am_nc + am_npre) +
+           sp_nnz(am_jac_sparsity_out(0));
 }
 
 static void bind_views(AmInstance *I) {
@@ -575,7 +605,9 @@ static void bind_views(AmInstance *I) {
     I->ig_x1 = d; d += am_nx;
     I->ig_f1 = d; d += am_nx;
     I->d = d; d += am_nd;
-    I->chatter = d;
+    I->chatter = d; d += am_nc + am_npre;
+    I->bdf_D = d; d += (AM_BDF_MAX_ORDER + 3) * am_nx;
+    I->bjac = d;
 }
 
 static void set_defaults(AmInstance *I) {
@@ -586,6 +618,7 @@ static void set_defaults(AmInstance *I) {
     st->mode = AM_INSTANTIATED;
     st->init_dirty = 1;
     st->rtol = 1e-6;
+    st->bdf_jac_age = -1;
     bind_views(I);
     memcpy(I->x, am_xguess, sizeof(double) * am_nx);
     memcpy(I->p, am_p0, sizeof(double) * am_np);
@@ -595,6 +628,7 @@ static void set_defaults(AmInstance *I) {
     I->tev_valid = 0;
     I->steps = I->rejected = I->events = 0;
     I->window = 0.0;
+    I->lu_ok = 0;
     I->loop_msg[0] = '\0';
 }
 
@@ -662,6 +696,7 @@ AmInstance *am_instantiate(const char *name, int co_simulation, int logging_on, 
     }
     I->zeros = take(I, (size_t)imax(am_nu, imax(am_np, am_ns)), sizeof(double));
     I->atol = take(I, (size_t)am_nx, sizeof(double));
+    I->bsc = take(I, (size_t)am_nx, sizeof(double));
     I->r = take(I, (size_t)imax(am_nx, am_ns + am_nredinit), sizeof(double));
     I->dx = take(I, (size_t)am_nx, sizeof(double));
     I->du = take(I, (size_t)am_nu, sizeof(double));
@@ -696,7 +731,8 @@ AmInstance *am_instantiate(const char *name, int co_simulation, int logging_on, 
          I->bits && I->more && I->loop_r && I->loop_b && I->loop_z && I->tev && I->st &&
          I->arg &&
          I->res && I->iw && I->work && I->v && I->xdot && I->ytmp &&
-         I->rhs && I->ft && I->jnz && I->atol && I->r && I->dx && I->du && I->dp && I->ds &&
+         I->rhs && I->ft && I->jnz && I->atol && I->bsc && I->r && I->dx && I->du && I->dp &&
+         I->ds &&
          I->dv && I->y && I->yt && I->yr && I->ystep && I->yrhs && I->yzeros && I->ynz &&
          I->zeros && I->k[0] && I->k[1] && I->k[2] &&
          I->k[3] && band_alloc(I, &I->w, am_nx, am_jkl, am_jku);
@@ -712,8 +748,8 @@ AmInstance *am_instantiate(const char *name, int co_simulation, int logging_on, 
 void am_free_instance(AmInstance *I) {
     void *blocks[] = {I->st, I->arg, I->res, I->iw, I->work, I->v, I->xdot, I->k[0],
                       I->k[1], I->k[2], I->k[3], I->ytmp, I->rhs, I->ft, I->jnz, I->atol,
-                      I->r, I->dx, I->du, I->dp, I->ds, I->dv, I->y, I->yt, I->yr,
-                      I->ystep, I->yrhs, I->ynz, I->yzeros, I->zeros, I->w.ab, I->w.ipiv,
+                      I->bsc, I->r, I->dx, I->du, I->dp, I->ds, I->dv, I->y, I->yt,
+                      I->yr, I->ystep, I->yrhs, I->ynz, I->yzeros, I->zeros, I->w.ab, I->w.ipiv,
                       I->ij.ab, I->ij.ipiv, I->ydense, I->ywork, I->yperm, I->c, I->tie,
                       I->dnew, I->q, I->wh, I->wh0, I->rv, I->g, I->xe, I->xguess, I->fired,
                       I->hist, I->cand, I->crel, I->cbest, I->dprev, I->bits, I->more,
@@ -1218,6 +1254,7 @@ int am_exit_initialization(AmInstance *I) {
     release_init_band(I);
     I->st->ig_valid = 0;
     I->st->ig_h = 0.0;
+    I->st->bdf_jac_age = -1;
     I->st->mode = I->co_simulation ? AM_STEP : AM_EVENT;
     return AM_OK;
 }
@@ -1726,6 +1763,336 @@ static int handle_event(AmInstance *I) {
     return AM_OK;
 }
 
+/* ---------------------------------------------------------------- Co-Simulation: BDF */
+
+/* NDF's kappa per order (Shampine & Reichelt 1997; 0 at order 5, which is BDF5), as
+ * scipy.integrate.BDF: gamma_k = sum_{j <= k} 1/j, alpha_k = (1 - kappa_k) gamma_k and the
+ * error constants kappa_k gamma_k + 1/(k + 1). */
+static const double BKAPPA[AM_BDF_MAX_ORDER + 1] = {0, -0.1850, -1.0 / 9.0, -0.0823, -0.0415,
+                                                    0};
+
+static double bdf_gamma(int k) {
+    double g = 0.0;
+    int j;
+    for (j = 1; j <= k; j++) g += 1.0 / j;
+    return g;
+}
+
+static double bdf_alpha(int k) { return (1.0 - BKAPPA[k]) * bdf_gamma(k); }
+
+static double bdf_error_const(int k) { return BKAPPA[k] * bdf_gamma(k) + 1.0 / (k + 1); }
+
+/* The root mean square of v / scale. */
+static double bdf_norm(const double *v, const double *scale) {
+    double sum = 0.0;
+    int i;
+    for (i = 0; i < am_nx; i++) {
+        double e = v[i] / scale[i];
+        sum += e * e;
+    }
+    return sqrt(sum / am_nx);
+}
+
+static void bdf_scale(AmInstance *I, const double *y, double *scale) {
+    int i;
+    for (i = 0; i < am_nx; i++) scale[i] = I->atol[i] + I->st->rtol * fabs(y[i]);
+}
+
+/* scipy's compute_R: R[i][j] = prod_{k=1..i} (k - 1 - factor j) / k. */
+static void bdf_R(int order, double factor, double R[][AM_BDF_MAX_ORDER + 1]) {
+    int i, j;
+    for (j = 0; j <= order; j++) R[0][j] = 1.0;
+    for (i = 1; i <= order; i++)
+        for (j = 0; j <= order; j++)
+            R[i][j] = R[i - 1][j] * (j == 0 ? 0.0 : (i - 1 - factor * j) / i);
+}
+
+/* The differences of the same polynomial at step size factor * h: D <- (R U)^T D. */
+static void bdf_rescale(AmInstance *I, int order, double factor) {
+    double R[AM_BDF_MAX_ORDER + 1][AM_BDF_MAX_ORDER + 1];
+    double U[AM_BDF_MAX_ORDER + 1][AM_BDF_MAX_ORDER + 1];
+    double RU[AM_BDF_MAX_ORDER + 1][AM_BDF_MAX_ORDER + 1], v[AM_BDF_MAX_ORDER + 1];
+    double *D = I->bdf_D;
+    int i, j, k, n = order + 1;
+    bdf_R(order, factor, R);
+    bdf_R(order, 1.0, U);
+    for (i = 0; i < n; i++)
+        for (j = 0; j < n; j++) {
+            double s = 0.0;
+            for (k = 0; k < n; k++) s += R[i][k] * U[k][j];
+            RU[i][j] = s;
+        }
+    for (i = 0; i < am_nx; i++) {
+        for (k = 0; k < n; k++) v[k] = D[(size_t)k * am_nx + i];
+        for (j = 0; j < n; j++) {
+            double s = 0.0;
+            for (k = 0; k < n; k++) s += RU[k][j] * v[k];
+            D[(size_t)j * am_nx + i] = s;
+        }
+    }
+}
+
+/* The interpolating polynomial of the last step at t (scipy's BdfDenseOutput). */
+static void bdf_interpolate(AmInstance *I, double t, double *x) {
+    const Snapshot *st = I->st;
+    double p[AM_BDF_MAX_ORDER], h = st->ig_h;
+    int k, i;
+    for (k = 0; k < st->bdf_order; k++)
+        p[k] = (k ? p[k - 1] : 1.0) * (t - (st->ig_t1 - h * k)) / (h * (k + 1));
+    for (i = 0; i < am_nx; i++) {
+        double s = I->bdf_D[i];
+        for (k = 0; k < st->bdf_order; k++) s += I->bdf_D[(size_t)(k + 1) * am_nx + i] * p[k];
+        x[i] = s;
+    }
+}
+
+/* The Jacobian at (t, y) into bjac. */
+static int bdf_jacobian(AmInstance *I, double t, const double *y) {
+    const double *in[5] = {&t, y, I->u, I->p, I->d};
+    double *out[2] = {I->bjac, I->ft};
+    if (call(I, am_jac, 5, in, 2, out)) return 1;
+    I->st->bdf_jac_age = 0;
+    return 0;
+}
+
+/* LU of I - c J into w; a new one (fresh) restarts the convergence rate estimate. */
+static int bdf_factorize(AmInstance *I, double c, int fresh) {
+    int i;
+    band_clear(&I->w);
+    band_scatter(&I->w, am_jac_sparsity_out(0), I->bjac, -c, am_jpos, am_jpos);
+    for (i = 0; i < am_nx; i++) *band_at(&I->w, i, i) += 1.0;
+    I->st->bdf_lu_c = c;
+    if (fresh) I->st->bdf_crate = 1.0;
+    I->lu_ok = !band_lu(&I->w);
+    if (!I->lu_ok) I->st->bdf_lu_c = 0.0;
+    return !I->lu_ok;
+}
+
+/* Newton's iteration on d = c f(t, ypred + d) - psi with the factorized I - c' J (c' the
+ * iteration matrix's c); y = ypred + d. Returns 0 when converged (CVODE's test), else 1. */
+static int bdf_newton(AmInstance *I, double t, double c, double econst, const double *scale,
+                      int *iters) {
+    Snapshot *st = I->st;
+    const double *ypred = I->k[0], *psi = I->k[1];
+    double *y = I->k[2], *d = I->k[3], *f = I->rhs, *dy = I->ytmp;
+    double gamrat = c / st->bdf_lu_c, delp = 0.0;
+    int m, i;
+    memcpy(y, ypred, sizeof(double) * am_nx);
+    memset(d, 0, sizeof(double) * am_nx);
+    for (m = 0; m < AM_BDF_NEWTON_ITER; m++) {
+        double del;
+        if (eval_ode(I, t, y, f)) return 1;
+        for (i = 0; i < am_nx; i++) dy[i] = c * f[i] - psi[i] - d[i];
+        permuted_solve(&I->w, am_jpos, am_jpos, dy, I->dx);
+        if (gamrat != 1.0)
+            for (i = 0; i < am_nx; i++) dy[i] *= 2.0 / (1.0 + gamrat);
+        del = bdf_norm(dy, scale);
+        if (!isfinite(del)) return 1;
+        for (i = 0; i < am_nx; i++) {
+            y[i] += dy[i];
+            d[i] += dy[i];
+        }
+        if (m > 0) st->bdf_crate = fmax(AM_BDF_CRDOWN * st->bdf_crate, del / delp);
+        if (del * fmin(1.0, st->bdf_crate) * econst <= AM_BDF_NLS_COEF) {
+            *iters = m + 1;
+            return 0;
+        }
+        if (m > 0 && del > AM_BDF_RDIV * delp) return 1;
+        delp = del;
+    }
+    return 1;
+}
+
+/* The predictor (k[0]), psi (k[1]) and the error scale at the predictor, for order q. */
+static void bdf_predict(AmInstance *I, int q, double *scale) {
+    const double *D = I->bdf_D;
+    double a = bdf_alpha(q), g[AM_BDF_MAX_ORDER + 1];
+    int i, k;
+    for (k = 1; k <= q; k++) g[k] = bdf_gamma(k) / a;
+    for (i = 0; i < am_nx; i++) {
+        double y = D[i], psi = 0.0;
+        for (k = 1; k <= q; k++) {
+            y += D[(size_t)k * am_nx + i];
+            psi += g[k] * D[(size_t)k * am_nx + i];
+        }
+        I->k[0][i] = y;
+        I->k[1][i] = psi;
+    }
+    bdf_scale(I, I->k[0], scale);
+}
+
+/* The iteration matrix for c: a new Jacobian when there is none or it is old (jac_fresh
+ * set), refactorized when c moved by more than AM_BDF_DGMAX; a restored state's LU from
+ * its own Jacobian and c. Returns 0, or 1 when a function failed or the matrix is
+ * singular. */
+static int bdf_setup(AmInstance *I, double t, double c, int *jac_fresh) {
+    Snapshot *st = I->st;
+    int new_jac = st->bdf_jac_age < 0 || st->bdf_jac_age >= AM_BDF_JAC_AGE;
+    if (new_jac) {
+        *jac_fresh = 1;
+        if (bdf_jacobian(I, t, I->k[0])) return 1;
+    }
+    if (!new_jac && !I->lu_ok && st->bdf_lu_c > 0.0 && bdf_factorize(I, st->bdf_lu_c, 0))
+        return 1;
+    if (new_jac || !(st->bdf_lu_c > 0.0) || fabs(c / st->bdf_lu_c - 1.0) > AM_BDF_DGMAX)
+        return bdf_factorize(I, c, 1);
+    return 0;
+}
+
+/* After an accepted step at order q with n_equal_steps = q + 1: the order (q - 1, q or
+ * q + 1) and step size whose error estimates allow the largest step (scipy's BDF). */
+static void bdf_order_change(AmInstance *I, double err, double safety, const double *scale) {
+    Snapshot *st = I->st;
+    int q = st->bdf_order, dq = -1, k;
+    double e[3], best = -1.0;
+    e[0] = q > 1 ? bdf_error_const(q - 1) * bdf_norm(I->bdf_D + (size_t)q * am_nx, scale)
+                 : INFINITY;
+    e[1] = err;
+    e[2] = q < AM_BDF_MAX_ORDER
+               ? bdf_error_const(q + 1) * bdf_norm(I->bdf_D + (size_t)(q + 2) * am_nx, scale)
+               : INFINITY;
+    for (k = 0; k < 3; k++) {
+        double fac = pow(e[k], -1.0 / (q + k));
+        if (fac > best) {
+            best = fac;
+            dq = k - 1;
+        }
+    }
+    st->bdf_order = q + dq;
+    best = fmin(AM_BDF_MAX_FACTOR, safety * best);
+    st->ig_h *= best;
+    bdf_rescale(I, st->bdf_order, best);
+    st->bdf_equal = 0;
+}
+
+/* One accepted BDF step from ig_t1, not past `limit`; then ig_t0 is its start, ig_t1 its
+ * end and bdf_D the differences there. */
+static int bdf_step(AmInstance *I, double limit) {
+    Snapshot *st = I->st;
+    double t = st->ig_t1, h = st->ig_h, eps = 1e-13 * fmax(1.0, fabs(limit));
+    double *D = I->bdf_D, *scale = I->bsc, *d = I->k[3], t_new, econst, err = 0.0, safety = 1.0;
+    int q = st->bdf_order, jac_fresh = 0, iters = 0, i, k;
+    size_t n = (size_t)am_nx;
+    for (;;) {
+        double c, factor;
+        if (!(h > 1e-14 * fmax(1.0, fabs(t))))
+            return fail(I, "%s: the step size became too small at t=%.17g", I->name, t);
+        t_new = t + h;
+        if (t_new >= limit - eps) {
+            bdf_rescale(I, q, (limit - t) / h);
+            st->bdf_equal = 0;
+            h = limit - t;
+            t_new = limit;
+        }
+        I->loop_msg[0] = '\0';
+        bdf_predict(I, q, scale);
+        c = h / bdf_alpha(q);
+        econst = bdf_error_const(q);
+        if (bdf_setup(I, t_new, c, &jac_fresh) || bdf_newton(I, t_new, c, econst, scale,
+                                                             &iters)) {
+            I->rejected++;
+            if (!jac_fresh) {
+                st->bdf_jac_age = -1; /* retry with a Jacobian at the predictor */
+                continue;
+            }
+            factor = 0.25;
+        } else {
+            safety = 0.9 * (2 * AM_BDF_NEWTON_ITER + 1) / (2 * AM_BDF_NEWTON_ITER + iters);
+            bdf_scale(I, I->k[2], scale);
+            err = econst * bdf_norm(d, scale);
+            if (err <= 1.0) break;
+            I->rejected++;
+            factor = fmax(AM_BDF_MIN_FACTOR, safety * pow(err, -1.0 / (q + 1)));
+        }
+        h *= factor;
+        bdf_rescale(I, q, factor);
+        st->bdf_equal = 0;
+    }
+    st->ig_t0 = t;
+    st->ig_t1 = t_new;
+    st->ig_h = h;
+    st->bdf_equal++;
+    st->bdf_jac_age++;
+    /* D^{j+1} y_n = D^j y_n - D^j y_{n-1}, and d = D^{q+1} y_n (scipy). */
+    for (i = 0; i < am_nx; i++) {
+        D[(q + 2) * n + i] = d[i] - D[(q + 1) * n + i];
+        D[(q + 1) * n + i] = d[i];
+    }
+    for (k = q; k >= 0; k--)
+        for (i = 0; i < am_nx; i++) D[k * n + i] += D[(k + 1) * n + i];
+    if (st->bdf_equal >= q + 1) bdf_order_change(I, err, safety, scale);
+    return AM_OK;
+}
+
+/* scipy's select_initial_step for an order-1 method at (t, y) with f = f(t, y). */
+static double bdf_initial_step(AmInstance *I, double t, const double *y, const double *f) {
+    Snapshot *st = I->st;
+    double *scale = I->bsc, *y1 = I->k[0], *f1 = I->k[1], d0, d1, d2, h0, h1, span = INFINITY;
+    int i;
+    bdf_scale(I, y, scale);
+    d0 = bdf_norm(y, scale);
+    d1 = bdf_norm(f, scale);
+    h0 = (d0 < 1e-5 || d1 < 1e-5) ? 1e-6 : 0.01 * d0 / d1;
+    if (st->stop_defined && st->t_stop > t) span = st->t_stop - t;
+    h0 = fmin(h0, span);
+    for (i = 0; i < am_nx; i++) y1[i] = y[i] + h0 * f[i];
+    if (eval_ode(I, t + h0, y1, f1)) return h0;
+    for (i = 0; i < am_nx; i++) f1[i] -= f[i];
+    d2 = bdf_norm(f1, scale) / h0;
+    if (!isfinite(d2)) return h0;
+    h1 = (d1 <= 1e-15 && d2 <= 1e-15) ? fmax(1e-6, h0 * 1e-3) : sqrt(0.01 / fmax(d1, d2));
+    return fmin(fmin(100.0 * h0, h1), span);
+}
+
+/* Start the BDF at order 1 from (ig_t1, ig_x1) with ig_f1 = f there (after restart()).
+ * The Jacobian carries over (a Newton failure renews it). */
+static void bdf_start(AmInstance *I) {
+    Snapshot *st = I->st;
+    double h = bdf_initial_step(I, st->ig_t1, I->ig_x1, I->ig_f1);
+    int i;
+    memcpy(I->bdf_D, I->ig_x1, sizeof(double) * am_nx);
+    for (i = 0; i < am_nx; i++) I->bdf_D[am_nx + i] = h * I->ig_f1[i];
+    st->ig_h = h;
+    st->bdf_order = 1;
+    st->bdf_equal = 0;
+}
+
+/* Integrate a continuous model from the current point to t_end with the BDF. */
+static int advance_bdf(AmInstance *I, double t_end) {
+    Snapshot *st = I->st;
+    double eps = 1e-13 * fmax(1.0, fabs(t_end));
+    long steps = 0;
+    if (!st->ig_valid) {
+        if (restart(I) != AM_OK) return AM_ERROR;
+        bdf_start(I);
+    }
+    while (st->ig_t1 < t_end - eps) {
+        double limit = INFINITY;
+        int ev = next_time_event(I, st->ig_t1);
+        if (ev >= 0) limit = I->tev[ev];
+        if (st->stop_defined && st->t_stop > st->ig_t1 + eps) limit = fmin(limit, st->t_stop);
+        if (bdf_step(I, limit) != AM_OK) return AM_ERROR;
+        I->steps++;
+        if (++steps > AM_MAX_STEPS)
+            return fail(I, "%s: more than 5e6 integrator steps in one communication step "
+                           "(at t=%g)", I->name, st->ig_t1);
+        if (ev >= 0 && st->ig_t1 == I->tev[ev]) {
+            /* The right-hand side may jump at a time event: start afresh from there. */
+            memcpy(I->x, I->bdf_D, sizeof(double) * am_nx);
+            st->t = st->ig_t1;
+            if (restart(I) != AM_OK) return AM_ERROR;
+            bdf_start(I);
+        }
+    }
+    if (fabs(st->ig_t1 - t_end) <= eps)
+        memcpy(I->x, I->bdf_D, sizeof(double) * am_nx);
+    else
+        bdf_interpolate(I, t_end, I->x);
+    st->t = t_end;
+    I->v_valid = 0;
+    return AM_OK;
+}
+
 /* Integrate from the current point to t_end. */
 static int advance(AmInstance *I, double t_end) {
     Snapshot *st = I->st;
@@ -1737,6 +2104,7 @@ static int advance(AmInstance *I, double t_end) {
                     ? AM_HYBRID_MAX_STEP * (st->t_stop - st->t_start)
                     : t_end - st->t;
     for (i = 0; i < am_nx; i++) I->atol[i] = AM_ATOL_FACTOR * st->rtol * am_xnominal[i];
+    if (am_nd == 0) return advance_bdf(I, t_end);
     if (!st->ig_valid && restart(I) != AM_OK) return AM_ERROR;
     for (;;) {
         double limit = INFINITY, h, err = 0.0, t1 = st->ig_t1;
@@ -1950,6 +2318,7 @@ int am_set_state(AmInstance *I, const void *state) {
     bind_views(I);
     I->v_valid = 0;
     I->tev_valid = 0;
+    I->lu_ok = 0; /* refactorized from the restored Jacobian and c, to the same bits */
     return AM_OK;
 }
 
