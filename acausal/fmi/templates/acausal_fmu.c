@@ -69,6 +69,8 @@ AM_DECLARE(am_events)   /* (p) -> the time events, in any order */
 /* Generated model data (acausal_model_data.c). */
 extern const double am_p0[], am_s0[], am_xguess[], am_xnominal[], am_d0[];
 extern const double am_wguess[];
+/* Co-Simulation's relative tolerance when the importer defines none: the experiment's. */
+extern const double am_rtol0;
 extern const int am_ny;
 extern const int am_var_state[], am_var_start[], am_red[], am_state_var[], am_start_var[];
 extern const int am_reinit_state[], am_reinit_when[];
@@ -213,7 +215,7 @@ struct AmInstance {
     double **res;
     casadi_int *iw;
     double *work;
-    long steps, rejected, events;
+    long steps, rejected, events, jacs, lus; /* CS statistics, logged at termination */
     /* residuals, bounds and values of the implicit algebraic variables, and the diagnosis
      * of the last unconverged solution, logged before the next error */
     double *loop_r, *loop_b, *loop_z;
@@ -617,7 +619,7 @@ static void set_defaults(AmInstance *I) {
     st->nx = am_nx; st->nu = am_nu; st->np = am_np; st->ns = am_ns;
     st->mode = AM_INSTANTIATED;
     st->init_dirty = 1;
-    st->rtol = 1e-6;
+    st->rtol = am_rtol0;
     st->bdf_jac_age = -1;
     bind_views(I);
     memcpy(I->x, am_xguess, sizeof(double) * am_nx);
@@ -626,7 +628,7 @@ static void set_defaults(AmInstance *I) {
     memcpy(I->d, am_d0, sizeof(double) * am_nd);
     I->v_valid = 0;
     I->tev_valid = 0;
-    I->steps = I->rejected = I->events = 0;
+    I->steps = I->rejected = I->events = I->jacs = I->lus = 0;
     I->window = 0.0;
     I->lu_ok = 0;
     I->loop_msg[0] = '\0';
@@ -1315,6 +1317,10 @@ int am_event_update(AmInstance *I, int *next_defined, double *next_time,
 }
 
 int am_terminate(AmInstance *I) {
+    if (I->co_simulation)
+        am_log(I, AM_OK, "%s: Co-Simulation statistics: %ld steps (%ld rejected), %ld "
+                         "Jacobians, %ld LU factorizations, %ld events", I->name, I->steps,
+               I->rejected, I->jacs, I->lus, I->events);
     I->st->mode = AM_TERMINATED;
     return AM_OK;
 }
@@ -1535,6 +1541,8 @@ static int rodas_step(AmInstance *I, double t, const double *y, const double *f0
     band_clear(&I->w);
     band_scatter(&I->w, am_jac_sparsity_out(0), I->jnz, -1.0, am_jpos, am_jpos);
     for (i = 0; i < am_nx; i++) *band_at(&I->w, i, i) += 1.0 / (h * RG);
+    I->jacs++;
+    I->lus++;
     if (band_lu(&I->w)) return 1;
     for (s = 0; s < 4; s++) {
         double *K = I->k[s];
@@ -1852,6 +1860,7 @@ static int bdf_jacobian(AmInstance *I, double t, const double *y) {
     double *out[2] = {I->bjac, I->ft};
     if (call(I, am_jac, 5, in, 2, out)) return 1;
     I->st->bdf_jac_age = 0;
+    I->jacs++;
     return 0;
 }
 
@@ -1862,6 +1871,7 @@ static int bdf_factorize(AmInstance *I, double c, int fresh) {
     band_scatter(&I->w, am_jac_sparsity_out(0), I->bjac, -c, am_jpos, am_jpos);
     for (i = 0; i < am_nx; i++) *band_at(&I->w, i, i) += 1.0;
     I->st->bdf_lu_c = c;
+    I->lus++;
     if (fresh) I->st->bdf_crate = 1.0;
     I->lu_ok = !band_lu(&I->w);
     if (!I->lu_ok) I->st->bdf_lu_c = 0.0;
