@@ -35,7 +35,7 @@ SLOW_MODULES = {
     "test_docs", "test_fmu_implicit", "test_fmu_hybrid", "test_fmu_compact", "test_fmu_export",
     "test_fmu_untrusted", "test_fmu_examples", "test_fmu_thermal", "test_fmu_import_locals",
     "test_property_hybrid", "test_property_networks", "test_cosim", "test_msl_drives",
-    "test_msl_thermal", "test_linear_fmu", "test_compiled", "test_scale",
+    "test_msl_thermal", "test_linear_fmu", "test_compiled", "test_scale", "test_fmu_cs_solver",
 }
 
 

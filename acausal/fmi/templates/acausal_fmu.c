@@ -132,6 +132,7 @@ extern const int am_jpos[], am_jkl, am_jku, am_irow[], am_icol[], am_icol_old[],
 #define AM_BDF_DGMAX 0.3
 #define AM_BDF_MIN_FACTOR 0.2
 #define AM_BDF_MAX_FACTOR 10.0
+#define AM_BDF_MIN_SPAN 20.0
 /* As acausal.events: fixed-point iterations of the mixed system before its cycle is
  * searched, the relations searched exhaustively there (2^14 evaluations at most), and the
  * events in a row, all within one communication step, that count as chattering. Model
@@ -162,9 +163,10 @@ typedef struct {
     double t, ig_t0, ig_t1, ig_h, rtol, t_start, t_stop;
     /* CS BDF (continuous models): order, accepted steps at the current step size and
      * since the Jacobian in bjac (-1: none), the Newton convergence rate, and c = h/alpha
-     * of the factorized iteration matrix (0: none). The history and Jacobian are part of
+     * of the factorized iteration matrix (0: none); solver_rodas: Rodas3 integrates the
+     * continuous model for now (use_bdf). The history and Jacobian are part of
      * the state so that a restored state continues bit for bit as the original did. */
-    int bdf_order, bdf_equal, bdf_jac_age;
+    int bdf_order, bdf_equal, bdf_jac_age, solver_rodas;
     double bdf_crate, bdf_lu_c;
     double data[]; /* x, u, p, s, ig_x0, ig_f0, ig_x1, ig_f1, d, chatter, bdf_D, bjac */
 } Snapshot;
@@ -1543,6 +1545,7 @@ static int rodas_step(AmInstance *I, double t, const double *y, const double *f0
     for (i = 0; i < am_nx; i++) *band_at(&I->w, i, i) += 1.0 / (h * RG);
     I->jacs++;
     I->lus++;
+    I->lu_ok = 0; /* w no longer holds the BDF's matrix */
     if (band_lu(&I->w)) return 1;
     for (s = 0; s < 4; s++) {
         double *K = I->k[s];
@@ -2103,6 +2106,23 @@ static int advance_bdf(AmInstance *I, double t_end) {
     return AM_OK;
 }
 
+/* Whether a continuous model's step to t_end integrates with the BDF (else Rodas3). The
+ * BDF restarts at order 1, so after inputs or parameters changed it takes a few steps to
+ * reach its order: where that would happen at nearly every communication step (steps of
+ * less than AM_BDF_MIN_SPAN of the last step size), Rodas3 integrates, which restarts at
+ * its full order (a controller at 1 ms steps). Back to the BDF on a longer step. */
+static int use_bdf(AmInstance *I, double t_end) {
+    Snapshot *st = I->st;
+    int long_span = !(st->ig_h > 0.0) || t_end - st->t >= AM_BDF_MIN_SPAN * st->ig_h;
+    if (!st->ig_valid)
+        st->solver_rodas = !long_span;
+    else if (st->solver_rodas && long_span) {
+        st->solver_rodas = 0;
+        st->ig_valid = 0; /* the BDF starts from the current point */
+    }
+    return !st->solver_rodas;
+}
+
 /* Integrate from the current point to t_end. */
 static int advance(AmInstance *I, double t_end) {
     Snapshot *st = I->st;
@@ -2114,7 +2134,7 @@ static int advance(AmInstance *I, double t_end) {
                     ? AM_HYBRID_MAX_STEP * (st->t_stop - st->t_start)
                     : t_end - st->t;
     for (i = 0; i < am_nx; i++) I->atol[i] = AM_ATOL_FACTOR * st->rtol * am_xnominal[i];
-    if (am_nd == 0) return advance_bdf(I, t_end);
+    if (am_nd == 0 && use_bdf(I, t_end)) return advance_bdf(I, t_end);
     if (!st->ig_valid && restart(I) != AM_OK) return AM_ERROR;
     for (;;) {
         double limit = INFINITY, h, err = 0.0, t1 = st->ig_t1;
