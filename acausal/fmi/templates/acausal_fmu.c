@@ -7,12 +7,15 @@
  * FMI initial="exact"), am_var_state[k] >= 0 a continuous state (for non-fixed states the
  * start value is the Newton guess, FMI initial="approx").
  *
- * Co-Simulation integrates with Rodas3 (Sandu et al. 1997: 4-stage, order 3 with an embedded
- * order-2 estimate, L-stable, stiffly accurate), a variable step size from the tolerance, a
- * banded LU with partial pivoting (the generator orders the Jacobian to a small bandwidth),
- * and cubic Hermite dense output. Internal steps do not stop at communication points, so the
- * results do not depend on the communication step size; they restart where inputs or
- * parameters change, and stop exactly at time events.
+ * Co-Simulation of a continuous model integrates with a variable-order BDF/NDF (below, at
+ * AM_BDF_MAX_ORDER) and its interpolating polynomial as dense output; of a hybrid model, and
+ * of a continuous one whose inputs change at short communication steps (use_bdf), with
+ * Rodas3 (Sandu et al. 1997: 4-stage, order 3 with an embedded order-2 estimate, L-stable,
+ * stiffly accurate) and cubic Hermite dense output. Both take a variable step size from the
+ * tolerance and a banded LU with partial pivoting (the generator orders the Jacobian to a
+ * small bandwidth). Internal steps do not stop at communication points, so the results do
+ * not depend on the communication step size; they restart where inputs or parameters
+ * change, and stop exactly at time events.
  *
  * Hybrid models (acausal/reduced.py): every model function also takes d = [event
  * conditions; pre() values of the discrete variables; initial()], held constant between
