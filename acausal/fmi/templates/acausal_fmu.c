@@ -595,10 +595,16 @@ static void permuted_solve(const Band *b, const int *rowpos, const int *colpos, 
 
 /* ---------------------------------------------------------------- lifecycle */
 
+/* The BDF's history and Jacobian: only a continuous model integrates with it. */
+static size_t bdf_doubles(void) {
+    return am_nd > 0 ? 0
+                     : (size_t)(AM_BDF_MAX_ORDER + 3) * (size_t)am_nx +
+                           sp_nnz(am_jac_sparsity_out(0));
+}
+
 static size_t snapshot_doubles(void) {
-    return (size_t)((5 + AM_BDF_MAX_ORDER + 3) * am_nx + am_nu + am_np + am_ns + am_nd +
-                    am_nc + am_npre) +
-           sp_nnz(am_jac_sparsity_out(0));
+    return (size_t)(5 * am_nx + am_nu + am_np + am_ns + am_nd + am_nc + am_npre) +
+           bdf_doubles();
 }
 
 static void bind_views(AmInstance *I) {
@@ -613,8 +619,8 @@ static void bind_views(AmInstance *I) {
     I->ig_f1 = d; d += am_nx;
     I->d = d; d += am_nd;
     I->chatter = d; d += am_nc + am_npre;
-    I->bdf_D = d; d += (AM_BDF_MAX_ORDER + 3) * am_nx;
-    I->bjac = d;
+    I->bdf_D = d;
+    I->bjac = am_nd > 0 ? d : d + (AM_BDF_MAX_ORDER + 3) * am_nx;
 }
 
 static void set_defaults(AmInstance *I) {
