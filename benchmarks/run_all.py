@@ -60,7 +60,11 @@ What each table measures:
   (`acausal.structure.paths.PathJacobian`, 5 + 8 sweeps; the hand-written ODE in the same
   states pays casadi's 73).
 - **FMU**: `export_fmu()` phases (C generation, compile) and size, and fmpy's ME/CS runs of
-  the FMU against the native simulation.
+  the FMU against the native simulation; then the Co-Simulation solver alone (issue #21):
+  one 10 s `doStep` of the chain of benchmarks/models.py with k = 100 N/m and 1 N on the last
+  mass, against native `simulate()` of the same model in the same process ("speed": native
+  time / FMU time, >= 1 where the FMU is faster), with both runs' deviations from a tight
+  reference.
 - **sweep**: runs per second of `sweep()` serial, on 2 processes and on a Dask LocalCluster
   with 2 workers.
 - **fit**: `fit()` (IPOPT, exact sensitivities) against scipy.optimize.least_squares with
