@@ -227,3 +227,21 @@ def test_licence_and_standalone_binary(fmus, tmp_path):
     assert "BSD-3-Clause" in text and "BDF" in text and "CasADi" in text
     # The solver adds no dependency: libc and libm only, fmi3* the only exports.
     assert binary_problems(str(tmp_path / library), "fmi3") == []
+
+
+def test_time_events_of_a_table(tmp_path):
+    # A continuous model whose table jumps at 1, 2 and 3 s: steps end on each jump and
+    # restart after it; the points before a jump come from the step that ends there.
+    from test_combi_time_table import table_driven
+    path = export_fmu(table_driven(), tmp_path / "table.fmu", fmi_version="3.0")
+    run = Run(path, tmp_path / "x", 1e-8)
+    got = []
+    for _ in range(400):
+        run.step(0.01)
+        got.append(run.get("mass.s", "mass.v"))
+    run.finish()
+    native = simulate(table_driven(), stop_time=4.0, interval=0.01, rtol=1e-11, atol=1e-13)
+    t = 0.01 * np.arange(1, 401)
+    for k, name in enumerate(("mass.s", "mass.v")):
+        err = np.max(np.abs(np.array(got)[:, k] - np.interp(t, native.time, native[name])))
+        assert err < 1e-6, (name, err)   # mass.s spans 3 m

@@ -2090,7 +2090,17 @@ static int advance_bdf(AmInstance *I, double t_end) {
     }
     while (st->ig_t1 < t_end - eps) {
         double limit = INFINITY;
-        int ev = next_time_event(I, st->ig_t1);
+        int ev;
+        if (st->pending) {
+            /* The right-hand side may jump at the time event the last step ended on: start
+             * afresh from there (only now: the step's polynomial serves the points before
+             * it). */
+            memcpy(I->x, I->bdf_D, sizeof(double) * am_nx);
+            st->t = st->ig_t1;
+            if (restart(I) != AM_OK) return AM_ERROR;
+            bdf_start(I);
+        }
+        ev = next_time_event(I, st->ig_t1);
         if (ev >= 0) limit = I->tev[ev];
         if (st->stop_defined && st->t_stop > st->ig_t1 + eps) limit = fmin(limit, st->t_stop);
         if (bdf_step(I, limit) != AM_OK) return AM_ERROR;
@@ -2098,13 +2108,7 @@ static int advance_bdf(AmInstance *I, double t_end) {
         if (++steps > AM_MAX_STEPS)
             return fail(I, "%s: more than 5e6 integrator steps in one communication step "
                            "(at t=%g)", I->name, st->ig_t1);
-        if (ev >= 0 && st->ig_t1 == I->tev[ev]) {
-            /* The right-hand side may jump at a time event: start afresh from there. */
-            memcpy(I->x, I->bdf_D, sizeof(double) * am_nx);
-            st->t = st->ig_t1;
-            if (restart(I) != AM_OK) return AM_ERROR;
-            bdf_start(I);
-        }
+        st->pending = ev >= 0 && st->ig_t1 == I->tev[ev];
     }
     if (fabs(st->ig_t1 - t_end) <= eps)
         memcpy(I->x, I->bdf_D, sizeof(double) * am_nx);
@@ -2123,9 +2127,9 @@ static int advance_bdf(AmInstance *I, double t_end) {
 static int use_bdf(AmInstance *I, double t_end) {
     Snapshot *st = I->st;
     int long_span = !(st->ig_h > 0.0) || t_end - st->t >= AM_BDF_MIN_SPAN * st->ig_h;
-    if (!st->ig_valid)
+    if (!st->ig_valid) {
         st->solver_rodas = !long_span;
-    else if (st->solver_rodas && long_span) {
+    } else if (st->solver_rodas && long_span) {
         st->solver_rodas = 0;
         st->ig_valid = 0; /* the BDF starts from the current point */
     }
