@@ -158,7 +158,8 @@ typedef struct {
     unsigned magic;
     int nx, nu, np, ns;
     int mode, ig_valid, init_dirty, stop_defined;
-    int pending; /* CS: an event (state or time) at ig_t1 waits for its event iteration */
+    int pending; /* CS: an event (state or time) at ig_t1 waits for its event iteration (a
+                  * continuous model's BDF: for its restart at a time event) */
     /* CS chattering guard: events in the current row, the first one's time (a restored
      * state restores the row with it) */
     int chatter_n;
