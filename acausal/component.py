@@ -15,7 +15,7 @@ import casadi as ca
 
 from .connector import Connector
 from .errors import ConnectError, ModelError
-from .variable import Declaration, Quantity, Start
+from .variable import Quantity, Start, declarations_of
 
 __all__ = ["Component", "Model", "connect"]
 
@@ -38,7 +38,7 @@ class Component:
         object.__setattr__(self, "_conditions", [])
         object.__setattr__(self, "_whens", [])
         object.__setattr__(self, "_asserts", [])
-        for name, decl in self.declarations().items():
+        for name, decl in declarations_of(type(self)).items():
             q = Quantity(self, name, decl)
             self._quantities[name] = q
             object.__setattr__(self, name, q.sym)
@@ -47,12 +47,7 @@ class Component:
     @classmethod
     def declarations(cls):
         """Declared parameters and variables by name, base classes first."""
-        found = {}
-        for klass in reversed(cls.__mro__):
-            for name, value in vars(klass).items():
-                if isinstance(value, Declaration):
-                    found[name] = value
-        return found
+        return dict(declarations_of(cls))
 
     def _apply_arguments(self, kwargs):
         for name, value in kwargs.items():
@@ -343,7 +338,7 @@ def connect(a, b):
             raise ConnectError(f"connect() takes connectors, got {c!r}")
     if a is b:
         raise ConnectError(f"cannot connect {a.path} to itself")
-    if type(a).signature() != type(b).signature():
+    if type(a) is not type(b) and type(a).signature() != type(b).signature():
         # Say what each connector carries: both domains call their connector "Flange".
         def kind(c):
             carried = ", ".join(n for n in type(c).declarations())

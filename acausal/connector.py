@@ -13,7 +13,7 @@ for it in equations: ``force.f`` can be used directly in an expression, as in Mo
 import casadi as ca
 
 from .errors import ModelError
-from .variable import Declaration, Quantity, Variable
+from .variable import Quantity, Variable, declarations_of
 
 __all__ = ["Connector", "RealInput", "RealOutput"]
 
@@ -29,7 +29,7 @@ class Connector:
         self._owner = None
         self._name = None
         self._quantities = {}
-        for name, decl in self.declarations().items():
+        for name, decl in declarations_of(type(self)).items():
             q = Quantity(self, name, decl, kind=self._quantity_kind(decl))
             self._quantities[name] = q
             object.__setattr__(self, name, q.sym)
@@ -37,12 +37,7 @@ class Connector:
     @classmethod
     def declarations(cls):
         """Declared quantities by name, base classes first."""
-        found = {}
-        for klass in reversed(cls.__mro__):
-            for name, value in vars(klass).items():
-                if isinstance(value, Declaration):
-                    found[name] = value
-        return found
+        return dict(declarations_of(cls))
 
     def _quantity_kind(self, decl):
         return decl.kind
@@ -50,7 +45,7 @@ class Connector:
     @classmethod
     def signature(cls):
         """What must agree for two connectors to be connectable."""
-        return tuple((n, d.kind, d.unit) for n, d in cls.declarations().items())
+        return tuple((n, d.kind, d.unit) for n, d in declarations_of(cls).items())
 
     @property
     def owner(self):

@@ -35,6 +35,7 @@ __all__ = [
     "time",
     "initial",
     "input_derivative",
+    "declarations_of",
 ]
 
 
@@ -54,9 +55,25 @@ time = ca.SX.sym("time")
 #: 1 while the initial values are computed (Modelica's ``initial()``), 0 afterwards.
 initial = ca.SX.sym("initial()")
 
-# Symbol -> Quantity, so der() and the compiler find the metadata of any symbol. Weak, so
-# the entries go away with the components that own them.
-_QUANTITY_OF = weakref.WeakValueDictionary()
+# Symbol (its element hash) -> weak reference to its Quantity, so der() and the compiler
+# find the metadata of any symbol; the entries go away with the components that own them.
+# Plain dicts of weakref.ref (a WeakValueDictionary's Python-level KeyedRef costs ~1 us per
+# quantity: a 10,000-mass chain has 260,000 of them).
+_QUANTITY_OF = {}
+_HASH_OF = {}   # weak reference -> its key in _QUANTITY_OF, for the callback
+
+
+def _forget(ref):
+    key = _HASH_OF.pop(ref, None)
+    if _QUANTITY_OF.get(key) is ref:
+        del _QUANTITY_OF[key]
+
+
+def _register(q):
+    ref = weakref.ref(q, _forget)
+    key = q.sym.element_hash()
+    _QUANTITY_OF[key] = ref
+    _HASH_OF[ref] = key
 
 
 def _check_real(value, what):
@@ -119,12 +136,40 @@ class Declaration:
         self.nominal = nominal
         self.state_select = StateSelect(state_select)
         self.name = None
+        self._checked = None   # the start value as checked by checked_start
+
+    def checked_start(self, owner, name):
+        """The start value (default) as a float, checked once per declaration (every
+        instance of a class starts from it); None when there is none."""
+        if self.start is None:
+            return None
+        if self._checked is None or self._checked[0] is not self.start:
+            self._checked = (self.start, _check_real(
+                self.start, f"default of {type(owner).__name__}.{name}"))
+        return self._checked[1]
 
     def __set_name__(self, owner, name):
         self.name = name
 
     def __repr__(self):
         return f"{type(self).__name__}({self.name!r}, unit={self.unit!r})"
+
+
+def declarations_of(cls):
+    """The :class:`Declaration` s of a class by name, base classes first.
+
+    Read from the class and its bases once, when the first instance is made, and kept on
+    the class (a 10,000-mass chain makes 90,000 components and connectors of six classes).
+    """
+    found = cls.__dict__.get("_declared_quantities")
+    if found is None:
+        found = {}
+        for klass in reversed(cls.__mro__):
+            for name, value in vars(klass).items():
+                if isinstance(value, Declaration):
+                    found[name] = value
+        type.__setattr__(cls, "_declared_quantities", found)
+    return found
 
 
 class Variable(Declaration):
@@ -215,13 +260,12 @@ class Quantity:
         self._pre = None
         self.rate = None
         self.binding = None
-        self.value = None if decl.start is None else _check_real(
-            decl.start, f"default of {type(owner).__name__}.{name}")
+        self.value = decl.checked_start(owner, name)
         self.fixed = bool(decl.fixed)
         self.nominal = decl.nominal
         self.state_select = decl.state_select
         self.sym = ca.SX.sym(name)
-        _QUANTITY_OF[self.sym.element_hash()] = self
+        _register(self)
 
     @property
     def path(self):
@@ -337,7 +381,8 @@ def check_bounds(what, value, lo, hi):
 
 def quantity_of(sym):
     """The Quantity that owns a scalar symbol, or None (e.g. for ``time``)."""
-    return _QUANTITY_OF.get(sym.element_hash())
+    ref = _QUANTITY_OF.get(sym.element_hash())
+    return None if ref is None else ref()
 
 
 def named_text(expr, root=""):

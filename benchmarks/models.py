@@ -1,18 +1,19 @@
 """Scalable test models shared by the benchmarks: chains and 2-D lattices of masses."""
 
 from acausal import Component, Model, Parameter, StateSelect, connect
-from library import translational as tr
+from library import rotational as rot, translational as tr
 from library.translational.interfaces import Flange
 
-__all__ = ["chain", "lattice", "strut_chain"]
+__all__ = ["chain", "lattice", "rotational_lattice", "strut_chain"]
 
 
-def chain(n, c=1e3, d=1.0, m=1.0, state_select=StateSelect.prefer):
+def chain(n, c=1e3, d=1.0, m=1.0, state_select=StateSelect.prefer, force=None):
     """n masses in a row, each linked to its left neighbour (the first to a wall) by a
     spring and a damper in parallel; the first mass starts displaced.
 
     ``state_select`` is the dampers' MSL ``stateSelect``: ``prefer`` (MSL's default) keeps
-    their elongations as states, ``avoid`` the masses' positions."""
+    their elongations as states, ``avoid`` the masses' positions. ``force`` [N], if given,
+    pulls the last mass (a ``ConstantForce``, named ``force``)."""
     model = Model(f"chain{n}")
     model.fixed = tr.Fixed()
     left = model.fixed.flange
@@ -25,6 +26,9 @@ def chain(n, c=1e3, d=1.0, m=1.0, state_select=StateSelect.prefer):
         connect(spring.flange_b, mass.flange_a)
         connect(damper.flange_b, mass.flange_a)
         left = mass.flange_b
+    if force is not None:
+        model.force = tr.ConstantForce(f_constant=force)
+        connect(model.force.flange, left)
     return model
 
 
@@ -51,6 +55,30 @@ def lattice(nx, ny, c=1e3, d=1.0, m=1.0, state_select=StateSelect.prefer):
             k += 1
             connect(flange, link.flange_a)
             connect(link.flange_b, mass.flange_a)
+    return model
+
+
+def rotational_lattice(nx, ny, c=1e3, d=1.0, J=1.0):
+    """:func:`lattice` in the rotational domain: nx*ny inertias on a grid, each linked to
+    its right and upper neighbour by a rotational spring-damper, the left column to the
+    housing; the inertia (0, 0) starts turned by 0.01 rad."""
+    model = Model(f"rotational_lattice{nx}x{ny}")
+    model.fixed = rot.Fixed()
+    inertias = {}
+    for i in range(nx):
+        for j in range(ny):
+            inertias[i, j] = model.add(f"inertia_{i}_{j}", rot.Inertia(
+                J=J, phi=0.01 if (i, j) == (0, 0) else 0.0, w=0.0))
+    k = 0
+    for (i, j), inertia in inertias.items():
+        neighbours = [inertias[i - 1, j].flange_b if i > 0 else model.fixed.flange]
+        if j > 0:
+            neighbours.append(inertias[i, j - 1].flange_b)
+        for flange in neighbours:
+            link = model.add(f"link{k}", rot.SpringDamper(c=c, d=d))
+            k += 1
+            connect(flange, link.flange_a)
+            connect(link.flange_b, inertia.flange_a)
     return model
 
 
