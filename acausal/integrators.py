@@ -21,10 +21,14 @@ from .errors import SimulationError
 from .integrator_oracle import JacobianOracle
 from .solver_messages import failure_time, recording
 
-__all__ = ["Integrators", "SUNDIALS"]
+__all__ = ["Integrators", "SUNDIALS", "WINDOW"]
 
 #: casadi's integrator plugins that take a Jacobian from their DAE's factory.
 SUNDIALS = ("cvodes", "idas")
+#: Output points of one integrator call in a continuous run: a longer run calls one
+#: integrator over this many uniform points window after window (casadi's set-up of an
+#: integrator grows with its grid: ~0.9 s per million points).
+WINDOW = 10000
 
 
 class Integrators:
@@ -42,7 +46,7 @@ class Integrators:
         self.compile = bool(compile)
         self.settings = (self.plugin, tuple(sorted(self.opts.items())), self.compile)
 
-    def continuous(self, name, t0, grid):
+    def continuous(self, name, t0, grid, shifted=False):
         """The integrator of a continuous run from t0 over grid, and its parameter argument.
 
         The first parameter vector run with these settings, and any vector run before, gets
@@ -50,33 +54,48 @@ class Integrators:
         the chain: 12 % less time per step; on a 30x30 lattice with 7111 parameters it is
         also built in half the time); a further new vector gets the general integrator, so
         that sweeps and fits, which change the parameters every run, build nothing more.
+
+        With ``shifted`` its time is the time since a window's start, which is its last
+        parameter (append it to the parameter argument): one integrator over ``grid`` runs
+        every window of a long run (:data:`WINDOW`), so that its set-up does not grow with
+        the number of output points.
         """
         rm, setup = self.rm, self.setup
-        key = (name, self.settings, float(t0), np.asarray(grid, dtype=float).tobytes())
+        key = (name, self.settings, float(t0), np.asarray(grid, dtype=float).tobytes(),
+               shifted)
         folded_key = key + (self.p.tobytes(),)
+        start = ca.SX.sym("t_start") if shifted else ca.SX(0, 1)
+        t = rm.t + start if shifted else rm.t   # the model's time
+        jac = self.jacobian() or []
         if (folded_key in setup.integrators or setup.seen(folded_key)
                 or not setup.seen(key)):
             def make():
                 # Calling the dynamics on the values folds them (with casadi's constant
                 # simplifications) in half the time of a substitution.
                 args = [rm.t, setup.xi, rm.z, rm.p]
-                jac = self.jacobian()
-                fold = ca.Function("fold", args, [setup.ode, setup.alg] + (jac or []))
-                ode, alg, *jac = fold(rm.t, setup.xi, rm.z, ca.DM(self.p))
-                dae = {"x": setup.xi, "t": rm.t, "ode": ode}
-                if rm.nz:
-                    dae.update(z=rm.z, alg=alg)
-                if jac:
-                    dae["jac"] = jac
-                return self.new(name, dae, t0, grid)
+                fold = ca.Function("fold", args, [setup.ode, setup.alg] + jac)
+                return self.new(name, self._dae(*fold(t, setup.xi, rm.z, ca.DM(self.p)),
+                                                parameters=start), t0, grid)
             return setup.integrator(folded_key, make), np.zeros(0)
-        dae = {"x": setup.xi, "p": rm.p, "t": rm.t, "ode": setup.ode}
-        if rm.nz:
-            dae.update(z=rm.z, alg=setup.alg)
-        jac = self.jacobian()
+
+        def make_general():
+            exprs = [setup.ode, setup.alg] + jac
+            if shifted:
+                exprs = ca.substitute(exprs, [rm.t], [t])
+            return self.new(name, self._dae(*exprs, parameters=ca.vertcat(rm.p, start)),
+                            t0, grid)
+        return setup.integrator(key, make_general), self.p
+
+    def _dae(self, ode, alg, *jac, parameters):
+        """The DAE dict of the set-up's states over the model's time symbol."""
+        dae = {"x": self.setup.xi, "t": self.rm.t, "ode": ode}
+        if parameters.numel():
+            dae["p"] = parameters
+        if self.rm.nz:
+            dae.update(z=self.rm.z, alg=alg)
         if jac:
-            dae["jac"] = jac
-        return setup.integrator(key, lambda: self.new(name, dae, t0, grid)), self.p
+            dae["jac"] = list(jac)
+        return dae
 
     def scaled_time(self, name, dae, taus):
         """The integrator ``name`` of the DAE dict ``dae`` over scaled time from 0 to the
@@ -114,14 +133,15 @@ class Integrators:
         integrator.oracle = oracle
         return integrator
 
-    def solve(self, integrator, p, x, z, n, ta, tb, start=False):
+    def solve(self, integrator, p, x, z, n, ta, tb, start=False, offset=0.0):
         """Run an integrator with n output points: (X, Z) arrays of shape (nx, n), (nz, n);
         with ``start``, n + 1 points, the first the start (x, z) itself.
 
         Through a function buffer writing into numpy memory: converting the DM outputs
         costs far more than integrating a mid-size model. The arrays are views of the
         solver's output where the states need no reordering or scaling (copies of a
-        trajectory cost ~10 % of integrating a 1000-mass chain).
+        trajectory cost ~10 % of integrating a 1000-mass chain). ``offset``: the model's
+        time at the integrator's time 0 (a shifted window's start), for messages.
         """
         rm, setup = self.rm, self.setup
         buf, evaluate = integrator.buffer()
@@ -140,19 +160,20 @@ class Integrators:
             try:
                 evaluate()
             except RuntimeError as exc:
-                self._fail(ta, tb, exc, messages)
+                self._fail(ta, tb, exc, messages, offset)
         if setup.reordered:
             xf = xf[:, setup.position]
         if setup.scaled:
             xf *= setup.nominal
         return xf.T, zf.T
 
-    def _fail(self, ta, tb, exc, messages):
+    def _fail(self, ta, tb, exc, messages, offset=0.0):
         loops = self.rm.algebraic_loops
         # Where an implicit algebraic loop exists, losing its solution is the usual cause.
         hint = (" -- a nonlinear algebraic loop solved along with the states may have no "
                 f"solution there: {' | '.join(loops)}" if loops else "")
         t = failure_time(messages)
+        t = None if t is None else t + offset
         lines = [line.strip() for text in messages for line in text.splitlines()
                  if line.strip()]
         said = f" ({lines[-1]})" if lines else ""

@@ -30,15 +30,22 @@ class Result:
         Of the model's reduction and the run.
     index : dict of str -> int, optional
         Column of each name (built from ``names`` when not given).
+    column : callable, optional
+        ``column(k)``: the values of variable ``k`` alone. While ``values`` is a callable
+        that has not been called, reading a variable computes that variable only (all of a
+        10,000-mass chain's 210,000 variables at 501 points take 840 MB and seconds), for
+        the first few variables read (4, or a hundredth of them); then all at once.
     """
 
     def __init__(self, time, names, values, info=None, parameters=None, events=None,
-                 statistics=None, index=None):
+                 statistics=None, index=None, column=None):
         self.time = np.asarray(time, dtype=float)
         self.names = list(names)
         # ``index`` (name -> column), when the caller has it, saves building it per result.
         self._index = index if index is not None else {n: k for k, n in enumerate(self.names)}
         self._values = values if callable(values) else self._shaped(values)
+        self._column = column if callable(values) else None
+        self._columns = {}   # variables computed one by one, by column
         self.info = dict(info or {})
         self.parameters = dict(parameters or {})
         self.events = list(events or [])
@@ -52,6 +59,9 @@ class Result:
         """All variables, array of shape (len(time), len(names))."""
         if callable(self._values):
             self._values = self._shaped(self._values())
+            # Both closures go: a computed Result pickles (sweeps ship them as arrays).
+            self._column = None
+            self._columns.clear()
         return self._values
 
     def __getitem__(self, name):
@@ -59,7 +69,15 @@ class Result:
             return self.time
         k = self._index.get(name)
         if k is not None:
-            return self.values[:, k]
+            # One by one while that costs less than all at once: a few columns, or a
+            # hundredth of them.
+            if (self._column is None or not callable(self._values)
+                    or len(self._columns) >= max(4, len(self.names) // 100)):
+                return self.values[:, k]
+            if k not in self._columns:
+                self._columns[k] = np.asarray(self._column(k), dtype=float).reshape(
+                    self.time.shape)
+            return self._columns[k]
         if name in self.parameters:
             return np.full(self.time.shape, self.parameters[name])
         close = [n for n in self.names if name.split(".")[-1] in n][:8]

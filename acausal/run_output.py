@@ -12,7 +12,10 @@ import numpy as np
 
 from .errors import SimulationError
 
-__all__ = ["OutputPoints", "PointFunctions", "before"]
+__all__ = ["OutputPoints", "PointFunctions", "before", "TABLE_CHUNK"]
+
+#: Output points evaluated per call of the mapped functions of :meth:`PointFunctions.table`.
+TABLE_CHUNK = 4096
 
 
 class PointFunctions:
@@ -28,12 +31,48 @@ class PointFunctions:
         # Built on first access to a Result: a run that reads nothing pays nothing.
         if self.setup.vars_fun is None:
             self.setup.vars_fun = self.points(self.rm.vars)
-        evaluate = self.point_function(self.rm.vars, self.setup.vars_fun)
-        values = np.empty((len(t), self.rm.vars.numel()))
+        return self.table(self.setup.vars_fun, t, X, Z, D, left)
+
+    def column(self, t, X, Z, D, left, k):
+        """Reported variable ``k`` alone at every output point (a Result's first reads:
+        a state is its row of the trajectories, another variable is evaluated from its
+        expression alone)."""
+        rm = self.rm
+        row = rm.services.state_rows.get(rm.names[k])
+        if row is not None and ca.is_equal(rm.vars[k], rm.x[row]):
+            return np.array(X[row], dtype=float)
+        return self.table(self.points(rm.vars[k]), t, X, Z, D, left)[:, 0]
+
+    def table(self, fun, t, X, Z, D, left):
+        """The outputs of a :meth:`points` function at every output point: array
+        (len(t), outputs); the points ``left`` are left limits at an event.
+
+        Mapped over chunks of points through a function buffer that reads the trajectories
+        and writes the table in place (a call per point costs ~5 us of Python: seconds
+        for a million points of a small model).
+        """
+        n, m = len(t), fun.nnz_out(0)
         at = np.array(t, dtype=float)
         at[left] = [before(t[k]) for k in left]
-        for k in range(len(t)):
-            values[k] = evaluate(at[k], X[:, k], Z[:, k], D[:, k])
+        # Point after point in memory: the states of one point are contiguous.
+        columns = [at[:, None], np.ascontiguousarray(X.T), np.ascontiguousarray(Z.T),
+                   np.ascontiguousarray(D.T)]
+        p = np.array(self.p, dtype=float)
+        values = np.empty((n, m))
+        start, mapped = 0, {}
+        while start < n:
+            size = min(TABLE_CHUNK, n - start)
+            if size not in mapped:
+                # The parameters (input 3) are the same at every point: not repeated.
+                mapped[size] = fun.map("table", "serial", size, [3], []).buffer()
+            buf, evaluate = mapped[size]
+            # The buffer holds pointers only: these arrays live until evaluate() returns.
+            chunks = [np.ascontiguousarray(c[start:start + size]) for c in columns]
+            for k, a in enumerate(chunks[:3] + [p] + chunks[3:]):
+                buf.set_arg(k, memoryview(a.reshape(-1)))
+            buf.set_res(0, memoryview(values[start:start + size].ravel()))
+            evaluate()
+            start += size
         return values
 
     def points(self, exprs):

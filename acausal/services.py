@@ -65,6 +65,11 @@ class ModelServices:
         return np.array([rm.info[n].nominal or 1.0 for n in rm.state_names])
 
     @cached_property
+    def state_rows(self):
+        """State name -> its row in ``rm.x``."""
+        return {n: k for k, n in enumerate(self.rm.state_names)}
+
+    @cached_property
     def name_index(self):
         """Reported variable name -> its row in ``rm.vars``."""
         return {n: k for k, n in enumerate(self.rm.names)}

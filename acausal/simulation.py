@@ -35,7 +35,7 @@ from .errors import InitializationError, SimulationError
 from .experiment import run_settings
 from .hybrid_run import EventHandlers, HybridRun
 from .inputs import InputSignals
-from .integrators import Integrators
+from .integrators import WINDOW, Integrators
 from .progress import DELAY, progress
 from .reduced import reduced_model
 from .result import Result
@@ -206,7 +206,7 @@ def simulate(model, stop_time=None, interval=None, rtol=None, atol=None, paramet
         if rm.is_hybrid or handlers:
             t, X, Z, D, values = run.hybrid(grid, interval)
         else:
-            t, X, Z, D = run.continuous(grid)
+            t, X, Z, D = run.continuous(grid, interval)
             values = None
     if not np.all(np.isfinite(X)):
         raise SimulationError(f"{rm.name}: the solution became non-finite")
@@ -215,11 +215,14 @@ def simulate(model, stop_time=None, interval=None, rtol=None, atol=None, paramet
     statistics = rm.statistics
     if run.terminated is not None:
         statistics = {**statistics, "terminated": run.terminated}
+    column = None
     if values is None:
-        # Every variable is computed from the trajectories on first access, not before.
+        # Every variable is computed from the trajectories on first access, not before;
+        # a variable read alone is computed alone.
         values = lambda: run.variables(t, X, Z, D)  # noqa: E731
+        column = lambda k: run.points.column(t, X, Z, D, run.left, k)  # noqa: E731
     return Result(t, rm.names, values, info=rm.info, parameters=params, events=run.events,
-                  statistics=statistics, index=rm.services.name_index)
+                  statistics=statistics, index=rm.services.name_index, column=column)
 
 
 class _Run:
@@ -260,9 +263,10 @@ class _Run:
         (``Component.assert_``) does not hold."""
         self.points.check_assertions(t, X, Z, D, error)
 
-    def continuous(self, grid):
-        """Integrate a continuous model over ``grid``: ``(t, X, Z, D)``."""
-        run = _ContinuousRun(self)
+    def continuous(self, grid, interval):
+        """Integrate a continuous model over ``grid`` (``interval`` apart but for its
+        last point): ``(t, X, Z, D)``."""
+        run = _ContinuousRun(self, interval)
         arrays = run.run(grid)
         self.events, self.left = run.events, run.left
         return arrays
@@ -287,8 +291,9 @@ class _ContinuousRun:
     each time event to the next over the output grid; the states are continuous at a time
     event, the time-switched equations (a Step) are not."""
 
-    def __init__(self, run):
+    def __init__(self, run, interval):
         self.rm, self.p, self.s, self.setup = run.rm, run.p, run.s, run.setup
+        self.interval = interval
         self.solver, self.points, self.report = run.solver, run.points, run.report
         self.time_events = run.time_events
         self.events, self.left = [], []
@@ -309,8 +314,7 @@ class _ContinuousRun:
             if rm.nx == 0:
                 X, Z = np.zeros((0, len(out) + first)), np.tile(z[:, None], len(out) + first)
             else:
-                X, Z = self.solver.solve(*self.solver.continuous("F", ta, out), x, z,
-                                         len(out), ta, tb, start=first)
+                X, Z = self._integrate(ta, out, x, z, first)
             times.append(np.append(grid[:1], out) if first else out)
             xs.append(X)
             zs.append(Z)
@@ -329,3 +333,29 @@ class _ContinuousRun:
         t = np.concatenate(times)
         return (t, np.concatenate(xs, axis=1), np.concatenate(zs, axis=1),
                 np.zeros((0, len(t))))
+
+    def _integrate(self, ta, out, x, z, first):
+        """(X, Z) from (x, z) at ``ta`` over the output points ``out``; with ``first``, the
+        start point too. Over more than WINDOW points, window after window: windows of
+        WINDOW points one output interval apart share one integrator over the time since
+        their start, so that no integrator's set-up grows with the length of the run."""
+        solver = self.solver
+        if len(out) <= WINDOW:
+            return solver.solve(*solver.continuous("F", ta, out), x, z, len(out), ta,
+                                out[-1], start=first)
+        uniform = self.interval * np.arange(1, WINDOW + 1)
+        xs, zs, a = [], [], ta
+        for k in range(0, len(out), WINDOW):
+            chunk = out[k:k + WINDOW]
+            if len(chunk) == WINDOW and np.max(np.abs(chunk - a - uniform)) <= 1e-12 * max(
+                    1.0, abs(chunk[-1])):
+                fun, p = solver.continuous("F", 0.0, uniform, shifted=True)
+                p, offset = np.append(p, a), a
+            else:   # after a time event, and the run's last points
+                (fun, p), offset = solver.continuous("F", a, chunk), 0.0
+            X, Z = solver.solve(fun, p, x, z, len(chunk), a, chunk[-1], start=first and not k,
+                                offset=offset)
+            xs.append(X)
+            zs.append(Z)
+            x, z, a = X[:, -1], Z[:, -1], chunk[-1]
+        return np.concatenate(xs, axis=1), np.concatenate(zs, axis=1)
