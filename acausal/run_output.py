@@ -12,10 +12,11 @@ import numpy as np
 
 from .errors import SimulationError
 
-__all__ = ["OutputPoints", "PointFunctions", "before", "TABLE_CHUNK"]
+__all__ = ["OutputPoints", "PointFunctions", "before", "TABLE_ELEMENTS"]
 
-#: Output points evaluated per call of the mapped functions of :meth:`PointFunctions.table`.
-TABLE_CHUNK = 4096
+#: Inputs and outputs (numbers) of one call of the mapped function of
+#: :meth:`PointFunctions.table`: its points per call are this over a point's.
+TABLE_ELEMENTS = 1 << 16
 
 
 class PointFunctions:
@@ -47,39 +48,49 @@ class PointFunctions:
         """The outputs of a :meth:`points` function at every output point: array
         (len(t), outputs); the points ``left`` are left limits at an event.
 
-        Mapped over chunks of points through a function buffer that reads the trajectories
-        and writes the table in place (a call per point costs ~5 us of Python: seconds
-        for a million points of a small model).
+        A small function is mapped over chunks of points, through a function buffer that
+        reads the trajectories and writes the table in place (a call per point costs ~5 us
+        of Python: seconds for a million points of a small model); a large one is called
+        point by point (casadi's set-up of a map grows with its inputs times its points:
+        1.3 s for 501 points of a 2000-mass chain).
         """
-        n, m = len(t), fun.nnz_out(0)
+        n = len(t)
         at = np.array(t, dtype=float)
         at[left] = [before(t[k]) for k in left]
+        width = sum(fun.nnz_in(k) for k in range(fun.n_in())) + fun.nnz_out(0)
+        size = min(n, TABLE_ELEMENTS // max(width, 1))
+        if size <= 1:
+            evaluate = self.point_function(None, fun)
+            values = np.empty((n, fun.nnz_out(0)))
+            for k in range(n):
+                values[k] = evaluate(at[k], X[:, k], Z[:, k], D[:, k])
+            return values
         # Point after point in memory: the states of one point are contiguous.
         columns = [at[:, None], np.ascontiguousarray(X.T), np.ascontiguousarray(Z.T),
+                   np.tile(np.array(self.p, dtype=float), (size, 1)),
                    np.ascontiguousarray(D.T)]
-        p = np.array(self.p, dtype=float)
-        values = np.empty((n, m))
-        start, mapped = 0, {}
-        while start < n:
-            size = min(TABLE_CHUNK, n - start)
-            if size not in mapped:
-                # The parameters (input 3) are the same at every point: not repeated.
-                mapped[size] = fun.map("table", "serial", size, [3], []).buffer()
-            buf, evaluate = mapped[size]
+        values = np.empty((n, fun.nnz_out(0)))
+        mapped = {}
+        for start in range(0, n, size):
+            count = min(size, n - start)
+            if count not in mapped:
+                mapped[count] = fun.map(count).buffer()
+            buf, evaluate = mapped[count]
             # The buffer holds pointers only: these arrays live until evaluate() returns.
-            chunks = [np.ascontiguousarray(c[start:start + size]) for c in columns]
-            for k, a in enumerate(chunks[:3] + [p] + chunks[3:]):
+            chunks = [np.ascontiguousarray(c[start:start + count]) if k != 3 else c[:count]
+                      for k, c in enumerate(columns)]
+            for k, a in enumerate(chunks):
                 buf.set_arg(k, memoryview(a.reshape(-1)))
-            buf.set_res(0, memoryview(values[start:start + size].ravel()))
+            buf.set_res(0, memoryview(values[start:start + count].reshape(-1)))
             evaluate()
-            start += size
         return values
 
     def points(self, exprs):
-        """The casadi Function (t, x, z, p, d) -> ``exprs``, inputs substituted."""
+        """The casadi Function (t, x, z, p, d) -> ``exprs``, inputs substituted (dense: a
+        structural zero is a value of the table too)."""
         rm = self.rm
         return ca.Function("points", [rm.t, rm.x, rm.z, rm.p, rm.d],
-                           [ca.substitute(exprs, rm.u, self.setup.u_expr)])
+                           [ca.densify(ca.substitute(exprs, rm.u, self.setup.u_expr))])
 
     def point_function(self, exprs, fun=None):
         """``f(t, x, z, d)``: the expressions (over t, x, z, u, p, d, inputs substituted) at
@@ -96,7 +107,7 @@ class PointFunctions:
                   np.zeros(rm.d.numel())]
         for k, a in enumerate(inputs):
             buf.set_arg(k, memoryview(a))
-        out = np.zeros(exprs.numel())
+        out = np.zeros(fun.nnz_out(0))
         buf.set_res(0, memoryview(out))
 
         def at(t, x, z, d, alive=(fun, buf)):   # evaluate() owns neither

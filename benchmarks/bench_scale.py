@@ -9,8 +9,9 @@ of 100 N.m/rad and 1 N.m.s/rad, 10 s); default chain10000 chain100000 rotlattice
 Each case runs in a fresh process, timed from before ``import acausal``: "import", "construct"
 (the model's components and connections), "build" (``acausal.build``), "first simulate"
 (``simulate()`` with its defaults: 500 output intervals, rtol 1e-6, atol 1e-8, cvodes),
-"first result" (reading the last mass's position from the result), "total" and the peak
-resident memory of the process. The baseline is a hand-written casadi ODE of the same system
+"first result" (reading the last mass's position from the result), "total", the CPU time
+of the process (all of it: on a machine shared with other work the wall-clock time is
+longer) and its peak resident memory. The baseline is a hand-written casadi ODE of the same system
 in the masses' positions and velocities (SX, cvodes with csparse, the same tolerances and
 output grid), timed in a process of its own from before ``import casadi``: its "build"
 (the expressions and the integrator) and its run; "ratio" is the acausal total over the
@@ -53,7 +54,8 @@ def _acausal(spec):
     final = float(res[probe][-1])
     t.append(time.perf_counter())
     return {"stages": [b - a for a, b in zip(t[:-1], t[1:], strict=True)],
-            "total": t[-1] - t[0], "final": final, "states": rm.nx,
+            "total": t[-1] - t[0], "cpu": time.process_time(), "final": final,
+            "states": rm.nx,
             "equations": rm.statistics["equations"], "phases": rm.statistics["seconds"],
             "peak_mb": _peak_mb()}
 
@@ -113,9 +115,9 @@ def _run(kind, spec):
 def main(argv):
     specs = argv or DEFAULT
     print("| case | equations | states | " + " | ".join(f"{s} [s]" for s in STAGES)
-          + " | total [s] | peak RSS [MB] | baseline build [s] | baseline run [s] | "
+          + " | total [s] | CPU [s] | peak RSS [MB] | baseline build [s] | baseline run [s] | "
           "baseline total [s] | baseline RSS [MB] | ratio | final value rel. diff |")
-    print("|" + "---|" * (len(STAGES) + 12))
+    print("|" + "---|" * (len(STAGES) + 13))
     for spec in specs:
         r, b = _run("--acausal", spec), _run("--baseline", spec)
         if "error" in r:
@@ -127,7 +129,7 @@ def main(argv):
                 f"{abs(r['final'] - b['final']) / abs(b['final']):.1e}" if "error" not in b
                 else f"failed: {b['error']} | | | | |")
         print(f"| {spec} | {r['equations']} | {r['states']} | {stages} | {r['total']:.2f} | "
-              f"{r['peak_mb']:.0f} | {base} |", flush=True)
+              f"{r['cpu']:.2f} | {r['peak_mb']:.0f} | {base} |", flush=True)
 
 
 if __name__ == "__main__":
