@@ -29,6 +29,8 @@ SUNDIALS = ("cvodes", "idas")
 #: integrator over this many uniform points window after window (casadi's set-up of an
 #: integrator grows with its grid: ~0.9 s per million points).
 WINDOW = 10000
+#: Output points reordered at a time (see :meth:`Integrators.solve`).
+REORDER_BLOCK = 64
 
 
 class Integrators:
@@ -162,7 +164,10 @@ class Integrators:
             except RuntimeError as exc:
                 self._fail(ta, tb, exc, messages, offset)
         if setup.reordered:
-            xf = xf[:, setup.position]
+            # In place, a block of points at a time: a copy of the whole trajectory would
+            # double its memory (800 MB for a 100,000-mass chain's 500 points).
+            for a in range(0, len(xf), REORDER_BLOCK):
+                xf[a:a + REORDER_BLOCK] = xf[a:a + REORDER_BLOCK][:, setup.position]
         if setup.scaled:
             xf *= setup.nominal
         return xf.T, zf.T
