@@ -57,23 +57,24 @@ initial = ca.SX.sym("initial()")
 
 # Symbol (its element hash) -> weak reference to its Quantity, so der() and the compiler
 # find the metadata of any symbol; the entries go away with the components that own them.
-# Plain dicts of weakref.ref (a WeakValueDictionary's Python-level KeyedRef costs ~1 us per
-# quantity: a 10,000-mass chain has 260,000 of them).
+# A plain dict of weak references that carry their key (a WeakValueDictionary's
+# Python-level KeyedRef costs ~1 us per quantity: a 10,000-mass chain has 260,000).
 _QUANTITY_OF = {}
-_HASH_OF = {}   # weak reference -> its key in _QUANTITY_OF, for the callback
+
+
+class _Ref(weakref.ref):
+    __slots__ = ("key",)
 
 
 def _forget(ref):
-    key = _HASH_OF.pop(ref, None)
-    if _QUANTITY_OF.get(key) is ref:
-        del _QUANTITY_OF[key]
+    if _QUANTITY_OF.get(ref.key) is ref:
+        del _QUANTITY_OF[ref.key]
 
 
 def _register(q):
-    ref = weakref.ref(q, _forget)
-    key = q.sym.element_hash()
+    ref = _Ref(q, _forget)
+    ref.key = key = q.sym.element_hash()
     _QUANTITY_OF[key] = ref
-    _HASH_OF[ref] = key
 
 
 def _check_real(value, what):
