@@ -65,25 +65,25 @@ class PointFunctions:
             for k in range(n):
                 values[k] = evaluate(at[k], X[:, k], Z[:, k], D[:, k])
             return values
-        # Point after point in memory: the states of one point are contiguous.
-        columns = [at[:, None], np.ascontiguousarray(X.T), np.ascontiguousarray(Z.T),
-                   np.tile(np.array(self.p, dtype=float), (size, 1)),
-                   np.ascontiguousarray(D.T)]
-        values = np.empty((n, fun.nnz_out(0)))
-        mapped = {}
-        for start in range(0, n, size):
-            count = min(size, n - start)
-            if count not in mapped:
-                mapped[count] = fun.map(count).buffer()
-            buf, evaluate = mapped[count]
+        # Equal chunks (one map to set up), the last one padded with copies of the last
+        # point; point after point in memory: the states of one point are contiguous.
+        size = -(-n // -(-n // size))
+        padded = -(-n // size) * size
+
+        def pad(c):
+            return np.ascontiguousarray(np.concatenate([c, np.repeat(c[-1:], padded - n, 0)]))
+        columns = [pad(at[:, None]), pad(X.T), pad(Z.T),
+                   np.tile(np.array(self.p, dtype=float), (size, 1)), pad(D.T)]
+        values = np.empty((padded, fun.nnz_out(0)))
+        buf, evaluate = fun.map(size).buffer()
+        for start in range(0, padded, size):
             # The buffer holds pointers only: these arrays live until evaluate() returns.
-            chunks = [np.ascontiguousarray(c[start:start + count]) if k != 3 else c[:count]
-                      for k, c in enumerate(columns)]
+            chunks = [c[start:start + size] if k != 3 else c for k, c in enumerate(columns)]
             for k, a in enumerate(chunks):
                 buf.set_arg(k, memoryview(a.reshape(-1)))
-            buf.set_res(0, memoryview(values[start:start + count].reshape(-1)))
+            buf.set_res(0, memoryview(values[start:start + size].reshape(-1)))
             evaluate()
-        return values
+        return values[:n]
 
     def points(self, exprs):
         """The casadi Function (t, x, z, p, d) -> ``exprs``, inputs substituted (dense: a

@@ -1,6 +1,6 @@
 """Script start to first result for large models, stage by stage, with the peak memory.
 
-Usage: python benchmarks/bench_scale.py [CASE ...]
+Usage: python benchmarks/bench_scale.py [CASE ...] | --grid [POINTS ...]
 CASE is chainN (benchmarks/models.py's chain of N masses with the spring constant 100 N/m,
 the damping 1 N.s/m, 1 kg masses and a constant 1 N force on the last mass, simulated for
 10 s) or rotlatticeNxM (models.rotational_lattice: N*M inertias of 1 kg.m2 and spring-dampers
@@ -16,6 +16,14 @@ in the masses' positions and velocities (SX, cvodes with csparse, the same toler
 output grid), timed in a process of its own from before ``import casadi``: its "build"
 (the expressions and the integrator) and its run; "ratio" is the acausal total over the
 baseline total.
+
+``--grid`` times runs of the oscillator (m = 0.1 kg, c = 4 N/m, d = 0.4 N.s/m, released
+from 0.1 m; 30 s) with POINTS output points (default 10^4, 10^5, 10^6, 3*10^6) against a
+hand-written casadi integrator over the same grid, in one process: "first run" is
+``simulate()`` of the built model with its set-ups cleared, "set-up" that minus a repeated
+run (which reuses the integrator), "first result" reading the mass's position; the
+baseline's "set-up" is ``casadi.integrator`` with the grid, its "run" the call with the
+outputs converted to numpy. "ratio": (first run + first result) / (set-up + run).
 """
 
 import json
@@ -104,6 +112,47 @@ def _baseline(spec):
             "peak_mb": _peak_mb()}
 
 
+def _grid(points):
+    import casadi as ca
+    import numpy as np
+
+    from acausal import Model, build, connect, simulate
+    from library import translational as tr
+
+    model = Model("oscillator")
+    model.fixed = tr.Fixed()
+    model.spring, model.damper = tr.Spring(c=4.0), tr.Damper(d=0.4)
+    model.mass = tr.Mass(m=0.1, s=0.1, v=0.0)
+    for element in (model.spring, model.damper):
+        connect(model.fixed.flange, element.flange_a)
+        connect(element.flange_b, model.mass.flange_a)
+    rm = build(model)
+    print(f"{'points':>8} {'first run':>10} {'set-up':>8} {'first result':>13} | "
+          f"{'baseline set-up':>16} {'baseline run':>13} | {'ratio':>6} {'max diff':>9}")
+    for n in points:
+        rm.services.forget("simulation set-ups")
+        t0 = time.perf_counter()
+        res = simulate(rm, stop_time=30.0, interval=30.0 / n)
+        t1 = time.perf_counter()
+        s = res["mass.s"]
+        t2 = time.perf_counter()
+        simulate(rm, stop_time=30.0, interval=30.0 / n)
+        t3 = time.perf_counter()
+        x = ca.SX.sym("x", 2)
+        grid = np.linspace(0.0, 30.0, n + 1)[1:]
+        b0 = time.perf_counter()
+        F = ca.integrator("baseline", "cvodes", {"x": x, "ode": ca.vertcat(
+            x[1], (-4.0 * x[0] - 0.4 * x[1]) / 0.1)}, 0.0, grid,
+            {"abstol": 1e-8, "reltol": 1e-6})
+        b1 = time.perf_counter()
+        xf = np.array(F(x0=[0.1, 0.0])["xf"])
+        b2 = time.perf_counter()
+        first, repeated = t1 - t0, t3 - t2
+        print(f"{n:8d} {first:10.3f} {first - repeated:8.3f} {t2 - t1:13.3f} | "
+              f"{b1 - b0:16.3f} {b2 - b1:13.3f} | {(t2 - t0) / (b2 - b0):6.2f} "
+              f"{np.max(np.abs(s[1:] - xf[0])):9.1e}", flush=True)
+
+
 def _run(kind, spec):
     proc = subprocess.run([sys.executable, __file__, kind, spec], capture_output=True,
                           text=True)
@@ -137,5 +186,7 @@ if __name__ == "__main__":
         print(json.dumps(_acausal(sys.argv[2])))
     elif sys.argv[1:2] == ["--baseline"]:
         print(json.dumps(_baseline(sys.argv[2])))
+    elif sys.argv[1:2] == ["--grid"]:
+        _grid([int(float(a)) for a in sys.argv[2:]] or [10**4, 10**5, 10**6, 3 * 10**6])
     else:
         main(sys.argv[1:])
