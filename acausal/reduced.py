@@ -24,6 +24,7 @@ conditions). The initial state solves ``init = 0`` together with ``alg = 0``.
 
 import gc
 import time as time_module
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import NamedTuple
@@ -46,7 +47,7 @@ from .structure.paths import MIN_TERMS, PathJacobian, shorten_differences
 from .units import check_units
 from .variable import check_bounds, initial, named_text, quantity_of, time
 
-__all__ = ["ReducedModel", "VariableInfo", "build", "reduced_model"]
+__all__ = ["ReducedModel", "VariableInfo", "VariableTable", "build", "reduced_model"]
 
 
 class VariableInfo(NamedTuple):
@@ -62,6 +63,52 @@ class VariableInfo(NamedTuple):
     min: float = None
     max: float = None
     nominal: float = None
+
+
+_KINDS = ("state", "algebraic", "output")
+
+
+class VariableTable(Mapping):
+    """Name -> :class:`VariableInfo` of every reported variable and parameter (a reduced
+    model's ``info``): the flat variables' metadata kept as columns and made into a
+    VariableInfo when read (a named tuple per variable costs 130 bytes: 330 MB for a
+    100,000-mass chain), the others (derivatives, inputs, parameters) as VariableInfo.
+    """
+
+    def __init__(self, names, fields, field_of, kind, start, fixed, nominal):
+        self._row = dict(zip(names, range(len(names)), strict=True))
+        self._names = names
+        # Per declaration (unit, description, min, max); per variable its index there.
+        self._fields, self._field_of = fields, field_of
+        self._kind, self._start, self._fixed, self._nominal = kind, start, fixed, nominal
+        self._others = {}
+
+    def __getitem__(self, name):
+        k = self._row.get(name)
+        if k is None:
+            return self._others[name]
+        unit, description, lo, hi = self._fields[self._field_of[k]]
+        start, nominal = float(self._start[k]), float(self._nominal[k])
+        return VariableInfo(name, unit, description, _KINDS[self._kind[k]],
+                            None if np.isnan(start) else start, bool(self._fixed[k]), lo,
+                            hi, None if np.isnan(nominal) else nominal)
+
+    def __setitem__(self, name, info):
+        # Used while it is built (derivatives, inputs, parameters); a flat variable's
+        # entry given again is replaced, as in a dict.
+        self._row.pop(name, None)
+        self._others[name] = info
+
+    def __iter__(self):
+        row = self._row
+        yield from (name for name in self._names if name in row)
+        yield from self._others
+
+    def __len__(self):
+        return len(self._row) + len(self._others)
+
+    def __contains__(self, name):
+        return name in self._row or name in self._others
 
 
 @dataclass
@@ -86,8 +133,9 @@ class ReducedModel:
     names : list of str
         Every reported variable, in the order of ``vars``.
     output_names : list of str
-    info : dict of str -> VariableInfo
-        Metadata of every reported variable and parameter.
+    info : VariableTable
+        Metadata of every reported variable and parameter (a read-only mapping of
+        name -> VariableInfo).
     redundant_starts : list of int
         Indices into ``start_names`` of initial conditions implied by the others (checked
         after initialization rather than solved for).
@@ -826,26 +874,35 @@ def _related_names(states, al):
 
 
 def _variable_info(flat, idx, state_paths):
-    info = {}
-    kinds = {id(q): "state" for q in idx.states}
+    """The :class:`VariableTable` of a build."""
+    codes = {id(q): 0 for q in idx.states}
     for q in flat.outputs:
-        kinds.setdefault(id(q), "output")
+        codes.setdefault(id(q), 2)
     # A large model has a few declarations for all its variables: their unit, description
     # and bounds are looked up once per declaration (per owner for signals, whose unit and
     # description are the connector's).
-    declared = {}
-    make = tuple.__new__
-    for q, path in zip(flat.variables, flat.variable_paths, strict=True):
+    declared, fields = {}, []
+    field_of = np.empty(len(flat.variables), dtype=np.int32)
+    for k, q in enumerate(flat.variables):
         d = q.decl
         key = (id(d), id(q.owner)) if q.kind == "signal" or not d.description else id(d)
-        fields = declared.get(key)
-        if fields is None:
+        at = declared.get(key)
+        if at is None:
             unit = getattr(q.owner, "unit", d.unit) if q.kind == "signal" else d.unit
-            fields = declared[key] = (unit, d.description or getattr(
-                q.owner, "description", ""), d.min, d.max)
-        unit, description, lo, hi = fields
-        info[path] = make(VariableInfo, (path, unit, description, kinds.get(id(q), "algebraic"),
-                                         q.value, q.fixed, lo, hi, q.nominal))
+            at = declared[key] = len(fields)
+            fields.append((unit, d.description or getattr(q.owner, "description", ""),
+                           d.min, d.max))
+        field_of[k] = at
+    n = len(flat.variables)
+    ids = list(map(id, flat.variables))
+    nan = float("nan")
+    info = VariableTable(
+        flat.variable_paths, fields, field_of,
+        np.fromiter(map(codes.get, ids, [1] * n), dtype=np.int8, count=n),
+        np.array([nan if q.value is None else q.value for q in flat.variables], dtype=float),
+        np.fromiter((bool(q.fixed) for q in flat.variables), dtype=bool, count=n),
+        np.array([nan if q.nominal is None else q.nominal for q in flat.variables],
+                 dtype=float))
     for path in state_paths:
         base = info.get(path)
         unit = base.unit if base else "1"

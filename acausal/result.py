@@ -46,7 +46,8 @@ class Result:
         self._values = values if callable(values) else self._shaped(values)
         self._column = column if callable(values) else None
         self._columns = {}   # variables computed one by one, by column
-        self.info = dict(info or {})
+        # Shared, not copied: a large model's table has hundreds of thousands of entries.
+        self.info = info if info is not None else {}
         self.parameters = dict(parameters or {})
         self.events = list(events or [])
         self.statistics = dict(statistics or {})

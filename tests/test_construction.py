@@ -50,3 +50,33 @@ def test_a_bad_default_is_reported_at_every_instantiation():
         with pytest.raises(ParameterTypeError, match="default of Broken.k"):
             Broken()
 
+
+
+def test_variable_table_reads_as_the_declarations_say():
+    """The reduced model's info: a flat variable's entry is made from its declaration
+    and instance values when read; derivatives and parameters are entries of their own;
+    it pickles and iterates in the order of the reported names."""
+    import pickle
+
+    from acausal import Model, build, connect, start
+
+    model = Model("m")
+    model.fixed = tr.Fixed()
+    model.spring = tr.Spring(c=4.0)
+    model.mass = tr.Mass(m=0.1, s=0.1, v=start(0.0, fixed=True, nominal=2.0))
+    connect(model.fixed.flange, model.spring.flange_a)
+    connect(model.spring.flange_b, model.mass.flange_a)
+    rm = build(model)
+    info = pickle.loads(pickle.dumps(rm.info))
+    v = info["mass.v"]
+    assert (v.unit, v.kind, v.start, v.fixed, v.nominal) == ("m/s", "state", 0.0, True, 2.0)
+    a = info["mass.a"]
+    assert (a.unit, a.kind, a.start, a.fixed, a.nominal, a.min) == (
+        "m/s2", "algebraic", 0.0, False, None, None)
+    assert info["mass.flange_a.f"].description == "Cut force directed into flange"
+    c = info["spring.c"]
+    assert (c.kind, c.start, c.fixed, c.min) == ("parameter", 4.0, True, 0.0)
+    assert info["der(mass.v)"].unit == "m/s/s" and info["der(mass.v)"].kind == "derivative"
+    names = list(info)
+    assert names[:len(rm.names) - rm.nx] == rm.names[:len(rm.names) - rm.nx]
+    assert len(info) == len(names) and "spring.c" in info and "spring.k" not in info
