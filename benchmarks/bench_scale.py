@@ -166,7 +166,7 @@ def main(argv):
     print("| case | equations | states | " + " | ".join(f"{s} [s]" for s in STAGES)
           + " | total [s] | CPU [s] | peak RSS [MB] | baseline build [s] | baseline run [s] | "
           "baseline total [s] | baseline RSS [MB] | ratio | final value rel. diff |")
-    print("|" + "---|" * (len(STAGES) + 13))
+    print("|" + "---|" * (len(STAGES) + 12))
     for spec in specs:
         r, b = _run("--acausal", spec), _run("--baseline", spec)
         if "error" in r:
