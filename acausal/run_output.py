@@ -12,7 +12,11 @@ import numpy as np
 
 from .errors import SimulationError
 
-__all__ = ["OutputPoints", "PointFunctions", "before"]
+__all__ = ["OutputPoints", "PointFunctions", "before", "TABLE_ELEMENTS"]
+
+#: Inputs and outputs (numbers) of one call of the mapped function of
+#: :meth:`PointFunctions.table`: its points per call are this over a point's.
+TABLE_ELEMENTS = 1 << 16
 
 
 class PointFunctions:
@@ -28,19 +32,65 @@ class PointFunctions:
         # Built on first access to a Result: a run that reads nothing pays nothing.
         if self.setup.vars_fun is None:
             self.setup.vars_fun = self.points(self.rm.vars)
-        evaluate = self.point_function(self.rm.vars, self.setup.vars_fun)
-        values = np.empty((len(t), self.rm.vars.numel()))
+        return self.table(self.setup.vars_fun, t, X, Z, D, left)
+
+    def column(self, t, X, Z, D, left, k):
+        """Reported variable ``k`` alone at every output point (a Result's first reads:
+        a state is its row of the trajectories, another variable is evaluated from its
+        expression alone)."""
+        rm = self.rm
+        row = rm.services.state_rows.get(rm.names[k])
+        if row is not None and ca.is_equal(rm.vars[k], rm.x[row]):
+            return np.array(X[row], dtype=float)
+        return self.table(self.points(rm.vars[k]), t, X, Z, D, left)[:, 0]
+
+    def table(self, fun, t, X, Z, D, left):
+        """The outputs of a :meth:`points` function at every output point: array
+        (len(t), outputs); the points ``left`` are left limits at an event.
+
+        A small function is mapped over chunks of points, through a function buffer that
+        reads the trajectories and writes the table in place (a call per point costs ~5 us
+        of Python: seconds for a million points of a small model); a large one is called
+        point by point (casadi's set-up of a map grows with its inputs times its points:
+        1.3 s for 501 points of a 2000-mass chain).
+        """
+        n = len(t)
         at = np.array(t, dtype=float)
         at[left] = [before(t[k]) for k in left]
-        for k in range(len(t)):
-            values[k] = evaluate(at[k], X[:, k], Z[:, k], D[:, k])
-        return values
+        width = sum(fun.nnz_in(k) for k in range(fun.n_in())) + fun.nnz_out(0)
+        size = min(n, TABLE_ELEMENTS // max(width, 1))
+        if size <= 1:
+            evaluate = self.point_function(None, fun)
+            values = np.empty((n, fun.nnz_out(0)))
+            for k in range(n):
+                values[k] = evaluate(at[k], X[:, k], Z[:, k], D[:, k])
+            return values
+        # Equal chunks (one map to set up), the last one padded with copies of the last
+        # point; point after point in memory: the states of one point are contiguous.
+        size = -(-n // -(-n // size))
+        padded = -(-n // size) * size
+
+        def pad(c):
+            return np.ascontiguousarray(np.concatenate([c, np.repeat(c[-1:], padded - n, 0)]))
+        columns = [pad(at[:, None]), pad(X.T), pad(Z.T),
+                   np.tile(np.array(self.p, dtype=float), (size, 1)), pad(D.T)]
+        values = np.empty((padded, fun.nnz_out(0)))
+        buf, evaluate = fun.map(size).buffer()
+        for start in range(0, padded, size):
+            # The buffer holds pointers only: these arrays live until evaluate() returns.
+            chunks = [c[start:start + size] if k != 3 else c for k, c in enumerate(columns)]
+            for k, a in enumerate(chunks):
+                buf.set_arg(k, memoryview(a.reshape(-1)))
+            buf.set_res(0, memoryview(values[start:start + size].reshape(-1)))
+            evaluate()
+        return values[:n]
 
     def points(self, exprs):
-        """The casadi Function (t, x, z, p, d) -> ``exprs``, inputs substituted."""
+        """The casadi Function (t, x, z, p, d) -> ``exprs``, inputs substituted (dense: a
+        structural zero is a value of the table too)."""
         rm = self.rm
         return ca.Function("points", [rm.t, rm.x, rm.z, rm.p, rm.d],
-                           [ca.substitute(exprs, rm.u, self.setup.u_expr)])
+                           [ca.densify(ca.substitute(exprs, rm.u, self.setup.u_expr))])
 
     def point_function(self, exprs, fun=None):
         """``f(t, x, z, d)``: the expressions (over t, x, z, u, p, d, inputs substituted) at
@@ -57,7 +107,7 @@ class PointFunctions:
                   np.zeros(rm.d.numel())]
         for k, a in enumerate(inputs):
             buf.set_arg(k, memoryview(a))
-        out = np.zeros(exprs.numel())
+        out = np.zeros(fun.nnz_out(0))
         buf.set_res(0, memoryview(out))
 
         def at(t, x, z, d, alive=(fun, buf)):   # evaluate() owns neither
