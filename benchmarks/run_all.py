@@ -31,8 +31,9 @@ What each table measures:
   composite struts whose spring and damper constants are bound to the strut's parameters
   (the same equations, a level deeper); seconds per compiler phase and the peak resident
   memory of the process that built it. "run set-up": what the first simulate() of the built
-  model adds once for all its runs (`acausal.services.ModelServices.prepare`: the solver's order of the
-  states, the initial system's functions, the dynamics' Jacobian through the lattice's
+  model adds once for all its runs (`acausal.services.ModelServices.prepare`: the solver's
+  order of the states, the initial system's functions, the dynamics' Jacobian through the
+  lattice's
   differences of chains); the simulate table's "first run" starts after it.
 - **simulate**: `simulate()` of a built chain or lattice against hand-written casadi ODEs
   of the same system, all with cvodes and its sparse LU (`linear_solver="csparse"`;
@@ -81,6 +82,10 @@ What each table measures:
 - **linear analysis**: `linearize()` and `modes(k=10)` of chains against `ca.jacobian` of
   the reduced model's dynamics evaluated into a scipy sparse matrix and ARPACK's
   shift-invert `eigs` on it (what a casadi user writes by hand).
+- **scale**: script start to first result of large models (chain of 10,000 and 100,000
+  masses, 300x300 rotational lattice) stage by stage with the peak memory, each in a fresh
+  process, against a hand-written casadi ODE in its own; and the integrator's set-up and
+  output cost against the number of output points.
 """
 
 RUNS = [
@@ -93,6 +98,9 @@ RUNS = [
     ("Fit", ["bench_fit.py"], ["bench_fit.py"]),
     ("Events", ["bench_events.py"], ["bench_events.py"]),
     ("Linear analysis", ["bench_linear.py"], ["bench_linear.py", "100", "1000"]),
+    ("Scale", ["bench_scale.py", "chain10000", "chain100000", "rotlattice300x300"],
+     ["bench_scale.py", "chain1000"]),
+    ("Output grid", ["bench_scale.py", "--grid"], ["bench_scale.py", "--grid", "10000", "100000"]),
 ]
 
 
