@@ -33,8 +33,7 @@ What each table measures:
   memory of the process that built it. "run set-up": what the first simulate() of the built
   model adds once for all its runs (`acausal.services.ModelServices.prepare`: the solver's
   order of the states, the initial system's functions, the dynamics' Jacobian through the
-  lattice's
-  differences of chains); the simulate table's "first run" starts after it.
+  lattice's differences of chains); the simulate table's "first run" starts after it.
 - **simulate**: `simulate()` of a built chain or lattice against hand-written casadi ODEs
   of the same system, all with cvodes and its sparse LU (`linear_solver="csparse"`;
   casadi's default sparse QR is up to 15x slower on these models, so a baseline left at the
